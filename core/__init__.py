@@ -1,0 +1,60 @@
+"""curveplan: collision-free routes as parametric curves searched by meta-heuristics.
+
+The public API: load a configuration, run it, evaluate given decision variables; the plugin contracts and the
+``hookimpl`` marker for plugin authors.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from .errors import ConfigError, CurveplanError, DuplicatePluginError, InapplicableError, UnknownPluginError
+from .hookspecs import hookimpl
+from .interfaces import Checker, CollisionModel, ConstraintHandler, Optimizer, PathFamily
+from .obstacles import Circle, Obstacle, Polygon, Rectangle
+from .scenario import Scenario, ScenarioEntry
+from .search import Budget, Search
+from .result import OptimizeResult
+from .problem import RouteEvaluation, RouteProblem
+from .manager import get_plugin_manager
+from .config import Config, load_config
+from .run import Report, RunResult, build_problem, evaluate, run
+
+try:
+    __version__ = version("curveplan")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree that was never installed
+    __version__ = "0+unknown"
+
+__all__ = [
+    "__version__",
+    "hookimpl",
+    "load_config",
+    "run",
+    "evaluate",
+    "build_problem",
+    "Config",
+    "Report",
+    "RunResult",
+    "RouteProblem",
+    "RouteEvaluation",
+    "OptimizeResult",
+    "Budget",
+    "Search",
+    "Scenario",
+    "ScenarioEntry",
+    "Obstacle",
+    "Rectangle",
+    "Circle",
+    "Polygon",
+    "PathFamily",
+    "Checker",
+    "CollisionModel",
+    "Optimizer",
+    "ConstraintHandler",
+    "get_plugin_manager",
+    "CurveplanError",
+    "ConfigError",
+    "UnknownPluginError",
+    "DuplicatePluginError",
+    "InapplicableError",
+]

@@ -1,0 +1,122 @@
+"""The ``curveplan`` command line: ``run``, ``evaluate`` and ``plugins``.
+
+A user's mistake (a bad config, an unknown plugin, bad ``--params``) prints one line naming the file and the
+key and exits with status 2; ``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .config import load_config
+from .errors import ConfigError, CurveplanError
+from .manager import get_plugin_manager
+from .run import build_problem, run
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="curveplan", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"curveplan {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks for errors")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("run", help="plan routes as a config file says; write result.json and figures")
+    p.add_argument("config", metavar="FILE", help="a TOML config (see examples/)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: results/<config name>)")
+    p.add_argument("--seed", type=int, metavar="N", help="seed for every optimizer, replacing the config's")
+    p.add_argument("--quiet", action="store_true", help="print nothing")
+
+    p = sub.add_parser("evaluate", help="evaluate given decision variables on a config's problem; print JSON")
+    p.add_argument("config", metavar="FILE")
+    p.add_argument("--params", required=True, metavar="V1,V2,...",
+                   help="decision variables, comma-separated (for a cubic Bezier: B1x,B1y,B2x,B2y)")
+
+    p = sub.add_parser("plugins", help="list every registered plugin contribution")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        return {"run": _run, "evaluate": _evaluate, "plugins": _plugins}[args.command](args)
+    except CurveplanError as err:
+        if args.debug:
+            raise
+        print(f"curveplan: error: {err}", file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
+    config = load_config(args.config, seed=args.seed)
+    report = run(config)
+    out = Path(args.out) if args.out else Path("results") / Path(args.config).stem
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "result.json").write_text(json.dumps(_finite(report.to_dict()), indent=2) + "\n", encoding="utf-8")
+    from .plotting import plot_convergence, plot_routes
+
+    problem = build_problem(config)
+    plot_routes(problem, report.runs, out / "path.png")
+    plot_convergence(report.runs, out / "convergence.png")
+    if not args.quiet:
+        print(f"{config.scenario.name}: {config.path.name} path, {config.checker.name} checker, "
+              f"{config.constraint.name} constraint")
+        for r in report.runs:
+            d = r.to_dict()
+            length = "-" if d["length"] is None else f"{d['length']:.6g}"
+            found = d["first_feasible_iteration"]
+            print(f"  {r.optimizer:<10} length {length:<10} fitness {d['fitness']:<10.6g} "
+                  f"feasible {'yes' if d['feasible'] else 'no ':<4} evaluations {d['evaluations']:<6} "
+                  f"first feasible at iteration {'-' if found is None else found:<3} "
+                  f"{r.seconds:.4f} s  seed {r.seed}")
+        print(f"wrote {out / 'result.json'}, {out / 'path.png'}, {out / 'convergence.png'}")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    problem = build_problem(load_config(args.config))
+    names = problem.family.variables
+    try:
+        params = [float(v) for v in args.params.split(",")]
+    except ValueError:
+        raise ConfigError("--params", f"expected comma-separated numbers, got {args.params!r}") from None
+    if len(params) != len(names) or not all(math.isfinite(v) for v in params):
+        raise ConfigError("--params", f"expected {len(names)} finite numbers ({', '.join(names)}), "
+                          f"got {args.params!r}")
+    print(json.dumps(problem.evaluate(params).row(0)))
+    return 0
+
+
+def _plugins(args: argparse.Namespace) -> int:
+    infos = get_plugin_manager().describe()
+    if args.json:
+        print(json.dumps([vars(i) for i in infos], indent=2))
+        return 0
+    for i in infos:
+        print(f"{i.kind:<19} {i.name:<22} {i.distribution} {i.version:<8} {i.plugin}")
+    return 0
+
+
+def _finite(value: Any) -> Any:
+    """*value* with non-finite floats replaced by None, so the JSON is strict."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    return value
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

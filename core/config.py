@@ -1,0 +1,262 @@
+"""Reading and checking a run's configuration (TOML) before anything runs.
+
+Checking happens in two phases, both before any optimization: the core tables and keys (unknown ones are
+errors listing the valid ones), then, once the plugins are looked up by name, each plugin's own keys against
+its ``Options``. Every error is a :class:`~curveplan.errors.ConfigError` naming the file and the dotted key.
+The full key reference is docs/config.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tomllib
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError, CurveplanError
+from .manager import Plugins, get_plugin_manager
+from .options import check_value, option_fields, parse_options
+from .scenario import Scenario
+from .search import Budget
+
+__all__ = ["Config", "OptimizerSpec", "PluginSpec", "load_config", "TABLES"]
+
+#: The top-level tables of a config file.
+TABLES = ("scenario", "path", "checker", "optimizer", "objective", "plugins")
+
+#: Core keys per table, with their types and defaults; every other key goes to the selected plugin.
+_CORE_KEYS: dict[str, dict[str, tuple[Any, Any]]] = {
+    "path": {"family": (str, "bezier"), "samples": (int, 700)},
+    "checker": {"backend": (str, "analytic")},
+    "optimizer": {"name": (str, dataclasses.MISSING), "population": (int, 20), "iterations": (int, 25),
+                  "seed": (int | None, None), "evaluations": (int | None, None)},
+    "objective": {"constraint": (str, "death")},
+    "plugins": {"disable": (tuple[str, ...], ())},
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class PluginSpec:
+    """A plugin chosen by name with its checked options."""
+
+    name: str
+    cls: type
+    options: Any
+
+    def build(self, *args: Any, **kwargs: Any) -> Any:
+        """An instance of the plugin class with these options."""
+        return self.cls(*args, options=self.options, **kwargs)
+
+
+@dataclasses.dataclass(frozen=True)
+class OptimizerSpec(PluginSpec):
+    """An optimizer with its budget and seed."""
+
+    budget: Budget = Budget(20, 25)
+    seed: int = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    """A checked configuration, ready to run.
+
+    :ivar source: the file it came from (or ``"<dict>"``).
+    :ivar resolved: the full configuration with every default filled in and seeds drawn; loading it again
+        gives the same runs.
+    """
+
+    source: str
+    resolved: dict[str, Any]
+    plugins: Plugins
+    scenario: Scenario
+    path: PluginSpec
+    samples: int
+    checker: PluginSpec
+    constraint: PluginSpec
+    optimizers: tuple[OptimizerSpec, ...]
+
+
+def load_config(config: str | os.PathLike[str] | Mapping[str, Any], *, seed: int | None = None,
+                plugins: Plugins | None = None) -> Config:
+    """Read and check a configuration: a TOML file's path, or the same content as a dict.
+
+    :param seed: replaces the seed of every optimizer.
+    :param plugins: the plugin registries to look names up in; by default a new manager honouring
+        ``[plugins] disable``.
+    :raises ConfigError: naming the source and the dotted key of the first problem found.
+    """
+    if isinstance(config, Mapping):
+        source, data = "<dict>", dict(config)
+    else:
+        source = os.fspath(config)
+        data = _read_toml(source)
+    try:
+        return _load(data, source, seed, plugins)
+    except ConfigError as err:
+        raise err.within(source=source) from None
+    except CurveplanError as err:  # unknown or duplicate plugin names, inapplicable plugins
+        raise ConfigError("", str(err), source) from None
+
+
+def _read_toml(source: str) -> dict[str, Any]:
+    try:
+        with open(source, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError("", "no such file", source) from None
+    except IsADirectoryError:
+        raise ConfigError("", "is a directory, not a config file", source) from None
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError("", f"TOML syntax error: {err}", source) from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError("", f"cannot read: {err}", source) from None
+
+
+def _load(data: dict[str, Any], source: str, seed: int | None, plugins: Plugins | None) -> Config:
+    for key in data:
+        if key not in TABLES:
+            raise ConfigError(key, f"unknown table; valid tables: {', '.join(TABLES)}")
+    for key in ("scenario", "optimizer"):
+        if key not in data:
+            raise ConfigError(key, "missing required table")
+    plugin_table, _ = _core("plugins", _table(data.get("plugins", {}), "plugins"))
+    if plugins is None:
+        plugins = get_plugin_manager(blocked=plugin_table["disable"])
+
+    scenario, scenario_dict = _scenario(_table(data["scenario"], "scenario"), plugins)
+
+    path_core, path_rest = _core("path", _table(data.get("path", {}), "path"))
+    if path_core["samples"] < 3:
+        raise ConfigError("path.samples", f"expected an integer >= 3, got {path_core['samples']}")
+    path = _plugin(plugins.path_families, path_core["family"], "path.family", path_rest, "path",
+                   tuple(_CORE_KEYS["path"]))
+    checker_core, checker_rest = _core("checker", _table(data.get("checker", {}), "checker"))
+    checker = _plugin(plugins.checkers, checker_core["backend"], "checker.backend", checker_rest, "checker",
+                      tuple(_CORE_KEYS["checker"]))
+    objective_core, objective_rest = _core("objective", _table(data.get("objective", {}), "objective"))
+    constraint = _plugin(plugins.constraints, objective_core["constraint"], "objective.constraint",
+                         objective_rest, "objective", tuple(_CORE_KEYS["objective"]))
+
+    raw_opt = data["optimizer"]
+    tables = raw_opt if isinstance(raw_opt, list) else [raw_opt]
+    if not tables:
+        raise ConfigError("optimizer", "expected at least one [[optimizer]] table")
+    optimizers = []
+    for i, table in enumerate(tables):
+        prefix = f"optimizer[{i}]" if isinstance(raw_opt, list) else "optimizer"
+        optimizers.append(_optimizer(_table(table, prefix), prefix, plugins, seed))
+
+    resolved = {
+        "scenario": scenario_dict,
+        "path": {**path_core, **_plain_options(path.options)},
+        "checker": {**checker_core, **_plain_options(checker.options)},
+        "objective": {**objective_core, **_plain_options(constraint.options)},
+        "optimizer": [_resolved_optimizer(spec) for spec in optimizers],
+        "plugins": {"disable": list(plugin_table["disable"])},
+    }
+    return Config(source=source, resolved=resolved, plugins=plugins, scenario=scenario, path=path,
+                  samples=path_core["samples"], checker=checker, constraint=constraint,
+                  optimizers=tuple(optimizers))
+
+
+def _table(value: Any, key: str) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ConfigError(key, f"expected a table, got {value!r}")
+    return value
+
+
+def _core(table_name: str, table: Mapping[str, Any], prefix: str | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Split a table into its checked core keys (defaults filled in) and the rest (the plugin's keys)."""
+    prefix = prefix or table_name
+    spec = _CORE_KEYS[table_name]
+    core = {}
+    for key, (tp, default) in spec.items():
+        if key in table:
+            core[key] = check_value(table[key], tp, f"{prefix}.{key}")
+        elif default is dataclasses.MISSING:
+            raise ConfigError(f"{prefix}.{key}", "missing required key")
+        else:
+            core[key] = default
+    rest = {k: v for k, v in table.items() if k not in spec}
+    if table_name == "plugins" and rest:
+        key = next(iter(rest))
+        raise ConfigError(f"{prefix}.{key}", f"unknown key; valid keys here: {', '.join(spec)}")
+    return core, rest
+
+
+def _plugin(registry: Any, name: str, name_key: str, rest: Mapping[str, Any], prefix: str,
+            reserved: tuple[str, ...]) -> PluginSpec:
+    try:
+        cls = registry.get(name)
+    except LookupError as err:
+        raise ConfigError(name_key, str(err)) from None
+    return PluginSpec(name=name, cls=cls, options=parse_options(cls.Options, rest, prefix, reserved))
+
+
+def _scenario(table: Mapping[str, Any], plugins: Plugins) -> tuple[Scenario, dict[str, Any]]:
+    geometric = set(table) - {"name", "description"}
+    if geometric:
+        scenario = Scenario.from_table(table, plugins.obstacle_kinds)
+    else:
+        if "name" not in table:
+            raise ConfigError("scenario.name", "missing: give a built-in scenario's name or an inline scenario "
+                              f"(bounds, start, goal, obstacles); built-in scenarios: "
+                              f"{', '.join(plugins.scenarios.names())}")
+        name = check_value(table["name"], str, "scenario.name")
+        try:
+            entry = plugins.scenarios.get(name)
+        except LookupError as err:
+            raise ConfigError("scenario.name", str(err)) from None
+        try:
+            scenario = Scenario.from_table({"name": name, **entry.table}, plugins.obstacle_kinds)
+        except ConfigError as err:
+            raise ConfigError(err.key, f"{err.message} (in built-in scenario {name!r}, {entry.source})") from None
+    return scenario, scenario.to_dict()
+
+
+def _optimizer(table: Mapping[str, Any], prefix: str, plugins: Plugins, seed: int | None) -> OptimizerSpec:
+    core, rest = _core("optimizer", table, prefix)
+    spec = _plugin(plugins.optimizers, core["name"], f"{prefix}.name", rest, prefix, tuple(_CORE_KEYS["optimizer"]))
+    if core["population"] < spec.cls.min_population:
+        raise ConfigError(f"{prefix}.population", f"optimizer {spec.name!r} needs a population of at least "
+                          f"{spec.cls.min_population}, got {core['population']}")
+    if core["iterations"] < 1:
+        raise ConfigError(f"{prefix}.iterations", f"expected an integer >= 1, got {core['iterations']}")
+    if core["evaluations"] is not None and core["evaluations"] < core["population"]:
+        raise ConfigError(f"{prefix}.evaluations", "expected at least one population's worth of evaluations, "
+                          f"got {core['evaluations']}")
+    run_seed = seed if seed is not None else core["seed"]
+    if run_seed is None:
+        run_seed = int(np.random.SeedSequence().entropy % (2**63))  # a fresh seed, recorded in the results
+    if run_seed < 0:
+        raise ConfigError(f"{prefix}.seed", f"expected an integer >= 0, got {run_seed}")
+    budget = Budget(core["population"], core["iterations"], core["evaluations"])
+    return OptimizerSpec(name=spec.name, cls=spec.cls, options=spec.options, budget=budget, seed=run_seed)
+
+
+def _resolved_optimizer(spec: OptimizerSpec) -> dict[str, Any]:
+    out = {"name": spec.name, "population": spec.budget.population, "iterations": spec.budget.iterations,
+           "seed": spec.seed}
+    if spec.budget.max_evaluations is not None:
+        out["evaluations"] = spec.budget.max_evaluations
+    return {**out, **_plain_options(spec.options)}
+
+
+def _plain_options(options: Any) -> dict[str, Any]:
+    """An options instance as TOML-able plain data (tuples become lists; None values are left out)."""
+    out = {}
+    for key in option_fields(type(options)):
+        value = getattr(options, key)
+        if value is None:
+            continue
+        out[key] = _listify(value)
+    return out
+
+
+def _listify(value: Any) -> Any:
+    if isinstance(value, tuple):
+        return [_listify(v) for v in value]
+    return value

@@ -1,0 +1,117 @@
+"""Every hook a curveplan plugin can implement: the plugin author's reference.
+
+A plugin is a module (or object) with functions marked ``@curveplan.hookimpl`` whose names are the hooks
+below. It is found through the entry-point group ``curveplan``::
+
+    [project.entry-points.curveplan]
+    acme = "acme_curveplan.plugin"
+
+The built-in plugins (``curveplan.plugins.*``) are registered by the very same call. All registration hooks
+have the same shape: they take no arguments and return a list of contributions, each carrying a ``name``;
+curveplan collects the lists of every plugin, keys each contribution by its name, and refuses two providers
+of one name. Hooks are called with keyword arguments only; an implementation may accept fewer arguments
+than its spec (specs grow by adding arguments, never by renaming them).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import pluggy
+
+if TYPE_CHECKING:
+    from .interfaces import Checker, ConstraintHandler, Optimizer, PathFamily
+    from .obstacles import Obstacle
+    from .scenario import ScenarioEntry
+
+__all__ = [
+    "PROJECT",
+    "hookspec",
+    "hookimpl",
+    "curveplan_register_obstacle_kinds",
+    "curveplan_register_path_families",
+    "curveplan_register_checkers",
+    "curveplan_register_optimizers",
+    "curveplan_register_constraints",
+    "curveplan_register_scenarios",
+]
+
+#: The project name: pluggy's marker name and the entry-point group.
+PROJECT = "curveplan"
+
+hookspec = pluggy.HookspecMarker(PROJECT)
+#: The marker plugin authors put on their hook implementations.
+hookimpl = pluggy.HookimplMarker(PROJECT)
+
+
+# -------------------------------------------------------------------------------------------------------------
+# Registration hooks: contributions keyed by their ``name``
+# -------------------------------------------------------------------------------------------------------------
+
+
+@hookspec
+def curveplan_register_obstacle_kinds() -> list[type[Obstacle]]:
+    """Contribute obstacle kinds: frozen dataclasses deriving from :class:`curveplan.Obstacle`.
+
+    The class attribute ``name`` is the ``kind`` a config writes in ``[[scenario.obstacles]]``; the dataclass
+    fields are the keys of that table, type-checked like plugin options.
+
+    :returns: a list of obstacle classes.
+
+    .. versionadded:: 0.1
+    """
+
+
+@hookspec
+def curveplan_register_path_families() -> list[type[PathFamily]]:
+    """Contribute path families: subclasses of :class:`curveplan.PathFamily`, selected by ``[path] family``.
+
+    :returns: a list of path-family classes.
+
+    .. versionadded:: 0.1
+    """
+
+
+@hookspec
+def curveplan_register_checkers() -> list[type[Checker]]:
+    """Contribute obstacle-checker backends: subclasses of :class:`curveplan.Checker`, selected by
+    ``[checker] backend``.
+
+    :returns: a list of checker classes.
+
+    .. versionadded:: 0.1
+    """
+
+
+@hookspec
+def curveplan_register_optimizers() -> list[type[Optimizer]]:
+    """Contribute optimizers: subclasses of :class:`curveplan.Optimizer`, selected by ``[optimizer] name``.
+
+    :returns: a list of optimizer classes.
+
+    .. versionadded:: 0.1
+    """
+
+
+@hookspec
+def curveplan_register_constraints() -> list[type[ConstraintHandler]]:
+    """Contribute constraint handling: subclasses of :class:`curveplan.ConstraintHandler`, selected by
+    ``[objective] constraint``.
+
+    :returns: a list of constraint-handler classes.
+
+    .. versionadded:: 0.1
+    """
+
+
+@hookspec
+def curveplan_register_scenarios() -> list[ScenarioEntry]:
+    """Contribute named scenarios, selected by ``[scenario] name``.
+
+    Each :class:`curveplan.ScenarioEntry` carries the scenario as a plain ``[scenario]`` table; curveplan
+    parses it, with the same checks as an inline scenario, when a config selects it.
+
+    :returns: a list of scenario entries.
+
+    .. versionadded:: 0.1
+    """

@@ -1,0 +1,272 @@
+"""The plugin contracts: path families, obstacle checkers, optimizers and constraint handling.
+
+Each contract is an abstract base class. A plugin subclass sets the class attributes ``name`` (lowercase,
+``[a-z0-9_-]``), ``description`` (one line) and ``Options`` (a frozen dataclass of its config keys, see
+:mod:`curveplan.options`), and implements the underscore methods. The public methods of the base classes check
+shapes and call those, as pymoo's ``evaluate`` calls ``_evaluate``.
+
+Array layout, everywhere: rows are individuals. Decision variables are ``(P, k)`` for a population of P,
+curve points ``(P, n, d)`` for n samples in d = 2 dimensions, collision answers ``(P, m, n)`` for m obstacles.
+(scipy's vectorized ``differential_evolution`` uses the transposed ``(k, P)``; wrappers convert.)
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+from scipy.integrate import simpson
+
+from .options import NoOptions
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+    from .search import Search
+
+__all__ = ["PathFamily", "Checker", "CollisionModel", "Optimizer", "ConstraintHandler", "as_population"]
+
+
+def as_population(params: Any, k: int, who: str) -> np.ndarray:
+    """*params* as a float array of shape (P, k); a single vector (k,) becomes (1, k).
+
+    :raises ValueError: the trailing dimension is not *k*, naming *who* and the expected shape.
+    """
+    x = np.asarray(params, dtype=float)
+    if x.ndim == 1:
+        x = x[None, :]
+    if x.ndim != 2 or x.shape[1] != k:
+        raise ValueError(f"{who}: expected decision variables of shape (P, {k}) or ({k},), got {np.shape(params)}")
+    return x
+
+
+class _Plugin:
+    name: ClassVar[str] = ""
+    description: ClassVar[str] = ""
+    Options: ClassVar[type] = NoOptions
+
+
+class PathFamily(_Plugin, abc.ABC):
+    """A family of curves from a scenario's start to its goal, parametrized by k decision variables.
+
+    Built once per problem: ``Family(scenario, options, samples=700)``. It may raise
+    :class:`~curveplan.errors.InapplicableError` when the scenario does not suit it.
+
+    Subclasses implement :meth:`_variables`, :meth:`_points` and :meth:`_derivative`, and may override
+    :meth:`_control_points`. The curve parameter t runs over [0, 1]; ``t=None`` means the family's
+    ``samples`` equally spaced values, for which subclasses should cache what they can.
+
+    :param scenario: start, goal and the control-point search box.
+    :param options: an instance of the family's ``Options``.
+    :param samples: the number n of curve points checked and used for the length (the paper: 700).
+    """
+
+    def __init__(self, scenario: Scenario, options: Any = None, samples: int = 700) -> None:
+        self.scenario = scenario
+        self.options = options if options is not None else self.Options()
+        self.samples = int(samples)
+        self.t = np.linspace(0.0, 1.0, self.samples)
+        names, lower, upper = self._variables()
+        self.variables: tuple[str, ...] = tuple(names)
+        self.lower = np.asarray(lower, dtype=float)
+        self.upper = np.asarray(upper, dtype=float)
+        self._simpson_weights = _simpson_weights(self.t)
+
+    @property
+    def n_var(self) -> int:
+        """The number k of decision variables."""
+        return len(self.variables)
+
+    def points(self, params: Any, t: np.ndarray | None = None) -> np.ndarray:
+        """Curve points, shape (P, n, 2), for decision variables (P, k) or (k,) at parameters *t* (n,)."""
+        return self._points(as_population(params, self.n_var, self.name), t)
+
+    def derivative(self, params: Any, t: np.ndarray | None = None, order: int = 1) -> np.ndarray:
+        """The *order*-th derivative dP/dt, shape (P, n, 2), at parameters *t*."""
+        return self._derivative(as_population(params, self.n_var, self.name), t, order)
+
+    def length(self, params: Any) -> np.ndarray:
+        """Arc length of each curve, shape (P,): Simpson's rule over |P'(t)| at the ``samples`` points.
+
+        The rule is scipy.integrate.simpson's (Cartwright's correction for an even count), applied as a
+        fixed weight vector so that a population costs one matrix product. The speed is summed per
+        coordinate rather than with ``np.linalg.norm`` or ``np.hypot``, which are several times slower
+        on these shapes here (benchmarks/).
+        """
+        velocity = self.derivative(params)
+        speed = np.sqrt(sum(velocity[..., j] ** 2 for j in range(velocity.shape[-1])))
+        return speed @ self._simpson_weights
+
+    def control_points(self, params: Any) -> np.ndarray | None:
+        """The control polygon of each curve, shape (P, m, 2), for plots; None when the family has none."""
+        return self._control_points(as_population(params, self.n_var, self.name))
+
+    def curvature(self, params: Any, t: np.ndarray | None = None) -> np.ndarray:
+        """Unsigned curvature |x'y'' - y'x''| / |P'|^3 of each curve, shape (P, n), at parameters *t*.
+
+        Where the speed |P'| vanishes the curvature is undefined and returned as inf.
+        """
+        d1, d2 = self.derivative(params, t, 1), self.derivative(params, t, 2)
+        cross = np.abs(d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0])
+        speed3 = (d1[..., 0] ** 2 + d1[..., 1] ** 2) ** 1.5
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(speed3 > 0.0, cross / np.where(speed3 > 0.0, speed3, 1.0), np.inf)
+
+    def polyline(self, params: Any, tolerance: float) -> np.ndarray:
+        """Points (P, N, 2) at equally spaced t whose chords stay within *tolerance* of each curve.
+
+        Between t0 and t0 + h a chord deviates from a C2 curve by at most h^2 / 8 max|P''| (the error of
+        linear interpolation), so N follows from :meth:`_acceleration_bound`. A route whose polyline keeps a
+        distance d from an obstacle keeps at least d - tolerance: the basis of a conservative verification.
+        """
+        X = as_population(params, self.n_var, self.name)
+        bound = float(np.max(self._acceleration_bound(X)))
+        n = max(self.samples, 1 + int(np.ceil(np.sqrt(bound / (8.0 * tolerance)))))
+        return self._points(X, np.linspace(0.0, 1.0, n))
+
+    @abc.abstractmethod
+    def _variables(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """Names of the k decision variables, their lower and upper bounds (k,) each."""
+
+    @abc.abstractmethod
+    def _points(self, params: np.ndarray, t: np.ndarray | None) -> np.ndarray:
+        """(P, k) -> (P, n, 2) at *t*, or at ``self.t`` when *t* is None."""
+
+    @abc.abstractmethod
+    def _derivative(self, params: np.ndarray, t: np.ndarray | None, order: int) -> np.ndarray:
+        """(P, k) -> (P, n, 2), the *order*-th derivative with respect to t."""
+
+    def _control_points(self, params: np.ndarray) -> np.ndarray | None:
+        return None
+
+    def _acceleration_bound(self, params: np.ndarray) -> np.ndarray:
+        """An upper bound (P,) of |P''(t)| over [0, 1] for each curve, needed by :meth:`polyline`.
+
+        A family that cannot bound it leaves this as is, and routes of that family cannot be verified.
+        """
+        raise NotImplementedError(f"path family {self.name!r} gives no bound of |P''(t)|; its routes cannot "
+                                  "be verified")
+
+
+def _simpson_weights(t: np.ndarray) -> np.ndarray:
+    """w such that ``y @ w == scipy.integrate.simpson(y, x=t)`` for every y sampled at t (Simpson is linear)."""
+    return simpson(np.eye(len(t)), x=t, axis=-1)
+
+
+class CollisionModel(abc.ABC):
+    """A scenario's obstacles compiled by a checker; answers queries for whole populations of points.
+
+    A backend implements :meth:`inside` and :meth:`distance`; :meth:`within` and :meth:`clearance` follow.
+
+    :ivar n_obstacles: m, the number of obstacles, in the scenario's order.
+    """
+
+    n_obstacles: int
+
+    @abc.abstractmethod
+    def inside(self, points: np.ndarray) -> np.ndarray:
+        """For points (P, n, 2), a bool array (P, m, n): True where point j of route p is inside obstacle i
+        (boundary included). ``~inside`` is the paper's F_value per obstacle and point."""
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Euclidean distance (P, m, N) from each segment a[p, j] -> b[p, j] (a, b shaped (P, N, 2)) to each
+        obstacle: 0 where the segment touches, crosses or lies inside it. A segment with a == b is a point.
+
+        Exact, or a lower bound: never larger than the true distance (verification relies on it).
+        """
+        raise NotImplementedError(f"{type(self).__name__} computes no distances")
+
+    def within(self, points: np.ndarray, margin: float) -> np.ndarray:
+        """Like :meth:`inside`, for the obstacles grown by *margin* >= 0: True where a point (P, n, 2) lies
+        closer than or at *margin* to obstacle i, shape (P, m, n)."""
+        if margin == 0.0:
+            return self.inside(points)
+        return self.distance(points, points) <= margin
+
+    def clearance(self, polylines: np.ndarray) -> np.ndarray:
+        """Smallest distance (P,) from each polyline (P, N, 2), taken as its N - 1 segments, to any obstacle.
+
+        With no obstacles the clearance is inf.
+        """
+        if self.n_obstacles == 0:
+            return np.full(polylines.shape[0], np.inf)
+        return self.distance(polylines[:, :-1], polylines[:, 1:]).min(axis=(1, 2))
+
+
+class Checker(_Plugin, abc.ABC):
+    """An obstacle-checker backend. ``Checker(options).compile(scenario)`` builds the collision model once
+    per run (prepared geometry, trees); queries then reuse it.
+
+    :cvar kinds: the obstacle kinds (their ``name``) this backend handles; compiling a scenario with another
+        kind raises :class:`~curveplan.errors.InapplicableError` naming it, before any optimization.
+    """
+
+    kinds: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, options: Any = None) -> None:
+        self.options = options if options is not None else self.Options()
+
+    def compile(self, scenario: Scenario) -> CollisionModel:
+        """The collision model of *scenario*'s obstacles."""
+        from .errors import InapplicableError
+
+        for i, ob in enumerate(scenario.obstacles):
+            if ob.name not in self.kinds:
+                raise InapplicableError(
+                    f"checker {self.name!r} cannot handle obstacle kind {ob.name!r} (scenario.obstacles[{i}]); "
+                    f"it handles: {', '.join(self.kinds)}")
+        return self._compile(scenario)
+
+    @abc.abstractmethod
+    def _compile(self, scenario: Scenario) -> CollisionModel:
+        """Build the model; every obstacle's kind is in ``kinds``."""
+
+
+class Optimizer(_Plugin, abc.ABC):
+    """A maximizer of a vectorized objective inside box bounds.
+
+    ``Optimizer(options).optimize(search, rng)`` draws only from *rng* and sees the problem only through
+    *search*: ``search.evaluate(X)`` (X shaped (P, k), inside ``search.lower``/``search.upper``) returns the
+    fitness (P,) to maximize and counts the evaluations; ``search.end_iteration()`` closes an iteration
+    (call it once after evaluating the initial population, then once per iteration). The search stops the
+    optimizer (by an exception the runner catches) when the budget is spent or a callback asks to stop, and it
+    records the best point, so the optimizer returns nothing.
+
+    :cvar min_population: the smallest population the method works with (checked before a run).
+    """
+
+    min_population: ClassVar[int] = 1
+
+    def __init__(self, options: Any = None) -> None:
+        self.options = options if options is not None else self.Options()
+
+    def optimize(self, search: Search, rng: np.random.Generator) -> None:
+        """Run the method on *search* for ``search.iterations`` iterations of ``search.population``."""
+        self._optimize(search, rng)
+
+    @abc.abstractmethod
+    def _optimize(self, search: Search, rng: np.random.Generator) -> None:
+        """The method itself."""
+
+
+class ConstraintHandler(_Plugin, abc.ABC):
+    """Turns route lengths and constraint violations into the fitness an optimizer maximizes.
+
+    *violated* is a bool array (P, c, n): True where sample j of route p violates constraint i. The first m
+    constraints are the obstacles, in the scenario's order (a sample inside obstacle i, or closer to it than
+    the required clearance); further rows are other per-sample constraints (e.g. a curvature limit).
+
+    The contract every handler keeps: every feasible route (no violation) has a higher fitness than every
+    infeasible one, and among feasible routes a shorter one has a higher fitness.
+    """
+
+    def __init__(self, options: Any = None) -> None:
+        self.options = options if options is not None else self.Options()
+
+    def fitness(self, length: np.ndarray, violated: np.ndarray) -> np.ndarray:
+        """Fitness (P,) from lengths (P,) and violations (P, c, n)."""
+        return self._fitness(length, violated)
+
+    @abc.abstractmethod
+    def _fitness(self, length: np.ndarray, violated: np.ndarray) -> np.ndarray:
+        """The rule itself."""

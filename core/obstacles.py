@@ -1,0 +1,130 @@
+"""Backend-neutral obstacle records: what a scenario's ``[[scenario.obstacles]]`` entries parse into.
+
+An obstacle kind is a frozen dataclass deriving from :class:`Obstacle`, with a class attribute ``name`` (the
+``kind`` written in the config) and typed fields (the keys of its table, checked as plugin options are, see
+:mod:`curveplan.options`). Records are plain data: they pickle, and every checker backend compiles them into
+its own collision model. A plugin adds a kind through the ``curveplan_register_obstacle_kinds`` hook; the
+three kinds here are registered by the built-in plugin ``curveplan.plugins.obstacles`` exactly like that.
+
+Obstacles are closed sets: a point on the boundary is inside.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import ClassVar
+
+import numpy as np
+import shapely
+
+from .errors import ConfigError
+
+__all__ = ["Obstacle", "Rectangle", "Circle", "Polygon"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Obstacle:
+    """Base class of obstacle records.
+
+    Subclasses set ``name`` and ``description`` and implement :meth:`outline`; :meth:`bbox` follows from it
+    unless a subclass knows better.
+    """
+
+    name: ClassVar[str] = ""
+    description: ClassVar[str] = ""
+
+    def outline(self, tolerance: float) -> np.ndarray:
+        """The boundary as a closed ring of vertices, shape (N, 2), first vertex not repeated.
+
+        The ring deviates from the true boundary by at most *tolerance*; its vertices lie on the boundary, so
+        for a convex piece the ring is inside the obstacle (the inscribed polygon).
+        """
+        raise NotImplementedError
+
+    def bbox(self) -> tuple[float, float, float, float]:
+        """``(xmin, xmax, ymin, ymax)`` of the obstacle."""
+        ring = self.outline(1e-3)
+        return (float(ring[:, 0].min()), float(ring[:, 0].max()),
+                float(ring[:, 1].min()), float(ring[:, 1].max()))
+
+
+def _interval(values: tuple[float, ...], key: str) -> None:
+    if len(values) != 2 or not values[0] < values[1]:
+        raise ConfigError(key, f"expected [low, high] with low < high, got {list(values)}")
+
+
+def _point(values: tuple[float, ...], key: str) -> None:
+    if len(values) != 2:
+        raise ConfigError(key, f"expected a point [x, y], got {list(values)}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Rectangle(Obstacle):
+    """Axis-aligned rectangle ``a <= x <= b``, ``c <= y <= d`` (the paper's Fig. 2)."""
+
+    name: ClassVar[str] = "rectangle"
+    description: ClassVar[str] = "axis-aligned rectangle: x = [a, b], y = [c, d]"
+    x: tuple[float, ...]
+    y: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        _interval(self.x, "x")
+        _interval(self.y, "y")
+
+    def outline(self, tolerance: float) -> np.ndarray:
+        (a, b), (c, d) = self.x, self.y
+        return np.array([[a, c], [b, c], [b, d], [a, d]], dtype=float)
+
+    def bbox(self) -> tuple[float, float, float, float]:
+        return (self.x[0], self.x[1], self.y[0], self.y[1])
+
+
+@dataclasses.dataclass(frozen=True)
+class Circle(Obstacle):
+    """Disc of points within ``radius`` of ``center`` (the paper's Fig. 3)."""
+
+    name: ClassVar[str] = "circle"
+    description: ClassVar[str] = "disc: center = [x, y], radius = r"
+    center: tuple[float, ...]
+    radius: float
+
+    def __post_init__(self) -> None:
+        _point(self.center, "center")
+        if not self.radius > 0:
+            raise ConfigError("radius", f"expected a number > 0, got {self.radius!r}")
+
+    def outline(self, tolerance: float) -> np.ndarray:
+        # A chord of angle h deviates from the arc by r (1 - cos(h / 2)); choose h so that is <= tolerance.
+        r = self.radius
+        half = math.acos(max(-1.0, 1.0 - min(tolerance, r) / r))
+        n = max(8, math.ceil(math.pi / half))
+        angle = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+        return np.column_stack([self.center[0] + r * np.cos(angle), self.center[1] + r * np.sin(angle)])
+
+    def bbox(self) -> tuple[float, float, float, float]:
+        (cx, cy), r = self.center, self.radius
+        return (cx - r, cx + r, cy - r, cy + r)
+
+
+@dataclasses.dataclass(frozen=True)
+class Polygon(Obstacle):
+    """Simple polygon given by its vertices in order, either orientation; a triangle has three."""
+
+    name: ClassVar[str] = "polygon"
+    description: ClassVar[str] = "simple polygon: vertices = [[x, y], ...] (three or more; a triangle has three)"
+    vertices: tuple[tuple[float, ...], ...]
+
+    def __post_init__(self) -> None:
+        for i, v in enumerate(self.vertices):
+            _point(v, f"vertices[{i}]")
+        if len(self.vertices) < 3:
+            raise ConfigError("vertices", f"expected at least 3 vertices, got {len(self.vertices)}")
+        ring = shapely.linearrings(self.vertices)
+        if not shapely.is_simple(ring):
+            raise ConfigError("vertices", "the polygon intersects itself")
+        if shapely.area(shapely.polygons(ring)) <= 0.0:
+            raise ConfigError("vertices", "the polygon has no area")
+
+    def outline(self, tolerance: float) -> np.ndarray:
+        return np.asarray(self.vertices, dtype=float)

@@ -1,0 +1,139 @@
+"""Typed options: each plugin declares its configuration keys as a frozen dataclass named ``Options``.
+
+The configuration loader checks a TOML table against such a dataclass before anything runs: unknown keys are
+errors that list the valid ones, values must have the declared type (an ``int`` where a ``float`` is declared
+is accepted, a ``bool`` is never taken for a number, every float must be finite), ``Literal`` fields take
+one of their listed values. A plugin adds its own checks in ``__post_init__`` by raising
+:class:`~curveplan.errors.ConfigError` with the field's name as key; the loader nests that key under the
+table's dotted path, so a user reads e.g. ``optimizer.mutation_rate: expected a number in [0, 1], got 2``.
+
+Supported field types: ``bool``, ``int``, ``float``, ``str``, ``Literal[...]``, ``tuple[float, ...]``,
+``tuple[int, ...]``, ``tuple[str, ...]`` and ``X | None`` of any of them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from collections.abc import Mapping
+from typing import Any, Literal
+
+from .errors import ConfigError
+
+__all__ = ["NoOptions", "parse_options", "check_value", "option_fields", "in_range"]
+
+
+@dataclasses.dataclass(frozen=True)
+class NoOptions:
+    """The options of a plugin that has none."""
+
+
+def option_fields(options_cls: type) -> dict[str, tuple[Any, Any]]:
+    """Map each field of an ``Options`` dataclass to ``(type, default)``; default is MISSING when required."""
+    hints = typing.get_type_hints(options_cls)
+    out = {}
+    for f in dataclasses.fields(options_cls):
+        default = f.default
+        if default is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        out[f.name] = (hints[f.name], default)
+    return out
+
+
+def _describe(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(a) for a in typing.get_args(tp))
+    if origin is tuple:
+        return f"an array of {_describe(typing.get_args(tp)[0])}s"
+    return {bool: "true or false", int: "an integer", float: "a number", str: "a string",
+            type(None): "nothing"}.get(tp, str(tp))
+
+
+def check_value(value: Any, tp: Any, key: str) -> Any:
+    """Return *value* converted to the declared type *tp*, or raise ConfigError naming *key*."""
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        for arg in (a for a in args if a is not type(None)):
+            try:
+                return check_value(value, arg, key)
+            except ConfigError:
+                pass
+        raise ConfigError(key, f"expected {_describe(tp)}, got {value!r}")
+    if origin is Literal:
+        if value in typing.get_args(tp) and not isinstance(value, bool):
+            return value
+        raise ConfigError(key, f"expected {_describe(tp)}, got {value!r}")
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(key, f"expected {_describe(tp)}, got {value!r}")
+        item = typing.get_args(tp)[0]
+        return tuple(check_value(v, item, f"{key}[{i}]") for i, v in enumerate(value))
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+    elif tp is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+    elif tp is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if not math.isfinite(value):
+                raise ConfigError(key, f"expected a finite number, got {value!r}")
+            return float(value)
+    elif tp is str:
+        if isinstance(value, str):
+            return value
+    else:  # pragma: no cover - a plugin declared a type this module does not support
+        raise TypeError(f"unsupported option type {tp!r} for {key}")
+    raise ConfigError(key, f"expected {_describe(tp)}, got {value!r}")
+
+
+def in_range(value: float | None, key: str, low: float | None = None, high: float | None = None,
+             *, low_open: bool = False) -> None:
+    """Raise ConfigError naming *key* unless ``low <= value <= high`` (``low < value`` with *low_open*)."""
+    if value is None:
+        return
+    too_low = low is not None and (value <= low if low_open else value < low)
+    too_high = high is not None and value > high
+    if too_low or too_high:
+        lo = "(" if low_open else "["
+        span = f"{lo}{'-inf' if low is None else low}, {'inf' if high is None else high}]"
+        raise ConfigError(key, f"expected a value in {span}, got {value!r}")
+
+
+def parse_options(options_cls: type, table: Mapping[str, Any], prefix: str = "",
+                  reserved: tuple[str, ...] = ()) -> Any:
+    """Build an instance of *options_cls* from a config table, checking every key and type.
+
+    :param options_cls: the plugin's ``Options`` dataclass.
+    :param table: the keys the user wrote for this plugin (core keys removed).
+    :param prefix: dotted path of the table, for error messages (e.g. ``"optimizer"``).
+    :param reserved: the core keys valid in the same table, listed in an unknown-key message.
+    :raises ConfigError: for an unknown key, a missing required key, a wrong type or a check in
+        ``__post_init__``.
+    """
+    fields = option_fields(options_cls)
+    values = {}
+    for key, value in table.items():
+        if key not in fields:
+            valid = ", ".join(sorted({*fields, *reserved})) or "none"
+            raise ConfigError(_join(prefix, key), f"unknown key; valid keys here: {valid}")
+        values[key] = check_value(value, fields[key][0], _join(prefix, key))
+    for key, (_, default) in fields.items():
+        if default is dataclasses.MISSING and key not in values:
+            raise ConfigError(_join(prefix, key), "missing required key")
+    try:
+        return options_cls(**values)
+    except ConfigError as err:
+        raise err.within(prefix) from None
+
+
+def _join(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}" if prefix else key

@@ -1,0 +1,83 @@
+"""The route-planning problem: scenario + path family + collision model + constraint handling.
+
+It is kept apart from the optimizer and the budget (as pymoo keeps Problem, Algorithm and Termination
+apart), so any optimizer runs on any problem through :meth:`RouteProblem.evaluate`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .interfaces import CollisionModel, ConstraintHandler, PathFamily, as_population
+from .scenario import Scenario
+
+__all__ = ["RouteProblem", "RouteEvaluation"]
+
+
+@dataclasses.dataclass(frozen=True)
+class RouteEvaluation:
+    """Everything known about a population of routes, arrays over the population P.
+
+    :ivar length: route lengths (P,).
+    :ivar fitness: the constraint handler's fitness (P,), maximized.
+    :ivar feasible: no sample inside any obstacle (P,).
+    :ivar per_obstacle: the paper's F_obs, True where route p has no sample inside obstacle i (P, m).
+    """
+
+    length: np.ndarray
+    fitness: np.ndarray
+    feasible: np.ndarray
+    per_obstacle: np.ndarray
+
+    def row(self, p: int) -> dict[str, object]:
+        """Plain values of route *p*, for JSON."""
+        return {"length": float(self.length[p]), "fitness": float(self.fitness[p]),
+                "feasible": bool(self.feasible[p]), "per_obstacle": [int(v) for v in self.per_obstacle[p]]}
+
+
+class RouteProblem:
+    """Maximize the constraint handler's fitness of a path family's routes in a scenario.
+
+    :param scenario: the world.
+    :param family: the path family, built for *scenario*.
+    :param model: the scenario's obstacles compiled by a checker.
+    :param constraint: how lengths and collisions become fitness.
+    """
+
+    def __init__(self, scenario: Scenario, family: PathFamily, model: CollisionModel,
+                 constraint: ConstraintHandler) -> None:
+        self.scenario = scenario
+        self.family = family
+        self.model = model
+        self.constraint = constraint
+
+    @property
+    def n_var(self) -> int:
+        """The number k of decision variables."""
+        return self.family.n_var
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower bounds of the decision variables (k,)."""
+        return self.family.lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper bounds of the decision variables (k,)."""
+        return self.family.upper
+
+    def evaluate(self, params: object) -> RouteEvaluation:
+        """Evaluate decision variables (P, k) or (k,) as one population."""
+        X = as_population(params, self.n_var, "evaluate")
+        inside = self.model.inside(self.family.points(X))
+        length = self.family.length(X)
+        hit = inside.any(axis=2)
+        return RouteEvaluation(length=length, fitness=self.constraint.fitness(length, inside),
+                               feasible=~hit.any(axis=1), per_obstacle=~hit)
+
+    def objective(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(fitness, feasible)`` of X (P, k): the objective a :class:`~curveplan.search.Search` counts."""
+        ev = self.evaluate(X)
+        return ev.fitness, ev.feasible

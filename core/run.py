@@ -1,0 +1,165 @@
+"""Running a configuration: build the problem once, run each optimizer on it, collect the results."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.metadata
+import os
+import platform
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from .config import Config, OptimizerSpec, load_config
+from .errors import ConfigError, InapplicableError
+from .problem import RouteEvaluation, RouteProblem
+from .result import OptimizeResult
+from .search import Search, SearchStopped
+
+__all__ = ["build_problem", "run", "run_optimizer", "evaluate", "RunResult", "Report"]
+
+ConfigLike = Config | str | os.PathLike[str] | Mapping[str, Any]
+
+
+def _as_config(config: ConfigLike) -> Config:
+    return config if isinstance(config, Config) else load_config(config)
+
+
+def build_problem(config: ConfigLike) -> RouteProblem:
+    """The configured problem: scenario, path family, compiled collision model and constraint handling.
+
+    :raises ConfigError: the family or checker cannot serve the scenario, or the start or goal lies inside an
+        obstacle; naming the key.
+    """
+    config = _as_config(config)
+    scenario = config.scenario
+    try:
+        family = config.path.build(scenario, samples=config.samples)
+    except InapplicableError as err:
+        raise ConfigError("path.family", str(err), config.source) from None
+    try:
+        model = config.checker.build().compile(scenario)
+    except InapplicableError as err:
+        raise ConfigError("checker.backend", str(err), config.source) from None
+    ends = model.inside(np.array([[scenario.start, scenario.goal]], dtype=float))[0]
+    for j, key in enumerate(("start", "goal")):
+        hit = np.flatnonzero(ends[:, j])
+        if hit.size:
+            i = int(hit[0])
+            raise ConfigError(f"scenario.{key}", f"the {key} {list(getattr(scenario, key))} lies inside obstacle "
+                              f"scenario.obstacles[{i}] ({scenario.obstacles[i].name})", config.source)
+    return RouteProblem(scenario, family, model, config.constraint.build())
+
+
+@dataclasses.dataclass(frozen=True)
+class RunResult:
+    """One optimizer's run on the configured problem.
+
+    :ivar result: the optimizer's :class:`OptimizeResult` (best x, fitness, history, evaluations).
+    :ivar evaluation: the best route re-evaluated (length, fitness, feasible, per obstacle).
+    :ivar control_points: the best route's control polygon (m, 2), or None.
+    :ivar seconds: solver time (building the problem excluded).
+    """
+
+    scenario: str
+    family: str
+    checker: str
+    constraint: str
+    optimizer: str
+    seed: int
+    result: OptimizeResult
+    evaluation: RouteEvaluation | None
+    control_points: np.ndarray | None
+    seconds: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data: one entry of result.json's ``runs``."""
+        res, ev = self.result, self.evaluation
+        row = ev.row(0) if ev is not None else {"length": None, "fitness": res.fun, "feasible": False,
+                                                 "per_obstacle": None}
+        return {
+            "scenario": self.scenario, "family": self.family, "checker": self.checker,
+            "constraint": self.constraint, "optimizer": self.optimizer, "seed": self.seed,
+            "params": None if res.x is None else res.x.tolist(),
+            "control_points": None if self.control_points is None else self.control_points.tolist(),
+            **row,
+            "evaluations": res.nfev, "iterations": res.nit, "seconds": self.seconds,
+            "first_feasible_iteration": res.first_feasible_iteration,
+            "message": res.message, "history": list(res.history),
+        }
+
+
+@dataclasses.dataclass(frozen=True)
+class Report:
+    """All runs of a configuration; ``to_dict()`` is exactly what result.json holds."""
+
+    config: dict[str, Any]
+    versions: dict[str, str]
+    runs: tuple[RunResult, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data: the resolved config, the versions and one entry per optimizer run."""
+        return {"config": self.config, "versions": self.versions, "runs": [r.to_dict() for r in self.runs]}
+
+
+def run_optimizer(problem: RouteProblem, spec: OptimizerSpec,
+                  callback: Callable[[OptimizeResult], Any] | None = None) -> tuple[OptimizeResult, float]:
+    """Run one optimizer on *problem* with its budget and a Generator made from its seed.
+
+    :returns: the result and the solver time in seconds.
+    """
+    rng = np.random.default_rng(spec.seed)
+    search = Search(problem.objective, problem.lower, problem.upper, spec.budget, callback)
+    optimizer = spec.cls(options=spec.options)
+    status = 0
+    start = time.perf_counter()
+    try:
+        optimizer.optimize(search, rng)
+    except SearchStopped as stop:
+        status = stop.status
+    seconds = time.perf_counter() - start
+    return search.result(status), seconds
+
+
+def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None = None) -> Report:
+    """Run every configured optimizer on the configured problem.
+
+    :param config: a :class:`Config`, a TOML file's path or the same content as a dict.
+    :param callback: called after each iteration of each optimizer with an intermediate
+        :class:`OptimizeResult`; raising ``StopIteration`` ends that optimizer's run.
+    """
+    config = _as_config(config)
+    problem = build_problem(config)
+    runs = []
+    for spec in config.optimizers:
+        result, seconds = run_optimizer(problem, spec, callback)
+        evaluation = control = None
+        if result.x is not None:
+            evaluation = problem.evaluate(result.x)
+            cps = problem.family.control_points(result.x)
+            control = None if cps is None else cps[0]
+        runs.append(RunResult(scenario=config.scenario.name, family=config.path.name, checker=config.checker.name,
+                              constraint=config.constraint.name, optimizer=spec.name, seed=spec.seed,
+                              result=result, evaluation=evaluation, control_points=control, seconds=seconds))
+    return Report(config=config.resolved, versions=versions(config), runs=tuple(runs))
+
+
+def evaluate(config: ConfigLike, params: Any) -> RouteEvaluation:
+    """Evaluate given decision variables (k,) or (P, k) on the configured problem; arrays over P (P = 1 for
+    a single vector)."""
+    return build_problem(config).evaluate(params)
+
+
+def versions(config: Config) -> dict[str, str]:
+    """Versions of Python, curveplan, its dependencies and every plugin distribution in use."""
+    out = {"python": platform.python_version()}
+    for dist in ("curveplan", "numpy", "scipy", "shapely", "pluggy", "matplotlib"):
+        try:
+            out[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            out[dist] = "(not installed)"
+    for info in config.plugins.describe():
+        out.setdefault(info.distribution, info.version)
+    return out

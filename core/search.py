@@ -1,0 +1,163 @@
+"""The budget and the search context through which an optimizer sees its problem.
+
+Evaluations are counted here, centrally, not by each optimizer: every optimizer gets the same
+``population * (iterations + 1)`` evaluations (the initial population plus one per iteration) unless the
+budget says otherwise, and the search refuses to evaluate past it. The search also keeps the best point,
+the best fitness per iteration and the iteration at which a collision-free route was first evaluated, so
+what a run reports does not depend on each optimizer's bookkeeping.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .result import STATUS_MESSAGES, OptimizeResult
+
+__all__ = ["Budget", "Search", "SearchStopped"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Budget:
+    """How much an optimizer may spend.
+
+    :param population: individuals per iteration (P).
+    :param iterations: iterations after the initial population.
+    :param max_evaluations: total objective evaluations allowed; ``population * (iterations + 1)`` if None.
+    """
+
+    population: int
+    iterations: int
+    max_evaluations: int | None = None
+
+    @property
+    def evaluations(self) -> int:
+        """The evaluation allowance."""
+        if self.max_evaluations is not None:
+            return self.max_evaluations
+        return self.population * (self.iterations + 1)
+
+
+class SearchStopped(Exception):
+    """Raised inside an optimizer by :class:`Search` to end it; caught by the runner. ``status`` says why."""
+
+    def __init__(self, status: int) -> None:
+        self.status = status
+        super().__init__(STATUS_MESSAGES[status])
+
+
+Objective = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+class Search:
+    """What an optimizer is given: bounds, budget and a counted, recorded objective.
+
+    :param objective: maps decision variables (P, k) to ``(fitness (P,), feasible (P,))``; fitness is
+        maximized.
+    :param lower: lower bounds (k,).
+    :param upper: upper bounds (k,).
+    :param budget: population, iterations and evaluation allowance.
+    :param callback: called as ``callback(intermediate_result)`` with an :class:`OptimizeResult` after each
+        iteration; raising ``StopIteration`` ends the run (as in scipy.optimize).
+    """
+
+    def __init__(self, objective: Objective, lower: np.ndarray, upper: np.ndarray, budget: Budget,
+                 callback: Callable[[OptimizeResult], Any] | None = None) -> None:
+        self._objective = objective
+        self.lower = np.asarray(lower, dtype=float)
+        self.upper = np.asarray(upper, dtype=float)
+        self.budget = budget
+        self._callback = callback
+        self._slack = 1e-9 * np.maximum(1.0, np.abs(self.upper - self.lower))
+        self.nfev = 0
+        self.history: list[float] = []
+        self.best_x: np.ndarray | None = None
+        self.best_fitness = -np.inf
+        self.best_feasible = False
+        self.first_feasible_iteration: int | None = None
+
+    @property
+    def n_var(self) -> int:
+        """The number k of decision variables."""
+        return self.lower.size
+
+    @property
+    def population(self) -> int:
+        """P, the population the budget is for."""
+        return self.budget.population
+
+    @property
+    def iterations(self) -> int:
+        """The number of iterations after the initial population."""
+        return self.budget.iterations
+
+    @property
+    def nit(self) -> int:
+        """Iterations completed after the initial population (0 until it closes its first one)."""
+        return max(len(self.history) - 1, 0)
+
+    @property
+    def remaining(self) -> int:
+        """Evaluations left in the budget."""
+        return self.budget.evaluations - self.nfev
+
+    def evaluate(self, X: Any) -> np.ndarray:
+        """Fitness (P,) of the decision variables X (P, k), counted against the budget.
+
+        When fewer than P evaluations remain, the first rows that fit are evaluated and recorded, then the
+        search stops the optimizer.
+
+        :raises ValueError: X is not (P, k) or leaves the bounds (a bug in the optimizer).
+        """
+        X = np.asarray(X, dtype=float)
+        if X.ndim != 2 or X.shape[1] != self.n_var:
+            raise ValueError(f"optimizer evaluated X of shape {X.shape}; expected (P, {self.n_var})")
+        if np.any(X < self.lower - self._slack) or np.any(X > self.upper + self._slack):
+            raise ValueError("optimizer evaluated a point outside the bounds")
+        if self.remaining <= 0:
+            raise SearchStopped(1)
+        cut = X.shape[0] > self.remaining
+        X = X[: self.remaining]
+        fitness, feasible = self._objective(X)
+        self.nfev += X.shape[0]
+        self._record(X, fitness, feasible)
+        if cut:
+            raise SearchStopped(1)
+        return fitness
+
+    def end_iteration(self) -> None:
+        """Close an iteration: record the best fitness so far and call the callback."""
+        self.history.append(float(self.best_fitness))
+        if self._callback is not None:
+            try:
+                self._callback(self.result(0))
+            except StopIteration:
+                raise SearchStopped(2) from None
+
+    def result(self, status: int) -> OptimizeResult:
+        """The search's outcome so far, with *status* a key of :data:`STATUS_MESSAGES`."""
+        return OptimizeResult(
+            x=None if self.best_x is None else self.best_x.copy(),
+            fun=float(self.best_fitness),
+            success=self.best_feasible,
+            status=status,
+            message=STATUS_MESSAGES[status],
+            nit=self.nit,
+            nfev=self.nfev,
+            history=tuple(self.history),
+            first_feasible_iteration=self.first_feasible_iteration,
+        )
+
+    def _record(self, X: np.ndarray, fitness: np.ndarray, feasible: np.ndarray) -> None:
+        if X.shape[0] == 0:
+            return
+        i = int(np.argmax(fitness))
+        if fitness[i] > self.best_fitness:
+            self.best_fitness = float(fitness[i])
+            self.best_x = X[i].copy()
+            self.best_feasible = bool(feasible[i])
+        if self.first_feasible_iteration is None and np.any(feasible):
+            self.first_feasible_iteration = len(self.history)

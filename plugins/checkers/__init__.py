@@ -1,0 +1,1 @@
+"""Built-in obstacle-checker plugins, one module each."""

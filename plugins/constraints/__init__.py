@@ -1,0 +1,1 @@
+"""Built-in constraint-handling plugins, one module each."""

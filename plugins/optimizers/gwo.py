@@ -1,0 +1,58 @@
+"""Plugin: the Grey Wolf Optimizer (Mirjalili et al. 2014; the paper's Eqs. 12-16 with the errata in NOTES.md).
+
+Per iteration k = 0 ... K-1, with a = 2 - k (2 / K) (Eq. 13c) and fresh r1, r2 in [0, 1] drawn for each
+wolf, leader and variable:
+
+    A = 2 a r1 - a,  C = 2 r2                          (Eqs. 13a, 13b)
+    D_l = |C_l X_l - X|,  X_l' = X_l - A_l D_l           for the leaders l = alpha, beta, delta (Eqs. 14, 15)
+    X(t + 1) = (X_alpha' + X_beta' + X_delta') / 3      (Eq. 16)
+
+then clipped to the bounds. The leaders are the three fittest wolves seen so far: after each evaluation the
+new pack and the current leaders are ranked together (ties keep the older leader), which is the leader
+update of Mirjalili's code done for the whole pack at once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import curveplan
+from curveplan import Optimizer, Search
+
+
+class GreyWolf(Optimizer):
+    """Grey Wolf Optimizer over the box bounds, the pack evaluated as one population."""
+
+    name = "gwo"
+    description = "Grey Wolf Optimizer (Mirjalili 2014; Eqs. 12-16 with the errata)"
+    min_population = 3
+
+    def _optimize(self, search: Search, rng: np.random.Generator) -> None:
+        lower, upper = search.lower, search.upper
+        P, k = search.population, search.n_var
+        X = lower + rng.random((P, k)) * (upper - lower)
+        fit = search.evaluate(X)
+        leaders, scores = _rank(X, fit, np.empty((0, k)), np.empty(0))
+        search.end_iteration()
+        for it in range(search.iterations):
+            a = 2.0 - it * (2.0 / search.iterations)
+            A = 2.0 * a * rng.random((3, P, k)) - a
+            C = 2.0 * rng.random((3, P, k))
+            L = leaders[:, None, :]
+            X = np.clip(np.mean(L - A * np.abs(C * L - X), axis=0), lower, upper)
+            fit = search.evaluate(X)
+            leaders, scores = _rank(X, fit, leaders, scores)
+            search.end_iteration()
+
+
+def _rank(X: np.ndarray, fit: np.ndarray, leaders: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The three fittest of the current leaders and the pack X (leaders first, so ties keep them)."""
+    pool = np.concatenate([leaders, X])
+    pool_fit = np.concatenate([scores, fit])
+    best = np.argsort(-pool_fit, kind="stable")[:3]
+    return pool[best], pool_fit[best]
+
+
+@curveplan.hookimpl
+def curveplan_register_optimizers() -> list[type[Optimizer]]:
+    return [GreyWolf]

@@ -1,0 +1,1 @@
+"""Built-in path-family plugins, one module each."""

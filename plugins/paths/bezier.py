@@ -1,0 +1,92 @@
+"""Plugin: the Bezier path family (the paper's Eqs. 1 and 2), cubic by default, any degree n >= 2.
+
+Decision variables are the free control points B1 ... B(n-1), x then y of each (B1x, B1y, B2x, B2y for the
+cubic, as the paper's tables print them), each bounded by the scenario's control-point search box. B0 is the
+start and Bn the goal.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import lru_cache
+from math import factorial
+
+import numpy as np
+from scipy.special import comb
+
+import curveplan
+from curveplan import ConfigError, PathFamily
+
+
+@lru_cache(maxsize=32)
+def _basis_cached(degree: int, samples: int) -> np.ndarray:
+    return bernstein(degree, np.linspace(0.0, 1.0, samples))
+
+
+def bernstein(degree: int, t: np.ndarray) -> np.ndarray:
+    """Bernstein basis J_{n,i}(t) = C(n, i) t^i (1 - t)^(n - i), shape (len(t), n + 1)."""
+    t = np.asarray(t, dtype=float)[:, None]
+    i = np.arange(degree + 1)
+    return comb(degree, i) * t**i * (1.0 - t) ** (degree - i)
+
+
+class Bezier(PathFamily):
+    """Bezier curve from start to goal whose inner control points are the decision variables."""
+
+    name = "bezier"
+    description = "Bezier curve (cubic by default) whose free control points are searched"
+
+    @dataclasses.dataclass(frozen=True)
+    class Options:
+        #: degree n of the curve: n + 1 control points, n - 1 of them free.
+        degree: int = 3
+
+        def __post_init__(self) -> None:
+            if self.degree < 2:
+                raise ConfigError("degree", f"expected an integer >= 2, got {self.degree}")
+
+    def _variables(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        free = self.options.degree - 1
+        xmin, xmax, ymin, ymax = self.scenario.search_box
+        names = [f"B{i}{axis}" for i in range(1, free + 1) for axis in "xy"]
+        return names, np.tile([xmin, ymin], free), np.tile([xmax, ymax], free)
+
+    def _control_points(self, params: np.ndarray) -> np.ndarray:
+        P = params.shape[0]
+        ends = np.broadcast_to(np.array([self.scenario.start, self.scenario.goal], dtype=float), (P, 2, 2))
+        return np.concatenate([ends[:, :1], params.reshape(P, -1, 2), ends[:, 1:]], axis=1)
+
+    def _basis(self, degree: int, t: np.ndarray | None) -> np.ndarray:
+        return _basis_cached(degree, self.samples) if t is None else bernstein(degree, t)
+
+    def _points(self, params: np.ndarray, t: np.ndarray | None) -> np.ndarray:
+        return _combine(self._basis(self.options.degree, t), self._control_points(params))
+
+    def _acceleration_bound(self, params: np.ndarray) -> np.ndarray:
+        # P'' is a Bezier curve of degree n - 2 with control points n (n - 1) times the second differences;
+        # by the convex-hull property its norm never exceeds theirs.
+        n = self.options.degree
+        second = np.diff(self._control_points(params), n=2, axis=1) * (n * (n - 1))
+        return np.sqrt((second**2).sum(axis=-1)).max(axis=1)
+
+    def _derivative(self, params: np.ndarray, t: np.ndarray | None, order: int) -> np.ndarray:
+        n = self.options.degree
+        if order > n:
+            shape = (params.shape[0], self.samples if t is None else len(t), 2)
+            return np.zeros(shape)
+        diffs = np.diff(self._control_points(params), n=order, axis=1) * (factorial(n) / factorial(n - order))
+        return _combine(self._basis(n - order, t), diffs)
+
+
+def _combine(basis: np.ndarray, control: np.ndarray) -> np.ndarray:
+    """Sum of control points (P, m, 2) weighted by a basis (n, m): points (P, n, 2).
+
+    Computed coordinate-plane first, (2, P, m) @ (m, n), and returned as a (P, n, 2) view, so that each
+    coordinate ``points[..., j]`` is contiguous for the checkers.
+    """
+    return (control.transpose(2, 0, 1) @ basis.T).transpose(1, 2, 0)
+
+
+@curveplan.hookimpl
+def curveplan_register_path_families() -> list[type[PathFamily]]:
+    return [Bezier]
