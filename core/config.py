@@ -33,7 +33,7 @@ _CORE_KEYS: dict[str, dict[str, tuple[Any, Any]]] = {
     "checker": {"backend": (str, "analytic")},
     "optimizer": {"name": (str, dataclasses.MISSING), "population": (int, 20), "iterations": (int, 25),
                   "seed": (int | None, None), "evaluations": (int | None, None)},
-    "objective": {"constraint": (str, "death")},
+    "objective": {"constraint": (str, "death"), "clearance": (float, 0.0), "max_curvature": (float | None, None)},
     "plugins": {"disable": (tuple[str, ...], ())},
 }
 
@@ -76,6 +76,8 @@ class Config:
     samples: int
     checker: PluginSpec
     constraint: PluginSpec
+    clearance: float
+    max_curvature: float | None
     optimizers: tuple[OptimizerSpec, ...]
 
 
@@ -137,6 +139,11 @@ def _load(data: dict[str, Any], source: str, seed: int | None, plugins: Plugins 
     checker = _plugin(plugins.checkers, checker_core["backend"], "checker.backend", checker_rest, "checker",
                       tuple(_CORE_KEYS["checker"]))
     objective_core, objective_rest = _core("objective", _table(data.get("objective", {}), "objective"))
+    if objective_core["clearance"] < 0:
+        raise ConfigError("objective.clearance", f"expected a number >= 0, got {objective_core['clearance']}")
+    if objective_core["max_curvature"] is not None and objective_core["max_curvature"] <= 0:
+        raise ConfigError("objective.max_curvature",
+                          f"expected a number > 0, got {objective_core['max_curvature']}")
     constraint = _plugin(plugins.constraints, objective_core["constraint"], "objective.constraint",
                          objective_rest, "objective", tuple(_CORE_KEYS["objective"]))
 
@@ -153,12 +160,14 @@ def _load(data: dict[str, Any], source: str, seed: int | None, plugins: Plugins 
         "scenario": scenario_dict,
         "path": {**path_core, **_plain_options(path.options)},
         "checker": {**checker_core, **_plain_options(checker.options)},
-        "objective": {**objective_core, **_plain_options(constraint.options)},
+        "objective": {**{k: v for k, v in objective_core.items() if v is not None},
+                      **_plain_options(constraint.options)},
         "optimizer": [_resolved_optimizer(spec) for spec in optimizers],
         "plugins": {"disable": list(plugin_table["disable"])},
     }
     return Config(source=source, resolved=resolved, plugins=plugins, scenario=scenario, path=path,
                   samples=path_core["samples"], checker=checker, constraint=constraint,
+                  clearance=objective_core["clearance"], max_curvature=objective_core["max_curvature"],
                   optimizers=tuple(optimizers))
 
 

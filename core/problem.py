@@ -43,15 +43,25 @@ class RouteProblem:
     :param scenario: the world.
     :param family: the path family, built for *scenario*.
     :param model: the scenario's obstacles compiled by a checker.
-    :param constraint: how lengths and collisions become fitness.
+    :param constraint: how lengths and violations become fitness.
+    :param clearance: the required distance between route and obstacles (robot radius, safety margin): a
+        sample closer than this to an obstacle violates it.
+    :param max_curvature: if given, a sample where the curve bends more sharply than this violates an
+        extra constraint (row m of the violations).
+    :param tolerance: how far the polyline used by :meth:`verify` may stray from the curve; default 1e-6 of
+        the scenario's extent.
     """
 
     def __init__(self, scenario: Scenario, family: PathFamily, model: CollisionModel,
-                 constraint: ConstraintHandler) -> None:
+                 constraint: ConstraintHandler, *, clearance: float = 0.0, max_curvature: float | None = None,
+                 tolerance: float | None = None) -> None:
         self.scenario = scenario
         self.family = family
         self.model = model
         self.constraint = constraint
+        self.clearance = float(clearance)
+        self.max_curvature = max_curvature
+        self.tolerance = tolerance if tolerance is not None else 1e-6 * scenario.extent
 
     @property
     def n_var(self) -> int:
@@ -71,11 +81,27 @@ class RouteProblem:
     def evaluate(self, params: object) -> RouteEvaluation:
         """Evaluate decision variables (P, k) or (k,) as one population."""
         X = as_population(params, self.n_var, "evaluate")
-        inside = self.model.inside(self.family.points(X))
+        violated = self.model.within(self.family.points(X), self.clearance)
+        hit = violated.any(axis=2)
+        if self.max_curvature is not None:
+            bent = self.family.curvature(X) > self.max_curvature
+            violated = np.concatenate([violated, bent[:, None, :]], axis=1)
         length = self.family.length(X)
-        hit = inside.any(axis=2)
-        return RouteEvaluation(length=length, fitness=self.constraint.fitness(length, inside),
-                               feasible=~hit.any(axis=1), per_obstacle=~hit)
+        return RouteEvaluation(length=length, fitness=self.constraint.fitness(length, violated),
+                               feasible=~violated.any(axis=(1, 2)), per_obstacle=~hit)
+
+    def verify(self, params: object) -> tuple[np.ndarray, np.ndarray]:
+        """Check the continuous routes, not only their samples: ``(verified (P,), clearance (P,))``.
+
+        Each curve is replaced by a polyline that strays from it by at most ``tolerance``
+        (:meth:`PathFamily.polyline`); the checker's exact segment distances to the obstacles give its
+        clearance, within ``tolerance`` of the curve's. A route is verified only if that clearance, less the
+        tolerance, exceeds the required clearance: conservative, never optimistic. (A curvature limit is
+        checked on the samples only.)
+        """
+        X = as_population(params, self.n_var, "verify")
+        clearance = self.model.clearance(self.family.polyline(X, self.tolerance))
+        return clearance - self.tolerance > self.clearance, clearance
 
     def objective(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(fitness, feasible)`` of X (P, k): the objective a :class:`~curveplan.search.Search` counts."""

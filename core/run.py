@@ -50,7 +50,8 @@ def build_problem(config: ConfigLike) -> RouteProblem:
             i = int(hit[0])
             raise ConfigError(f"scenario.{key}", f"the {key} {list(getattr(scenario, key))} lies inside obstacle "
                               f"scenario.obstacles[{i}] ({scenario.obstacles[i].name})", config.source)
-    return RouteProblem(scenario, family, model, config.constraint.build())
+    return RouteProblem(scenario, family, model, config.constraint.build(), clearance=config.clearance,
+                        max_curvature=config.max_curvature)
 
 
 @dataclasses.dataclass(frozen=True)
