@@ -1,4 +1,4 @@
-"""The ``curveplan`` command line: ``run``, ``evaluate`` and ``plugins``.
+"""The ``curveplan`` command line: ``run``, ``evaluate``, ``plugins`` and the commands plugins add.
 
 A user's mistake (a bad config, an unknown plugin, bad ``--params``) prints one line naming the file and the
 key and exits with status 2; ``--debug`` shows the traceback instead.
@@ -7,10 +7,11 @@ key and exits with status 2; ``--debug`` shows the traceback instead.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -20,10 +21,26 @@ from .errors import ConfigError, CurveplanError
 from .manager import get_plugin_manager
 from .run import build_problem, run
 
-__all__ = ["main"]
+__all__ = ["main", "Command"]
 
 
-def _parser() -> argparse.ArgumentParser:
+@dataclasses.dataclass(frozen=True)
+class Command:
+    """A subcommand a plugin adds through ``curveplan_register_commands``.
+
+    :param name: the subcommand, e.g. ``"paper"``.
+    :param description: one help line.
+    :param add_arguments: declares the subcommand's arguments on its argparse parser.
+    :param run: carries the command out; returns the exit status.
+    """
+
+    name: str
+    description: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+def _parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="curveplan", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"curveplan {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks for errors")
@@ -42,14 +59,27 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plugins", help="list every registered plugin contribution")
     p.add_argument("--json", action="store_true", help="print JSON")
+
+    for command in commands:
+        p = sub.add_parser(command.name, help=command.description)
+        command.add_arguments(p)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
-    args = _parser().parse_args(argv)
+    debug = "--debug" in (sys.argv[1:] if argv is None else argv)
     try:
-        return {"run": _run, "evaluate": _evaluate, "plugins": _plugins}[args.command](args)
+        commands = list(get_plugin_manager().commands)
+    except CurveplanError as err:  # e.g. two plugins providing one name
+        if debug:
+            raise
+        print(f"curveplan: error: {err}", file=sys.stderr)
+        return 2
+    args = _parser(commands).parse_args(argv)
+    handlers = {"run": _run, "evaluate": _evaluate, "plugins": _plugins, **{c.name: c.run for c in commands}}
+    try:
+        return handlers[args.command](args)
     except CurveplanError as err:
         if args.debug:
             raise
@@ -65,8 +95,7 @@ def _run(args: argparse.Namespace) -> int:
     (out / "result.json").write_text(json.dumps(_finite(report.to_dict()), indent=2) + "\n", encoding="utf-8")
     from .plotting import plot_convergence, plot_routes
 
-    problem = build_problem(config)
-    plot_routes(problem, report.runs, out / "path.png")
+    plot_routes(report.problem, report.runs, out / "path.png")
     plot_convergence(report.runs, out / "convergence.png")
     if not args.quiet:
         print(f"{config.scenario.name}: {config.path.name} path, {config.checker.name} checker, "

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 import pluggy
 
 if TYPE_CHECKING:
+    from .cli import Command
     from .interfaces import Checker, ConstraintHandler, Optimizer, PathFamily
     from .obstacles import Obstacle
     from .scenario import ScenarioEntry
@@ -34,6 +35,7 @@ __all__ = [
     "curveplan_register_optimizers",
     "curveplan_register_constraints",
     "curveplan_register_scenarios",
+    "curveplan_register_commands",
 ]
 
 #: The project name: pluggy's marker name and the entry-point group.
@@ -112,6 +114,26 @@ def curveplan_register_scenarios() -> list[ScenarioEntry]:
     parses it, with the same checks as an inline scenario, when a config selects it.
 
     :returns: a list of scenario entries.
+
+    .. versionadded:: 0.1
+    """
+
+
+# -------------------------------------------------------------------------------------------------------------
+# Command line
+# -------------------------------------------------------------------------------------------------------------
+
+
+@hookspec
+def curveplan_register_commands() -> list[Command]:
+    """Contribute subcommands of the ``curveplan`` command line: :class:`curveplan.cli.Command` objects.
+
+    Each has a ``name`` (the subcommand), a ``description`` (its help line), ``add_arguments(parser)``
+    to declare its arguments on an ``argparse`` parser and ``run(args) -> int`` returning the exit status.
+    A :class:`curveplan.CurveplanError` raised by ``run`` is printed as one line with exit status 2, as for
+    the built-in commands.
+
+    :returns: a list of commands.
 
     .. versionadded:: 0.1
     """

@@ -50,6 +50,7 @@ _KINDS = {
     "optimizers": ("curveplan_register_optimizers", "optimizer", None),
     "constraints": ("curveplan_register_constraints", "constraint handler", None),
     "scenarios": ("curveplan_register_scenarios", "scenario", None),
+    "commands": ("curveplan_register_commands", "command", None),
 }
 
 
@@ -74,6 +75,7 @@ class Plugins:
     optimizers: Registry[Any]
     constraints: Registry[Any]
     scenarios: Registry[Any]
+    commands: Registry[Any]
 
     def __init__(self, pm: pluggy.PluginManager) -> None:
         self.pm = pm

@@ -94,11 +94,15 @@ class RunResult:
 
 @dataclasses.dataclass(frozen=True)
 class Report:
-    """All runs of a configuration; ``to_dict()`` is exactly what result.json holds."""
+    """All runs of a configuration; ``to_dict()`` is exactly what result.json holds.
+
+    :ivar problem: the problem the runs solved (not serialized), e.g. for plotting.
+    """
 
     config: dict[str, Any]
     versions: dict[str, str]
     runs: tuple[RunResult, ...]
+    problem: RouteProblem = dataclasses.field(repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data: the resolved config, the versions and one entry per optimizer run."""
@@ -144,7 +148,7 @@ def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None 
         runs.append(RunResult(scenario=config.scenario.name, family=config.path.name, checker=config.checker.name,
                               constraint=config.constraint.name, optimizer=spec.name, seed=spec.seed,
                               result=result, evaluation=evaluation, control_points=control, seconds=seconds))
-    return Report(config=config.resolved, versions=versions(config), runs=tuple(runs))
+    return Report(config=config.resolved, versions=versions(config), runs=tuple(runs), problem=problem)
 
 
 def evaluate(config: ConfigLike, params: Any) -> RouteEvaluation:

@@ -1,0 +1,38 @@
+"""Shared fixtures and helpers for curveplan's tests."""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import pytest
+
+import curveplan
+
+#: A small inline scenario used by many tests: one obstacle of each basic kind.
+MIXED: dict[str, Any] = {
+    "scenario": {
+        "name": "test/mixed",
+        "bounds": [0.0, 10.0, 0.0, 10.0],
+        "start": [0.5, 0.5],
+        "goal": [9.5, 9.5],
+        "obstacles": [
+            {"kind": "rectangle", "x": [2.0, 4.0], "y": [1.0, 3.0]},
+            {"kind": "circle", "center": [5.0, 5.0], "radius": 1.0},
+            {"kind": "polygon", "vertices": [[6.0, 6.5], [8.0, 6.5], [7.0, 8.5]]},
+        ],
+    },
+    "optimizer": {"name": "gwo", "population": 10, "iterations": 5, "seed": 3},
+}
+
+
+@pytest.fixture
+def mixed() -> dict[str, Any]:
+    """A fresh copy of :data:`MIXED`, to modify freely."""
+    return copy.deepcopy(MIXED)
+
+
+@pytest.fixture
+def plugins() -> curveplan.manager.Plugins:
+    """Built-in plugins only (no entry-point autoload), so installed third-party plugins cannot interfere."""
+    return curveplan.get_plugin_manager(autoload=False)

@@ -1,0 +1,111 @@
+"""The analytic checker (the paper's tests) against shapely on 100,000 random points per obstacle kind."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import curveplan
+from curveplan.plugins.checkers.analytic import Analytic
+
+N = 100_000
+BOX = (-1.0, 11.0, -1.0, 11.0)
+
+
+def _model(obstacle: curveplan.Obstacle) -> curveplan.CollisionModel:
+    scene = curveplan.Scenario(name="t", bounds=(-5, 15, -5, 15), start=(-4.0, -4.0), goal=(14.0, 14.0),
+                               obstacles=(obstacle,))
+    return Analytic().compile(scene)
+
+
+def _compare(obstacle: curveplan.Obstacle, reference: np.ndarray, boundary: shapely.Geometry,
+             points: np.ndarray) -> None:
+    got = _model(obstacle).inside(points[None])[0, 0]
+    near = shapely.distance(boundary, shapely.points(points)) < 1e-9
+    assert (~near).sum() > 0.99 * len(points)
+    np.testing.assert_array_equal(got[~near], reference[~near])
+    assert 0 < reference.sum() < len(points)  # the test sees both answers
+
+
+def _points(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return rng.uniform([BOX[0], BOX[2]], [BOX[1], BOX[3]], size=(N, 2))
+
+
+def test_rectangle_agrees_with_shapely() -> None:
+    ob = curveplan.Rectangle(x=(2.0, 7.5), y=(1.0, 4.0))
+    geom = shapely.box(2.0, 1.0, 7.5, 4.0)
+    pts = _points(1)
+    _compare(ob, shapely.intersects_xy(geom, pts[:, 0], pts[:, 1]), geom.boundary, pts)
+
+
+def test_circle_agrees_with_shapely_distance() -> None:
+    ob = curveplan.Circle(center=(5.0, 4.0), radius=3.0)
+    centre = shapely.Point(5.0, 4.0)
+    pts = _points(2)
+    reference = shapely.dwithin(centre, shapely.points(pts), 3.0)
+    got = _model(ob).inside(pts[None])[0, 0]
+    far = np.abs(shapely.distance(centre, shapely.points(pts)) - 3.0) > 1e-9
+    np.testing.assert_array_equal(got[far], reference[far])
+    assert 0 < reference.sum() < N
+
+
+triangles = st.lists(st.tuples(st.floats(0, 10), st.floats(0, 10)), min_size=3, max_size=3).filter(
+    lambda v: abs(shapely.area(shapely.Polygon(v))) > 0.5)
+
+
+@settings(max_examples=25, deadline=None)
+@given(vertices=triangles, seed=st.integers(0, 2**32 - 1))
+def test_triangle_angle_test_agrees_with_shapely(vertices: list[tuple[float, float]], seed: int) -> None:
+    ob = curveplan.Polygon(vertices=tuple(vertices))
+    geom = shapely.Polygon(vertices)
+    pts = _points(seed)
+    _compare(ob, shapely.intersects_xy(geom, pts[:, 0], pts[:, 1]), geom.boundary, pts)
+
+
+def _star(n: int, rng: np.random.Generator) -> list[tuple[float, float]]:
+    """A random simple (star-shaped, generally non-convex) polygon around (5, 5)."""
+    angles = np.sort(rng.uniform(0, 2 * np.pi, n))
+    radii = rng.uniform(1.0, 5.0, n)
+    return list(zip(5 + radii * np.cos(angles), 5 + radii * np.sin(angles)))
+
+
+@settings(max_examples=25, deadline=None)
+@given(n=st.integers(4, 12), seed=st.integers(0, 2**32 - 1))
+def test_polygon_crossing_test_agrees_with_shapely(n: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    vertices = _star(n, rng)
+    geom = shapely.Polygon(vertices)
+    if not geom.is_valid or geom.area < 0.5:
+        return
+    ob = curveplan.Polygon(vertices=tuple(vertices))
+    pts = _points(seed + 1)
+    _compare(ob, shapely.intersects_xy(geom, pts[:, 0], pts[:, 1]), geom.boundary, pts)
+
+
+def test_boundaries_and_vertices_count_as_inside() -> None:
+    model = _model(curveplan.Rectangle(x=(0.0, 1.0), y=(0.0, 1.0)))
+    assert model.inside(np.array([[[0.0, 0.5], [1.0, 1.0], [0.5, 1.0]]])).all()
+    tri = _model(curveplan.Polygon(vertices=((0.0, 0.0), (4.0, 0.0), (0.0, 3.0))))
+    assert tri.inside(np.array([[[0.0, 0.0], [4.0, 0.0], [0.0, 3.0], [2.0, 0.0], [2.0, 1.5]]])).all()
+    assert not tri.inside(np.array([[[2.0, 1.51], [-1e-9, 1.0]]])).any()
+    disc = _model(curveplan.Circle(center=(0.0, 0.0), radius=2.0))
+    assert disc.inside(np.array([[[2.0, 0.0], [0.0, -2.0]]])).all()
+
+
+def test_inside_shape_is_population_by_obstacle_by_point(mixed) -> None:
+    problem = curveplan.build_problem(mixed)
+    points = np.random.default_rng(0).uniform(0, 10, size=(7, 50, 2))
+    assert problem.model.inside(points).shape == (7, 3, 50)
+
+
+def test_an_unknown_kind_is_refused_at_compile_time_by_name() -> None:
+    class Blob(curveplan.Obstacle):
+        name = "blob"
+
+    scene = curveplan.Scenario(name="t", bounds=(0, 1, 0, 1), start=(0, 0), goal=(1, 1), obstacles=(Blob(),))
+    with pytest.raises(curveplan.InapplicableError, match="cannot handle obstacle kind 'blob'.*obstacles\\[0\\]"):
+        Analytic().compile(scene)
