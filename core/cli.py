@@ -104,10 +104,18 @@ def _run(args: argparse.Namespace) -> int:
             d = r.to_dict()
             length = "-" if d["length"] is None else f"{d['length']:.6g}"
             found = d["first_feasible_iteration"]
+            verified = {None: "n/a", True: "yes", False: "no"}[d["verified"]]
             print(f"  {r.optimizer:<10} length {length:<10} fitness {d['fitness']:<10.6g} "
-                  f"feasible {'yes' if d['feasible'] else 'no ':<4} evaluations {d['evaluations']:<6} "
-                  f"first feasible at iteration {'-' if found is None else found:<3} "
+                  f"feasible {'yes' if d['feasible'] else 'no':<3} verified {verified:<3} "
+                  f"evaluations {d['evaluations']:<6} first feasible at iteration {'-' if found is None else found:<3} "
                   f"{r.seconds:.4f} s  seed {r.seed}")
+            if r.tunnels:
+                print(f"  {r.optimizer}: WARNING: the best route passed the check at its {config.samples} samples but "
+                      "failed verification: between two samples it enters an obstacle (or its clearance).")
+                fallback = d["best_verified"]
+                print(f"  {r.optimizer}: best verified route seen: length {fallback['length']:.6g}, fitness "
+                      f"{fallback['fitness']:.6g}, params {fallback['params']}" if fallback else
+                      f"  {r.optimizer}: none of the routes it evaluated passes verification.")
         print(f"wrote {out / 'result.json'}, {out / 'path.png'}, {out / 'convergence.png'}")
     return 0
 
@@ -122,7 +130,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     if len(params) != len(names) or not all(math.isfinite(v) for v in params):
         raise ConfigError("--params", f"expected {len(names)} finite numbers ({', '.join(names)}), "
                           f"got {args.params!r}")
-    print(json.dumps(problem.evaluate(params).row(0)))
+    print(json.dumps(problem.assess(params).row(0)))
     return 0
 
 

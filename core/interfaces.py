@@ -139,6 +139,16 @@ class PathFamily(_Plugin, abc.ABC):
     def _control_points(self, params: np.ndarray) -> np.ndarray | None:
         return None
 
+    @staticmethod
+    def _combine(basis: np.ndarray, control: np.ndarray) -> np.ndarray:
+        """Control points (P, m, 2) weighted by a basis (n, m): points (P, n, 2), for families that are
+        linear in their control points (Bezier, B-spline).
+
+        Computed coordinate-plane first, (2, P, m) @ (m, n), and returned as a (P, n, 2) view, so that each
+        coordinate ``points[..., j]`` is contiguous for the checkers.
+        """
+        return (control.transpose(2, 0, 1) @ basis.T).transpose(1, 2, 0)
+
     def _acceleration_bound(self, params: np.ndarray) -> np.ndarray:
         """An upper bound (P,) of |P''(t)| over [0, 1] for each curve, needed by :meth:`polyline`.
 
@@ -197,11 +207,14 @@ class Checker(_Plugin, abc.ABC):
     """An obstacle-checker backend. ``Checker(options).compile(scenario)`` builds the collision model once
     per run (prepared geometry, trees); queries then reuse it.
 
-    :cvar kinds: the obstacle kinds (their ``name``) this backend handles; compiling a scenario with another
-        kind raises :class:`~curveplan.errors.InapplicableError` naming it, before any optimization.
+    :cvar kinds: the obstacle kinds (their ``name``) this backend handles by a special case.
+    :cvar outlines: whether the backend also handles every other kind through its polygonized
+        :meth:`~curveplan.Obstacle.outline`. Compiling a scenario with a kind it cannot handle raises
+        :class:`~curveplan.errors.InapplicableError` naming it, before any optimization.
     """
 
     kinds: ClassVar[tuple[str, ...]] = ()
+    outlines: ClassVar[bool] = False
 
     def __init__(self, options: Any = None) -> None:
         self.options = options if options is not None else self.Options()
@@ -211,15 +224,17 @@ class Checker(_Plugin, abc.ABC):
         from .errors import InapplicableError
 
         for i, ob in enumerate(scenario.obstacles):
-            if ob.name not in self.kinds:
-                raise InapplicableError(
-                    f"checker {self.name!r} cannot handle obstacle kind {ob.name!r} (scenario.obstacles[{i}]); "
-                    f"it handles: {', '.join(self.kinds)}")
+            if ob.name in self.kinds or (self.outlines and ob.has_outline()):
+                continue
+            also = " and any kind with an outline()" if self.outlines else ""
+            raise InapplicableError(
+                f"checker {self.name!r} cannot handle obstacle kind {ob.name!r} (scenario.obstacles[{i}]); "
+                f"it handles: {', '.join(self.kinds)}{also}")
         return self._compile(scenario)
 
     @abc.abstractmethod
     def _compile(self, scenario: Scenario) -> CollisionModel:
-        """Build the model; every obstacle's kind is in ``kinds``."""
+        """Build the model; every obstacle's kind is one the checker handles."""
 
 
 class Optimizer(_Plugin, abc.ABC):

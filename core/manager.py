@@ -36,9 +36,16 @@ BUILTIN_PLUGINS = (
     "curveplan.plugins.obstacles",
     "curveplan.plugins.paths.bezier",
     "curveplan.plugins.checkers.analytic",
+    "curveplan.plugins.checkers.shapely_checker",
+    "curveplan.plugins.checkers.fcl_checker",
     "curveplan.plugins.optimizers.ga",
     "curveplan.plugins.optimizers.gwo",
     "curveplan.plugins.constraints.death",
+    "curveplan.plugins.paths.bspline",
+    "curveplan.plugins.optimizers.hybrid",
+    "curveplan.plugins.optimizers.de",
+    "curveplan.plugins.optimizers.random_search",
+    "curveplan.plugins.constraints.graded",
     "curveplan.plugins.scenarios",
 )
 

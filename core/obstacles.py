@@ -42,6 +42,11 @@ class Obstacle:
         """
         raise NotImplementedError
 
+    @classmethod
+    def has_outline(cls) -> bool:
+        """Whether the kind implements :meth:`outline` (so polygon-based checkers can handle it)."""
+        return cls.outline is not Obstacle.outline
+
     def bbox(self) -> tuple[float, float, float, float]:
         """``(xmin, xmax, ymin, ymax)`` of the obstacle."""
         ring = self.outline(1e-3)

@@ -22,12 +22,31 @@ from typing import Any, Literal
 
 from .errors import ConfigError
 
-__all__ = ["NoOptions", "parse_options", "check_value", "option_fields", "in_range"]
+__all__ = ["NoOptions", "ToleranceOptions", "parse_options", "check_value", "option_fields", "in_range"]
 
 
 @dataclasses.dataclass(frozen=True)
 class NoOptions:
     """The options of a plugin that has none."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ToleranceOptions:
+    """The options of a checker that polygonizes curved boundaries.
+
+    :param tolerance: how far a polygonized boundary may stray from the true one; None: 1e-4 of the
+        scenario's extent (the diagonal of its bounds).
+    """
+
+    tolerance: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.tolerance is not None and not self.tolerance > 0:
+            raise ConfigError("tolerance", f"expected a number > 0, got {self.tolerance!r}")
+
+    def resolve(self, extent: float) -> float:
+        """The tolerance for a scenario of this *extent*."""
+        return self.tolerance if self.tolerance is not None else 1e-4 * extent
 
 
 def option_fields(options_cls: type) -> dict[str, tuple[Any, Any]]:

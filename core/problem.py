@@ -24,17 +24,27 @@ class RouteEvaluation:
     :ivar fitness: the constraint handler's fitness (P,), maximized.
     :ivar feasible: no sample inside any obstacle (P,).
     :ivar per_obstacle: the paper's F_obs, True where route p has no sample inside obstacle i (P, m).
+    :ivar verified: whether the continuous route keeps the required clearance (P,); None unless asked for
+        (see :meth:`RouteProblem.verify`).
+    :ivar clearance: smallest distance from the continuous route to any obstacle (P,); None unless asked for.
     """
 
     length: np.ndarray
     fitness: np.ndarray
     feasible: np.ndarray
     per_obstacle: np.ndarray
+    verified: np.ndarray | None = None
+    clearance: np.ndarray | None = None
 
     def row(self, p: int) -> dict[str, object]:
         """Plain values of route *p*, for JSON."""
-        return {"length": float(self.length[p]), "fitness": float(self.fitness[p]),
-                "feasible": bool(self.feasible[p]), "per_obstacle": [int(v) for v in self.per_obstacle[p]]}
+        out: dict[str, object] = {"length": float(self.length[p]), "fitness": float(self.fitness[p]),
+                                  "feasible": bool(self.feasible[p]),
+                                  "per_obstacle": [int(v) for v in self.per_obstacle[p]]}
+        if self.verified is not None and self.clearance is not None:
+            out["verified"] = bool(self.verified[p])
+            out["clearance"] = float(self.clearance[p])
+        return out
 
 
 class RouteProblem:
@@ -78,8 +88,9 @@ class RouteProblem:
         """Upper bounds of the decision variables (k,)."""
         return self.family.upper
 
-    def evaluate(self, params: object) -> RouteEvaluation:
-        """Evaluate decision variables (P, k) or (k,) as one population."""
+    def evaluate(self, params: object, *, verify: bool = False) -> RouteEvaluation:
+        """Evaluate decision variables (P, k) or (k,) as one population; with *verify*, also check the
+        continuous routes (:meth:`verify`), which costs far more than the sampled check."""
         X = as_population(params, self.n_var, "evaluate")
         violated = self.model.within(self.family.points(X), self.clearance)
         hit = violated.any(axis=2)
@@ -87,8 +98,18 @@ class RouteProblem:
             bent = self.family.curvature(X) > self.max_curvature
             violated = np.concatenate([violated, bent[:, None, :]], axis=1)
         length = self.family.length(X)
+        verified, clearance = self.verify(X) if verify else (None, None)
         return RouteEvaluation(length=length, fitness=self.constraint.fitness(length, violated),
-                               feasible=~violated.any(axis=(1, 2)), per_obstacle=~hit)
+                               feasible=~violated.any(axis=(1, 2)), per_obstacle=~hit, verified=verified,
+                               clearance=clearance)
+
+    def assess(self, params: object) -> RouteEvaluation:
+        """:meth:`evaluate` with verification where the family and checker support it (``verified`` and
+        ``clearance`` are None where they do not): what results report."""
+        try:
+            return self.evaluate(params, verify=True)
+        except NotImplementedError:
+            return self.evaluate(params)
 
     def verify(self, params: object) -> tuple[np.ndarray, np.ndarray]:
         """Check the continuous routes, not only their samples: ``(verified (P,), clearance (P,))``.

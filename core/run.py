@@ -59,9 +59,13 @@ class RunResult:
     """One optimizer's run on the configured problem.
 
     :ivar result: the optimizer's :class:`OptimizeResult` (best x, fitness, history, evaluations).
-    :ivar evaluation: the best route re-evaluated (length, fitness, feasible, per obstacle).
+    :ivar evaluation: the best route re-evaluated and verified (length, fitness, feasible, per obstacle,
+        verified, clearance); verified and clearance are None when the family or checker cannot verify.
     :ivar control_points: the best route's control polygon (m, 2), or None.
-    :ivar seconds: solver time (building the problem excluded).
+    :ivar seconds: solver time (building the problem, verification and plotting excluded).
+    :ivar verified_x: when the best route passed the sampled check but failed verification, the best
+        route among those the optimizer evaluated that passes verification (k,), or None if there is none.
+    :ivar verified_evaluation: that route's evaluation.
     """
 
     scenario: str
@@ -74,12 +78,26 @@ class RunResult:
     evaluation: RouteEvaluation | None
     control_points: np.ndarray | None
     seconds: float
+    verified_x: np.ndarray | None = None
+    verified_evaluation: RouteEvaluation | None = None
+
+    @property
+    def tunnels(self) -> bool:
+        """True when the best route passed the sampled check but failed verification: it crosses an obstacle
+        between two samples (or comes closer than the required clearance there)."""
+        ev = self.evaluation
+        return ev is not None and ev.verified is not None and bool(ev.feasible[0]) and not bool(ev.verified[0])
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data: one entry of result.json's ``runs``."""
         res, ev = self.result, self.evaluation
         row = ev.row(0) if ev is not None else {"length": None, "fitness": res.fun, "feasible": False,
                                                  "per_obstacle": None}
+        row.setdefault("verified", None)
+        row.setdefault("clearance", None)
+        fallback = None
+        if self.verified_x is not None and self.verified_evaluation is not None:
+            fallback = {"params": self.verified_x.tolist(), **self.verified_evaluation.row(0)}
         return {
             "scenario": self.scenario, "family": self.family, "checker": self.checker,
             "constraint": self.constraint, "optimizer": self.optimizer, "seed": self.seed,
@@ -89,6 +107,7 @@ class RunResult:
             "evaluations": res.nfev, "iterations": res.nit, "seconds": self.seconds,
             "first_feasible_iteration": res.first_feasible_iteration,
             "message": res.message, "history": list(res.history),
+            "best_verified": fallback,
         }
 
 
@@ -115,6 +134,12 @@ def run_optimizer(problem: RouteProblem, spec: OptimizerSpec,
 
     :returns: the result and the solver time in seconds.
     """
+    search, status, seconds = _search(problem, spec, callback)
+    return search.result(status), seconds
+
+
+def _search(problem: RouteProblem, spec: OptimizerSpec,
+            callback: Callable[[OptimizeResult], Any] | None) -> tuple[Search, int, float]:
     rng = np.random.default_rng(spec.seed)
     search = Search(problem.objective, problem.lower, problem.upper, spec.budget, callback)
     optimizer = spec.cls(options=spec.options)
@@ -124,8 +149,22 @@ def run_optimizer(problem: RouteProblem, spec: OptimizerSpec,
         optimizer.optimize(search, rng)
     except SearchStopped as stop:
         status = stop.status
-    seconds = time.perf_counter() - start
-    return search.result(status), seconds
+    return search, status, time.perf_counter() - start
+
+
+def _best_verified(problem: RouteProblem, search: Search, batch: int = 32) -> np.ndarray | None:
+    """The fittest feasible point the search evaluated whose route passes verification, or None.
+
+    Candidates are verified best first, a batch at a time, so the usual case (one of the first few passes)
+    costs a few verifications, not one per evaluation.
+    """
+    X, _ = search.feasible_seen()
+    for start in range(0, len(X), batch):
+        verified, _ = problem.verify(X[start:start + batch])
+        hit = np.flatnonzero(verified)
+        if hit.size:
+            return X[start + int(hit[0])]
+    return None
 
 
 def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None = None) -> Report:
@@ -139,22 +178,30 @@ def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None 
     problem = build_problem(config)
     runs = []
     for spec in config.optimizers:
-        result, seconds = run_optimizer(problem, spec, callback)
-        evaluation = control = None
+        search, status, seconds = _search(problem, spec, callback)
+        result = search.result(status)
+        evaluation = control = fallback = fallback_ev = None
         if result.x is not None:
-            evaluation = problem.evaluate(result.x)
+            evaluation = problem.assess(result.x)
             cps = problem.family.control_points(result.x)
             control = None if cps is None else cps[0]
-        runs.append(RunResult(scenario=config.scenario.name, family=config.path.name, checker=config.checker.name,
-                              constraint=config.constraint.name, optimizer=spec.name, seed=spec.seed,
-                              result=result, evaluation=evaluation, control_points=control, seconds=seconds))
+        run_result = RunResult(scenario=config.scenario.name, family=config.path.name, checker=config.checker.name,
+                               constraint=config.constraint.name, optimizer=spec.name, seed=spec.seed,
+                               result=result, evaluation=evaluation, control_points=control, seconds=seconds)
+        if run_result.tunnels:
+            fallback = _best_verified(problem, search)
+            if fallback is not None:
+                fallback_ev = problem.evaluate(fallback, verify=True)
+            run_result = dataclasses.replace(run_result, verified_x=fallback, verified_evaluation=fallback_ev)
+        runs.append(run_result)
     return Report(config=config.resolved, versions=versions(config), runs=tuple(runs), problem=problem)
 
 
 def evaluate(config: ConfigLike, params: Any) -> RouteEvaluation:
-    """Evaluate given decision variables (k,) or (P, k) on the configured problem; arrays over P (P = 1 for
-    a single vector)."""
-    return build_problem(config).evaluate(params)
+    """Evaluate and verify given decision variables (k,) or (P, k) on the configured problem; arrays over P
+    (P = 1 for a single vector). ``verified`` and ``clearance`` are None when the family or checker cannot
+    verify routes."""
+    return build_problem(config).assess(params)
 
 
 def versions(config: Config) -> dict[str, str]:

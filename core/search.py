@@ -17,7 +17,10 @@ import numpy as np
 
 from .result import STATUS_MESSAGES, OptimizeResult
 
-__all__ = ["Budget", "Search", "SearchStopped"]
+__all__ = ["Budget", "Search", "SearchStopped", "ARCHIVE"]
+
+#: How many of the best feasible points a search keeps at least, for verification after the run.
+ARCHIVE = 1024
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,6 +81,9 @@ class Search:
         self.best_fitness = -np.inf
         self.best_feasible = False
         self.first_feasible_iteration: int | None = None
+        self._archive_x: list[np.ndarray] = []
+        self._archive_f: list[np.ndarray] = []
+        self._archived = 0
 
     @property
     def n_var(self) -> int:
@@ -159,5 +165,25 @@ class Search:
             self.best_fitness = float(fitness[i])
             self.best_x = X[i].copy()
             self.best_feasible = bool(feasible[i])
-        if self.first_feasible_iteration is None and np.any(feasible):
-            self.first_feasible_iteration = len(self.history)
+        if np.any(feasible):
+            if self.first_feasible_iteration is None:
+                self.first_feasible_iteration = len(self.history)
+            self._archive_x.append(X[feasible])
+            self._archive_f.append(fitness[feasible])
+            self._archived += int(np.count_nonzero(feasible))
+            if self._archived > 4 * ARCHIVE:
+                X, f = self.feasible_seen()
+                self._archive_x, self._archive_f = [X[:ARCHIVE]], [f[:ARCHIVE]]
+                self._archived = min(ARCHIVE, f.size)
+
+    def feasible_seen(self) -> tuple[np.ndarray, np.ndarray]:
+        """The feasible points evaluated so far, best first, and their fitness: ``(X (F, k), fitness (F,))``.
+
+        At least the best :data:`ARCHIVE` of them are kept; the runner verifies them when the best one fails
+        verification.
+        """
+        if not self._archive_x:
+            return np.empty((0, self.n_var)), np.empty(0)
+        X, f = np.concatenate(self._archive_x), np.concatenate(self._archive_f)
+        order = np.argsort(-f, kind="stable")
+        return X[order], f[order]

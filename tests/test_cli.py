@@ -34,6 +34,7 @@ def test_run_example_end_to_end(tmp_path, capsys) -> None:
         assert {"scenario", "family", "optimizer", "params", "control_points", "length", "fitness", "feasible",
                 "evaluations", "seconds", "history", "seed", "first_feasible_iteration"} <= set(run)
         assert run["feasible"] and run["fitness"] == pytest.approx(1 / run["length"])
+        assert run["verified"] is True and run["clearance"] > 0 and run["best_verified"] is None
         assert len(run["history"]) == 26 and run["evaluations"] <= 20 * 26
         assert np.asarray(run["control_points"]).shape == (4, 2)
     assert data["versions"]["curveplan"] == curveplan.__version__
@@ -84,11 +85,53 @@ def test_evaluate_prints_the_fitness_of_given_params(capsys) -> None:
     assert len(got["per_obstacle"]) == 5
 
 
+WALL = {
+    "scenario": {"name": "test/wall", "bounds": [0, 10, 0, 10], "start": [0, 5], "goal": [10, 5],
+                 "obstacles": [{"kind": "rectangle", "x": [4.9, 5.1], "y": [2, 8]}]},
+    "path": {"samples": 4},  # t = 0, 1/3, 2/3, 1: a straight route's samples jump over the wall
+    "optimizer": {"name": "gwo", "population": 20, "iterations": 25, "seed": 0},
+}
+
+
+def test_a_route_that_tunnels_between_samples_is_reported(tmp_path, capsys) -> None:
+    config = tmp_path / "wall.toml"
+    config.write_text('''
+[scenario]
+name = "test/wall"
+bounds = [0, 10, 0, 10]
+start = [0, 5]
+goal = [10, 5]
+[[scenario.obstacles]]
+kind = "rectangle"
+x = [4.9, 5.1]
+y = [2, 8]
+[path]
+samples = 4
+[optimizer]
+name = "gwo"
+seed = 0
+''')
+    assert main(["run", str(config), "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "verified no" in out and "failed verification" in out
+    run = json.loads((tmp_path / "out" / "result.json").read_text())["runs"][0]
+    assert run["feasible"] and run["verified"] is False and run["clearance"] == 0.0
+    problem = curveplan.build_problem(WALL)
+    fallback = run["best_verified"]
+    if fallback is None:
+        assert "none of the routes it evaluated passes verification" in out
+    else:
+        assert problem.verify(fallback["params"])[0][0] and fallback["fitness"] < run["fitness"]
+        assert "best verified route seen" in out
+
+
 def test_python_evaluate_takes_one_vector_or_a_population() -> None:
     one = curveplan.evaluate(EXAMPLE, [1, 2, 3, 4])
     many = curveplan.evaluate(EXAMPLE, [[1, 2, 3, 4], [0.8, 1.3, 5.8, 3.8]])
     assert one.length.shape == (1,) and many.fitness.shape == (2,) and many.per_obstacle.shape == (2, 5)
     assert many.length[0] == pytest.approx(one.length[0], rel=1e-14)
+    assert many.verified.shape == many.clearance.shape == (2,)
+    assert not many.verified[0] and many.clearance[0] == 0.0  # [1, 2, 3, 4] crosses obstacles
     np.testing.assert_array_equal(many.fitness, np.where(many.feasible, 1 / many.length, 0.0))
 
 

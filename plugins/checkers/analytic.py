@@ -17,9 +17,33 @@ area at once; only the points inside that box get the obstacle's own test:
 - polygon with more vertices: the even-odd crossing-number test (a horizontal ray from P crosses the
   boundary an odd number of times), evaluated for every point at once, one edge at a time. Points exactly on
   an edge of such a polygon may come out either way (the rule is exact elsewhere).
+- curve-two-lines (Fig. 5), tip A, lines AB and AC, curve y1(x): free if x_P < x1 = A.x or x_P > x2 = B.x or
+  the direction A->P lies outside the angle between A->B and A->C (the paper's |theta_p - theta_1| > dtheta);
+  otherwise inside iff y_P <= y1(x_P). The angles are measured as for the triangle, relative to the ray AB
+  with ``arctan2(cross, dot)`` (the wedge is narrower than pi, so this never wraps).
+- two-curves (Fig. 6), upper y1, lower y2, intersections A and B: free if x_P < x1 or x_P > x2; otherwise
+  theta_p is the angle of A->P measured counterclockwise from the chord A->B, taken in [0, 2 pi) (the
+  signed ``arctan2(cross, dot)`` in (-pi, pi], negative values plus 2 pi: measuring from the chord, not from
+  the x-axis, is what removes the wrap-around the paper's |theta_p - theta_1| leaves implicit). For theta_p in
+  [0, pi] (on or above the chord) inside iff y_P <= y1(x_P); in (pi, 2 pi) (below it) inside iff
+  y_P >= y2(x_P). The record guarantees the chord runs between the curves, so this is exactly the region
+  between them.
 
 Written by hand rather than with shapely because these tests are the paper's method, and because on arrays of
 a population's points they are several times faster than a prepared-geometry query (benchmarks/).
+
+Distances (:meth:`AnalyticModel.distance`, used by clearance margins and by verification) are exact and in
+closed form, vectorized over every segment of the population at once (the loops run over obstacles and over
+polygon edges only):
+
+- circle: ``max(0, |centre - segment| - R)``, the point-to-segment distance of the centre less the radius.
+- rectangle and polygon: 0 when the segment crosses or touches an edge, or when its first end is inside (then
+  the whole segment is, as it crosses no edge); otherwise the smallest segment-to-edge distance, which for two
+  disjoint segments is the smallest of the four endpoint-to-segment distances.
+- curve-two-lines and two-curves: a lower bound, not exact. The distance to the outline polygonized within
+  a tolerance tau (vertices on the curves; an inscribed polygon can lie inside a convex curve piece and so
+  overestimate the distance) less tau: the region lies within tau of that polygon, so the result never
+  exceeds the true distance and is at most tau below it. tau = 1e-6 of the obstacle's bounding-box diagonal.
 """
 
 from __future__ import annotations
@@ -30,6 +54,7 @@ import numpy as np
 
 import curveplan
 from curveplan import Checker, Circle, CollisionModel, Obstacle, Polygon, Rectangle, Scenario
+from curveplan.expressions import Expression
 
 Test = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -79,19 +104,133 @@ def _polygon(ob: Polygon) -> Test:
     return _triangle(ob) if len(ob.vertices) == 3 else _crossing(ob)
 
 
+def _curve_two_lines(ob: Obstacle) -> Test:
+    """Fig. 5: the x-range, the angle at A between AB and AC, then the curve (see the module docstring)."""
+    a, b, c = (np.asarray(p, dtype=float) for p in (ob.a, ob.b, ob.c))  # type: ignore[attr-defined]
+    curve = Expression.parse(ob.curve, "curve")  # type: ignore[attr-defined]
+
+    def test(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        inside = (x >= a[0]) & (x <= b[0]) & _in_sector(x, y, a, b, c)
+        inside[inside] = y[inside] <= curve(x[inside])
+        return inside
+
+    return test
+
+
+def _two_curves(ob: Obstacle) -> Test:
+    """Fig. 6: the x-range, then the upper curve's test above the chord AB and the lower's below it."""
+    a, b = np.asarray(ob.a, dtype=float), np.asarray(ob.b, dtype=float)  # type: ignore[attr-defined]
+    upper = Expression.parse(ob.upper, "upper")  # type: ignore[attr-defined]
+    lower = Expression.parse(ob.lower, "lower")  # type: ignore[attr-defined]
+    e = b - a
+
+    def test(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        dx, dy = x - a[0], y - a[1]
+        theta = np.arctan2(e[0] * dy - e[1] * dx, e[0] * dx + e[1] * dy)
+        theta = np.where(theta < 0.0, theta + 2.0 * np.pi, theta)  # [0, 2 pi) from the chord A->B
+        inside = (x >= a[0]) & (x <= b[0])
+        above = inside & (theta <= np.pi)
+        below = inside & ~above
+        out = np.zeros(x.shape, dtype=bool)
+        out[above] = y[above] <= upper(x[above])
+        out[below] = y[below] >= lower(x[below])
+        return out
+
+    return test
+
+
 _BUILDERS: dict[str, Callable[[Obstacle], Test | None]] = {
     "rectangle": _rectangle,  # type: ignore[dict-item]
     "circle": _circle,  # type: ignore[dict-item]
     "polygon": _polygon,  # type: ignore[dict-item]
+    "curve-two-lines": _curve_two_lines,
+    "two-curves": _two_curves,
 }
+
+#: Kinds whose boundary is curved: distances go through their polygonized outline (a lower bound).
+_CURVED = ("curve-two-lines", "two-curves")
+
+
+def _point_segment2(px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.ndarray, dx: np.ndarray,
+                    dy: np.ndarray) -> np.ndarray:
+    """Squared distance from points (px, py) to the segments from (ax, ay) along (dx, dy); all broadcast.
+
+    A segment of length 0 is its point.
+    """
+    len2 = dx * dx + dy * dy
+    ux, uy = px - ax, py - ay
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(len2 > 0.0, (ux * dx + uy * dy) / np.where(len2 > 0.0, len2, 1.0), 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    ex, ey = ux - t * dx, uy - t * dy
+    return ex * ex + ey * ey
+
+
+def _segments_to_ring(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray, ring: np.ndarray,
+                      inside_a: np.ndarray) -> np.ndarray:
+    """Exact distance from segments a -> b (arrays of one shape) to the closed region bounded by *ring*
+    (V, 2); *inside_a* says where a lies inside the region (boundary points may come out either way)."""
+    dx, dy = bx - ax, by - ay
+    best = np.full(ax.shape, np.inf)
+    hit = inside_a.copy()
+    for (px, py), (qx, qy) in zip(ring, np.roll(ring, -1, axis=0)):
+        ex, ey = qx - px, qy - py
+        # Orientations of p, q against the segment and of a, b against the edge: a proper or touching
+        # crossing has both pairs on opposite sides or on the line; four zeros mean collinear, handled by
+        # the endpoint distances below (which are 0 when collinear segments overlap).
+        o1 = dx * (py - ay) - dy * (px - ax)
+        o2 = dx * (qy - ay) - dy * (qx - ax)
+        o3 = ex * (ay - py) - ey * (ax - px)
+        o4 = ex * (by - py) - ey * (bx - px)
+        hit |= (o1 * o2 <= 0.0) & (o3 * o4 <= 0.0) & ~((o1 == 0.0) & (o2 == 0.0))
+        d2 = np.minimum(np.minimum(_point_segment2(ax, ay, px, py, ex, ey), _point_segment2(bx, by, px, py, ex, ey)),
+                        np.minimum(_point_segment2(px, py, ax, ay, dx, dy), _point_segment2(qx, qy, ax, ay, dx, dy)))
+        np.minimum(best, d2, out=best)
+    return np.where(hit, 0.0, np.sqrt(best))
+
+
+def _points_to_ring(x: np.ndarray, y: np.ndarray, ring: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """Exact distance from points to the closed region bounded by *ring*: the segment case with a == b."""
+    best = np.full(x.shape, np.inf)
+    for (px, py), (qx, qy) in zip(ring, np.roll(ring, -1, axis=0)):
+        np.minimum(best, _point_segment2(x, y, px, py, qx - px, qy - py), out=best)
+    return np.where(inside, 0.0, np.sqrt(best))
 
 
 class AnalyticModel(CollisionModel):
     """A scenario's obstacles as closed-form point tests, each behind its checking area."""
 
     def __init__(self, obstacles: tuple[Obstacle, ...]) -> None:
+        self._obstacles = obstacles
         self._tests = [(ob.bbox(), _BUILDERS[ob.name](ob)) for ob in obstacles]
         self.n_obstacles = len(obstacles)
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        same = a is b or (a.shape == b.shape and np.array_equal(a, b))
+        ax, ay, bx, by = a[..., 0], a[..., 1], b[..., 0], b[..., 1]
+        inside_a = self.inside(a)
+        out = np.empty((a.shape[0], self.n_obstacles, a.shape[1]))
+        for i, ob in enumerate(self._obstacles):
+            if isinstance(ob, Circle):
+                (cx, cy), r = ob.center, ob.radius
+                d2 = _point_segment2(cx, cy, ax, ay, bx - ax, by - ay)
+                out[:, i] = np.maximum(np.sqrt(d2) - r, 0.0)
+                continue
+            slack = 0.0
+            if ob.name in _CURVED:
+                xmin, xmax, ymin, ymax = ob.bbox()
+                slack = 1e-6 * float(np.hypot(xmax - xmin, ymax - ymin))
+                ring = ob.outline(slack)
+            else:
+                ring = ob.outline(0.0)
+            if same:
+                out[:, i] = _points_to_ring(ax, ay, ring, inside_a[:, i])
+            else:
+                out[:, i] = _segments_to_ring(ax, ay, bx, by, ring, inside_a[:, i])
+            if slack:
+                out[:, i] = np.maximum(out[:, i] - slack, 0.0)
+        return out
 
     def inside(self, points: np.ndarray) -> np.ndarray:
         x, y = points[..., 0], points[..., 1]
@@ -108,7 +247,8 @@ class Analytic(Checker):
     """The paper's curve-point analysis: closed-form inside tests per obstacle kind."""
 
     name = "analytic"
-    description = "the paper's analytic point tests (rectangle, circle by Eq. 8, triangle by angles, polygon)"
+    description = ("the paper's analytic point tests (rectangle, circle by Eq. 8, triangle by angles, polygon, "
+                   "curve-two-lines and two-curves by angles and curves)")
     kinds = tuple(_BUILDERS)
 
     def _compile(self, scenario: Scenario) -> AnalyticModel:

@@ -19,6 +19,8 @@ import numpy as np
 import curveplan
 from curveplan import Optimizer, Search
 
+__all__ = ["GreyWolf", "leader_moves", "rank_leaders"]
+
 
 class GreyWolf(Optimizer):
     """Grey Wolf Optimizer over the box bounds, the pack evaluated as one population."""
@@ -32,21 +34,31 @@ class GreyWolf(Optimizer):
         P, k = search.population, search.n_var
         X = lower + rng.random((P, k)) * (upper - lower)
         fit = search.evaluate(X)
-        leaders, scores = _rank(X, fit, np.empty((0, k)), np.empty(0))
+        leaders, scores = rank_leaders(np.empty((0, k)), np.empty(0), X, fit)
         search.end_iteration()
         for it in range(search.iterations):
-            a = 2.0 - it * (2.0 / search.iterations)
-            A = 2.0 * a * rng.random((3, P, k)) - a
-            C = 2.0 * rng.random((3, P, k))
-            L = leaders[:, None, :]
-            X = np.clip(np.mean(L - A * np.abs(C * L - X), axis=0), lower, upper)
+            X = np.clip(leader_moves(X, leaders, 2.0 - it * (2.0 / search.iterations), rng), lower, upper)
             fit = search.evaluate(X)
-            leaders, scores = _rank(X, fit, leaders, scores)
+            leaders, scores = rank_leaders(leaders, scores, X, fit)
             search.end_iteration()
 
 
-def _rank(X: np.ndarray, fit: np.ndarray, leaders: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The three fittest of the current leaders and the pack X (leaders first, so ties keep them)."""
+def leader_moves(X: np.ndarray, leaders: np.ndarray, a: float, rng: np.random.Generator) -> np.ndarray:
+    """Eqs. 13-16: the pack X (P, k) moved towards the leaders (3, k) with coefficient *a*, unclipped (P, k).
+
+    Draws r1 (for A) and then r2 (for C), each of shape (3, P, k): fresh per leader, wolf and variable.
+    """
+    shape = (leaders.shape[0], *X.shape)
+    A = 2.0 * a * rng.random(shape) - a
+    C = 2.0 * rng.random(shape)
+    L = leaders[:, None, :]
+    return np.mean(L - A * np.abs(C * L - X[None]), axis=0)
+
+
+def rank_leaders(leaders: np.ndarray, scores: np.ndarray, X: np.ndarray,
+                 fit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Alpha, beta and delta and their fitness: the three fittest of the current leaders and the pack X
+    (leaders first, so ties keep them)."""
     pool = np.concatenate([leaders, X])
     pool_fit = np.concatenate([scores, fit])
     best = np.argsort(-pool_fit, kind="stable")[:3]

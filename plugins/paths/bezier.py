@@ -60,7 +60,7 @@ class Bezier(PathFamily):
         return _basis_cached(degree, self.samples) if t is None else bernstein(degree, t)
 
     def _points(self, params: np.ndarray, t: np.ndarray | None) -> np.ndarray:
-        return _combine(self._basis(self.options.degree, t), self._control_points(params))
+        return self._combine(self._basis(self.options.degree, t), self._control_points(params))
 
     def _acceleration_bound(self, params: np.ndarray) -> np.ndarray:
         # P'' is a Bezier curve of degree n - 2 with control points n (n - 1) times the second differences;
@@ -75,16 +75,8 @@ class Bezier(PathFamily):
             shape = (params.shape[0], self.samples if t is None else len(t), 2)
             return np.zeros(shape)
         diffs = np.diff(self._control_points(params), n=order, axis=1) * (factorial(n) / factorial(n - order))
-        return _combine(self._basis(n - order, t), diffs)
+        return self._combine(self._basis(n - order, t), diffs)
 
-
-def _combine(basis: np.ndarray, control: np.ndarray) -> np.ndarray:
-    """Sum of control points (P, m, 2) weighted by a basis (n, m): points (P, n, 2).
-
-    Computed coordinate-plane first, (2, P, m) @ (m, n), and returned as a (P, n, 2) view, so that each
-    coordinate ``points[..., j]`` is contiguous for the checkers.
-    """
-    return (control.transpose(2, 0, 1) @ basis.T).transpose(1, 2, 0)
 
 
 @curveplan.hookimpl

@@ -1,0 +1,134 @@
+"""Plugin: the clamped B-spline path family, from the scenario's start to its goal.
+
+A B-spline of degree p with m + 2 control points C0 ... C(m+1): C0 is the start, C(m+1) the goal and the
+m = ``control_points`` inner ones are the decision variables, x then y of each (C1x, C1y, C2x, C2y, ...), each
+bounded by the scenario's control-point search box. The knot vector is clamped (p + 1 zeros and p + 1 ones,
+so the curve starts at C0 and ends at C(m+1)) with m + 1 - p equally spaced interior knots. Unlike a Bezier
+curve of high degree, a B-spline keeps the degree low and each control point moves the curve only over
+p + 1 knot spans, which is what a route through several passages (``demo/slalom``) needs.
+
+Evaluation uses scipy.interpolate's B-spline machinery: ``BSpline.design_matrix`` gives the basis at the
+samples, and the r-th derivative is the B-spline of degree p - r on the inner knots whose control points are
+the r-th scaled differences of C (the knots and coefficients ``BSpline.derivative`` builds). Both are folded
+into one dense matrix per derivative order, cached for the default samples, so that a whole population
+evaluates in one matrix product.
+
+By the convex-hull property, |P''(t)| never exceeds the largest norm of the second-derivative spline's
+control points: the bound :meth:`PathFamily.polyline` needs to verify routes. A degree-1 spline is a polyline
+with kinks at the knots, where that bound does not apply; its verification polyline therefore samples every
+knot, which makes it exact.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.interpolate import BSpline as _ScipyBSpline
+
+import curveplan
+from curveplan import ConfigError, PathFamily
+
+
+def clamped_knots(n_control: int, degree: int) -> np.ndarray:
+    """The clamped, uniform knot vector on [0, 1] for *n_control* control points: length n_control + degree + 1."""
+    interior = np.linspace(0.0, 1.0, n_control - degree + 1)[1:-1]
+    return np.concatenate([np.zeros(degree + 1), interior, np.ones(degree + 1)])
+
+
+def derivative_operator(knots: np.ndarray, degree: int, order: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """The r-th derivative of a B-spline as a B-spline: ``(D, knots_r, degree - r)``.
+
+    D (n - r, n) maps the control points c (n, ...) to those of the derivative, ``D @ c``; the derivative
+    lives on ``knots[r:-r]``. One step is c'_i = p (c_(i+1) - c_i) / (t_(i+p+1) - t_(i+1)).
+    """
+    n = len(knots) - degree - 1
+    D = np.eye(n)
+    t, p = knots, degree
+    for _ in range(order):
+        span = t[p + 1: p + 1 + D.shape[0] - 1] - t[1: D.shape[0]]
+        step = (np.eye(D.shape[0])[1:] - np.eye(D.shape[0])[:-1]) * (p / span)[:, None]
+        D = step @ D
+        t, p = t[1:-1], p - 1
+    return D, t, p
+
+
+class BSplinePath(PathFamily):
+    """Clamped B-spline from start to goal whose inner control points are the decision variables."""
+
+    name = "bspline"
+    description = "clamped uniform B-spline (cubic, 4 free control points by default) whose control points are searched"
+
+    @dataclasses.dataclass(frozen=True)
+    class Options:
+        #: the number m of free control points (besides start and goal); at least degree - 1 and at least 1.
+        control_points: int = 4
+        #: degree p of the spline (3: cubic, C2 at the knots).
+        degree: int = 3
+
+        def __post_init__(self) -> None:
+            if self.degree < 1:
+                raise ConfigError("degree", f"expected an integer >= 1, got {self.degree}")
+            need = max(1, self.degree - 1)
+            if self.control_points < need:
+                raise ConfigError("control_points", f"a degree-{self.degree} B-spline needs at least {need} free "
+                                  f"control points (degree + 1 in all, with start and goal), got "
+                                  f"{self.control_points}")
+
+    def __init__(self, *args, **kwargs) -> None:  # type: ignore[no-untyped-def]
+        super().__init__(*args, **kwargs)
+        self.knots = clamped_knots(self.options.control_points + 2, self.options.degree)
+        self._cache: dict[int, np.ndarray] = {}
+
+    def _variables(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        box = np.asarray(self.scenario.search_box, dtype=float).reshape(2, 2)  # rows x, y; columns min, max
+        count = self.options.control_points
+        names = [f"C{1 + j // 2}{'xy'[j % 2]}" for j in range(2 * count)]
+        return names, np.resize(box[:, 0], 2 * count), np.resize(box[:, 1], 2 * count)
+
+    def _control_points(self, params: np.ndarray) -> np.ndarray:
+        inner = params.reshape(len(params), self.options.control_points, 2)
+        out = np.empty((len(params), self.options.control_points + 2, 2))
+        out[:, 0], out[:, -1], out[:, 1:-1] = self.scenario.start, self.scenario.goal, inner
+        return out
+
+    def basis(self, t: np.ndarray | None, order: int = 0) -> np.ndarray:
+        """The dense matrix B (n_t, m + 2) with ``B @ C`` the *order*-th derivative at *t* (cached for None)."""
+        if t is None and order in self._cache:
+            return self._cache[order]
+        x = self.t if t is None else np.clip(np.asarray(t, dtype=float), 0.0, 1.0)
+        D, knots, degree = derivative_operator(self.knots, self.options.degree, order)
+        basis = _ScipyBSpline.design_matrix(x, knots, degree).toarray() @ D
+        if t is None:
+            self._cache[order] = basis
+        return basis
+
+    def _points(self, params: np.ndarray, t: np.ndarray | None) -> np.ndarray:
+        return self._combine(self.basis(t), self._control_points(params))
+
+    def _derivative(self, params: np.ndarray, t: np.ndarray | None, order: int) -> np.ndarray:
+        if order > self.options.degree:
+            return np.zeros((params.shape[0], self.samples if t is None else len(t), 2))
+        return self._combine(self.basis(t, order), self._control_points(params))
+
+    def _acceleration_bound(self, params: np.ndarray) -> np.ndarray:
+        if self.options.degree < 2:
+            return np.zeros(params.shape[0])  # straight pieces; polyline() samples every kink
+        D, _, _ = derivative_operator(self.knots, self.options.degree, 2)
+        second = np.einsum("ij,pjd->pid", D, self._control_points(params))
+        return np.linalg.norm(second, axis=-1).max(axis=1)
+
+    def polyline(self, params, tolerance: float) -> np.ndarray:  # type: ignore[no-untyped-def]
+        """As :meth:`PathFamily.polyline`; for degree 1 the equally spaced t include every knot, so the
+        polyline is the curve itself."""
+        if self.options.degree >= 2:
+            return super().polyline(params, tolerance)
+        spans = self.options.control_points + 1
+        n = 1 + spans * max(1, -(-(self.samples - 1) // spans))
+        return self.points(params, np.linspace(0.0, 1.0, n))
+
+
+
+@curveplan.hookimpl
+def curveplan_register_path_families() -> list[type[PathFamily]]:
+    return [BSplinePath]

@@ -1,0 +1,235 @@
+"""The analytic, shapely and fcl checkers against each other and against independent references (shapely's own
+distance, hand-computed clearances, sample positions computed by hand)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import ClassVar
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import curveplan
+from curveplan import Checker, InapplicableError, Obstacle, Scenario
+
+pytest.importorskip("fcl")
+pytest.importorskip("trimesh")
+
+BACKENDS = ("analytic", "shapely", "fcl")
+SETTINGS = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def config(obstacles: list[dict], backend: str, *, start=(0.0, 0.0), goal=(10.0, 10.0), clearance: float = 0.0) -> dict:
+    return {"scenario": {"bounds": [0, 10, 0, 10], "start": list(start), "goal": list(goal), "obstacles": obstacles},
+            "checker": {"backend": backend}, "optimizer": {"name": "ga"}, "objective": {"clearance": clearance}}
+
+
+def reference_geometry(ob: dict) -> shapely.Geometry:
+    """The obstacle as an independent shapely geometry (a circle as its centre, handled by the callers)."""
+    if ob["kind"] == "rectangle":
+        return shapely.box(ob["x"][0], ob["y"][0], ob["x"][1], ob["y"][1])
+    if ob["kind"] == "polygon":
+        return shapely.Polygon(ob["vertices"])
+    return shapely.Point(ob["center"])
+
+
+def reference_distance(ob: dict, geoms: np.ndarray) -> np.ndarray:
+    d = shapely.distance(reference_geometry(ob), geoms)
+    return np.maximum(d - ob["radius"], 0.0) if ob["kind"] == "circle" else d
+
+
+def boundary_distance(ob: dict, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    if ob["kind"] == "circle":
+        return np.abs(np.hypot(x - ob["center"][0], y - ob["center"][1]) - ob["radius"])
+    return shapely.distance(reference_geometry(ob).boundary, shapely.points(x, y))
+
+
+# -- strategies: obstacles inside [1, 9]^2 so that start (0, 0) and goal (10, 10) stay free ----------------
+
+coord = st.floats(1.5, 8.5)
+
+
+@st.composite
+def rectangles(draw):
+    x0, y0 = draw(coord), draw(coord)
+    w, h = draw(st.floats(0.05, 2.0)), draw(st.floats(0.05, 2.0))
+    return {"kind": "rectangle", "x": [x0, min(x0 + w, 9.0)], "y": [y0, min(y0 + h, 9.0)]}
+
+
+@st.composite
+def circles(draw):
+    return {"kind": "circle", "center": [draw(coord), draw(coord)], "radius": draw(st.floats(0.05, 1.0))}
+
+
+@st.composite
+def triangles(draw):
+    pts = draw(st.lists(st.tuples(st.floats(1.0, 9.0), st.floats(1.0, 9.0)), min_size=3, max_size=3))
+    (ax, ay), (bx, by), (cx, cy) = pts
+    if abs((bx - ax) * (cy - ay) - (by - ay) * (cx - ax)) < 0.05:
+        pts = [(ax, ay), (ax + 1.0, ay), (ax, ay + 1.0) if ay < 8 else (ax, ay - 1.0)]
+    return {"kind": "polygon", "vertices": [list(p) for p in pts]}
+
+
+@st.composite
+def star_polygons(draw):
+    """Simple non-convex polygons: star-shaped, vertices at increasing angles with alternating radii."""
+    k = draw(st.integers(5, 12))
+    cx, cy = draw(st.floats(2.5, 7.5)), draw(st.floats(2.5, 7.5))
+    radii = draw(st.lists(st.floats(0.3, 1.5), min_size=k, max_size=k))
+    jitter = draw(st.lists(st.floats(0.0, 0.8), min_size=k, max_size=k))
+    angles = (np.arange(k) + np.asarray(jitter)) * 2.0 * math.pi / k
+    verts = [[cx + r * (0.4 if j % 2 else 1.0) * math.cos(a), cy + r * (0.4 if j % 2 else 1.0) * math.sin(a)]
+             for j, (r, a) in enumerate(zip(radii, angles))]
+    return {"kind": "polygon", "vertices": verts}
+
+
+obstacle = st.one_of(rectangles(), circles(), triangles(), star_polygons())
+scenarios = st.lists(obstacle, min_size=1, max_size=4)
+
+
+def problems(obstacles: list[dict], **kw) -> dict[str, curveplan.RouteProblem]:
+    return {be: curveplan.build_problem(config(obstacles, be, **kw)) for be in BACKENDS}
+
+
+# -- differential ------------------------------------------------------------------------------------------
+
+@SETTINGS
+@given(scenarios, st.integers(0, 2**32 - 1))
+def test_backends_agree_on_inside(obstacles, seed):
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(0.0, 10.0, (100_000, 2))
+    tol = 1e-4 * math.hypot(10, 10)
+    near = np.zeros(len(pts), dtype=bool)
+    for ob in obstacles:
+        near |= boundary_distance(ob, pts[:, 0], pts[:, 1]) <= tol
+    keep = pts[~near][None]
+    # Reference: shapely's own predicate on independently built geometries (a disc by its radius).
+    expected = np.stack([
+        (np.hypot(keep[0, :, 0] - ob["center"][0], keep[0, :, 1] - ob["center"][1]) <= ob["radius"])
+        if ob["kind"] == "circle" else shapely.intersects_xy(reference_geometry(ob), keep[0, :, 0], keep[0, :, 1])
+        for ob in obstacles])
+    for be, pr in problems(obstacles).items():
+        got = pr.model.inside(keep)[0]
+        assert got.shape == expected.shape
+        assert np.array_equal(got, expected), f"{be}: {np.count_nonzero(got != expected)} points differ"
+
+
+@SETTINGS
+@given(scenarios, st.integers(0, 2**32 - 1))
+def test_backends_agree_on_verify_and_clearance(obstacles, seed):
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(0.0, 10.0, (12, 4))
+    results = {be: pr.verify(X) for be, pr in problems(obstacles).items()}
+    ok_ref, clear_ref = results["analytic"]
+    for be, (ok, clear) in results.items():
+        assert np.allclose(clear, clear_ref, atol=1e-4 * math.hypot(10, 10)), be
+        close = np.abs(clear_ref - 1e-6 * math.hypot(10, 10)) < 1e-4  # on the verification threshold
+        assert np.array_equal(ok[~close], ok_ref[~close]), be
+
+
+@SETTINGS
+@given(obstacle, st.integers(0, 2**32 - 1), st.booleans())
+def test_segment_distance_matches_shapely(ob, seed, points_only):
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(-1.0, 11.0, (3, 150, 2))
+    b = a if points_only else a + rng.normal(0.0, 1.5, a.shape)
+    geoms = (shapely.points(a.reshape(-1, 2)) if points_only
+             else shapely.linestrings(np.stack([a, b], axis=-2).reshape(-1, 2, 2)))
+    expected = reference_distance(ob, geoms).reshape(3, 150)
+    for be, pr in problems([ob]).items():
+        got = pr.model.distance(a, b)
+        assert got.shape == (3, 1, 150)
+        assert np.allclose(got[:, 0], expected, atol=1e-9), f"{be}: max error {np.abs(got[:, 0] - expected).max()}"
+        assert np.all(got[:, 0] <= expected + 1e-9), be  # never larger than the true distance
+
+
+# -- hand-built cases ---------------------------------------------------------------------------------------
+
+def straight(start, goal) -> np.ndarray:
+    """Decision variables of the cubic Bezier whose control points lie evenly on the segment: x(t) is linear."""
+    s, g = np.asarray(start, float), np.asarray(goal, float)
+    return np.concatenate([s + (g - s) / 3.0, s + 2.0 * (g - s) / 3.0])
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_thin_wall_between_samples_passes_sampling_but_not_verify(backend):
+    start, goal = (0.0, 5.0), (10.0, 5.0)
+    x = 10.0 * np.arange(700) / 699.0  # the 700 sample positions of the straight route
+    j = 349
+    assert x[j + 1] - x[j] > 0.012
+    wall = {"kind": "rectangle", "x": [x[j] + 0.002, x[j] + 0.012], "y": [2.0, 8.0]}  # width 0.01
+    pr = curveplan.build_problem(config([wall], backend, start=start, goal=goal))
+    X = straight(start, goal)
+    assert np.allclose(pr.family.points(X)[0, :, 0], x)
+    assert pr.evaluate(X).feasible[0]
+    ok, clear = pr.verify(X)
+    assert not ok[0] and clear[0] == 0.0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_clearance_to_circle_and_rectangle_corner(backend):
+    circle = {"kind": "circle", "center": [5.0, 7.0], "radius": 1.0}
+    pr = curveplan.build_problem(config([circle], backend, start=(0.0, 5.0), goal=(10.0, 5.0)))
+    ok, clear = pr.verify(straight((0.0, 5.0), (10.0, 5.0)))
+    assert ok[0] and clear[0] == pytest.approx(1.0, abs=1e-9)
+    corner = {"kind": "rectangle", "x": [6.0, 8.0], "y": [1.0, 4.0]}
+    pr = curveplan.build_problem(config([corner], backend))
+    ok, clear = pr.verify(straight((0.0, 0.0), (10.0, 10.0)))
+    assert ok[0] and clear[0] == pytest.approx(math.sqrt(2.0), abs=1e-9)  # corner (6, 4) to the line y = x
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_required_clearance_is_enforced(backend):
+    circle = {"kind": "circle", "center": [5.0, 7.0], "radius": 1.0}  # the route passes at distance 1
+    X = straight((0.0, 5.0), (10.0, 5.0))
+    for d, expect in ((0.5, True), (0.99, True), (1.01, False), (1.5, False)):
+        pr = curveplan.build_problem(config([circle], backend, start=(0.0, 5.0), goal=(10.0, 5.0), clearance=d))
+        assert pr.evaluate(X).feasible[0] == expect, d
+        assert pr.verify(X)[0][0] == expect, d
+
+
+# -- kinds ---------------------------------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class Ellipse(Obstacle):
+    """A curve-bounded kind the backends have no special case for."""
+
+    name: ClassVar[str] = "ellipse"
+    center: tuple[float, ...] = (5.0, 5.0)
+    axes: tuple[float, ...] = (2.0, 1.0)
+
+    def outline(self, tolerance: float) -> np.ndarray:
+        t = np.linspace(0.0, 2.0 * math.pi, 2000, endpoint=False)
+        return np.column_stack([self.center[0] + self.axes[0] * np.cos(t), self.center[1] + self.axes[1] * np.sin(t)])
+
+
+@dataclasses.dataclass(frozen=True)
+class Blob(Obstacle):
+    """A kind with no outline at all."""
+
+    name: ClassVar[str] = "blob"
+
+
+def checker(name: str) -> Checker:
+    return curveplan.get_plugin_manager(autoload=False).checkers.get(name)()
+
+
+def test_outline_kinds_take_the_generic_path():
+    scenario = Scenario("s", (0.0, 10.0, 0.0, 10.0), (0.0, 0.0), (10.0, 10.0), (Ellipse(),))
+    pts = np.array([[[5.0, 5.0], [6.9, 5.0], [5.0, 5.9], [7.1, 5.0], [5.0, 6.2], [1.0, 1.0]]])
+    for name in ("shapely", "fcl"):
+        model = checker(name).compile(scenario)
+        assert model.inside(pts)[0, 0].tolist() == [True, True, True, False, False, False], name
+        d = model.distance(pts, pts)[0, 0]
+        assert d[-1] == pytest.approx(math.dist((1, 1), (5 - 2 * 0.8944, 5 - 0.4472)), abs=0.05)
+        assert np.all(d[:3] == 0.0)
+    with pytest.raises(InapplicableError, match="ellipse"):
+        checker("analytic").compile(scenario)
+    blob = Scenario("s", (0.0, 10.0, 0.0, 10.0), (0.0, 0.0), (10.0, 10.0), (Blob(),))
+    for name in BACKENDS:
+        with pytest.raises(InapplicableError, match="blob"):
+            checker(name).compile(blob)
