@@ -138,3 +138,23 @@ def test_de_strategy_is_a_checked_literal():
     config = curveplan.load_config({"scenario": {"name": "demo/slalom"},
                                     "optimizer": {"name": "de", "strategy": "rand1bin", "mutation": [0.6]}})
     assert config.optimizers[0].options.strategy == "rand1bin"
+
+
+def test_hybrid_keeps_exploring_a_zero_plateau_where_gwo_contracts() -> None:
+    """On a death-penalty plateau (everything infeasible, fitness 0) GWO's pack collapses onto arbitrary
+    leaders; the hybrid's random immigrants keep sampling the whole box."""
+    lower, upper = np.zeros(4), np.full(4, 10.0)
+    spread = {}
+    for name in ("gwo", "hybrid"):
+        last = []
+
+        def plateau(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            last.append(X.copy())
+            return np.zeros(len(X)), np.zeros(len(X), dtype=bool)
+
+        search = curveplan.Search(plateau, lower, upper, curveplan.Budget(20, 25))
+        optimizer = curveplan.get_plugin_manager(autoload=False).optimizers.get(name)()
+        optimizer.optimize(search, np.random.default_rng(0))
+        spread[name] = last[-1].std(axis=0).mean()
+    assert spread["gwo"] < 0.5  # collapsed
+    assert spread["hybrid"] > 2.0  # uniform on [0, 10] has std 2.9; the three leaders stay put

@@ -12,10 +12,13 @@ One iteration k = 0 ... K-1 of a pack of P (P >= 4), evaluating exactly P new po
    beta and delta (the three fittest points seen so far), with fresh uniform r1, r2 per wolf, leader and
    variable, A = a (2 r1 - 1), C = 2 r2 and the target X_l - A |C X_l - X|; the wolf goes to the mean of the
    three targets, clipped to the bounds;
-2. if the pack is *stuck*, meaning every wolf of the last evaluation had the same fitness (a plateau such as
-   the death penalty's zeros) or the best fitness seen has not risen for ``patience`` iterations, the omega
-   wolves (all but the three fittest of the current pack, which keep their GWO move) are replaced by GA
-   children instead:
+2. if the pack is on a *plateau*, meaning every wolf of the last evaluation and every leader have the same
+   fitness (the death penalty's zeros before any collision-free route is found), the leaders are arbitrary and
+   GWO's moves would only contract the pack onto them; the omega wolves (all but the three fittest of the
+   current pack) are then replaced by *random immigrants*, drawn uniformly in the box: the extreme of a
+   binary GA's high-bit mutations, which is what lets the paper's GA escape the zero plateau;
+3. else, if the pack has *stalled*, its best fitness not having risen for ``patience`` iterations, the omega
+   wolves are replaced by GA children instead:
 
    - parents: the leaders and the pack ranked together, the best ``selection_rate`` share of them (at least
      two) kept, pairs drawn with rank weights (parent r of K has weight K - r), as the paper's GA mates;
@@ -23,15 +26,17 @@ One iteration k = 0 ... K-1 of a pack of P (P >= 4), evaluating exactly P new po
      coded, so a child can also land beyond its parents);
    - mutation: each variable, with probability ``mutation_rate``, takes a Gaussian step whose scale is
      log-uniform between 1/1000 of its range and its whole range: small steps as a binary GA's low-bit flips
-     make, and the large jumps of its high-bit flips, which let a pack leave a plateau;
+     make, and the large jumps of its high-bit flips;
 
    then clipped to the bounds. After a GA step the stall count restarts, so GWO gets ``patience`` iterations
    to exploit what the children found.
-3. the new pack is evaluated as one population and ranked with the current leaders (ties keep the older
+4. the new pack is evaluated as one population and ranked with the current leaders (ties keep the older
    leader) to give the next alpha, beta and delta.
 
 With ``patience = 0`` the omega wolves are bred every iteration (a GA whose elite follows GWO); a large
-``patience`` leaves only the plateau rule.
+``patience`` leaves only the plateau rule. Measured over 30 seeds at the paper's budget
+(docs/extensions-study.md), the immigrants lift the success rate on the paper's combination cases from
+67-77% (GWO alone: 63-73%) to 100%, with the highest median fitness of the methods.
 
 The GWO move and the leader ranking are the built-in ``gwo``'s own (:func:`leader_moves`, :func:`rank_leaders`);
 the GA operators are real-coded, unlike the paper's binary GA (plugins/optimizers/ga.py), because the hybrid
@@ -68,7 +73,7 @@ class Hybrid(Optimizer):
     """GWO pack whose omega wolves are replaced by GA children while the pack is stuck."""
 
     name = "hybrid"
-    description = "GA-GWO hybrid: GWO moves, GA crossover and mutation of the omegas on a plateau or stall"
+    description = "GA-GWO hybrid: GWO moves; random immigrants on a zero plateau, GA breeding on a stall"
     min_population = 4
 
     @dataclasses.dataclass(frozen=True)
@@ -100,8 +105,11 @@ class Hybrid(Optimizer):
         stalled = 0
         for k in range(K):
             moved = np.clip(leader_moves(X, leaders, 2.0 - k * (2.0 / K), rng), lower, upper)
-            if np.all(fit == fit[0]) or stalled >= opt.patience:
-                omegas = np.argsort(-fit, kind="stable")[3:]
+            omegas = np.argsort(-fit, kind="stable")[3:]
+            if np.all(fit == fit[0]) and np.all(scores == fit[0]):
+                # a plateau: the leaders are arbitrary, so GWO would only contract; immigrants explore
+                moved[omegas] = lower + rng.random((omegas.size, search.n_var)) * (upper - lower)
+            elif stalled >= opt.patience:
                 pool, pool_fit = np.concatenate([leaders, X]), np.concatenate([scores, fit])
                 keep = min(len(pool), max(2, round(opt.selection_rate * len(pool))))
                 parents = pool[np.argsort(-pool_fit, kind="stable")[:keep]]
