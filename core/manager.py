@@ -47,6 +47,9 @@ BUILTIN_PLUGINS = (
     "curveplan.plugins.optimizers.random_search",
     "curveplan.plugins.constraints.graded",
     "curveplan.plugins.scenarios",
+    "curveplan.plugins.paths.polynomial",
+    "curveplan.plugins.curve_regions",
+    "curveplan.plugins.paper",
 )
 
 #: Registration hook per registry attribute, with the kind's singular and plural nouns.

@@ -5,38 +5,28 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon as PolygonPatch
 
+from .interfaces import PathFamily
 from .problem import RouteProblem
 from .run import RunResult
+from .scenario import Scenario
 
-__all__ = ["plot_routes", "plot_convergence"]
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+__all__ = ["draw_scene", "draw_route", "plot_routes", "plot_convergence"]
 
 
-def plot_routes(problem: RouteProblem, runs: Sequence[RunResult], path: str | os.PathLike[str]) -> None:
-    """Draw the obstacles, start, goal, each run's best route and its control polygon into *path* (PNG)."""
-    scenario = problem.scenario
-    fig = Figure(figsize=(6.4, 6.0), layout="constrained")
-    ax = fig.add_subplot()
-    tolerance = 1e-3 * scenario.extent
+def draw_scene(ax: Axes, scenario: Scenario) -> None:
+    """Draw *scenario*'s obstacles (polygonized finely), start and goal on *ax*, framed by its bounds."""
+    tolerance = 1e-4 * scenario.extent
     for ob in scenario.obstacles:
         ax.add_patch(PolygonPatch(ob.outline(tolerance), closed=True, facecolor="0.75", edgecolor="0.3"))
-    t = np.linspace(0.0, 1.0, max(problem.family.samples, 400))
-    for k, run in enumerate(runs):
-        if run.result.x is None:
-            continue
-        color = f"C{k}"
-        route = problem.family.points(run.result.x, t)[0]
-        ok = "feasible" if run.result.success else "collides"
-        ax.plot(route[:, 0], route[:, 1], color=color, lw=2,
-                label=f"{run.optimizer}: L = {1.0 / run.result.fun:.4f} ({ok})" if run.result.fun > 0
-                else f"{run.optimizer}: no feasible route")
-        if run.control_points is not None:
-            cp = run.control_points
-            ax.plot(cp[:, 0], cp[:, 1], color=color, lw=0.8, ls="--", marker="o", ms=4)
     ax.plot(*scenario.start, "ks", ms=7)
     ax.plot(*scenario.goal, "k*", ms=11)
     ax.annotate("start", scenario.start, textcoords="offset points", xytext=(6, -12))
@@ -47,7 +37,31 @@ def plot_routes(problem: RouteProblem, runs: Sequence[RunResult], path: str | os
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")
-    ax.set_title(f"{scenario.name}: {problem.family.name} routes")
+
+
+def draw_route(ax: Axes, family: PathFamily, x: np.ndarray, color: str, label: str) -> None:
+    """Draw the route of decision variables *x* (k,), densely sampled, and its control polygon if any."""
+    t = np.linspace(0.0, 1.0, max(family.samples, 400))
+    route = family.points(x, t)[0]
+    ax.plot(route[:, 0], route[:, 1], color=color, lw=2, label=label)
+    control = family.control_points(x)
+    if control is not None:
+        ax.plot(control[0, :, 0], control[0, :, 1], color=color, lw=0.8, ls="--", marker="o", ms=4)
+
+
+def plot_routes(problem: RouteProblem, runs: Sequence[RunResult], path: str | os.PathLike[str]) -> None:
+    """Draw the obstacles, start, goal, each run's best route and its control polygon into *path* (PNG)."""
+    fig = Figure(figsize=(6.4, 6.0), layout="constrained")
+    ax = fig.add_subplot()
+    draw_scene(ax, problem.scenario)
+    for k, run in enumerate(runs):
+        if run.result.x is None:
+            continue
+        ok = "feasible" if run.result.success else "collides"
+        label = (f"{run.optimizer}: L = {1.0 / run.result.fun:.4f} ({ok})" if run.result.success
+                 else f"{run.optimizer}: no feasible route")
+        draw_route(ax, problem.family, run.result.x, f"C{k}", label)
+    ax.set_title(f"{problem.scenario.name}: {problem.family.name} routes")
     ax.legend(loc="best", fontsize="small")
     fig.savefig(path, dpi=120)
 

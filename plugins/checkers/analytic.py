@@ -41,9 +41,12 @@ polygon edges only):
   the whole segment is, as it crosses no edge); otherwise the smallest segment-to-edge distance, which for two
   disjoint segments is the smallest of the four endpoint-to-segment distances.
 - curve-two-lines and two-curves: a lower bound, not exact. The distance to the outline polygonized within
-  a tolerance tau (vertices on the curves; an inscribed polygon can lie inside a convex curve piece and so
-  overestimate the distance) less tau: the region lies within tau of that polygon, so the result never
-  exceeds the true distance and is at most tau below it. tau = 1e-6 of the obstacle's bounding-box diagonal.
+  a tolerance tau (vertices on the curves; a chord cuts inside a convex piece, overestimating the distance,
+  and outside a concave one) less tau: the polygon lies within tau of the region's boundary, so the result
+  never exceeds the true distance and is at most 2 tau below it. tau = :data:`CURVED_TOLERANCE` (1e-5) of the
+  obstacle's bounding-box diagonal, and the polygon is built once per compile.
+
+The segment and point distances are :mod:`curveplan.geometry`'s.
 """
 
 from __future__ import annotations
@@ -55,6 +58,7 @@ import numpy as np
 import curveplan
 from curveplan import Checker, Circle, CollisionModel, Obstacle, Polygon, Rectangle, Scenario
 from curveplan.expressions import Expression
+from curveplan.geometry import point_ring_distance, point_segment_distance2, segment_ring_distance
 
 Test = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -150,51 +154,9 @@ _BUILDERS: dict[str, Callable[[Obstacle], Test | None]] = {
 #: Kinds whose boundary is curved: distances go through their polygonized outline (a lower bound).
 _CURVED = ("curve-two-lines", "two-curves")
 
-
-def _point_segment2(px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.ndarray, dx: np.ndarray,
-                    dy: np.ndarray) -> np.ndarray:
-    """Squared distance from points (px, py) to the segments from (ax, ay) along (dx, dy); all broadcast.
-
-    A segment of length 0 is its point.
-    """
-    len2 = dx * dx + dy * dy
-    ux, uy = px - ax, py - ay
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(len2 > 0.0, (ux * dx + uy * dy) / np.where(len2 > 0.0, len2, 1.0), 0.0)
-    t = np.clip(t, 0.0, 1.0)
-    ex, ey = ux - t * dx, uy - t * dy
-    return ex * ex + ey * ey
-
-
-def _segments_to_ring(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray, ring: np.ndarray,
-                      inside_a: np.ndarray) -> np.ndarray:
-    """Exact distance from segments a -> b (arrays of one shape) to the closed region bounded by *ring*
-    (V, 2); *inside_a* says where a lies inside the region (boundary points may come out either way)."""
-    dx, dy = bx - ax, by - ay
-    best = np.full(ax.shape, np.inf)
-    hit = inside_a.copy()
-    for (px, py), (qx, qy) in zip(ring, np.roll(ring, -1, axis=0)):
-        ex, ey = qx - px, qy - py
-        # Orientations of p, q against the segment and of a, b against the edge: a proper or touching
-        # crossing has both pairs on opposite sides or on the line; four zeros mean collinear, handled by
-        # the endpoint distances below (which are 0 when collinear segments overlap).
-        o1 = dx * (py - ay) - dy * (px - ax)
-        o2 = dx * (qy - ay) - dy * (qx - ax)
-        o3 = ex * (ay - py) - ey * (ax - px)
-        o4 = ex * (by - py) - ey * (bx - px)
-        hit |= (o1 * o2 <= 0.0) & (o3 * o4 <= 0.0) & ~((o1 == 0.0) & (o2 == 0.0))
-        d2 = np.minimum(np.minimum(_point_segment2(ax, ay, px, py, ex, ey), _point_segment2(bx, by, px, py, ex, ey)),
-                        np.minimum(_point_segment2(px, py, ax, ay, dx, dy), _point_segment2(qx, qy, ax, ay, dx, dy)))
-        np.minimum(best, d2, out=best)
-    return np.where(hit, 0.0, np.sqrt(best))
-
-
-def _points_to_ring(x: np.ndarray, y: np.ndarray, ring: np.ndarray, inside: np.ndarray) -> np.ndarray:
-    """Exact distance from points to the closed region bounded by *ring*: the segment case with a == b."""
-    best = np.full(x.shape, np.inf)
-    for (px, py), (qx, qy) in zip(ring, np.roll(ring, -1, axis=0)):
-        np.minimum(best, _point_segment2(x, y, px, py, qx - px, qy - py), out=best)
-    return np.where(inside, 0.0, np.sqrt(best))
+#: The polygonization tolerance of curved kinds for distances, relative to the obstacle's bounding-box
+#: diagonal; a route must clear such an obstacle by that much more to be verified.
+CURVED_TOLERANCE = 1e-5
 
 
 class AnalyticModel(CollisionModel):
@@ -204,6 +166,18 @@ class AnalyticModel(CollisionModel):
         self._obstacles = obstacles
         self._tests = [(ob.bbox(), _BUILDERS[ob.name](ob)) for ob in obstacles]
         self.n_obstacles = len(obstacles)
+        # Distances: circles in closed form; the others through a ring, built once. A curved kind's ring is
+        # its outline within a tolerance that is then subtracted, so the distance stays a lower bound.
+        self._rings: list[tuple[np.ndarray, float] | None] = []
+        for ob in obstacles:
+            if isinstance(ob, Circle):
+                self._rings.append(None)
+            elif ob.name in _CURVED:
+                xmin, xmax, ymin, ymax = ob.bbox()
+                slack = CURVED_TOLERANCE * float(np.hypot(xmax - xmin, ymax - ymin))
+                self._rings.append((ob.outline(slack), slack))
+            else:
+                self._rings.append((ob.outline(0.0), 0.0))
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
@@ -211,23 +185,17 @@ class AnalyticModel(CollisionModel):
         ax, ay, bx, by = a[..., 0], a[..., 1], b[..., 0], b[..., 1]
         inside_a = self.inside(a)
         out = np.empty((a.shape[0], self.n_obstacles, a.shape[1]))
-        for i, ob in enumerate(self._obstacles):
-            if isinstance(ob, Circle):
-                (cx, cy), r = ob.center, ob.radius
-                d2 = _point_segment2(cx, cy, ax, ay, bx - ax, by - ay)
+        for i, (ob, ring) in enumerate(zip(self._obstacles, self._rings)):
+            if ring is None:
+                (cx, cy), r = ob.center, ob.radius  # type: ignore[attr-defined]
+                d2 = point_segment_distance2(cx, cy, ax, ay, bx - ax, by - ay)
                 out[:, i] = np.maximum(np.sqrt(d2) - r, 0.0)
                 continue
-            slack = 0.0
-            if ob.name in _CURVED:
-                xmin, xmax, ymin, ymax = ob.bbox()
-                slack = 1e-6 * float(np.hypot(xmax - xmin, ymax - ymin))
-                ring = ob.outline(slack)
-            else:
-                ring = ob.outline(0.0)
+            vertices, slack = ring
             if same:
-                out[:, i] = _points_to_ring(ax, ay, ring, inside_a[:, i])
+                out[:, i] = point_ring_distance(ax, ay, vertices, inside_a[:, i])
             else:
-                out[:, i] = _segments_to_ring(ax, ay, bx, by, ring, inside_a[:, i])
+                out[:, i] = segment_ring_distance(ax, ay, bx, by, vertices, inside_a[:, i])
             if slack:
                 out[:, i] = np.maximum(out[:, i] - slack, 0.0)
         return out

@@ -1,0 +1,94 @@
+"""The study issue 5 asks for: the paper's open directions measured over many seeds.
+
+1. combination-2 (the narrow passage) at the paper's budget: {ga, gwo, hybrid, de, random} x {death, graded};
+2. demo/slalom: a cubic Bezier cannot pass three alternating walls, a B-spline with enough control points can;
+3. paper/triangle, where the paper says one quartic polynomial fails: polynomial, cubic Bezier, B-spline.
+
+Every cell is the best fitness of each seed's run: success rate (the best route is collision-free at its
+samples), verified rate (it is also free as a continuous curve), median and IQR of the best fitness.
+
+Run:  python benchmarks/extensions_study.py [--seeds 30] > docs/extensions-study.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+import curveplan
+from curveplan.study import run_seeds, summarize
+
+PAPER_BUDGET = {"population": 20, "iterations": 25}
+
+
+def cell(scenario: str, path: dict[str, Any], optimizer: str, constraint: str, seeds: int,
+         budget: dict[str, int]) -> dict[str, Any]:
+    """Summary of one method over *seeds* seeds on one scenario."""
+    config = curveplan.load_config({
+        "scenario": {"name": scenario}, "path": path, "objective": {"constraint": constraint},
+        "optimizer": {"name": optimizer, **budget, "seed": 0}})
+    problem = curveplan.build_problem(config)
+    results = run_seeds(problem, config.optimizers[0], range(seeds))
+    summary = summarize(results)
+    X = np.array([r.x for r in results])
+    feasible = np.array([r.success for r in results])
+    verified = problem.verify(X)[0] & feasible
+    return {"summary": summary, "verified": float(verified.mean())}
+
+
+def row(label: str, c: dict[str, Any]) -> str:
+    s = c["summary"]
+    median = f"{s.median:.5f}" if s.median > 0 else f"{s.median:.3g}"
+    return (f"| {label} | {s.success_rate:.0%} | {c['verified']:.0%} | {median} | {s.iqr:.5f} | "
+            f"{s.best:.5f} |")
+
+
+HEADER = "| method | success | verified | median best fitness | IQR | best |\n|---|---:|---:|---:|---:|---:|"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=30)
+    args = parser.parse_args()
+    seeds = args.seeds
+    started = time.perf_counter()
+    print("# Extensions study: constraint handling, hybrid, B-splines\n")
+    print(f"Made by `python benchmarks/extensions_study.py --seeds {seeds}` ({seeds} seeds, 0 ... {seeds - 1}, "
+          "analytic checker, 700 samples). A negative median is the graded handler's score of an infeasible "
+          "route (minus its share of violating samples and violated obstacles).\n")
+
+    print("## 1. combination-2 (narrow passage), cubic Bezier, paper budget (population 20, 25 iterations)\n")
+    print(HEADER)
+    for constraint in ("death", "graded"):
+        for optimizer in ("ga", "gwo", "hybrid", "de", "random"):
+            c = cell("paper/combination-2", {"family": "bezier"}, optimizer, constraint, seeds, PAPER_BUDGET)
+            print(row(f"{optimizer} + {constraint}", c), flush=True)
+        print(f"progress: combination-2 {constraint} done", file=sys.stderr)
+
+    print("\n## 2. demo/slalom: cubic Bezier against B-splines (population 20, 25 iterations, graded)\n")
+    print(HEADER)
+    for label, path in (("bezier (cubic)", {"family": "bezier"}),
+                        ("bezier (degree 6)", {"family": "bezier", "degree": 6}),
+                        ("bspline, 4 control points", {"family": "bspline", "control_points": 4}),
+                        ("bspline, 6 control points", {"family": "bspline", "control_points": 6})):
+        for optimizer in ("ga", "de"):
+            c = cell("demo/slalom", path, optimizer, "graded", seeds, PAPER_BUDGET)
+            print(row(f"{label}, {optimizer}", c), flush=True)
+    print("progress: slalom done", file=sys.stderr)
+
+    print("\n## 3. paper/triangle: polynomial, cubic Bezier and B-spline (paper budget, death penalty)\n")
+    print(HEADER)
+    for label, path in (("polynomial", {"family": "polynomial"}), ("bezier (cubic)", {"family": "bezier"}),
+                        ("bspline, 4 control points", {"family": "bspline", "control_points": 4})):
+        for optimizer in ("ga", "gwo"):
+            c = cell("paper/triangle", path, optimizer, "death", seeds, PAPER_BUDGET)
+            print(row(f"{label}, {optimizer}", c), flush=True)
+    print(f"\nTotal time {time.perf_counter() - started:.0f} s.")
+
+
+if __name__ == "__main__":
+    main()
