@@ -23,6 +23,7 @@ import curveplan
 from curveplan.study import run_seeds, summarize
 
 PAPER_BUDGET = {"population": 20, "iterations": 25}
+SLALOM_BUDGET = {"population": 40, "iterations": 100}
 
 
 def cell(scenario: str, path: dict[str, Any], optimizer: str, constraint: str, seeds: int,
@@ -69,15 +70,17 @@ def main() -> None:
             print(row(f"{optimizer} + {constraint}", c), flush=True)
         print(f"progress: combination-2 {constraint} done", file=sys.stderr)
 
-    print("\n## 2. demo/slalom: cubic Bezier against B-splines (population 20, 25 iterations, graded)\n")
-    print(HEADER)
-    for label, path in (("bezier (cubic)", {"family": "bezier"}),
-                        ("bezier (degree 6)", {"family": "bezier", "degree": 6}),
-                        ("bspline, 4 control points", {"family": "bspline", "control_points": 4}),
-                        ("bspline, 6 control points", {"family": "bspline", "control_points": 6})):
-        for optimizer in ("ga", "de"):
-            c = cell("demo/slalom", path, optimizer, "graded", seeds, PAPER_BUDGET)
-            print(row(f"{label}, {optimizer}", c), flush=True)
+    for part, budget in (("2a", PAPER_BUDGET), ("2b", SLALOM_BUDGET)):
+        print(f"\n## {part}. demo/slalom: cubic Bezier against B-splines (population {budget['population']}, "
+              f"{budget['iterations']} iterations, graded)\n")
+        print(HEADER)
+        for label, path in (("bezier (cubic)", {"family": "bezier"}),
+                            ("bezier (degree 6)", {"family": "bezier", "degree": 6}),
+                            ("bspline, 4 control points", {"family": "bspline", "control_points": 4}),
+                            ("bspline, 6 control points", {"family": "bspline", "control_points": 6})):
+            for optimizer in ("ga", "de", "hybrid"):
+                c = cell("demo/slalom", path, optimizer, "graded", seeds, budget)
+                print(row(f"{label}, {optimizer}", c), flush=True)
     print("progress: slalom done", file=sys.stderr)
 
     print("\n## 3. paper/triangle: polynomial, cubic Bezier and B-spline (paper budget, death penalty)\n")

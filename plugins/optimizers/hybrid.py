@@ -34,9 +34,9 @@ One iteration k = 0 ... K-1 of a pack of P (P >= 4), evaluating exactly P new po
    leader) to give the next alpha, beta and delta.
 
 With ``patience = 0`` the omega wolves are bred every iteration (a GA whose elite follows GWO); a large
-``patience`` leaves only the plateau rule. Measured over 30 seeds at the paper's budget
-(docs/extensions-study.md), the immigrants lift the success rate on the paper's combination cases from
-67-77% (GWO alone: 63-73%) to 100%, with the highest median fitness of the methods.
+``patience`` leaves only the plateau rule. Measured over 30 seeds at the paper's budget on the narrow
+passage (paper/combination-2, docs/extensions-study.md): 100% success and a median fitness of 0.0596, level
+with scipy's differential evolution, where GWO alone succeeds in 73% of the seeds.
 
 The GWO move and the leader ranking are the built-in ``gwo``'s own (:func:`leader_moves`, :func:`rank_leaders`);
 the GA operators are real-coded, unlike the paper's binary GA (plugins/optimizers/ga.py), because the hybrid
