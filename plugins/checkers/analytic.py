@@ -29,8 +29,9 @@ area at once; only the points inside that box get the obstacle's own test:
   y_P >= y2(x_P). The record guarantees the chord runs between the curves, so this is exactly the region
   between them.
 
-Written by hand rather than with shapely because these tests are the paper's method, and because on arrays of
-a population's points they are several times faster than a prepared-geometry query (benchmarks/).
+Written by hand rather than with shapely because these tests are the paper's method, and because for the
+few obstacles of the paper's scenes they are faster than shapely's prepared-geometry queries (about 2.5x at
+one obstacle, on par at ten; with a hundred the per-obstacle loop makes shapely faster: docs/performance.md).
 
 Distances (:meth:`AnalyticModel.distance`, used by clearance margins and by verification) are exact and in
 closed form, vectorized over every segment of the population at once (the loops run over obstacles and over

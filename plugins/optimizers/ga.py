@@ -77,8 +77,7 @@ class GeneticAlgorithm(Optimizer):
         for _ in range(search.iterations):
             order = np.argsort(-fit, kind="stable")
             pop, fit = pop[order], fit[order]
-            mothers = pop[rng.choice(keep, size=n_pairs, p=weights)]
-            fathers = pop[rng.choice(keep, size=n_pairs, p=weights)]
+            mothers, fathers = pop[rng.choice(keep, size=(2, n_pairs), p=weights)]
             if opt.crossover == "single":
                 cut = rng.integers(1, width, size=(n_pairs, 1)) if width > 1 else np.ones((n_pairs, 1), int)
                 swap = column >= cut
