@@ -43,3 +43,24 @@ def mixed() -> dict[str, Any]:
 def plugins() -> curveplan.manager.Plugins:
     """Built-in plugins only (no entry-point autoload), so installed third-party plugins cannot interfere."""
     return curveplan.get_plugin_manager(autoload=False)
+
+
+@pytest.fixture
+def rejects(tmp_path, capsys):
+    """``rejects(text, *expected)``: `curveplan run` on a config file holding *text* exits with status 2,
+    prints one line (no traceback) that names the file and contains every *expected* fragment, and runs
+    nothing."""
+    from curveplan.cli import main
+
+    def check(text: str, *expected: str) -> None:
+        path = tmp_path / "bad.toml"
+        path.write_text(text)
+        assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err
+        assert err.startswith(f"curveplan: error: {path}: ")
+        for fragment in expected:
+            assert fragment in err
+        assert not (tmp_path / "out").exists()  # nothing ran
+
+    return check

@@ -223,16 +223,8 @@ BAD = {
 
 
 @pytest.mark.parametrize("case", sorted(BAD))
-def test_bad_input_exits_2_with_one_line_naming_file_and_key(case, tmp_path, capsys) -> None:
-    text, expected = BAD[case]
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
-    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "Traceback" not in err
-    assert err.startswith(f"curveplan: error: {path}: ")
-    assert expected in err
-    assert not (tmp_path / "out").exists()  # nothing ran
+def test_bad_input_exits_2_with_one_line_naming_file_and_key(case, rejects) -> None:
+    rejects(*BAD[case])
 
 
 def test_a_missing_file_exits_2(tmp_path, capsys) -> None:

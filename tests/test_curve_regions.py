@@ -198,13 +198,5 @@ def test_the_good_config_runs(tmp_path) -> None:
 
 
 @pytest.mark.parametrize("case", sorted(BAD))
-def test_bad_input_exits_2_with_one_line_naming_the_key(case, tmp_path, capsys) -> None:
-    text, expected, also = BAD[case]
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
-    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "Traceback" not in err
-    assert err.startswith(f"curveplan: error: {path}: ")
-    assert expected in err and also in err
-    assert not (tmp_path / "out").exists()
+def test_bad_input_exits_2_with_one_line_naming_the_key(case, rejects) -> None:
+    rejects(*BAD[case])
