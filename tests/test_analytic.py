@@ -96,6 +96,32 @@ def test_boundaries_and_vertices_count_as_inside() -> None:
     assert disc.inside(np.array([[[2.0, 0.0], [0.0, -2.0]]])).all()
 
 
+def test_polygon_edges_and_vertices_count_as_inside() -> None:
+    """Points exactly on the boundary, where the even-odd rule alone can go either way."""
+    ell = ((1.0, 6.0), (3.0, 6.0), (3.0, 7.0), (2.0, 7.0), (2.0, 9.0), (1.0, 9.0))  # demo/five-obstacles' L
+    model = _model(curveplan.Polygon(vertices=ell))
+    on = np.array([*ell, (3.0, 6.05), (3.0, 6.5), (2.5, 7.0), (2.0, 8.0), (1.0, 7.5), (2.0, 6.0), (1.5, 9.0)])
+    assert model.inside(on[None]).all()
+    geom = shapely.Polygon(ell)
+    assert shapely.intersects_xy(geom, on[:, 0], on[:, 1]).all()  # shapely agrees: all on the boundary
+    off = np.array([(3.0 + 1e-12, 6.5), (2.5, 7.0 + 1e-12), (0.999999, 7.0), (2.5, 8.0)])
+    assert not model.inside(off[None]).any()
+    grid = np.stack(np.meshgrid(np.linspace(0, 4, 401), np.linspace(5, 10, 401)), axis=-1).reshape(-1, 2)
+    np.testing.assert_array_equal(model.inside(grid[None])[0, 0], shapely.intersects_xy(geom, grid[:, 0], grid[:, 1]))
+
+
+def test_triangle_vertices_count_as_inside() -> None:
+    tri = ((6.0, 1.0), (8.5, 2.0), (7.0, 4.0))
+    model = _model(curveplan.Polygon(vertices=tri))
+    assert model.inside(np.array([tri])).all()
+    geom = shapely.Polygon(tri)
+    grid = np.stack(np.meshgrid(np.linspace(5, 9, 401), np.linspace(0, 5, 401)), axis=-1).reshape(-1, 2)
+    got = model.inside(grid[None])[0, 0]
+    ref = shapely.intersects_xy(geom, grid[:, 0], grid[:, 1])
+    near = shapely.distance(geom.boundary, shapely.points(grid)) < 1e-9
+    np.testing.assert_array_equal(got[~near], ref[~near])  # grid points on sloped edges round either way
+
+
 def test_inside_shape_is_population_by_obstacle_by_point(mixed) -> None:
     problem = curveplan.build_problem(mixed)
     points = np.random.default_rng(0).uniform(0, 10, size=(7, 50, 2))

@@ -15,8 +15,8 @@ area at once; only the points inside that box get the obstacle's own test:
   (-pi, pi] that never wraps inside a triangle's sector (every sector is narrower than pi), and P is in the
   sector iff that value has the sector's sign and a magnitude of at most its width.
 - polygon with more vertices: the even-odd crossing-number test (a horizontal ray from P crosses the
-  boundary an odd number of times), evaluated for every point at once, one edge at a time. Points exactly on
-  an edge of such a polygon may come out either way (the rule is exact elsewhere).
+  boundary an odd number of times), evaluated for every point at once, one edge at a time, with points on an
+  edge (exactly collinear with it, within its extent) counted inside.
 - curve-two-lines (Fig. 5), tip A, lines AB and AC, curve y1(x): free if x_P < x1 = A.x or x_P > x2 = B.x or
   the direction A->P lies outside the angle between A->B and A->C (the paper's |theta_p - theta_1| > dtheta);
   otherwise inside iff y_P <= y1(x_P). The angles are measured as for the triangle, relative to the ray AB
@@ -76,12 +76,14 @@ def _circle(ob: Circle) -> Test:
 
 def _in_sector(x: np.ndarray, y: np.ndarray, apex: np.ndarray, first: np.ndarray, second: np.ndarray) -> np.ndarray:
     """Whether (x, y) lies in the closed angle at *apex* from the ray towards *first* to the ray towards
-    *second* (the narrower way round)."""
+    *second* (the narrower way round). The apex itself is in it (there arctan2 of two signed zeros could
+    give pi)."""
     e = first - apex
     width = np.arctan2(e[0] * (second - apex)[1] - e[1] * (second - apex)[0], e @ (second - apex))
     dx, dy = x - apex[0], y - apex[1]
     angle = np.arctan2(e[0] * dy - e[1] * dx, e[0] * dx + e[1] * dy)
-    return (angle * np.sign(width) >= 0.0) & (np.abs(angle) <= abs(width))
+    at_apex = (dx == 0.0) & (dy == 0.0)
+    return ((angle * np.sign(width) >= 0.0) & (np.abs(angle) <= abs(width))) | at_apex
 
 
 def _triangle(ob: Polygon) -> Test:
@@ -95,12 +97,21 @@ def _crossing(ob: Polygon) -> Test:
 
     def test(x: np.ndarray, y: np.ndarray) -> np.ndarray:
         inside = np.zeros(np.broadcast(x, y).shape, dtype=bool)
+        on_edge = np.zeros_like(inside)
         for (x0, y0), (x1, y1) in edges:
+            # the closed set: a point on an edge (collinear with it, within its extent) is inside
+            (xlo, xhi), (ylo, yhi) = sorted((x0, x1)), sorted((y0, y1))
             if y0 == y1:
+                on_edge |= (y == y0) & (x >= xlo) & (x <= xhi)
                 continue  # a horizontal edge never crosses a horizontal ray
+            if x0 == x1:
+                on_edge |= (x == x0) & (y >= ylo) & (y <= yhi)
+            else:
+                on_edge |= (((x1 - x0) * (y - y0) == (y1 - y0) * (x - x0)) & (y >= ylo) & (y <= yhi)
+                            & (x >= xlo) & (x <= xhi))
             straddles = (y0 > y) != (y1 > y)
             inside ^= straddles & (x < x0 + (y - y0) * (x1 - x0) / (y1 - y0))
-        return inside
+        return inside | on_edge
 
     return test
 
