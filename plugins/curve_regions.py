@@ -160,12 +160,16 @@ class CurveTwoLines(Obstacle):
         f = self.expression
         upper_line = lambda x: ay + high * (np.asarray(x, dtype=float) - ax)  # noqa: E731
         # Breakpoints where the curve crosses the upper line: there the upper boundary switches piece.
+        # C is on both by definition, so it is always one; so is every probe where they meet exactly (a sign
+        # test between neighbouring probes misses a crossing that lands on a probe).
         xs = np.linspace(ax, bx, _PROBES)
         d = f(xs) - upper_line(xs)
-        cuts = [ax]
+        found = {ax, bx, *xs[1:-1][d[1:-1] == 0.0]}
+        if ax < self.c[0] < bx:
+            found.add(self.c[0])
         for i in np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0):
-            cuts.append(brentq(lambda s: float(f(np.array([s]))[0] - upper_line(s)), xs[i], xs[i + 1], xtol=1e-13))
-        cuts.append(bx)
+            found.add(brentq(lambda s: float(f(np.array([s]))[0] - upper_line(s)), xs[i], xs[i + 1], xtol=1e-13))
+        cuts = sorted(float(u) for u in found)
         top: list[np.ndarray] = []
         for u0, u1 in zip(cuts[:-1], cuts[1:]):
             mid = 0.5 * (u0 + u1)

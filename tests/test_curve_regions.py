@@ -200,3 +200,20 @@ def test_the_good_config_runs(tmp_path) -> None:
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_input_exits_2_with_one_line_naming_the_key(case, rejects) -> None:
     rejects(*BAD[case])
+
+
+def test_outline_keeps_the_curve_when_c_falls_on_a_probe() -> None:
+    """C halfway between A and B lands on a probe point of the outline's crossing search (a review found the
+    curve dropped there, so polygon-based checkers saw a far larger region)."""
+    ob = CurveTwoLines(curve="2 + sin(x)", a=(1.0, 0.5), b=(3.0, 0.5), c=(2.0, 2.0 + float(np.sin(2.0))))
+    tolerance = 1e-4
+    ring = ob.outline(tolerance)
+    geom = shapely.Polygon(ring)
+    grid = np.stack(np.meshgrid(np.linspace(0.5, 3.5, 301), np.linspace(0.0, 6.0, 301)), axis=-1).reshape(-1, 2)
+    far = shapely.distance(geom.boundary, shapely.points(grid)) > 2 * tolerance
+    scene = curveplan.Scenario(name="t", bounds=(0, 5, -1, 7), start=(0.0, 6.5), goal=(5.0, 6.5), obstacles=(ob,))
+    for backend in ("analytic", "shapely"):
+        model = curveplan.get_plugin_manager(autoload=False).checkers.get(backend)().compile(scene)
+        got = model.inside(grid[None])[0, 0]
+        np.testing.assert_array_equal(got[far], ob.contains(grid[far, 0], grid[far, 1]))
+    assert not shapely.intersects_xy(geom, 2.9, 3.5)  # above the curve (f(2.9) = 2.24), the review's point
