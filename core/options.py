@@ -68,7 +68,9 @@ def _describe(tp: Any) -> str:
     if origin in (typing.Union, types.UnionType):
         return " or ".join(_describe(a) for a in typing.get_args(tp))
     if origin is tuple:
-        return f"an array of {_describe(typing.get_args(tp)[0])}s"
+        item = typing.get_args(tp)[0]
+        plural = {bool: "booleans", int: "integers", float: "numbers", str: "strings"}
+        return f"an array of {plural.get(item) or _describe(item)}"
     return {bool: "true or false", int: "an integer", float: "a number", str: "a string",
             type(None): "nothing"}.get(tp, str(tp))
 

@@ -42,15 +42,17 @@ class DifferentialEvolution(Optimizer):
 
     @dataclasses.dataclass(frozen=True)
     class Options:
-        #: the differential weight F in [0, 2); two values [min, max] dither it per generation (scipy's
-        #: default [0.5, 1]).
-        mutation: tuple[float, ...] = (0.5, 1.0)
+        #: the differential weight F in [0, 2): one number, or [min, max] to dither it per generation
+        #: (scipy's default [0.5, 1]).
+        mutation: float | tuple[float, ...] = (0.5, 1.0)
         #: the crossover probability CR in [0, 1].
         recombination: float = 0.7
         #: how trial vectors are built (scipy's names).
         strategy: Strategy = "best1bin"
 
         def __post_init__(self) -> None:
+            if isinstance(self.mutation, float):
+                object.__setattr__(self, "mutation", (self.mutation,))
             if len(self.mutation) not in (1, 2):
                 raise ConfigError("mutation", f"expected one value F or two [min, max], got {list(self.mutation)}")
             for i, value in enumerate(self.mutation):
