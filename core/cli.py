@@ -21,7 +21,7 @@ from .errors import ConfigError, CurveplanError
 from .manager import get_plugin_manager
 from .run import build_problem, run
 
-__all__ = ["main", "Command"]
+__all__ = ["main", "Command", "output_folder"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,11 +87,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
+def output_folder(path: str | Path) -> Path:
+    """Create the folder *path* for a command's output (``--out``) before any work is done.
+
+    :raises ConfigError: on ``--out`` when it cannot be created (a file of that name, no permission, ...).
+    """
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".curveplan-write-test"
+        probe.touch()
+        probe.unlink()
+    except OSError as err:
+        raise ConfigError("--out", f"cannot write to {str(out)!r}: {err.strerror or err}") from None
+    return out
+
+
 def _run(args: argparse.Namespace) -> int:
     config = load_config(args.config, seed=args.seed)
+    out = output_folder(args.out if args.out else Path("results") / Path(args.config).stem)
     report = run(config)
-    out = Path(args.out) if args.out else Path("results") / Path(args.config).stem
-    out.mkdir(parents=True, exist_ok=True)
     (out / "result.json").write_text(json.dumps(_finite(report.to_dict()), indent=2) + "\n", encoding="utf-8")
     from .plotting import plot_convergence, plot_routes
 

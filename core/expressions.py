@@ -97,17 +97,18 @@ class Expression:
             raise ConfigError(key, f"expression longer than {MAX_LENGTH} characters")
         if not text.strip():
             raise ConfigError(key, "empty expression; expected a function of x such as '2*sin(x) + 1'")
+        shown = repr(text) if len(text) <= 60 else repr(text[:57] + "...")  # errors stay one readable line
         try:
             tree = ast.parse(text.strip(), mode="eval")
         except SyntaxError as err:
             where = f" at column {err.offset}" if err.offset else ""
-            raise ConfigError(key, f"expression {text!r} does not parse{where}: {err.msg}") from None
+            raise ConfigError(key, f"expression {shown} does not parse{where}: {err.msg}") from None
         except (ValueError, RecursionError, MemoryError):
-            raise ConfigError(key, f"expression {text!r} does not parse (too deeply nested or invalid)") from None
+            raise ConfigError(key, f"expression {shown} does not parse (too deeply nested or invalid)") from None
         try:
             fn = _closure(tree.body, key)
         except RecursionError:
-            raise ConfigError(key, f"expression {text!r} is too deeply nested") from None
+            raise ConfigError(key, f"expression {shown} is too deeply nested") from None
         return cls(text, fn)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:

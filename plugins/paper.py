@@ -28,7 +28,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 import curveplan
-from curveplan.cli import Command
+from curveplan.cli import Command, output_folder
 from curveplan.plotting import draw_route, draw_scene
 from curveplan.run import RunResult, run_optimizer
 from curveplan.study import summarize
@@ -273,8 +273,9 @@ def _run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(line, file=sys.stderr, flush=True)
 
+    out = output_folder(args.out)
     summary, kept = study(args.seeds, cases, progress)
-    files = write_outputs(summary, kept, Path(args.out), command)
+    files = write_outputs(summary, kept, out, command)
     progress(f"wrote {len(files)} files to {args.out} (paper.md, paper.json, figures)")
     return 0
 

@@ -227,6 +227,16 @@ def test_bad_input_exits_2_with_one_line_naming_file_and_key(case, rejects) -> N
     rejects(*BAD[case])
 
 
+def test_an_unwritable_out_exits_2_before_running(tmp_path, capsys) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    assert main(["run", str(EXAMPLE), "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("curveplan: error: --out: cannot write to ") and err.count("\n") == 1
+    assert main(["paper", "--seeds", "1", "--cases", "triangle", "--out", str(blocker)]) == 2
+    assert "--out: cannot write to" in capsys.readouterr().err
+
+
 def test_a_missing_file_exits_2(tmp_path, capsys) -> None:
     assert main(["run", str(tmp_path / "nope.toml")]) == 2
     assert capsys.readouterr().err == f"curveplan: error: {tmp_path / 'nope.toml'}: no such file\n"
