@@ -65,8 +65,10 @@ class GeneticAlgorithm(Optimizer):
         opt = self.options
         P, width = search.population, search.n_var * opt.bits
         keep = min(P, max(2, round(opt.selection_rate * P)))
-        weights = np.arange(keep, 0, -1, dtype=float)
-        weights /= weights.sum()
+        # Rank weights K - r as a cumulative distribution, sampled by inverse CDF: Generator.choice(p=...)
+        # does exactly this (same draws), but its per-call checks cost more than the rest of a generation.
+        cdf = np.cumsum(np.arange(keep, 0, -1, dtype=float))
+        cdf /= cdf[-1]
         n_children = P - keep
         n_pairs = -(-n_children // 2)
         column = np.arange(width)
@@ -77,7 +79,7 @@ class GeneticAlgorithm(Optimizer):
         for _ in range(search.iterations):
             order = np.argsort(-fit, kind="stable")
             pop, fit = pop[order], fit[order]
-            mothers, fathers = pop[rng.choice(keep, size=(2, n_pairs), p=weights)]
+            mothers, fathers = pop[cdf.searchsorted(rng.random((2, n_pairs)), side="right")]
             if opt.crossover == "single":
                 cut = rng.integers(1, width, size=(n_pairs, 1)) if width > 1 else np.ones((n_pairs, 1), int)
                 swap = column >= cut
