@@ -14,7 +14,7 @@ All pieces live in one ``DynamicAABBTreeCollisionManager``. Prisms span z in [-H
 that encodes their obstacle's index (python-fcl hands callbacks fresh wrapper objects, so identity cannot
 be used); every query object sits at z close to 0, inside every prism.
 
-Query form of :meth:`FclModel.inside` (measured, docs/checkers.md): python-fcl costs about 1.5 us to build
+Query form of :meth:`FclModel.inside` (measured, docs/checkers.md): python-fcl costs about 1.8 us to build
 an object and 0.7 us per narrow-phase call from Python, so one fcl object per curve point (1.4 million for
 a population of 2,000 x 700) costs seconds per generation. Instead each route's samples are cut into
 chunks of :data:`CHUNK` consecutive points; each chunk becomes one flat ``fcl.Box`` (its bounding box), and
