@@ -10,6 +10,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -88,30 +89,45 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def output_folder(path: str | Path) -> Path:
-    """Create the folder *path* for a command's output (``--out``) before any work is done.
+    """Check, before any work is done, that a command can write its output (``--out``) to the folder *path*;
+    nothing is created yet, so a run stopped by a later error leaves nothing behind.
 
-    :raises ConfigError: on ``--out`` when it cannot be created (a file of that name, no permission, ...).
+    :raises ConfigError: on ``--out`` when *path* is a file, or its nearest existing parent is not a writable
+        folder.
     """
     out = Path(path)
+    parent = out
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if parent == out and not out.is_dir():
+        raise ConfigError("--out", f"cannot write to {str(out)!r}: it exists and is not a folder")
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError("--out", f"cannot write to {str(out)!r}: {str(parent)!r} is not a writable folder")
+    return out
+
+
+def _write(out: Path, files: Callable[[Path], None]) -> None:
+    """Create *out* and let *files* write into it; an OSError becomes a ConfigError on ``--out``."""
     try:
         out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".curveplan-write-test"
-        probe.touch()
-        probe.unlink()
+        files(out)
     except OSError as err:
         raise ConfigError("--out", f"cannot write to {str(out)!r}: {err.strerror or err}") from None
-    return out
 
 
 def _run(args: argparse.Namespace) -> int:
     config = load_config(args.config, seed=args.seed)
     out = output_folder(args.out if args.out else Path("results") / Path(args.config).stem)
     report = run(config)
-    (out / "result.json").write_text(json.dumps(_finite(report.to_dict()), indent=2) + "\n", encoding="utf-8")
-    from .plotting import plot_convergence, plot_routes
 
-    plot_routes(report.problem, report.runs, out / "path.png")
-    plot_convergence(report.runs, out / "convergence.png")
+    def files(folder: Path) -> None:
+        from .plotting import plot_convergence, plot_routes
+
+        (folder / "result.json").write_text(json.dumps(_finite(report.to_dict()), indent=2) + "\n", encoding="utf-8")
+        plot_routes(report.problem, report.runs, folder / "path.png")
+        plot_convergence(report.runs, folder / "convergence.png")
+
+    _write(out, files)
     if not args.quiet:
         print(f"{config.scenario.name}: {config.path.name} path, {config.checker.name} checker, "
               f"{config.constraint.name} constraint")
