@@ -217,3 +217,29 @@ def test_outline_keeps_the_curve_when_c_falls_on_a_probe() -> None:
         got = model.inside(grid[None])[0, 0]
         np.testing.assert_array_equal(got[far], ob.contains(grid[far, 0], grid[far, 1]))
     assert not shapely.intersects_xy(geom, 2.9, 3.5)  # above the curve (f(2.9) = 2.24), the review's point
+
+
+@pytest.mark.parametrize("name", ["curve-two-lines", "two-curves"])
+def test_culled_distance_is_a_lower_bound_with_the_exact_minimum(name) -> None:
+    """The analytic checker computes exactly only the segments that can be a route's closest; the rest get a
+    lower bound. Against the full computation: never larger, and the same minimum (the clearance)."""
+    from curveplan.geometry import segment_ring_distance
+    from curveplan.plugins.checkers.analytic import _culled_segment_ring_distance
+
+    ob = _record(name)
+    ring = ob.outline(1e-5)
+    xmin, xmax, ymin, ymax = ob.bbox()
+    rng = np.random.default_rng(3)
+    pts = rng.uniform([xmin - 3, ymin - 3], [xmax + 3, ymax + 3], size=(8, 2, 2))
+    t = np.linspace(0, 1, 400)[:, None]
+    polylines = pts[:, :1] + t * (pts[:, 1:] - pts[:, :1])  # 8 straight routes of 400 points
+    a, b = polylines[:, :-1], polylines[:, 1:]
+    inside_a = shapely.intersects_xy(shapely.Polygon(ring), a[..., 0], a[..., 1])
+    full = segment_ring_distance(a[..., 0], a[..., 1], b[..., 0], b[..., 1], ring, inside_a)
+    culled = _culled_segment_ring_distance(a[..., 0], a[..., 1], b[..., 0], b[..., 1], ring, inside_a)
+    assert (culled <= full + 1e-12).all()
+    np.testing.assert_allclose(culled.min(axis=1), full.min(axis=1), rtol=0, atol=1e-12)
+    assert (culled < full - 1e-6).any()  # the cull did replace some far segments by their bound
+    model = _model(name)  # the model's clearance uses the cull; the base class's measures every segment
+    np.testing.assert_allclose(model.clearance(polylines), curveplan.CollisionModel.clearance(model, polylines),
+                               rtol=0, atol=1e-12)

@@ -171,6 +171,49 @@ _CURVED = ("curve-two-lines", "two-curves")
 CURVED_TOLERANCE = 1e-5
 
 
+#: Rings with more vertices than this (the polygonized curved kinds) get the culled clearance.
+_CULL_VERTICES = 64
+
+
+def _culled_segment_ring_distance(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray,
+                                  ring: np.ndarray, inside_a: np.ndarray) -> np.ndarray:
+    """:func:`~curveplan.geometry.segment_ring_distance` for a ring of many vertices, exact where it matters.
+
+    The ring is sampled at points no farther than e apart (its vertices, plus points along its long straight
+    edges). With d the distance from a segment's midpoint to the nearest sample (a k-d tree query) and h half
+    the segment's length, the segment's distance to the ring lies in [d - h - e/2, d]. In each row (route),
+    only segments whose lower bound is at most the row's smallest upper bound can be the closest, so only they
+    are computed exactly; every other segment gets its lower bound. The row's minimum, the route's
+    clearance, is therefore exact (the only use: :meth:`AnalyticModel.clearance`). Segments that start
+    inside are 0 either way.
+    """
+    from scipy.spatial import cKDTree
+
+    samples, spacing = _ring_samples(ring)
+    mid = np.stack([(ax + bx) / 2.0, (ay + by) / 2.0], axis=-1)
+    half = np.hypot(bx - ax, by - ay) / 2.0
+    upper = cKDTree(samples).query(mid.reshape(-1, 2))[0].reshape(ax.shape)
+    lower = np.maximum(upper - half - spacing / 2.0, 0.0)
+    exact = (lower <= upper.min(axis=-1, keepdims=True)) | inside_a
+    out = np.where(inside_a, 0.0, lower)
+    out[exact] = segment_ring_distance(ax[exact], ay[exact], bx[exact], by[exact], ring, inside_a[exact])
+    return out
+
+
+def _ring_samples(ring: np.ndarray) -> tuple[np.ndarray, float]:
+    """Points on the ring at most *spacing* apart along it: the vertices, and points inserted along every edge
+    longer than the 90th percentile of the edge lengths; and that spacing."""
+    ends = np.vstack([ring[1:], ring[:1]])
+    lengths = np.sqrt(((ends - ring) ** 2).sum(axis=1))
+    spacing = float(np.percentile(lengths, 90))
+    pieces = [ring]
+    for start, end, length in zip(ring, ends, lengths):
+        if length > spacing:
+            t = np.linspace(0.0, 1.0, int(np.ceil(length / spacing)) + 1)[1:-1, None]
+            pieces.append(start + t * (end - start))
+    return np.concatenate(pieces), spacing
+
+
 class AnalyticModel(CollisionModel):
     """A scenario's obstacles as closed-form point tests, each behind its checking area."""
 
@@ -192,7 +235,17 @@ class AnalyticModel(CollisionModel):
                 self._rings.append((ob.outline(0.0), 0.0))
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        return self._distance(np.asarray(a, dtype=float), np.asarray(b, dtype=float), cull=False)
+
+    def clearance(self, polylines: np.ndarray) -> np.ndarray:
+        """As :meth:`CollisionModel.clearance`, exact, but for rings of many vertices only the segments that
+        can be a route's closest are measured exactly (:func:`_culled_segment_ring_distance`)."""
+        if self.n_obstacles == 0:
+            return np.full(polylines.shape[0], np.inf)
+        polylines = np.asarray(polylines, dtype=float)
+        return self._distance(polylines[:, :-1], polylines[:, 1:], cull=True).min(axis=(1, 2))
+
+    def _distance(self, a: np.ndarray, b: np.ndarray, cull: bool) -> np.ndarray:
         same = a is b or (a.shape == b.shape and np.array_equal(a, b))
         ax, ay, bx, by = a[..., 0], a[..., 1], b[..., 0], b[..., 1]
         inside_a = self.inside(a)
@@ -206,6 +259,8 @@ class AnalyticModel(CollisionModel):
             vertices, slack = ring
             if same:
                 out[:, i] = point_ring_distance(ax, ay, vertices, inside_a[:, i])
+            elif cull and len(vertices) > _CULL_VERTICES:
+                out[:, i] = _culled_segment_ring_distance(ax, ay, bx, by, vertices, inside_a[:, i])
             else:
                 out[:, i] = segment_ring_distance(ax, ay, bx, by, vertices, inside_a[:, i])
             if slack:
