@@ -19,6 +19,7 @@ import numpy as np
 import shapely
 
 from .errors import ConfigError
+from .options import check_interval, check_point
 
 __all__ = ["Obstacle", "Rectangle", "Circle", "Polygon"]
 
@@ -54,16 +55,6 @@ class Obstacle:
                 float(ring[:, 1].min()), float(ring[:, 1].max()))
 
 
-def _interval(values: tuple[float, ...], key: str) -> None:
-    if len(values) != 2 or not values[0] < values[1]:
-        raise ConfigError(key, f"expected [low, high] with low < high, got {list(values)}")
-
-
-def _point(values: tuple[float, ...], key: str) -> None:
-    if len(values) != 2:
-        raise ConfigError(key, f"expected a point [x, y], got {list(values)}")
-
-
 @dataclasses.dataclass(frozen=True)
 class Rectangle(Obstacle):
     """Axis-aligned rectangle ``a <= x <= b``, ``c <= y <= d`` (the paper's Fig. 2)."""
@@ -74,8 +65,8 @@ class Rectangle(Obstacle):
     y: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        _interval(self.x, "x")
-        _interval(self.y, "y")
+        check_interval(self.x, "x")
+        check_interval(self.y, "y")
 
     def outline(self, tolerance: float) -> np.ndarray:
         (a, b), (c, d) = self.x, self.y
@@ -95,7 +86,7 @@ class Circle(Obstacle):
     radius: float
 
     def __post_init__(self) -> None:
-        _point(self.center, "center")
+        check_point(self.center, "center")
         if not self.radius > 0:
             raise ConfigError("radius", f"expected a number > 0, got {self.radius!r}")
 
@@ -122,7 +113,7 @@ class Polygon(Obstacle):
 
     def __post_init__(self) -> None:
         for i, v in enumerate(self.vertices):
-            _point(v, f"vertices[{i}]")
+            check_point(v, f"vertices[{i}]")
         if len(self.vertices) < 3:
             raise ConfigError("vertices", f"expected at least 3 vertices, got {len(self.vertices)}")
         ring = shapely.linearrings(self.vertices)

@@ -22,7 +22,8 @@ from typing import Any, Literal
 
 from .errors import ConfigError
 
-__all__ = ["NoOptions", "ToleranceOptions", "parse_options", "check_value", "option_fields", "in_range"]
+__all__ = ["NoOptions", "ToleranceOptions", "parse_options", "check_value", "option_fields", "in_range",
+           "check_point", "check_interval"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,6 +128,20 @@ def in_range(value: float | None, key: str, low: float | None = None, high: floa
         lo = "(" if low_open else "["
         span = f"{lo}{'-inf' if low is None else low}, {'inf' if high is None else high}]"
         raise ConfigError(key, f"expected a value in {span}, got {value!r}")
+
+
+def check_point(values: tuple[float, ...], key: str) -> tuple[float, float]:
+    """*values* as a point ``(x, y)``, or ConfigError naming *key* unless it has two coordinates."""
+    if len(values) != 2:
+        raise ConfigError(key, f"expected a point [x, y], got {list(values)}")
+    return float(values[0]), float(values[1])
+
+
+def check_interval(values: tuple[float, ...], key: str) -> tuple[float, float]:
+    """*values* as an interval ``(low, high)``, or ConfigError naming *key* unless low < high."""
+    if len(values) != 2 or not values[0] < values[1]:
+        raise ConfigError(key, f"expected [low, high] with low < high, got {list(values)}")
+    return float(values[0]), float(values[1])
 
 
 def parse_options(options_cls: type, table: Mapping[str, Any], prefix: str = "",

@@ -10,7 +10,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .obstacles import Obstacle
-from .options import check_value, parse_options
+from .options import check_point, check_value, parse_options
 from .registry import Registry
 
 __all__ = ["Scenario", "ScenarioEntry", "SCENARIO_KEYS"]
@@ -127,13 +127,11 @@ def _box(value: Any, key: str) -> tuple[float, float, float, float]:
 
 
 def _point_in(value: Any, box: tuple[float, float, float, float], key: str) -> tuple[float, float]:
-    point = check_value(value, tuple[float, ...], key)
-    if len(point) != 2:
-        raise ConfigError(key, f"expected a point [x, y], got {value!r}")
+    point = check_point(check_value(value, tuple[float, ...], key), key)
     x, y = point
     if not (box[0] <= x <= box[1] and box[2] <= y <= box[3]):
         raise ConfigError(key, f"point {list(point)} lies outside the bounds {list(box)}")
-    return point  # type: ignore[return-value]
+    return point
 
 
 def _obstacle(entry: Any, kinds: Registry[type[Obstacle]], key: str) -> Obstacle:

@@ -33,6 +33,7 @@ from scipy.optimize import brentq
 import curveplan
 from curveplan import ConfigError, Obstacle
 from curveplan.expressions import Expression
+from curveplan.options import check_point
 
 __all__ = ["CurveTwoLines", "TwoCurves", "polygonize", "on_curve"]
 
@@ -71,12 +72,6 @@ def polygonize(f: Callable[[np.ndarray], np.ndarray], x0: float, x1: float, tole
     return u
 
 
-def _point(values: tuple[float, ...], key: str) -> tuple[float, float]:
-    if len(values) != 2:
-        raise ConfigError(key, f"expected a point [x, y], got {list(values)}")
-    return float(values[0]), float(values[1])
-
-
 def _finite(f: Expression, x0: float, x1: float, key: str) -> np.ndarray:
     """f on _PROBES points of [x0, x1]; ConfigError naming *key* where it is not finite."""
     xs = np.linspace(x0, x1, _PROBES)
@@ -108,7 +103,7 @@ class CurveTwoLines(Obstacle):
 
     def __post_init__(self) -> None:
         f = Expression.parse(self.curve, "curve")
-        (ax, ay), (bx, by), (cx, cy) = _point(self.a, "a"), _point(self.b, "b"), _point(self.c, "c")
+        (ax, ay), (bx, by), (cx, cy) = check_point(self.a, "a"), check_point(self.b, "b"), check_point(self.c, "c")
         if not bx > ax:
             raise ConfigError("b", f"B must lie right of A (b.x > a.x = {ax:g}), got b.x = {bx:g}")
         if not cx > ax:
@@ -207,7 +202,7 @@ class TwoCurves(Obstacle):
 
     def __post_init__(self) -> None:
         fu, fl = Expression.parse(self.upper, "upper"), Expression.parse(self.lower, "lower")
-        (ax, ay), (bx, by) = _point(self.a, "a"), _point(self.b, "b")
+        (ax, ay), (bx, by) = check_point(self.a, "a"), check_point(self.b, "b")
         if not bx > ax:
             raise ConfigError("b", f"B must lie right of A (b.x > a.x = {ax:g}), got b.x = {bx:g}")
         yu, yl = _finite(fu, ax, bx, "upper"), _finite(fl, ax, bx, "lower")

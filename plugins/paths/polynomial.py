@@ -25,14 +25,10 @@ import math
 import numpy as np
 
 import curveplan
-from curveplan import ConfigError, InapplicableError, PathFamily
+from curveplan import InapplicableError, PathFamily
+from curveplan.options import check_interval
 
 __all__ = ["Polynomial"]
-
-
-def _bounds(values: tuple[float, ...], key: str) -> None:
-    if len(values) != 2 or not values[0] < values[1]:
-        raise ConfigError(key, f"expected [low, high] with low < high, got {list(values)}")
 
 
 class Polynomial(PathFamily):
@@ -52,7 +48,7 @@ class Polynomial(PathFamily):
 
         def __post_init__(self) -> None:
             for key in ("a4", "a3", "a2"):
-                _bounds(getattr(self, key), key)
+                check_interval(getattr(self, key), key)
 
     def __init__(self, scenario: curveplan.Scenario, options: object = None, samples: int = 700) -> None:
         (x0, _), (xf, _) = scenario.start, scenario.goal
@@ -112,9 +108,6 @@ class Polynomial(PathFamily):
         vertex = np.abs(q2 * vx**2 + q1 * vx + q0)
         bound = np.maximum(ends, vertex) * (xf - x0) ** 2
         return bound * (1.0 + 1e-12) + 1e-300  # a hair above, for the rounding of the evaluation
-
-    def _control_points(self, params: np.ndarray) -> None:
-        return None
 
 
 @curveplan.hookimpl
