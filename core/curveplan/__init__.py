@@ -13,7 +13,7 @@ from .errors import ConfigError, CurveplanError, DuplicatePluginError, Inapplica
 from .hookspecs import hookimpl
 from .interfaces import Checker, CollisionModel, Command, ConstraintHandler, Optimizer, PathFamily
 from .manager import get_plugin_manager
-from .obstacles import Circle, Obstacle, Polygon, Rectangle
+from .obstacles import Circle, Obstacle, Polygon, Rectangle, Solid
 from .problem import RouteEvaluation, RouteProblem
 from .result import OptimizeResult
 from .run import Report, RunResult, build_problem, evaluate, run
@@ -54,6 +54,7 @@ __all__ = [
     "Rectangle",
     "Circle",
     "Polygon",
+    "Solid",
     "PathFamily",
     "Checker",
     "CollisionModel",

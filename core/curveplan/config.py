@@ -184,7 +184,8 @@ def _load(data: dict[str, Any], source: str, seed: int | None, plugins: Plugins 
     if plugins is None:
         plugins = get_plugin_manager(blocked=plugin_table["disable"])
 
-    scenario, scenario_dict = _scenario(_table(data["scenario"], "scenario"), plugins)
+    base = os.path.dirname(os.path.abspath(source)) if source != "<dict>" else None
+    scenario, scenario_dict = _scenario(_table(data["scenario"], "scenario"), plugins, base)
 
     path_core, path_rest = _core("path", _table(data.get("path", {}), "path"))
     if not 3 <= path_core["samples"] <= MAX_SAMPLES:
@@ -284,10 +285,10 @@ def _plugin(registry: Any, name: str, name_key: str, rest: Mapping[str, Any], pr
     return PluginSpec(name=name, cls=cls, options=parse_options(cls.Options, rest, prefix, reserved))
 
 
-def _scenario(table: Mapping[str, Any], plugins: Plugins) -> tuple[Scenario, dict[str, Any]]:
+def _scenario(table: Mapping[str, Any], plugins: Plugins, base: str | None) -> tuple[Scenario, dict[str, Any]]:
     geometric = set(table) - {"name", "description"}
     if geometric:
-        scenario = Scenario.from_table(table, plugins.obstacle_kinds)
+        scenario = Scenario.from_table(table, plugins.obstacle_kinds, base=base)
     else:
         if "name" not in table:
             raise ConfigError("scenario.name", "missing: give a built-in scenario's name or an inline scenario "
@@ -299,7 +300,8 @@ def _scenario(table: Mapping[str, Any], plugins: Plugins) -> tuple[Scenario, dic
         except LookupError as err:
             raise ConfigError("scenario.name", str(err)) from None
         try:
-            scenario = Scenario.from_table({"name": name, **entry.table}, plugins.obstacle_kinds)
+            scenario = Scenario.from_table({"name": name, **entry.table}, plugins.obstacle_kinds,
+                                           base=entry.base or None)
         except ConfigError as err:
             raise ConfigError(err.key, f"{err.message} (in built-in scenario {name!r}, {entry.source})") from None
     return scenario, scenario.to_dict()

@@ -6,7 +6,8 @@ Each contract is an abstract base class. A plugin subclass sets the class attrib
 shapes and call those, as pymoo's ``evaluate`` calls ``_evaluate``.
 
 Array layout, everywhere: rows are individuals. Decision variables are ``(P, k)`` for a population of P,
-curve points ``(P, n, d)`` for n samples in d = 2 dimensions, collision answers ``(P, m, n)`` for m obstacles.
+curve points ``(P, n, d)`` for n samples in d = 2 or 3 dimensions (the scenario's ``dim``), collision answers
+``(P, m, n)`` for m obstacles.
 (scipy's vectorized ``differential_evolution`` uses the transposed ``(k, P)``; wrappers convert.)
 """
 
@@ -95,11 +96,11 @@ class PathFamily(_Plugin, abc.ABC):
         return len(self.variables)
 
     def points(self, params: Any, t: np.ndarray | None = None) -> np.ndarray:
-        """Curve points, shape (P, n, 2), for decision variables (P, k) or (k,) at parameters *t* (n,)."""
+        """Curve points, shape (P, n, d), for decision variables (P, k) or (k,) at parameters *t* (n,)."""
         return self._points(as_population(params, self.n_var, self.name), t)
 
     def derivative(self, params: Any, t: np.ndarray | None = None, order: int = 1) -> np.ndarray:
-        """The *order*-th derivative dP/dt, shape (P, n, 2), at parameters *t*."""
+        """The *order*-th derivative dP/dt, shape (P, n, d), at parameters *t*."""
         return self._derivative(as_population(params, self.n_var, self.name), t, order)
 
     def length(self, params: Any) -> np.ndarray:
@@ -115,17 +116,21 @@ class PathFamily(_Plugin, abc.ABC):
         return speed @ self._simpson_weights
 
     def control_points(self, params: Any) -> np.ndarray | None:
-        """The control polygon of each curve, shape (P, m, 2), for plots; None when the family has none."""
+        """The control polygon of each curve, shape (P, m, d), for plots; None when the family has none."""
         return self._control_points(as_population(params, self.n_var, self.name))
 
     def curvature(self, params: Any, t: np.ndarray | None = None) -> np.ndarray:
-        """Unsigned curvature |x'y'' - y'x''| / |P'|^3 of each curve, shape (P, n), at parameters *t*.
+        """Unsigned curvature |P' x P''| / |P'|^3 of each curve, shape (P, n), at parameters *t* (in the plane
+        |x'y'' - y'x''| / |P'|^3).
 
         Where the speed |P'| vanishes the curvature is undefined and returned as inf.
         """
         d1, d2 = self.derivative(params, t, 1), self.derivative(params, t, 2)
-        cross = np.abs(d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0])
-        speed3 = (d1[..., 0] ** 2 + d1[..., 1] ** 2) ** 1.5
+        if d1.shape[-1] == 2:
+            cross = np.abs(d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0])
+        else:
+            cross = np.sqrt((np.cross(d1, d2) ** 2).sum(axis=-1))
+        speed3 = (d1**2).sum(axis=-1) ** 1.5
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(speed3 > 0.0, cross / np.where(speed3 > 0.0, speed3, 1.0), np.inf)
 
@@ -141,7 +146,7 @@ class PathFamily(_Plugin, abc.ABC):
         return np.maximum(np.nan_to_num(need, nan=np.inf), self.samples)
 
     def polyline(self, params: Any, tolerance: float) -> np.ndarray:
-        """Points (P, N, 2) at equally spaced t whose chords stay within *tolerance* of each curve (N the
+        """Points (P, N, d) at equally spaced t whose chords stay within *tolerance* of each curve (N the
         largest :meth:`polyline_size` of the population, which callers bound). A route whose polyline keeps a
         distance d from an obstacle keeps at least d - tolerance: the basis of a conservative verification.
         """
@@ -150,7 +155,7 @@ class PathFamily(_Plugin, abc.ABC):
         return self._points(X, np.linspace(0.0, 1.0, n))
 
     def fit(self, polyline: Any) -> np.ndarray:
-        """The decision variables (k,) of the family's curve closest to *polyline* (V, 2), a route from the
+        """The decision variables (k,) of the family's curve closest to *polyline* (V, d), a route from the
         start to the goal, in the least-squares sense; within the bounds.
 
         The targets Q_i are the polyline's points at :data:`FIT_POINTS` equal shares of its arc length.
@@ -163,13 +168,14 @@ class PathFamily(_Plugin, abc.ABC):
         alternating with moving each u_i to its target's foot (Hoschek's parameter correction), converges far
         more slowly.
 
-        :raises ValueError: *polyline* is not (V, 2) with V >= 2 finite points and a positive length.
+        :raises ValueError: *polyline* is not (V, d) with V >= 2 finite points and a positive length.
         """
         from scipy.optimize import least_squares
 
         n = FIT_POINTS
         t = np.linspace(0.0, 1.0, n)
-        target = _arc_length_points(polyline, t)
+        target = _arc_length_points(polyline, t, self.scenario.dim)
+        d = target.shape[1]
         inner = slice(1, -1)  # u_0 = 0 and u_(n-1) = 1: the curve's ends are the polyline's
         lower, upper = self.lower, self.upper
         free = lower < upper  # least_squares wants lower < upper; a variable with lower == upper stays there
@@ -186,16 +192,16 @@ class PathFamily(_Plugin, abc.ABC):
             return (self._points(x[None], u)[0] - target).ravel()
 
         def jacobian(z: np.ndarray) -> Any:
-            # residuals (2n,) as x0, y0, x1, y1, ...: each depends on x, by forward differences (one population
-            # of m shifted copies of x); rows 2i and 2i + 1 on u_i alone, by the derivative dC/du
+            # residuals (d n,) as x0, y0, x1, y1, ...: each depends on x, by forward differences (one population
+            # of m shifted copies of x); rows d i ... d i + d - 1 on u_i alone, by the derivative dC/du
             unpack(z)
             h = 1e-7 * np.maximum(1.0, np.abs(x[free]))
             shifted = np.repeat(x[None], m, axis=0)
             shifted[np.arange(m), np.flatnonzero(free)] += h
             by_x = ((self._points(shifted, u) - self._points(x[None], u)) / h[:, None, None]).reshape(m, -1).T
-            by_u = np.zeros((n, 2, n - 2))
+            by_u = np.zeros((n, d, n - 2))
             by_u[np.arange(1, n - 1), :, np.arange(n - 2)] = self._derivative(x[None], u, 1)[0][inner]
-            return np.hstack([by_x, by_u.reshape(2 * n, n - 2)])
+            return np.hstack([by_x, by_u.reshape(d * n, n - 2)])
 
         z0 = np.concatenate([x[free], u[inner]])
         bounds = (np.concatenate([lower[free], np.zeros(n - 2)]), np.concatenate([upper[free], np.ones(n - 2)]))
@@ -206,7 +212,7 @@ class PathFamily(_Plugin, abc.ABC):
 
     def _fit(self, t: np.ndarray, target: np.ndarray, guess: np.ndarray | None) -> np.ndarray:
         """The decision variables (k,) minimizing the squared distances between the curve's points at *t*
-        (n,) and *target* (n, 2), starting from *guess* (k,) when given (else the middle of the bounds).
+        (n,) and *target* (n, d), starting from *guess* (k,) when given (else the middle of the bounds).
 
         This default is scipy.optimize.least_squares within the bounds; a family whose points are linear in
         its decision variables overrides it with the exact linear solve (see :meth:`_fit_control_points`).
@@ -228,7 +234,7 @@ class PathFamily(_Plugin, abc.ABC):
         """:meth:`_fit` for a family whose curve is ``basis @ control`` with the first control point at the
         start, the last at the goal and the inner ones the decision variables, x then y of each (Bezier,
         B-spline): the linear least-squares solution for the inner control points, given the basis (n, m + 2)
-        at the fit's parameters and the targets (n, 2)."""
+        at the fit's parameters and the targets (n, d)."""
         ends = basis[:, :1] * np.asarray(self.scenario.start) + basis[:, -1:] * np.asarray(self.scenario.goal)
         inner, *_ = np.linalg.lstsq(basis[:, 1:-1], target - ends, rcond=None)
         return inner.ravel()
@@ -239,21 +245,21 @@ class PathFamily(_Plugin, abc.ABC):
 
     @abc.abstractmethod
     def _points(self, params: np.ndarray, t: np.ndarray | None) -> np.ndarray:
-        """(P, k) -> (P, n, 2) at *t*, or at ``self.t`` when *t* is None."""
+        """(P, k) -> (P, n, d) at *t*, or at ``self.t`` when *t* is None."""
 
     @abc.abstractmethod
     def _derivative(self, params: np.ndarray, t: np.ndarray | None, order: int) -> np.ndarray:
-        """(P, k) -> (P, n, 2), the *order*-th derivative with respect to t."""
+        """(P, k) -> (P, n, d), the *order*-th derivative with respect to t."""
 
     def _control_points(self, params: np.ndarray) -> np.ndarray | None:
         return None
 
     @staticmethod
     def _combine(basis: np.ndarray, control: np.ndarray) -> np.ndarray:
-        """Control points (P, m, 2) weighted by a basis (n, m): points (P, n, 2), for families that are
+        """Control points (P, m, d) weighted by a basis (n, m): points (P, n, d), for families that are
         linear in their control points (Bezier, B-spline).
 
-        Computed coordinate-plane first, (2, P, m) @ (m, n), and returned as a (P, n, 2) view, so that each
+        Computed coordinate-plane first, (d, P, m) @ (m, n), and returned as a (P, n, d) view, so that each
         coordinate ``points[..., j]`` is contiguous for the checkers.
         """
         return (control.transpose(2, 0, 1) @ basis.T).transpose(1, 2, 0)
@@ -278,17 +284,17 @@ class PathFamily(_Plugin, abc.ABC):
 FIT_POINTS = 101
 
 
-def _arc_length_points(polyline: Any, shares: np.ndarray) -> np.ndarray:
-    """The points (n, 2) of *polyline* (V, 2) at the given shares (n,) in [0, 1] of its arc length."""
+def _arc_length_points(polyline: Any, shares: np.ndarray, dim: int = 2) -> np.ndarray:
+    """The points (n, d) of *polyline* (V, d) at the given shares (n,) in [0, 1] of its arc length."""
     line = np.asarray(polyline, dtype=float)
-    if line.ndim != 2 or line.shape[0] < 2 or line.shape[1] != 2 or not np.all(np.isfinite(line)):
-        raise ValueError(f"fit: expected a polyline of shape (V, 2) with V >= 2 finite points, got "
+    if line.ndim != 2 or line.shape[0] < 2 or line.shape[1] != dim or not np.all(np.isfinite(line)):
+        raise ValueError(f"fit: expected a polyline of shape (V, {dim}) with V >= 2 finite points, got "
                          f"{np.shape(polyline)}")
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(line, axis=0).T))])
+    s = np.concatenate([[0.0], np.cumsum(np.sqrt((np.diff(line, axis=0) ** 2).sum(axis=1)))])
     if not s[-1] > 0.0:
         raise ValueError("fit: the polyline has no length")
     at = shares * s[-1]
-    return np.column_stack([np.interp(at, s, line[:, 0]), np.interp(at, s, line[:, 1])])
+    return np.column_stack([np.interp(at, s, line[:, j]) for j in range(dim)])
 
 
 def _simpson_weights(t: np.ndarray) -> np.ndarray:
@@ -334,11 +340,11 @@ class CollisionModel(abc.ABC):
 
     @abc.abstractmethod
     def inside(self, points: np.ndarray) -> np.ndarray:
-        """For points (P, n, 2), a bool array (P, m, n): True where point j of route p is inside obstacle i
+        """For points (P, n, d), a bool array (P, m, n): True where point j of route p is inside obstacle i
         (boundary included). ``~inside`` is the paper's F_value per obstacle and point."""
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Euclidean distance (P, m, N) from each segment a[p, j] -> b[p, j] (a, b shaped (P, N, 2)) to each
+        """Euclidean distance (P, m, N) from each segment a[p, j] -> b[p, j] (a, b shaped (P, N, d)) to each
         obstacle: 0 where the segment touches, crosses or lies inside it. A segment with a == b is a point.
 
         Exact, or a lower bound: never larger than the true distance (verification relies on it). A model
@@ -347,7 +353,7 @@ class CollisionModel(abc.ABC):
         raise TypeError(f"{type(self).__name__} computes no distances")
 
     def pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
-        """The continuous test's batched primitive: for segments a[p, j] -> b[p, j] (a, b shaped (P, N, 2))
+        """The continuous test's batched primitive: for segments a[p, j] -> b[p, j] (a, b shaped (P, N, d))
         and a radius (P,) per route, a bool array (P, m, N): True where segment j of route p comes within
         ``radius[p]`` of obstacle i (distance <= radius), False where it stays farther.
 
@@ -362,14 +368,14 @@ class CollisionModel(abc.ABC):
         return self.distance(a, b) <= radius
 
     def within(self, points: np.ndarray, margin: float) -> np.ndarray:
-        """Like :meth:`inside`, for the obstacles grown by *margin* >= 0: True where a point (P, n, 2) lies
+        """Like :meth:`inside`, for the obstacles grown by *margin* >= 0: True where a point (P, n, d) lies
         closer than or at *margin* to obstacle i, shape (P, m, n)."""
         if margin == 0.0:
             return self.inside(points)
         return self.distance(points, points) <= margin
 
     def clearance(self, polylines: np.ndarray) -> np.ndarray:
-        """Smallest distance (P,) from each polyline (P, N, 2), taken as its N - 1 segments, to any obstacle.
+        """Smallest distance (P,) from each polyline (P, N, d), taken as its N - 1 segments, to any obstacle.
 
         With no obstacles the clearance is inf.
         """
@@ -390,19 +396,39 @@ class Checker(_Plugin, abc.ABC):
 
     kinds: ClassVar[tuple[str, ...]] = ()
     accepts_outlines: ClassVar[bool] = False
+    #: the dimensions of the scenarios the backend compiles: (2,), (3,) or (2, 3).
+    dims: ClassVar[tuple[int, ...]] = (2,)
+    #: in 3-D, whether the backend takes every :class:`~curveplan.Solid` (through its ``mesh()``), or only
+    #: those with exact ``contains`` and ``signed_distance`` (``Solid.has_exact``), besides its :attr:`kinds`.
+    accepts_meshes: ClassVar[bool] = False
 
     def compile(self, scenario: Scenario) -> CollisionModel:
         """The collision model of *scenario*'s obstacles."""
         from .errors import InapplicableError
 
+        if scenario.dim not in self.dims:
+            raise InapplicableError(f"checker {self.name!r} handles {' and '.join(f'{d}-D' for d in self.dims)} "
+                                    f"scenarios only; this one is {scenario.dim}-D")
         for i, ob in enumerate(scenario.obstacles):
-            if ob.name in self.kinds or (self.accepts_outlines and ob.has_outline()):
+            if ob.name in self.kinds or self._takes(ob):
                 continue
-            also = " and any kind with an outline()" if self.accepts_outlines else ""
+            if scenario.dim == 3:
+                handles = "every solid (by its mesh)" if self.accepts_meshes else \
+                    "the solids with exact contains() and signed_distance()"
+            else:
+                handles = ", ".join((*self.kinds, "any kind with an outline()") if self.accepts_outlines
+                                    else self.kinds)
             raise InapplicableError(
                 f"checker {self.name!r} cannot handle obstacle kind {ob.name!r} (scenario.obstacles[{i}]); "
-                f"it handles: {', '.join(self.kinds)}{also}")
+                f"it handles: {handles}")
         return self._compile(scenario)
+
+    def _takes(self, ob: Any) -> bool:
+        from .obstacles import Solid
+
+        if isinstance(ob, Solid):
+            return 3 in self.dims and (self.accepts_meshes or ob.has_exact())
+        return self.accepts_outlines and ob.has_outline()
 
     @abc.abstractmethod
     def _compile(self, scenario: Scenario) -> CollisionModel:

@@ -6,7 +6,8 @@ An obstacle kind is a frozen dataclass deriving from :class:`Obstacle`, with a c
 its own collision model. A plugin adds a kind through the ``curveplan_register_obstacle_kinds`` hook; the
 three kinds here are registered by the built-in plugin ``curveplan_builtins.basic_obstacles`` exactly like that.
 
-Obstacles are closed sets: a point on the boundary is inside.
+Obstacles are closed sets: a point on the boundary is inside. Kinds of 2-D scenarios derive from
+:class:`Obstacle`, kinds of 3-D scenarios from :class:`Solid`.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 from .errors import ConfigError
 from .options import check_interval, check_point
 
-__all__ = ["Obstacle", "Rectangle", "Circle", "Polygon"]
+__all__ = ["Obstacle", "Solid", "Rectangle", "Circle", "Polygon"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,6 +36,11 @@ class Obstacle:
 
     name: ClassVar[str] = ""
     description: ClassVar[str] = ""
+    #: the dimension of the scenarios the kind belongs to (a scenario refuses a kind of another dimension).
+    dim: ClassVar[int] = 2
+    #: the fields that name files, resolved against the folder of the config (or of a plugin's scenario
+    #: file) before the record is built, so that a record always holds an absolute path.
+    path_fields: ClassVar[tuple[str, ...]] = ()
 
     def outline(self, tolerance: float) -> np.ndarray:
         """The boundary as a closed ring of vertices, shape (N, 2), first vertex not repeated.
@@ -132,3 +138,46 @@ class Polygon(Obstacle):
 
     def outline(self, tolerance: float) -> np.ndarray:
         return np.asarray(self.vertices, dtype=float)
+
+
+@dataclasses.dataclass(frozen=True)
+class Solid(Obstacle):
+    """Base class of the obstacle kinds of 3-D scenarios: closed sets in space (the surface is inside).
+
+    A subclass sets ``name`` and ``description`` and implements :meth:`bbox` and :meth:`mesh`, which every 3-D
+    checker can use (fcl builds BVH models of it, the ``trimesh`` checker queries it); a kind with exact
+    formulas also implements :meth:`contains` and :meth:`signed_distance`, which the ``analytic`` checker
+    needs (:meth:`has_exact`). Coordinates come as separate arrays of one shape, as in 2-D.
+    """
+
+    dim: ClassVar[int] = 3
+
+    def bbox(self) -> tuple[float, float, float, float, float, float]:  # type: ignore[override]
+        """``(xmin, xmax, ymin, ymax, zmin, zmax)`` of the solid."""
+        vertices, _ = self.mesh(1e-3)
+        lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+        return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]), float(lo[2]), float(hi[2]))
+
+    def mesh(self, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+        """A closed (watertight), outward-oriented triangle mesh ``(vertices (V, 3), faces (F, 3))`` that
+        contains the solid and strays from its surface by at most *tolerance* (exact for polyhedra)."""
+        raise NotImplementedError
+
+    def contains(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """True where the point (x, y, z) lies in the solid, surface included (arrays of one shape)."""
+        raise NotImplementedError
+
+    def signed_distance(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """The exact signed distance from each point to the surface: positive outside (the Euclidean
+        distance to the solid), negative inside, 0 on it. It changes by at most the distance between two
+        points (it is 1-Lipschitz), which is what a segment's distance is bounded with."""
+        raise NotImplementedError
+
+    @classmethod
+    def has_exact(cls) -> bool:
+        """Whether the kind gives exact :meth:`contains` and :meth:`signed_distance`."""
+        return cls.contains is not Solid.contains and cls.signed_distance is not Solid.signed_distance
+
+    @classmethod
+    def has_outline(cls) -> bool:
+        return False

@@ -150,11 +150,12 @@ def in_range(value: float | None, key: str, low: float | None = None, high: floa
         raise ConfigError(key, f"expected a value in {span}, got {value!r}")
 
 
-def check_point(values: tuple[float, ...], key: str) -> tuple[float, float]:
-    """*values* as a point ``(x, y)``, or ConfigError naming *key* unless it has two coordinates."""
-    if len(values) != 2:
-        raise ConfigError(key, f"expected a point [x, y], got {list(values)}")
-    return float(values[0]), float(values[1])
+def check_point(values: tuple[float, ...], key: str, dim: int = 2) -> tuple[float, ...]:
+    """*values* as a point ``(x, y)`` (or ``(x, y, z)`` for *dim* 3), or ConfigError naming *key* unless it
+    has *dim* coordinates."""
+    if len(values) != dim:
+        raise ConfigError(key, f"expected a point [{', '.join('xyz'[:dim])}], got {list(values)}")
+    return tuple(float(v) for v in values)
 
 
 def check_interval(values: tuple[float, ...], key: str) -> tuple[float, float]:

@@ -268,36 +268,34 @@ class RouteProblem:
         # the pieces' sub-chords are computed for every route of a chunk at every piece of the chunk (one call
         # with shared t); chunks of routes keep that cross product within CHUNK_ENTRIES
         unique_routes = np.unique(routes)
-        width = np.unique(pieces).size * (r + 1) * (self.n_var / 2.0 + self.model.n_obstacles + 8.0)
+        width = np.unique(pieces).size * (r + 1) * (self.n_var / self.scenario.dim + self.model.n_obstacles + 8.0)
         for part in _chunks(unique_routes.size, width):
             keep = np.isin(routes, unique_routes[part])
             chunk_routes, local = np.unique(routes[keep], return_inverse=True)
             chunk_pieces, slot = np.unique(pieces[keep], return_inverse=True)
             grid = t[chunk_pieces, None] + (t[chunk_pieces + 1] - t[chunk_pieces])[:, None] * s  # (J, r + 1)
             fine = self.family.points(X[chunk_routes], grid.ravel()).reshape(len(chunk_routes), len(chunk_pieces),
-                                                                              r + 1, 2)
+                                                                              r + 1, -1)
             sub = fine[local, slot]  # (K, r + 1, 2): each piece as one row of r sub-chords
             out[keep] = self._pieces(sub[:, :-1], sub[:, 1:], delta[keep]).any(axis=2)
         return out
 
     def _pieces(self, a: np.ndarray, b: np.ndarray, delta: np.ndarray) -> np.ndarray:
-        """Rows (P, m + 1, N) for chords a -> b (P, N, 2) whose curve strays by at most *delta* (P,): the
+        """Rows (P, m + 1, N) for chords a -> b (P, N, d) whose curve strays by at most *delta* (P,): the
         obstacles grown by c + delta + m, then the bounds shrunk by delta + m."""
         grow = (delta + self.margin)[:, None]
-        xmin, xmax, ymin, ymax = self.scenario.bounds
+        low, high = self.scenario.lower, self.scenario.upper
         hit = self.model.pieces_violate(a, b, self.clearance + delta + self.margin)
         out = np.zeros((a.shape[0], hit.shape[1] + 1, a.shape[1]), dtype=bool)
         out[:, :-1] = hit
         # the wall, per piece only for the routes whose box (of all their pieces) grown by delta + m leaves the
         # bounds: for the others no piece's box can (the same comparisons, on the smallest and largest ends)
         lo, hi = np.minimum(a.min(axis=1), b.min(axis=1)), np.maximum(a.max(axis=1), b.max(axis=1))
-        near = np.flatnonzero((lo[:, 0] - grow[:, 0] < xmin) | (hi[:, 0] + grow[:, 0] > xmax)
-                              | (lo[:, 1] - grow[:, 0] < ymin) | (hi[:, 1] + grow[:, 0] > ymax))
+        near = np.flatnonzero(((lo - grow < low) | (hi + grow > high)).any(axis=1))
         if near.size:
             a, b, grow = a[near], b[near], grow[near]
             lo, hi = np.minimum(a, b), np.maximum(a, b)
-            out[near, -1] = ((lo[..., 0] - grow < xmin) | (hi[..., 0] + grow > xmax)
-                             | (lo[..., 1] - grow < ymin) | (hi[..., 1] + grow > ymax))
+            out[near, -1] = ((lo - grow[..., None] < low) | (hi + grow[..., None] > high)).any(axis=-1)
         return out
 
     def evaluate(self, params: object, *, verify: bool = False) -> RouteEvaluation:
@@ -320,7 +318,7 @@ class RouteProblem:
     def _entries_per_route(self) -> float:
         """About how many array entries evaluating one route takes: its samples times the basis width, the
         obstacles and a few coordinates."""
-        return self.family.samples * (self.n_var / 2.0 + self.model.n_obstacles + 8.0)
+        return self.family.samples * (self.n_var / self.scenario.dim + self.model.n_obstacles + 8.0)
 
     def _evaluate(self, X: np.ndarray, verify: bool) -> RouteEvaluation:
         violated = self.violations(X)
@@ -388,14 +386,13 @@ class RouteProblem:
         verified, clearance = np.zeros(len(X), dtype=bool), np.full(len(X), np.nan)
         order = np.flatnonzero(size <= MAX_POLYLINE)
         order = order[np.argsort(size[order], kind="stable")]
-        xmin, xmax, ymin, ymax = self.scenario.bounds
+        low, high = self.scenario.lower + eps, self.scenario.upper - eps
         per_row = size[order[-1]] * self._entries_per_route / self.family.samples if order.size else 1.0
         for part in _chunks(order.size, per_row):
             rows = order[part]
             polyline = self.family.polyline(X[rows], eps)
             clearance[rows] = self.model.clearance(polyline)
-            x, y = polyline[..., 0], polyline[..., 1]
-            inside = ((x > xmin + eps) & (x < xmax - eps) & (y > ymin + eps) & (y < ymax - eps)).all(axis=1)
+            inside = ((polyline > low) & (polyline < high)).all(axis=(1, 2))
             verified[rows] = (clearance[rows] - eps > self.clearance) & inside
         return verified, clearance
 

@@ -72,13 +72,13 @@ def build_problem(config: ConfigLike) -> RouteProblem:
     except InapplicableError as err:
         raise ConfigError("checker.test", str(err), config.source) from None
     if config.test == "continuous":
-        xmin, xmax, ymin, ymax = scenario.bounds
         for key in ("start", "goal"):
-            x, y = getattr(scenario, key)
-            if min(x - xmin, xmax - x, y - ymin, ymax - y) <= problem.test_tolerance:
-                raise ConfigError(f"scenario.{key}", f"the {key} {[x, y]} lies on the bounds (within the continuous "
-                                  f"test's tolerance {problem.test_tolerance:.3g}), which the continuous test treats "
-                                  "as a wall: move it inside, or set checker.test = \"samples\"", config.source)
+            point = np.asarray(getattr(scenario, key))
+            if min((point - scenario.lower).min(), (scenario.upper - point).min()) <= problem.test_tolerance:
+                raise ConfigError(f"scenario.{key}", f"the {key} {point.tolist()} lies on the bounds (within the "
+                                  f"continuous test's tolerance {problem.test_tolerance:.3g}), which the continuous "
+                                  "test treats as a wall: move it inside, or set checker.test = \"samples\"",
+                                  config.source)
     return problem
 
 
@@ -93,7 +93,7 @@ def _check_sizes(config: Config, family: Any) -> None:
     """ConfigError naming ``path.samples`` or ``optimizer.population`` when the basis or a population would
     not fit the limits above (checked before anything is allocated for them)."""
     k = family.n_var
-    basis = config.samples * (k / 2.0 + 2.0)
+    basis = config.samples * (k / config.scenario.dim + 2.0)
     if basis > MAX_BASIS_ENTRIES:
         raise ConfigError("path.samples", f"{config.samples} samples of a curve of {k} decision variables take a "
                           f"basis of {basis:.3g} entries; at most {MAX_BASIS_ENTRIES} (fewer samples or variables)",

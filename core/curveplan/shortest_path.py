@@ -55,7 +55,7 @@ class ShortestPath:
     """A shortest collision-free polyline from start to goal inside the bounds (of all, or of one class).
 
     :ivar length: its length; inf when start and goal are not connected (or lie inside a grown obstacle).
-    :ivar polyline: its vertices (V, 2) from start to goal, or None when there is none.
+    :ivar polyline: its vertices (V, d) from start to goal, or None when there is none.
     :ivar signature: its h-signature, one signed crossing count per obstacle component (see
         :func:`shortest_paths`); empty when there is no path.
     """
@@ -69,8 +69,13 @@ def shortest_path(scenario: Scenario, clearance: float = 0.0) -> ShortestPath:
     """The shortest polyline from *scenario*'s start to its goal that keeps *clearance* from every obstacle
     and stays inside the bounds; a lower bound for the length of every such curve (see the module doc).
 
+    In 3-D the bound is the straight segment from start to goal: shortest paths among polyhedra are
+    NP-hard to find (Canny and Reif, 1987), and no easier bound is known to hold for every scene.
+
     :param clearance: the distance required between route and obstacles, >= 0.
     """
+    if scenario.dim != 2:
+        return _straight(scenario)
     from scipy.sparse.csgraph import dijkstra
 
     graph = _visibility_graph(scenario, clearance)
@@ -84,6 +89,12 @@ def shortest_path(scenario: Scenario, clearance: float = 0.0) -> ShortestPath:
         order.append(int(pred[order[-1]]))
     polyline = graph.nodes[order[::-1]]
     return ShortestPath(float(dist[1]), polyline, signature(polyline, graph.anchors))
+
+
+def _straight(scenario: Scenario) -> ShortestPath:
+    """The segment from start to goal: the lower bound used outside the plane."""
+    line = np.array([scenario.start, scenario.goal], dtype=float)
+    return ShortestPath(float(np.linalg.norm(line[1] - line[0])), line)
 
 
 def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0, max_states: int = 200_000) -> list[ShortestPath]:
@@ -106,8 +117,11 @@ def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0, max_state
 
     :param k: how many classes at most, >= 1.
     :param clearance: the distance required between route and obstacles, >= 0.
-    :returns: a list of at most *k* paths; empty when start and goal are not connected.
+    :returns: a list of at most *k* paths; empty when start and goal are not connected. In 3-D, the
+        straight segment alone (see :func:`shortest_path`).
     """
+    if scenario.dim != 2:
+        return [_straight(scenario)]
     import heapq
 
     if k < 1:

@@ -26,7 +26,7 @@ import shapely
 from .errors import ConfigError
 from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
 from .manager import Plugins, get_plugin_manager
-from .obstacles import Circle, Obstacle, Polygon, Rectangle
+from .obstacles import Circle, Obstacle, Polygon, Rectangle, Solid
 from .options import parse_options
 from .registry import NAME_PATTERN
 from .result import OptimizeResult
@@ -277,7 +277,9 @@ def check_obstacle_kind(cls: type[Obstacle], **fields: Any) -> Obstacle:
         _fail(who, "must be a dataclass deriving from curveplan.Obstacle")
     try:
         ob = parse_options(cls, fields, cls.name)
-        plain = Scenario("contract", (0.0, 1.0, 0.0, 1.0), (0.0, 0.0), (1.0, 1.0), (ob,)).to_dict()["obstacles"][0]
+        world = ((0.0, 1.0, 0.0, 1.0), (0.0, 0.0), (1.0, 1.0)) if cls.dim == 2 else \
+            ((0.0, 1.0) * 3, (0.0,) * 3, (1.0,) * 3)
+        plain = Scenario("contract", *world, (ob,)).to_dict()["obstacles"][0]
         again = parse_options(cls, {k: v for k, v in plain.items() if k != "kind"}, cls.name)
     except (ConfigError, TypeError) as err:
         _fail(who, f"does not build from and read back its fields {fields} (field types must be config types): "
@@ -289,6 +291,9 @@ def check_obstacle_kind(cls: type[Obstacle], **fields: Any) -> Obstacle:
             _fail(who, "a pickled copy differs from the obstacle")
     except (pickle.PicklingError, TypeError, AttributeError) as err:
         _fail(who, f"does not pickle (runs in worker processes need it): {err}")
+    if isinstance(ob, Solid):
+        _check_solid(who, ob)
+        return ob
     box = np.asarray(ob.bbox(), dtype=float)
     if box.shape != (4,) or not np.all(np.isfinite(box)) or not (box[0] < box[1] and box[2] < box[3]):
         _fail(who, f"bbox() must be finite (xmin, xmax, ymin, ymax) with xmin < xmax and ymin < ymax, got {box}")
@@ -297,6 +302,47 @@ def check_obstacle_kind(cls: type[Obstacle], **fields: Any) -> Obstacle:
     if callable(getattr(ob, "contains", None)):
         _check_contains(who, ob, box, size, fine)
     return ob
+
+
+def _check_solid(who: str, ob: Solid) -> None:
+    """A solid's checks: a proper 3-D box; a watertight mesh with volume that holds the box within its
+    tolerance and lies in the box grown by it; if the kind has exact tests, ``contains`` is ``signed_distance
+    <= 0``, holds no point outside the box or outside the mesh, and the signed distance agrees with
+    trimesh's distance to the mesh within the mesh's tolerance."""
+    import trimesh
+
+    box = np.asarray(ob.bbox(), dtype=float)
+    lo, hi = box[0::2], box[1::2]
+    if box.shape != (6,) or not np.all(np.isfinite(box)) or not np.all(lo < hi):
+        _fail(who, f"bbox() must be finite (xmin, xmax, ymin, ymax, zmin, zmax), each min below its max, got {box}")
+    size = float(np.linalg.norm(hi - lo))
+    tol = 1e-2 * size
+    vertices, faces = ob.mesh(tol)
+    mesh = trimesh.Trimesh(np.asarray(vertices, dtype=float), np.asarray(faces), process=False)
+    if not mesh.is_watertight or not mesh.volume > 0:
+        _fail(who, f"mesh({tol:.3g}) must be watertight and outward-oriented with a volume, got "
+              f"watertight={mesh.is_watertight}, volume={mesh.volume:.3g}")
+    if np.any(mesh.bounds[0] > lo + 1e-9 * size) or np.any(mesh.bounds[1] < hi - 1e-9 * size) or \
+            np.any(mesh.bounds[0] < lo - tol) or np.any(mesh.bounds[1] > hi + tol):
+        _fail(who, f"mesh({tol:.3g}) bounds {mesh.bounds.tolist()} do not hold bbox() {box.tolist()} within the "
+              "tolerance")
+    if not ob.has_exact():
+        return
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo), (400, 3))
+    inside, sdf = np.asarray(ob.contains(*pts.T)), np.asarray(ob.signed_distance(*pts.T))
+    if inside.shape != (400,) or inside.dtype != bool or sdf.shape != (400,):
+        _fail(who, "contains(x, y, z) and signed_distance(x, y, z) of 400 points must be arrays (400,), bool and float")
+    if np.any(inside != (sdf <= 0.0)):
+        _fail(who, f"contains() disagrees with signed_distance() <= 0 at {pts[inside != (sdf <= 0.0)][0].tolist()}")
+    if np.any(inside & ((pts < lo) | (pts > hi)).any(axis=1)):
+        _fail(who, "contains() holds a point outside bbox()")
+    if np.any(inside & ~mesh.contains(pts)):
+        _fail(who, f"mesh({tol:.3g}) does not contain every point that contains() holds")
+    reference = -trimesh.proximity.signed_distance(mesh, pts)  # trimesh: positive inside
+    worst = float(np.abs(sdf - reference).max())
+    if worst > tol + 1e-9 * size:
+        _fail(who, f"signed_distance() differs from the distance to mesh({tol:.3g}) by {worst:.3g}")
 
 
 def _check_outline(who: str, ob: Obstacle, box: np.ndarray, size: float) -> np.ndarray:
@@ -352,7 +398,7 @@ def check_scenario(entry: ScenarioEntry, plugins: Plugins | None = None) -> Scen
     """A :class:`~curveplan.ScenarioEntry` with a valid name (parts joined by ``/``) and a one-line description
     whose table parses as a config's ``[scenario] name = ...`` parses it (bounds, start and goal inside them,
     obstacle kinds registered and their fields type-checked); neither start nor goal lies in an obstacle
-    (obstacles with an outline, against shapely).
+    (obstacles with an outline, against shapely; solids by their exact test or their mesh).
 
     :param plugins: the registries to parse with; default: ``get_plugin_manager()`` (entry points included).
     :returns: the parsed scenario.
@@ -364,15 +410,29 @@ def check_scenario(entry: ScenarioEntry, plugins: Plugins | None = None) -> Scen
         _fail(who, f"its table names it {entry.table['name']!r}")
     kinds = (plugins or get_plugin_manager()).obstacle_kinds
     try:
-        scenario = Scenario.from_table({"name": entry.name, **entry.table}, kinds)
+        scenario = Scenario.from_table({"name": entry.name, **entry.table}, kinds, base=entry.base or None)
     except ConfigError as err:
         _fail(who, f"does not parse as a config would: {err}")
     for key in ("start", "goal"):
-        x, y = getattr(scenario, key)
+        point = getattr(scenario, key)
         for i, ob in enumerate(scenario.obstacles):
-            if (isinstance(ob, Circle) or ob.has_outline()) and shapely.intersects_xy(_reference(ob), x, y):
-                _fail(who, f"the {key} {[x, y]} lies inside obstacle {i} ({ob.name})")
+            if isinstance(ob, Solid):
+                hit = _solid_holds(ob, point)
+            else:
+                hit = (isinstance(ob, Circle) or ob.has_outline()) and shapely.intersects_xy(_reference(ob), *point)
+            if hit:
+                _fail(who, f"the {key} {list(point)} lies inside obstacle {i} ({ob.name})")
     return scenario
+
+
+def _solid_holds(ob: Solid, point: tuple[float, ...]) -> bool:
+    """Whether the solid holds the point: by its exact test, or by its mesh (trimesh's ray test)."""
+    if ob.has_exact():
+        return bool(ob.contains(*(np.array([v]) for v in point))[0])
+    import trimesh
+
+    vertices, faces = ob.mesh(1e-3)
+    return bool(trimesh.Trimesh(vertices, faces, process=False).contains(np.array([point]))[0])
 
 
 def check_command(command: Command) -> None:
@@ -430,7 +490,15 @@ def contract_cases(plugin: object | None = None) -> list[ContractCase]:
 
 
 def _check_kind_examples(cls: type[Obstacle], plugins: Plugins) -> None:
-    examples = [{k: v for k, v in ob.items() if k != "kind"} for entry in plugins.scenarios
-                for ob in entry.table.get("obstacles", ()) if isinstance(ob, dict) and ob.get("kind") == cls.name]
+    examples = [{k: _resolved(cls, k, v, entry.base) for k, v in ob.items() if k != "kind"}
+                for entry in plugins.scenarios for ob in entry.table.get("obstacles", ())
+                if isinstance(ob, dict) and ob.get("kind") == cls.name]
     for fields in examples or [{}]:
         check_obstacle_kind(cls, **fields)
+
+
+def _resolved(cls: type[Obstacle], key: str, value: Any, base: str) -> Any:
+    """A field of a scenario's obstacle table, a file name taken relative to the scenario's folder."""
+    import os
+
+    return os.path.join(base, value) if key in cls.path_fields and isinstance(value, str) and base else value

@@ -9,6 +9,7 @@ third-party plugin, under the module's last name (``"gwo"``), which is what ``[p
 PLUGINS = (
     "curveplan_builtins.basic_obstacles",
     "curveplan_builtins.curve_regions",
+    "curveplan_builtins.solids",
     "curveplan_builtins.scenarios",
     "curveplan_builtins.paths.bezier",
     "curveplan_builtins.paths.bspline",

@@ -41,6 +41,10 @@ polygon edges only):
   bounding-box diagonal, and the polygon is built once per compile.
 
 The segment and point distances are :mod:`curveplan.geometry`'s.
+
+In 3-D the checker takes the solids that carry exact formulas (box, sphere, cylinder, prism: their own
+``contains`` and ``signed_distance``); a segment's distance follows from those by the Lipschitz bisection of
+:class:`._fields.FieldModel`. Meshes need ``fcl`` or ``trimesh``.
 """
 
 from __future__ import annotations
@@ -50,10 +54,11 @@ from collections.abc import Callable
 import numpy as np
 
 import curveplan
-from curveplan import Checker, Circle, Obstacle, Polygon, Rectangle, Scenario
+from curveplan import Checker, Circle, CollisionModel, Obstacle, Polygon, Rectangle, Scenario
 from curveplan.geometry import crossing_step, in_angle, segment_ring_distance, segments_cross
 
 from ._broad import BRUTE_MAX, BoxGrid, FewPieces, GridModel, Outlines, obstacle_boxes, scatter
+from ._fields import FieldModel
 
 Test = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -355,9 +360,24 @@ class Analytic(Checker):
                    "other kinds by their own exact test or their outline)")
     kinds = ("rectangle", "circle", "polygon")
     accepts_outlines = True
+    dims = (2, 3)
 
-    def _compile(self, scenario: Scenario) -> AnalyticModel:
+    def _compile(self, scenario: Scenario) -> CollisionModel:
+        if scenario.dim == 3:
+            return _solids_model(scenario)
         return AnalyticModel(scenario.obstacles)
+
+
+#: The 3-D model's tolerance relative to the scenario's extent: a hundredth of the continuous test's default.
+FIELD_TOLERANCE = 1e-6
+
+
+def _solids_model(scenario: Scenario) -> FieldModel:
+    """In 3-D: the solids' own exact membership tests and signed distances (box, sphere, cylinder, prism),
+    segments by the Lipschitz bisection of :class:`._fields.FieldModel`."""
+    obs = scenario.obstacles
+    return FieldModel(np.array([ob.bbox() for ob in obs]).reshape(-1, 6), [ob.contains for ob in obs],
+                      [ob.signed_distance for ob in obs], FIELD_TOLERANCE * scenario.extent)
 
 
 @curveplan.hookimpl

@@ -1,7 +1,8 @@
 """Plugin: the Bezier path family (the paper's Eqs. 1 and 2), cubic by default, any degree n >= 2.
 
-Decision variables are the free control points B1 ... B(n-1), x then y of each (B1x, B1y, B2x, B2y for the
-cubic, as the paper's tables print them), each bounded by the scenario's control-point search box. B0 is the
+Decision variables are the free control points B1 ... B(n-1), x then y (then z, in 3-D) of each (B1x, B1y,
+B2x, B2y for the cubic, as the paper's tables print them), each bounded by the scenario's control-point search
+box. B0 is the
 start and Bn the goal.
 """
 
@@ -47,15 +48,14 @@ class Bezier(PathFamily):
                 raise ConfigError("degree", f"expected an integer in [2, 100], got {self.degree}")
 
     def _variables(self) -> tuple[list[str], np.ndarray, np.ndarray]:
-        free = self.options.degree - 1
-        xmin, xmax, ymin, ymax = self.scenario.search_box
-        names = [f"B{i}{axis}" for i in range(1, free + 1) for axis in "xy"]
-        return names, np.tile([xmin, ymin], free), np.tile([xmax, ymax], free)
+        free, box, d = self.options.degree - 1, self.scenario.search_box, self.scenario.dim
+        names = [f"B{i}{axis}" for i in range(1, free + 1) for axis in "xyz"[:d]]
+        return names, np.tile(box[0::2], free), np.tile(box[1::2], free)
 
     def _control_points(self, params: np.ndarray) -> np.ndarray:
-        P = params.shape[0]
-        ends = np.broadcast_to(np.array([self.scenario.start, self.scenario.goal], dtype=float), (P, 2, 2))
-        return np.concatenate([ends[:, :1], params.reshape(P, -1, 2), ends[:, 1:]], axis=1)
+        P, d = params.shape[0], self.scenario.dim
+        ends = np.broadcast_to(np.array([self.scenario.start, self.scenario.goal], dtype=float), (P, 2, d))
+        return np.concatenate([ends[:, :1], params.reshape(P, -1, d), ends[:, 1:]], axis=1)
 
     def _basis(self, degree: int, t: np.ndarray | None) -> np.ndarray:
         return _basis_cached(degree, self.samples) if t is None else bernstein(degree, t)
@@ -76,7 +76,7 @@ class Bezier(PathFamily):
     def _derivative(self, params: np.ndarray, t: np.ndarray | None, order: int) -> np.ndarray:
         n = self.options.degree
         if order > n:
-            shape = (params.shape[0], self.samples if t is None else len(t), 2)
+            shape = (params.shape[0], self.samples if t is None else len(t), self.scenario.dim)
             return np.zeros(shape)
         diffs = np.diff(self._control_points(params), n=order, axis=1) * (factorial(n) / factorial(n - order))
         return self._combine(self._basis(n - order, t), diffs)

@@ -1,7 +1,7 @@
 """Plugin: the clamped B-spline path family, from the scenario's start to its goal.
 
 A B-spline of degree p with m + 2 control points C0 ... C(m+1): C0 is the start, C(m+1) the goal and the
-m = ``control_points`` inner ones are the decision variables, x then y of each (C1x, C1y, C2x, C2y, ...), each
+m = ``control_points`` inner ones are the decision variables, x then y (then z) of each (C1x, C1y, C2x, ...), each
 bounded by the scenario's control-point search box. The knot vector is clamped (p + 1 zeros and p + 1 ones,
 so the curve starts at C0 and ends at C(m+1)) with m + 1 - p equally spaced interior knots. Unlike a Bezier
 curve of high degree, a B-spline keeps the degree low and each control point moves the curve only over
@@ -82,14 +82,15 @@ class BSplinePath(PathFamily):
         self._cache: dict[int, np.ndarray] = {}
 
     def _variables(self) -> tuple[list[str], np.ndarray, np.ndarray]:
-        box = np.asarray(self.scenario.search_box, dtype=float).reshape(2, 2)  # rows x, y; columns min, max
+        box, d = self.scenario.search_box, self.scenario.dim
         count = self.options.control_points
-        names = [f"C{1 + j // 2}{'xy'[j % 2]}" for j in range(2 * count)]
-        return names, np.resize(box[:, 0], 2 * count), np.resize(box[:, 1], 2 * count)
+        names = [f"C{1 + j // d}{'xyz'[j % d]}" for j in range(d * count)]
+        return names, np.tile(box[0::2], count), np.tile(box[1::2], count)
 
     def _control_points(self, params: np.ndarray) -> np.ndarray:
-        inner = params.reshape(len(params), self.options.control_points, 2)
-        out = np.empty((len(params), self.options.control_points + 2, 2))
+        d = self.scenario.dim
+        inner = params.reshape(len(params), self.options.control_points, d)
+        out = np.empty((len(params), self.options.control_points + 2, d))
         out[:, 0], out[:, -1], out[:, 1:-1] = self.scenario.start, self.scenario.goal, inner
         return out
 
@@ -117,7 +118,7 @@ class BSplinePath(PathFamily):
 
     def _derivative(self, params: np.ndarray, t: np.ndarray | None, order: int) -> np.ndarray:
         if order > self.options.degree:
-            return np.zeros((params.shape[0], self.samples if t is None else len(t), 2))
+            return np.zeros((params.shape[0], self.samples if t is None else len(t), self.scenario.dim))
         return self._combine(self.basis(t, order), self._control_points(params))
 
     def _acceleration_bound(self, params: np.ndarray) -> np.ndarray:

@@ -51,6 +51,10 @@ class Polynomial(PathFamily):
                 check_interval(getattr(self, key), key)
 
     def __init__(self, scenario: curveplan.Scenario, options: object = None, samples: int = 700) -> None:
+        if scenario.dim != 2:
+            raise InapplicableError(
+                f"path family 'polynomial' is 2-D only (a route y(x) in the plane); this scenario is {scenario.dim}-D: "
+                "use the 'bezier' or 'bspline' family")
         (x0, _), (xf, _) = scenario.start, scenario.goal
         if x0 == xf:
             raise InapplicableError(
