@@ -17,6 +17,7 @@ PLUGINS = (
     "curveplan_builtins.checkers.analytic",
     "curveplan_builtins.checkers.shapely_checker",
     "curveplan_builtins.checkers.fcl_checker",
+    "curveplan_builtins.checkers.trimesh_checker",
     "curveplan_builtins.optimizers.ga",
     "curveplan_builtins.optimizers.gwo",
     "curveplan_builtins.optimizers.hybrid",

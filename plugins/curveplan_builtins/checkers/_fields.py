@@ -10,6 +10,12 @@ every segment of the population at once. Obstacles' bounding boxes give the broa
 segment's box and an obstacle's box is a lower bound of their distance, so segments far from an obstacle
 are never evaluated against it.
 
+An obstacle may instead give the *unsigned* distance to its surface (``signed=False``), which is what a
+triangle mesh answers cheaply (:class:`MeshSurface`): it is 1-Lipschitz too, so the same bisection finds where
+a segment comes near the surface; a segment that keeps clear of the surface lies wholly inside or wholly
+outside (a closed surface separates the two), and one containment test of its first end tells which. So a mesh
+costs one membership query per segment that stays clear of its surface, not one per bisection point.
+
 Written here because none of the dependencies computes segment-to-solid distances for primitives and meshes
 alike: python-fcl's distances are unreliable (LIBRARY-NOTES.md), trimesh has point queries only.
 """
@@ -36,15 +42,62 @@ class FieldModel(CollisionModel):
     :param signed_distance: per obstacle, the signed distance (positive outside, 1-Lipschitz).
     :param tolerance: how far above the true distance :meth:`pieces_violate` may still say True, and how far
         below it :meth:`distance` may answer.
+    :param signed: per obstacle, whether its *signed_distance* is signed (default, all True) or the unsigned
+        distance to its closed surface (then containment decides the segments that keep clear of the surface).
     """
 
     def __init__(self, boxes: np.ndarray, contains: Sequence[PointQuery], signed_distance: Sequence[PointQuery],
-                 tolerance: float) -> None:
+                 tolerance: float, signed: Sequence[bool] | None = None) -> None:
         self.boxes = np.asarray(boxes, dtype=float).reshape(-1, 6)
         self.lo, self.hi = self.boxes[:, 0::2], self.boxes[:, 1::2]
         self._contains, self._sdf = list(contains), list(signed_distance)
         self.tolerance = float(tolerance)
         self.n_obstacles = len(self.boxes)
+        self._signed = [True] * self.n_obstacles if signed is None else [bool(v) for v in signed]
+
+    def _holds(self, i: int, p: np.ndarray) -> np.ndarray:
+        return np.asarray(self._contains[i](p[:, 0], p[:, 1], p[:, 2]), dtype=bool)
+
+    def _sides(self, i: int, a: np.ndarray, b: np.ndarray, status: np.ndarray) -> np.ndarray:
+        """Whether each segment that keeps clear of obstacle i's surface lies inside it, with as few
+        membership queries as the chain of segments allows.
+
+        *a*, *b* (P, N, 3) are the segments and *status* (P * N,) says 0 for a segment known to lie outside
+        (its box misses the obstacle's box), 1 for one clear of the surface (inside or outside as a whole), 2
+        for one that meets it. Consecutive segments of a row that share an end (b[p, j] == a[p, j + 1], as
+        routes' chords do) lie on one side while both are clear, so a run of clear segments takes the side
+        of a neighbour known to be outside, or else one query of its first segment's start.
+        Returns a bool array (P * N,), True for the clear segments found inside.
+        """
+        P, N, _ = a.shape
+        link = np.zeros((P, N), dtype=bool)
+        link[:, :-1] = (b[:, :-1] == a[:, 1:]).all(axis=-1)
+        link = link.ravel()
+        clear = status == 1
+        previous = np.concatenate([[False], link[:-1] & clear[:-1]])
+        first = np.flatnonzero(clear & ~previous)
+        run = np.cumsum(clear & ~previous) - 1  # the run of each clear segment
+        last = self._run_ends(first, clear, link)
+        before = np.zeros(len(first), dtype=bool)
+        has = first > 0
+        before[has] = link[first[has] - 1] & (status[first[has] - 1] == 0)
+        after = np.zeros(len(first), dtype=bool)
+        has = last < len(status) - 1
+        after[has] = link[last[has]] & (status[last[has] + 1] == 0)
+        ask = np.flatnonzero(~before & ~after)
+        inside_run = np.zeros(len(first), dtype=bool)
+        if ask.size:
+            inside_run[ask] = self._holds(i, a.reshape(-1, 3)[first[ask]])
+        out = np.zeros(len(status), dtype=bool)
+        out[clear] = inside_run[run[clear]]
+        return out
+
+    @staticmethod
+    def _run_ends(first: np.ndarray, clear: np.ndarray, link: np.ndarray) -> np.ndarray:
+        """The last segment of each run of linked clear segments that starts at *first*."""
+        # a run ends where the next segment is not clear or not linked
+        ends = np.flatnonzero(clear & ~np.concatenate([link[:-1] & clear[1:], [False]]))
+        return ends[np.searchsorted(ends, first)]
 
     def inside(self, points: np.ndarray) -> np.ndarray:
         P, n, _ = points.shape
@@ -69,20 +122,32 @@ class FieldModel(CollisionModel):
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Distances (P, m, N) of segments a -> b (P, N, 3): within :attr:`tolerance` below the true ones
         where they matter, the box gap (a lower bound) where a segment is farther from an obstacle than some
-        point of its route is (so the route's smallest distance is exact within the tolerance)."""
+        point of its route is from any obstacle (so the route's smallest distance, its clearance, is exact
+        within the tolerance)."""
         P, N, _ = a.shape
         fa, fb = a.reshape(-1, 3), b.reshape(-1, 3)
         out = np.empty((self.n_obstacles, P * N))
+        # an upper bound of route p's distance to the obstacles: the smallest distance of a few of its points
+        stride = max(1, N // 16)
+        probe = a[:, ::stride].reshape(-1, 3)
+        reach = np.full(P, np.inf)
+        for i in range(self.n_obstacles):
+            f = np.maximum(self._f(i, probe), 0.0)
+            if not self._signed[i]:  # the distance to the surface: 0 where the probe is inside
+                box = np.flatnonzero(((probe >= self.lo[i]) & (probe <= self.hi[i])).all(axis=1))
+                f[box[self._holds(i, probe[box])]] = 0.0
+            reach = np.minimum(reach, f.reshape(P, -1).min(axis=1))
         for i in range(self.n_obstacles):
             gap = self._gap(i, fa, fb)
-            # an upper bound of route p's distance to obstacle i: the smallest distance of a few of its points
-            stride = max(1, N // 16)
-            probe = a[:, ::stride].reshape(-1, 3)
-            reach = np.maximum(self._f(i, probe).reshape(P, -1).min(axis=1), 0.0)
             near = np.flatnonzero(gap <= np.repeat(reach, N))
             out[i] = gap
             if near.size:
-                out[i, near] = self._segment_distance(i, fa[near], fb[near])
+                d = self._segment_distance(i, fa[near], fb[near])
+                out[i, near] = d
+                if not self._signed[i]:  # clear of the surface: wholly inside (distance 0) or wholly outside
+                    status = np.zeros(P * N, dtype=np.int8)
+                    status[near] = np.where(d > 0.0, 1, 2)
+                    out[i, self._sides(i, a, b, status)] = 0.0
         return out.reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
 
     def _segment_distance(self, i: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -144,4 +209,100 @@ class FieldModel(CollisionModel):
                 item, p0, p1 = np.concatenate([item, item]), np.concatenate([p0, mid]), np.concatenate([mid, p1])
                 f0, f1 = np.concatenate([f0, fm]), np.concatenate([fm, f1])
             out[i, near] = hit
+            if not self._signed[i]:  # clear of the surface by more than the radius: inside or outside
+                status = np.zeros(P * N, dtype=np.int8)
+                status[near] = np.where(hit, 2, 1)
+                out[i] |= self._sides(i, a, b, status)
         return out.reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
+
+
+class MeshSurface:
+    """Point queries of one closed triangle mesh (vertices (V, 3), faces (F, 3)), vectorized over points.
+
+    - :meth:`distance`: the exact unsigned distance to the surface. trimesh's ``closest_point`` (and
+      ``ProximityQuery``, ``signed_distance`` on top of it) took 2.0 s for 20,000 points on the 1,280 faces of
+      demo/mesh's torus, most of it in a per-point Python loop over the candidate faces; this is the same
+      method without that loop, about 2x faster far from the mesh and 30 us a point near it: the faces around
+      the nearest vertex (a k-d tree) bound the distance by d0; the faces whose boxes come within d0 of the
+      point (one batched r-tree query, ``intersection_v``, then the box-to-point distance) hold the nearest
+      one; trimesh's vectorized ``triangles.closest_point`` on every (point, candidate) pair, with a per-point
+      minimum, gives the distance.
+    - :meth:`contains_rays`: trimesh's ray test (``mesh.contains``; embree when embreex is installed).
+    - :meth:`contains_winding`: the generalized winding number (the solid angles of the faces seen from the
+      point, Van Oosterom and Strackee's formula, summed over all faces, > 1/2 inside), in numpy, independent
+      of trimesh's rays; exact for a closed mesh except on the surface itself, but O(faces) a point (1.6 ms a
+      point on 1,280 faces against 0.2 ms for the rays): the tests' reference, not a checker's.
+    """
+
+    #: The most (point, face) pairs held at once by the winding number and by the candidate pairs.
+    PAIRS = 1 << 21
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
+        import trimesh
+        from scipy.spatial import cKDTree
+
+        self.mesh = trimesh.Trimesh(np.asarray(vertices, dtype=float), np.asarray(faces), process=False)
+        self.triangles = np.asarray(self.mesh.triangles, dtype=float)
+        self._closest = trimesh.triangles.closest_point
+        self._vertex_ids = np.flatnonzero(self.mesh.referenced_vertices)
+        self._kdtree = cKDTree(self.mesh.vertices[self._vertex_ids])
+        self._vertex_faces = np.asarray(self.mesh.vertex_faces)
+        self._face_lo, self._face_hi = self.triangles.min(axis=1), self.triangles.max(axis=1)
+        self._rtree = self.mesh.triangles_tree
+        self._pad = 1e-9 * (1.0 + float(np.abs(self.mesh.bounds).max()))
+
+    def distance(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        p = np.column_stack([np.ravel(x), np.ravel(y), np.ravel(z)]).astype(float)
+        out = np.empty(len(p))
+        step = max(1, self.PAIRS // 64)
+        for k in range(0, len(p), step):
+            out[k:k + step] = self._distance(p[k:k + step])
+        return out.reshape(np.shape(x))
+
+    def _pairs(self, p: np.ndarray, owner: np.ndarray, face: np.ndarray) -> np.ndarray:
+        """Squared distances of points p[owner] to faces *face* (trimesh's closest point on each triangle)."""
+        close = self._closest(self.triangles[face], p[owner])
+        return ((close - p[owner]) ** 2).sum(axis=1)
+
+    def _distance(self, p: np.ndarray) -> np.ndarray:
+        if not len(p):
+            return np.empty(0)
+        n = np.arange(len(p))
+        # an upper bound: the distance to the faces around the nearest vertex
+        vertex = self._vertex_ids[self._kdtree.query(p)[1]]
+        around = self._vertex_faces[vertex]  # (K, w), -1 padded
+        owner, slot = np.nonzero(around >= 0)
+        upper = np.full(len(p), np.inf)
+        np.minimum.at(upper, owner, self._pairs(p, owner, around[owner, slot]))
+        reach = np.sqrt(upper) + self._pad
+        # the faces whose boxes come that close hold the nearest point (one batched r-tree query)
+        ids, counts = self._rtree.intersection_v(p - reach[:, None], p + reach[:, None])
+        face = np.asarray(ids, dtype=np.int64)
+        owner = np.repeat(n, np.asarray(counts, dtype=np.int64))
+        gap = np.maximum(np.maximum(self._face_lo[face] - p[owner], p[owner] - self._face_hi[face]), 0.0)
+        keep = (gap * gap).sum(axis=1) <= reach[owner] ** 2  # the face's box within the sphere's reach
+        face, owner = face[keep], owner[keep]
+        best = upper.copy()
+        for lo in range(0, len(face), self.PAIRS):
+            np.minimum.at(best, owner[lo:lo + self.PAIRS],
+                          self._pairs(p, owner[lo:lo + self.PAIRS], face[lo:lo + self.PAIRS]))
+        return np.sqrt(best)
+
+    def contains_rays(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        p = np.column_stack([np.ravel(x), np.ravel(y), np.ravel(z)]).astype(float)
+        out = np.asarray(self.mesh.contains(p), dtype=bool) if len(p) else np.zeros(0, dtype=bool)
+        return out.reshape(np.shape(x))
+
+    def contains_winding(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        p = np.column_stack([np.ravel(x), np.ravel(y), np.ravel(z)]).astype(float)
+        tri = self.triangles
+        step = max(1, self.PAIRS // max(len(tri), 1))
+        total = np.empty(len(p))
+        for k in range(0, len(p), step):
+            r = tri[None, :, :, :] - p[k:k + step, None, None, :]  # (K, F, 3, 3): corners seen from the point
+            a, b, c = r[:, :, 0], r[:, :, 1], r[:, :, 2]
+            la, lb, lc = (np.sqrt((v * v).sum(axis=-1)) for v in (a, b, c))
+            det = (a * np.cross(b, c)).sum(axis=-1)
+            den = la * lb * lc + (a * b).sum(axis=-1) * lc + (a * c).sum(axis=-1) * lb + (b * c).sum(axis=-1) * la
+            total[k:k + step] = np.arctan2(det, den).sum(axis=1)
+        return (total > np.pi).reshape(np.shape(x))  # winding number = sum(2 atan2) / 4 pi > 1/2
