@@ -36,6 +36,9 @@ crosses the obstacle's outline, and otherwise the exact segment-to-outline dista
 all segments; for a polygonized curved kind less the tolerance). Circles use ``max(0, |c - seg| - R)``.
 
 fcl objects do not pickle: a worker process compiles its own model from the scenario's plain data.
+
+In 3-D the checker compiles :class:`._fcl3d.Fcl3dModel` (boxes, spheres, cylinders as fcl shapes, prisms as
+convex pieces, meshes as BVH models; capsules for the continuous test; see that module).
 """
 
 from __future__ import annotations
@@ -237,15 +240,22 @@ class FclChecker(Checker):
     """
 
     name = "fcl"
-    description = "python-fcl broad-phase AABB tree of boxes, cylinders and convex prisms (any kind with an outline)"
+    description = ("python-fcl broad-phase AABB tree: boxes, cylinders, convex prisms (2-D, any kind with an outline); "
+                   "in 3-D fcl shapes, convex prisms and BVH meshes")
     #: distributions this checker imports, whose versions a result records when it is used.
     dependencies: ClassVar[tuple[str, ...]] = ("python-fcl", "trimesh")
     kinds: ClassVar[tuple[str, ...]] = ("rectangle", "circle", "polygon")
 
     accepts_outlines = True
+    dims = (2, 3)
+    accepts_meshes = True
     Options = ToleranceOptions
 
-    def _compile(self, scenario: Scenario) -> FclModel:
+    def _compile(self, scenario: Scenario) -> CollisionModel:
+        if scenario.dim == 3:
+            from ._fcl3d import Fcl3dModel
+
+            return Fcl3dModel(scenario.obstacles, self.options.resolve(scenario.extent))
         return FclModel(scenario.obstacles, self.options.resolve(scenario.extent))
 
 
