@@ -45,6 +45,22 @@ CONTRACT_SCENARIO = Scenario(
 )
 
 
+
+
+def _contract_scenario_3d() -> Scenario:
+    """One solid of each primitive kind (a rotated box, a ball, a cylinder, an L-shaped prism), built through
+    the registered kinds (they are a built-in plugin's, not core's)."""
+    kinds = get_plugin_manager(autoload=False).obstacle_kinds
+    table = {"name": "contract-3d", "bounds": [0.0, 10.0, 0.0, 10.0, 0.0, 10.0], "start": [0.5, 0.5, 0.5],
+             "goal": [9.5, 9.5, 9.5], "obstacles": [
+                 {"kind": "box", "min": [2.0, 1.5, 1.0], "max": [3.5, 4.0, 5.0], "rotation": [10.0, 20.0, 30.0]},
+                 {"kind": "sphere", "center": [5.0, 5.0, 5.0], "radius": 1.2},
+                 {"kind": "cylinder", "center": [7.5, 2.5], "radius": 1.0, "zmin": 2.0, "zmax": 7.0},
+                 {"kind": "prism", "vertices": [[1.0, 6.0], [3.0, 6.0], [3.0, 7.0], [2.0, 7.0], [2.0, 9.0],
+                                                [1.0, 9.0]], "zmin": 3.0, "zmax": 8.0}]}
+    return Scenario.from_table(table, kinds)
+
+
 def _fail(who: str, what: str) -> None:
     raise AssertionError(f"{who}: {what}")
 
@@ -148,8 +164,17 @@ def check_checker(cls: type[Checker], scenario: Scenario = CONTRACT_SCENARIO, po
                   tolerance: float = 1e-3) -> None:
     """inside (P, m, n) agrees with shapely's exact answer on random points farther than *tolerance* from any
     boundary; distance (P, m, N) is 0 inside, never larger than shapely's distance and close to it; points
-    on a rectangle's edge count as inside (obstacles are closed)."""
+    on a rectangle's edge count as inside (obstacles are closed).
+
+    A checker of 3-D scenarios (``3 in cls.dims``) is also checked (only, if it takes no 2-D scenarios)
+    against a 3-D contract scenario (a rotated box, a ball, a cylinder, an L-shaped prism), with the solids'
+    exact formulas as the reference (:func:`_check_checker_3d`)."""
     who = _check_identity(cls, "checker")
+    if scenario.dim == 3 or 3 in cls.dims:
+        _check_checker_3d(who, cls, scenario if scenario.dim == 3 else _contract_scenario_3d(), points // 20,
+                          tolerance)
+    if scenario.dim == 3 or 2 not in cls.dims:
+        return
     model = cls(cls.Options()).compile(scenario)
     m = len(scenario.obstacles)
     if model.n_obstacles != m:
@@ -190,6 +215,49 @@ def check_checker(cls: type[Checker], scenario: Scenario = CONTRACT_SCENARIO, po
         edge = np.array([[[ob.x[0], (ob.y[0] + ob.y[1]) / 2], [(ob.x[0] + ob.x[1]) / 2, ob.y[1]]]])
         if not model.inside(edge)[0, rect].all():
             _fail(who, "points on a rectangle's edge must be inside (obstacles are closed sets)")
+
+
+def _check_checker_3d(who: str, cls: type[Checker], scenario: Scenario, points: int, tolerance: float) -> None:
+    """:func:`check_checker` in 3-D: inside agrees with the solids' ``contains`` away from their surfaces
+    (|signed distance| > *tolerance*); a segment's distance is never above the smallest signed distance of
+    points along it (the true distance is at most that), and its distance to the nearest obstacle (the
+    clearance, which a backend must give within its tolerance; farther obstacles may get lower bounds) is
+    not far below the smallest possible one."""
+    model = cls(cls.Options()).compile(scenario)
+    m = len(scenario.obstacles)
+    if model.n_obstacles != m:
+        _fail(who, f"n_obstacles is {model.n_obstacles} for {m} obstacles")
+    rng = np.random.default_rng(0)
+    points -= points % 4
+    pts = rng.uniform(scenario.lower, scenario.upper, size=(points, 3))
+    inside = model.inside(pts.reshape(4, -1, 3))
+    if inside.shape != (4, m, points // 4) or inside.dtype != bool:
+        _fail(who, f"inside of (4, {points // 4}, 3) points must be a bool array (4, {m}, {points // 4})")
+    inside = inside.transpose(1, 0, 2).reshape(m, -1)
+    for i, ob in enumerate(scenario.obstacles):
+        sdf = np.asarray(ob.signed_distance(*pts.T))
+        bad = np.flatnonzero((inside[i] != (sdf <= 0.0)) & (np.abs(sdf) > tolerance))
+        if bad.size:
+            _fail(who, f"inside disagrees with the exact test for obstacle {i} ({ob.name}) at {pts[bad[0]].tolist()} "
+                  f"and {bad.size - 1} more points")
+    if not model.has_distance:
+        return
+    a = pts[:100].reshape(-1, 1, 3)  # each segment a route of its own: its clearance must be tight
+    b = (pts[:100] + rng.normal(scale=1.0, size=(100, 3))).reshape(-1, 1, 3)
+    dist = model.distance(a, b)
+    if dist.shape != (100, m, 1):
+        _fail(who, f"distance of (100, 1) segments must be (100, {m}, 1), got {dist.shape}")
+    s = np.linspace(0.0, 1.0, 401)
+    along = a + (b - a) * s[None, :, None]  # (100, 401, 3)
+    half_step = np.sqrt(((b - a) ** 2).sum(axis=-1))[:, 0] / 800.0
+    sampled = np.stack([np.maximum(np.asarray(ob.signed_distance(*along.reshape(-1, 3).T)).reshape(100, -1).min(axis=1),
+                                   0.0) for ob in scenario.obstacles], axis=1)  # (100, m)
+    for i, ob in enumerate(scenario.obstacles):
+        if np.any(dist[:, i, 0] > sampled[:, i] + tolerance):
+            _fail(who, f"distance to obstacle {i} ({ob.name}) is larger than the true distance: never allowed "
+                  "(verification relies on it)")
+    if np.any(dist[:, :, 0].min(axis=1) < sampled.min(axis=1) - half_step - 10 * tolerance):
+        _fail(who, "a segment's distance to the nearest obstacle (its clearance) is far below the true one")
 
 
 def _reference(ob: Any) -> shapely.Geometry:

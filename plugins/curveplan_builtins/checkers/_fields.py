@@ -22,6 +22,7 @@ alike: python-fcl's distances are unreliable (LIBRARY-NOTES.md), trimesh has poi
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -222,11 +223,12 @@ class MeshSurface:
     - :meth:`distance`: the exact unsigned distance to the surface. trimesh's ``closest_point`` (and
       ``ProximityQuery``, ``signed_distance`` on top of it) took 2.0 s for 20,000 points on the 1,280 faces of
       demo/mesh's torus, most of it in a per-point Python loop over the candidate faces; this is the same
-      method without that loop, about 2x faster far from the mesh and 30 us a point near it: the faces around
-      the nearest vertex (a k-d tree) bound the distance by d0; the faces whose boxes come within d0 of the
-      point (one batched r-tree query, ``intersection_v``, then the box-to-point distance) hold the nearest
-      one; trimesh's vectorized ``triangles.closest_point`` on every (point, candidate) pair, with a per-point
-      minimum, gives the distance.
+      method without that loop: the faces around the nearest vertex (a k-d tree) bound the distance by d0;
+      the faces whose centroid lies within d0 plus the face's radius (a k-d tree of the centroids: a ball
+      about the point meets only a cap of the mesh, where the r-tree's box about it, as trimesh queries,
+      held every face of a fine sphere for a point far from it) hold the nearest one; trimesh's vectorized
+      ``triangles.closest_point`` on every (point, candidate) pair, with a per-point minimum, gives the
+      distance.
     - :meth:`contains_rays`: trimesh's ray test (``mesh.contains``; embree when embreex is installed).
     - :meth:`contains_winding`: the generalized winding number (the solid angles of the faces seen from the
       point, Van Oosterom and Strackee's formula, summed over all faces, > 1/2 inside), in numpy, independent
@@ -247,9 +249,11 @@ class MeshSurface:
         self._vertex_ids = np.flatnonzero(self.mesh.referenced_vertices)
         self._kdtree = cKDTree(self.mesh.vertices[self._vertex_ids])
         self._vertex_faces = np.asarray(self.mesh.vertex_faces)
-        self._face_lo, self._face_hi = self.triangles.min(axis=1), self.triangles.max(axis=1)
-        self._rtree = self.mesh.triangles_tree
         self._pad = 1e-9 * (1.0 + float(np.abs(self.mesh.bounds).max()))
+        self._centre = self.triangles.mean(axis=1)
+        self._radius = np.sqrt(((self.triangles - self._centre[:, None]) ** 2).sum(axis=-1)).max(axis=1)
+        self._radius_max = float(self._radius.max(initial=0.0)) + self._pad
+        self._centres = cKDTree(self._centre)
 
     def distance(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
         p = np.column_stack([np.ravel(x), np.ravel(y), np.ravel(z)]).astype(float)
@@ -275,12 +279,15 @@ class MeshSurface:
         upper = np.full(len(p), np.inf)
         np.minimum.at(upper, owner, self._pairs(p, owner, around[owner, slot]))
         reach = np.sqrt(upper) + self._pad
-        # the faces whose boxes come that close hold the nearest point (one batched r-tree query)
-        ids, counts = self._rtree.intersection_v(p - reach[:, None], p + reach[:, None])
-        face = np.asarray(ids, dtype=np.int64)
-        owner = np.repeat(n, np.asarray(counts, dtype=np.int64))
-        gap = np.maximum(np.maximum(self._face_lo[face] - p[owner], p[owner] - self._face_hi[face]), 0.0)
-        keep = (gap * gap).sum(axis=1) <= reach[owner] ** 2  # the face's box within the sphere's reach
+        # the faces that can come that close hold the nearest point: those whose centroid lies within the
+        # reach plus the face's radius (a k-d tree of the centroids; a ball, unlike a box, stays a small cap
+        # of the mesh when the point is far from it)
+        lists = self._centres.query_ball_point(p, reach + self._radius_max)
+        counts = np.fromiter(map(len, lists), dtype=np.int64, count=len(p))
+        face = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.int64, count=int(counts.sum()))
+        owner = np.repeat(n, counts)
+        gap = np.sqrt(((self._centre[face] - p[owner]) ** 2).sum(axis=1)) - self._radius[face]
+        keep = gap <= reach[owner]
         face, owner = face[keep], owner[keep]
         best = upper.copy()
         for lo in range(0, len(face), self.PAIRS):
