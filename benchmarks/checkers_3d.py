@@ -4,7 +4,12 @@ Meshes: icospheres of 1,280 triangles (subdivision 3) written to a temporary STL
 fcl and trimesh take them as meshes; analytic cannot take meshes, so it is measured on spheres of the same count
 and places instead (said in the output). Population 20 x 700 samples, Bezier of degree 5.
 
-    python benchmarks/checkers_3d.py [--counts 1 10 100] [--routes 10000]
+    python benchmarks/checkers_3d.py [--counts 1 10 100] [--routes 10000] [--kinds box sphere ...]
+
+Rows "fcl (loop)" run fcl's narrow phase as a loop over (chord, obstacle) pairs with one reused capsule instead
+of the manager-vs-manager collide ("fcl"). The agreement part draws random Bezier routes in the scenes of
+tests/test_checkers_3d.py (one solid of each kind in a 20-unit cube, clearance 0.3) and counts, per kind, the
+routes on which each checker's continuous verdict differs from trimesh's (the reference).
 """
 
 from __future__ import annotations
@@ -43,14 +48,18 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--counts", type=int, nargs="*", default=[1, 10, 100])
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--routes", type=int, default=0, help="random routes per kind for the agreement (0: skip)")
+    parser.add_argument("--kinds", nargs="*", default=["box", "sphere", "cylinder", "prism", "mesh"])
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         print("| obstacles | checker | obstacles as | ms per population of 20 x 700 |")
         print("| --- | --- | --- | --- |")
         for count in args.counts:
-            for backend in ("analytic", "fcl", "trimesh"):
+            for backend in ("analytic", "fcl", "fcl (loop)", "trimesh"):
                 kind = "sphere" if backend == "analytic" else "mesh"
-                p = problem(backend, scene(count, kind, Path(tmp)))
+                p = problem(backend.split()[0], scene(count, kind, Path(tmp)))
+                if backend == "fcl (loop)":
+                    p.model.batch = False
                 X = np.random.default_rng(1).uniform(p.lower, p.upper, (20, p.n_var))
                 p.violations(X)
                 t0 = time.perf_counter()
@@ -59,6 +68,34 @@ def main() -> None:
                 ms = (time.perf_counter() - t0) / args.repeat * 1e3
                 label = "spheres (exact)" if kind == "sphere" else "1,280-triangle meshes"
                 print(f"| {count} | {backend} | {label} | {ms:.0f} |", flush=True)
+    if args.routes:
+        agreement(args.routes, args.kinds)
+
+
+def agreement(n: int, kinds: list[str]) -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from test_checkers_3d import KINDS, problems, reference_clearance
+
+    print("\n| kind | routes | feasible (trimesh) | differ: analytic | differ: fcl | accepted below clearance | "
+          "seconds |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for kind in kinds:
+        t0 = time.perf_counter()
+        by = problems(KINDS[kind], clearance=0.3)
+        X = np.random.default_rng(7).uniform(by["trimesh"].lower, by["trimesh"].upper, (n, by["trimesh"].n_var))
+        verdict = {}
+        for name, p in by.items():
+            verdict[name] = np.concatenate([~p.violations(X[k:k + 500])[:, :-1].any(axis=(1, 2))
+                                            for k in range(0, n, 500)])
+        accepted = np.flatnonzero(np.any(list(verdict.values()), axis=0))
+        true = np.concatenate([reference_clearance(by["trimesh"], X[accepted[k:k + 200]])
+                               for k in range(0, accepted.size, 200)]) if accepted.size else np.zeros(0)
+        differ = {name: int((verdict[name] != verdict["trimesh"]).sum()) for name in ("analytic", "fcl")
+                  if name in verdict}
+        print(f"| {kind} | {n} | {int(verdict['trimesh'].sum())} | {differ.get('analytic', 'n/a')} | "
+              f"{differ['fcl']} | {int((true <= 0.3).sum())} | {time.perf_counter() - t0:.0f} |", flush=True)
 
 
 if __name__ == "__main__":

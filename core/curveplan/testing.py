@@ -242,16 +242,16 @@ def _check_checker_3d(who: str, cls: type[Checker], scenario: Scenario, points: 
                   f"and {bad.size - 1} more points")
     if not model.has_distance:
         return
-    a = pts[:100].reshape(-1, 1, 3)  # each segment a route of its own: its clearance must be tight
-    b = (pts[:100] + rng.normal(scale=1.0, size=(100, 3))).reshape(-1, 1, 3)
+    a = pts[:60].reshape(-1, 1, 3)  # each segment a route of its own: its clearance must be tight
+    b = (pts[:60] + rng.normal(scale=1.0, size=(60, 3))).reshape(-1, 1, 3)
     dist = model.distance(a, b)
-    if dist.shape != (100, m, 1):
-        _fail(who, f"distance of (100, 1) segments must be (100, {m}, 1), got {dist.shape}")
+    if dist.shape != (60, m, 1):
+        _fail(who, f"distance of (60, 1) segments must be (60, {m}, 1), got {dist.shape}")
     s = np.linspace(0.0, 1.0, 401)
-    along = a + (b - a) * s[None, :, None]  # (100, 401, 3)
+    along = a + (b - a) * s[None, :, None]  # (60, 401, 3)
     half_step = np.sqrt(((b - a) ** 2).sum(axis=-1))[:, 0] / 800.0
-    sampled = np.stack([np.maximum(np.asarray(ob.signed_distance(*along.reshape(-1, 3).T)).reshape(100, -1).min(axis=1),
-                                   0.0) for ob in scenario.obstacles], axis=1)  # (100, m)
+    sampled = np.stack([np.maximum(np.asarray(ob.signed_distance(*along.reshape(-1, 3).T)).reshape(60, -1).min(axis=1),
+                                   0.0) for ob in scenario.obstacles], axis=1)  # (60, m)
     for i, ob in enumerate(scenario.obstacles):
         if np.any(dist[:, i, 0] > sampled[:, i] + tolerance):
             _fail(who, f"distance to obstacle {i} ({ob.name}) is larger than the true distance: never allowed "

@@ -226,7 +226,8 @@ class MeshSurface:
       method without that loop: the faces around the nearest vertex (a k-d tree) bound the distance by d0;
       the faces whose centroid lies within d0 plus the face's radius (a k-d tree of the centroids: a ball
       about the point meets only a cap of the mesh, where the r-tree's box about it, as trimesh queries,
-      held every face of a fine sphere for a point far from it) hold the nearest one; trimesh's vectorized
+      held every face of a fine sphere for a point far from it), and whose plane is that close, hold the
+      nearest one; trimesh's vectorized
       ``triangles.closest_point`` on every (point, candidate) pair, with a per-point minimum, gives the
       distance.
     - :meth:`contains_rays`: trimesh's ray test (``mesh.contains``; embree when embreex is installed).
@@ -251,6 +252,7 @@ class MeshSurface:
         self._vertex_faces = np.asarray(self.mesh.vertex_faces)
         self._pad = 1e-9 * (1.0 + float(np.abs(self.mesh.bounds).max()))
         self._centre = self.triangles.mean(axis=1)
+        self._normal = np.asarray(self.mesh.face_normals, dtype=float)
         self._radius = np.sqrt(((self.triangles - self._centre[:, None]) ** 2).sum(axis=-1)).max(axis=1)
         self._radius_max = float(self._radius.max(initial=0.0)) + self._pad
         self._centres = cKDTree(self._centre)
@@ -286,7 +288,10 @@ class MeshSurface:
         counts = np.fromiter(map(len, lists), dtype=np.int64, count=len(p))
         face = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.int64, count=int(counts.sum()))
         owner = np.repeat(n, counts)
-        gap = np.sqrt(((self._centre[face] - p[owner]) ** 2).sum(axis=1)) - self._radius[face]
+        rel = p[owner] - self._centre[face]
+        gap = np.sqrt((rel * rel).sum(axis=1)) - self._radius[face]
+        # a face is no nearer than its plane either (the sharper bound on a finely meshed curved surface)
+        gap = np.maximum(gap, np.abs((rel * self._normal[face]).sum(axis=1)))
         keep = gap <= reach[owner]
         face, owner = face[keep], owner[keep]
         best = upper.copy()
