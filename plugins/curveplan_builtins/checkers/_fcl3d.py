@@ -244,14 +244,10 @@ class Fcl3dModel(CollisionModel):
         chords = np.unique(seg)
         length, rotation, centre = self._capsules(fa, fb, chords)
         objects, index = [], {}
-        shared = set()
         for k, q in enumerate(chords.tolist()):
             obj = fcl.CollisionObject(fcl.Capsule(float(grow[q]), float(length[k])),
                                       fcl.Transform(rotation[k], centre[k]))
-            key = obj.getTranslation().tobytes()
-            if key in index:
-                shared.add(key)
-            index[key] = q
+            index.setdefault(obj.getTranslation().tobytes(), []).append(q)
             objects.append(obj)
         query = fcl.DynamicAABBTreeCollisionManager()
         query.registerObjects(objects)
@@ -265,11 +261,11 @@ class Fcl3dModel(CollisionModel):
             chord_key = o2.getTranslation().tobytes()
             if pieces is None:  # the managers handed the pair the other way round
                 pieces, chord_key = keys.get(self._key(o2)), o1.getTranslation().tobytes()
-            q = index[chord_key]
-            if chord_key in shared or len(pieces) > 1:
-                redo.add(q)
+            chords_there = index[chord_key]
+            if len(chords_there) > 1 or len(pieces) > 1:  # which chord or piece met is unknown: redo them
+                redo.update(chords_there)
                 return False
-            i = pieces[0][0]
+            q, i = chords_there[0], pieces[0][0]
             if (q, i) not in found and fcl.collide(o1, o2, request, fcl.CollisionResult()):
                 found.add((q, i))
             return False
