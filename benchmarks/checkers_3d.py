@@ -49,6 +49,8 @@ def main() -> None:
     parser.add_argument("--counts", type=int, nargs="*", default=[1, 10, 100])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--routes", type=int, default=0, help="random routes per kind for the agreement (0: skip)")
+    parser.add_argument("--tolerance", type=float, default=1e-2, help="fcl's and trimesh's tolerance in the "
+                        "agreement scenes (analytic's is 1e-4 of the extent, 3.5e-3)")
     parser.add_argument("--kinds", nargs="*", default=["box", "sphere", "cylinder", "prism", "mesh"])
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -69,21 +71,21 @@ def main() -> None:
                 label = "spheres (exact)" if kind == "sphere" else "1,280-triangle meshes"
                 print(f"| {count} | {backend} | {label} | {ms:.0f} |", flush=True)
     if args.routes:
-        agreement(args.routes, args.kinds)
+        agreement(args.routes, args.kinds, args.tolerance)
 
 
-def agreement(n: int, kinds: list[str]) -> None:
+def agreement(n: int, kinds: list[str], tolerance: float) -> None:
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from test_checkers_3d import KINDS, problems, reference_clearance
 
-    print("\n| kind | routes | feasible (trimesh) | differ: analytic | differ: fcl | accepted below clearance | "
-          "seconds |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("\n| kind | routes | feasible (trimesh) | differ from trimesh: analytic | fcl | differing outside "
+          "(c, c + tau] | accepted below clearance | seconds |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for kind in kinds:
         t0 = time.perf_counter()
-        by = problems(KINDS[kind], clearance=0.3)
+        by = problems(KINDS[kind], clearance=0.3, tolerance=tolerance)
         X = np.random.default_rng(7).uniform(by["trimesh"].lower, by["trimesh"].upper, (n, by["trimesh"].n_var))
         verdict = {}
         for name, p in by.items():
@@ -94,8 +96,12 @@ def agreement(n: int, kinds: list[str]) -> None:
                                for k in range(0, accepted.size, 200)]) if accepted.size else np.zeros(0)
         differ = {name: int((verdict[name] != verdict["trimesh"]).sum()) for name in ("analytic", "fcl")
                   if name in verdict}
+        tau = max(p.test_tolerance for p in by.values())
+        some = np.flatnonzero(np.any([v != verdict["trimesh"] for v in verdict.values()], axis=0))
+        outside = int((reference_clearance(by["trimesh"], X[some]) > 0.3 + tau).sum()) if some.size else 0
         print(f"| {kind} | {n} | {int(verdict['trimesh'].sum())} | {differ.get('analytic', 'n/a')} | "
-              f"{differ['fcl']} | {int((true <= 0.3).sum())} | {time.perf_counter() - t0:.0f} |", flush=True)
+              f"{differ['fcl']} | {outside} | {int((true <= 0.3).sum())} | {time.perf_counter() - t0:.0f} |",
+              flush=True)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,8 @@ KINDS = {
 SETTINGS = settings(max_examples=2, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
-def problems(obstacle: dict, clearance: float = 0.0) -> dict:
+def problems(obstacle: dict, clearance: float = 0.0, tolerance: float = 4e-2) -> dict:
+    """The scene of one solid, compiled by each 3-D checker that takes it (fcl and trimesh at *tolerance*)."""
     import curveplan_builtins.scenarios as scenarios
 
     base = scenarios.__file__.rsplit("/", 1)[0]
@@ -39,23 +40,27 @@ def problems(obstacle: dict, clearance: float = 0.0) -> dict:
             continue
         out[backend] = build_problem({
             "scenario": {"bounds": BOUNDS, "start": [1.0, 1.0, 1.0], "goal": [19.0, 19.0, 19.0], "obstacles": [ob]},
-            "checker": {"backend": backend, **({} if backend == "analytic" else {"tolerance": 1e-2})},
+            "checker": {"backend": backend, **({} if backend == "analytic" else {"tolerance": tolerance})},
             "optimizer": {"name": "ga"}, "path": {"family": "bezier", "samples": 60},
             "objective": {"clearance": clearance}})
     return out
 
 
-def reference_clearance(problem, X: np.ndarray) -> np.ndarray:
-    """Each curve's distance to the obstacle on a dense sampling: the exact formula, or the torus's own surface."""
+def reference_clearance(problem, X: np.ndarray, reach: float = 1.0) -> np.ndarray:
+    """Each curve's distance to the obstacle on a dense sampling, where it is below *reach* (points farther from
+    the obstacle's box than that get the box's distance): the exact formula, or the torus's own surface."""
     from curveplan_builtins.checkers._fields import MeshSurface
 
     pts = problem.family.points(X, np.linspace(0.0, 1.0, 4001)).reshape(-1, 3)
     ob = problem.scenario.obstacles[0]
+    box = np.asarray(ob.bbox())
+    d = np.sqrt((np.maximum(np.maximum(box[0::2] - pts, pts - box[1::2]), 0.0) ** 2).sum(axis=1))
+    near = np.flatnonzero(d <= reach)
     if ob.has_exact():
-        d = ob.signed_distance(*pts.T)
+        d[near] = ob.signed_distance(*pts[near].T)
     else:
         # every curve starts outside, so one that keeps clear of the surface stays outside
-        d = MeshSurface(*ob.mesh(0.0)).distance(*pts.T)
+        d[near] = MeshSurface(*ob.mesh(0.0)).distance(*pts[near].T)
     return np.maximum(d, 0.0).reshape(len(X), -1).min(axis=1)
 
 
@@ -68,15 +73,26 @@ def routes(problem, n: int, seed: int) -> np.ndarray:
 def test_continuous_verdicts_agree_and_never_accept_a_colliding_route(kind):
     by = problems(KINDS[kind], clearance=0.3)
     first = next(iter(by.values()))
-    X = routes(first, 100, 1)
+    X = routes(first, 200, 1)
     verdict = {name: ~p.violations(X)[:, :-1].any(axis=(1, 2)) for name, p in by.items()}
-    names = list(verdict)
-    for other in names[1:]:
-        assert (verdict[other] != verdict[names[0]]).sum() <= 1, (kind, other)
+    check_verdicts(by, X, verdict, 0.3, kind)
+
+
+def check_verdicts(by: dict, X: np.ndarray, verdict: dict, clearance: float, what: str) -> None:
+    """No route accepted below the clearance (dense reference); where the checkers' verdicts differ, the
+    route's true clearance lies in the band (c, c + tau] where the continuous test may answer either way (tau
+    the largest of the checkers' tolerances; analytic's is 1e-4 of the extent, the others' set here); and
+    they differ on few routes (at most 2% here; benchmarks/checkers_3d.py counts 10,000 per kind)."""
+    first = next(iter(by.values()))
     accepted = np.flatnonzero(np.any(list(verdict.values()), axis=0))
     assert accepted.size and accepted.size < len(X), "the sample needs feasible and infeasible routes"
     true = reference_clearance(first, X[accepted])
-    assert np.all(true > 0.3), (kind, true.min())
+    assert np.all(true > clearance), (what, true.min())
+    tau = max(p.test_tolerance for p in by.values())
+    differ = np.flatnonzero(np.any([v != verdict["trimesh"] for v in verdict.values()], axis=0))
+    assert differ.size <= max(1, len(X) // 50), (what, differ.size)
+    if differ.size:
+        assert np.all(reference_clearance(first, X[differ]) <= clearance + tau), what
 
 
 @SETTINGS
@@ -98,8 +114,7 @@ def test_rotated_box_inside_and_distance_agree(angles):
         tol = by[name].test_tolerance
         assert np.all(got <= exact + 1e-6) and np.all(got >= exact - tol), name
     verdict = {n: ~p.violations(X)[:, :-1].any(axis=(1, 2)) for n, p in by.items()}
-    assert (verdict["fcl"] != verdict["analytic"]).sum() <= 1
-    assert (verdict["trimesh"] != verdict["analytic"]).sum() <= 1
+    check_verdicts(by, X, verdict, 0.0, f"box rotated by {angles}")
 
 
 def test_a_chord_wholly_inside_the_torus_tube_violates():
