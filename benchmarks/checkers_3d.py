@@ -6,10 +6,13 @@ and places instead (said in the output). Population 20 x 700 samples, Bezier of 
 
     python benchmarks/checkers_3d.py [--counts 1 10 100] [--routes 10000] [--kinds box sphere ...]
 
-Rows "fcl (loop)" run fcl's narrow phase as a loop over (chord, obstacle) pairs with one reused capsule instead
-of the manager-vs-manager collide ("fcl"). The agreement part draws random Bezier routes in the scenes of
-tests/test_checkers_3d.py (one solid of each kind in a 20-unit cube, clearance 0.3) and counts, per kind, the
-routes on which each checker's continuous verdict differs from trimesh's (the reference).
+Rows "fcl (batch)" run fcl's narrow phase as one manager-vs-manager collide of the candidate chords' capsules
+instead of the default loop over (chord, obstacle) pairs with one reused capsule ("fcl").
+
+The agreement part draws random Bezier routes in the scenes of tests/test_checkers_3d.py (one solid of each
+kind in a 20-unit cube, clearance 0.3) and counts, per kind, the routes on which each checker's continuous
+verdict differs from trimesh's (the reference), and those of them whose true clearance lies outside the band
+(c, c + tau] where the test may answer either way.
 """
 
 from __future__ import annotations
@@ -57,11 +60,11 @@ def main() -> None:
         print("| obstacles | checker | obstacles as | ms per population of 20 x 700 |")
         print("| --- | --- | --- | --- |")
         for count in args.counts:
-            for backend in ("analytic", "fcl", "fcl (loop)", "trimesh"):
+            for backend in ("analytic", "fcl", "fcl (batch)", "trimesh"):
                 kind = "sphere" if backend == "analytic" else "mesh"
                 p = problem(backend.split()[0], scene(count, kind, Path(tmp)))
-                if backend == "fcl (loop)":
-                    p.model.batch = False
+                if backend == "fcl (batch)":
+                    p.model.batch = True
                 X = np.random.default_rng(1).uniform(p.lower, p.upper, (20, p.n_var))
                 p.violations(X)
                 t0 = time.perf_counter()

@@ -17,14 +17,18 @@ per run of clear chords, not per chord.
 
 **The continuous test** (:meth:`Fcl3dModel.pieces_violate`): each chord an ``fcl.Capsule`` of the route's
 radius (grown by the distance tolerance below and by 1e-9 of the scene's size for GJK), oriented along the
-chord. Broad phase in numpy first (each chord's box grown by its radius against each obstacle's box: exact,
-vectorized, and it leaves only the chords near an obstacle); then, by default, the capsules of those chords
-go into one query manager and a single manager-vs-manager ``collide`` against the obstacles' tree runs the
-narrow phase in a callback that records the (chord, obstacle) pairs that meet. python-fcl hands the callback
-fresh wrapper objects, so a chord is known by its capsule's translation (its midpoint) and an obstacle
-piece by its transform; pairs whose key is shared (two chords with one midpoint) are redone one by one.
-``batch=False`` does the narrow phase instead with one reused capsule moved per (chord, obstacle) pair;
-benchmarks/checkers_3d.py measures both (docs/checkers.md).
+chord. Broad phase in numpy first (each chord's box grown by its radius against each obstacle's box, runs of
+24 chords first, :func:`._fields.near_pairs`: exact, vectorized, and it leaves only the chords near an
+obstacle); then the narrow phase, by default a loop over the (chord, obstacle) pairs that remain with one
+reused capsule set to each chord (radius, length, rotation, translation) against that obstacle's pieces.
+``batch=True`` does it the way fcl batches: the candidate chords' capsules in one query manager and a single
+manager-vs-manager ``collide`` against the obstacles' tree, whose callback runs the narrow phase and records
+the pairs that meet (python-fcl hands the callback fresh wrapper objects, so a chord is known by its
+capsule's translation, its midpoint, and an obstacle piece by its transform; pairs whose key is shared are
+redone one by one). Measured (benchmarks/checkers_3d.py, docs/checkers.md): the batch costs 9 to 12 us a
+pair against 4.5 to 5 us for the loop, because python-fcl calls the callback from Python for every pair
+anyway and each capsule must first be built as an object; the tree adds nothing once the numpy broad phase
+has left only pairs whose boxes meet. So the loop is the default.
 
 **Distances** (:meth:`Fcl3dModel.distance`, for clearance and verification) are not fcl's: python-fcl's
 distances overshoot for Box/Convex pairs and are unreliable for meshes (LIBRARY-NOTES.md), and a distance
@@ -45,7 +49,7 @@ import numpy as np
 
 from curveplan import CollisionModel, Solid
 
-from ._fields import FieldModel, MeshSurface
+from ._fields import FieldModel, MeshSurface, near_pairs
 
 #: The distance tolerance as a share of the checker's tolerance.
 FIELD_SHARE = 0.01
@@ -69,10 +73,11 @@ class Fcl3dModel(CollisionModel):
 
     :param obstacles: the solids.
     :param tolerance: the checker's tolerance (the continuous test's tau).
-    :param batch: the narrow phase as one manager-vs-manager collide (True) or a loop over pairs (False).
+    :param batch: the narrow phase as one manager-vs-manager collide (True) or a loop over pairs (False,
+        the default: measured faster, see the module).
     """
 
-    def __init__(self, obstacles: tuple[Solid, ...], tolerance: float, *, batch: bool = True) -> None:
+    def __init__(self, obstacles: tuple[Solid, ...], tolerance: float, *, batch: bool = False) -> None:
         from .fcl_checker import _convex_pieces, _import_fcl
 
         fcl, creation = _import_fcl()
@@ -154,15 +159,9 @@ class Fcl3dModel(CollisionModel):
     # -- broad phase --------------------------------------------------------------------------------------
 
     def _near(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(item, obstacle)`` pairs whose boxes (K, 3 each) meet the obstacle's box, sorted by item."""
-        items, obstacles = [], []
-        for i in range(self.n_obstacles):
-            k = np.flatnonzero(((lo <= self.hi[i]) & (hi >= self.lo[i])).all(axis=1))
-            items.append(k)
-            obstacles.append(np.full(k.size, i))
-        item, obstacle = np.concatenate(items).astype(np.int64), np.concatenate(obstacles).astype(np.int64)
-        order = np.argsort(item, kind="stable")
-        return item[order], obstacle[order]
+        """``(item, obstacle)`` pairs of the boxes lo, hi (P, N, 3 each) that meet an obstacle's box, item the
+        flat index p * N + j (:func:`._fields.near_pairs`: runs of boxes first, in numpy)."""
+        return near_pairs(lo, hi, self.lo, self.hi)
 
     # -- inside -------------------------------------------------------------------------------------------
 
@@ -174,7 +173,7 @@ class Fcl3dModel(CollisionModel):
         P, n = points.shape[:2]
         out = np.zeros((self.n_obstacles, P * n), dtype=bool)
         flat = points.reshape(-1, 3)
-        q, i = self._near(flat, flat)
+        q, i = self._near(points, points)
         for s in self._surface:
             pick = q[i == s]
             out[s, pick] = self._field._holds(s, flat[pick])
@@ -203,16 +202,20 @@ class Fcl3dModel(CollisionModel):
             return out.reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
         fa, fb = a.reshape(-1, 3), b.reshape(-1, 3)
         grow = np.repeat(np.asarray(radius, dtype=float).reshape(-1) + self._grow, N)
-        seg, obstacle = self._near(np.minimum(fa, fb) - grow[:, None], np.maximum(fa, fb) + grow[:, None])
+        g = grow.reshape(P, N, 1)
+        seg, obstacle = self._near(np.minimum(a, b) - g, np.maximum(a, b) + g)
         if seg.size:
             hit = self._collide_batch(fa, fb, grow, seg, obstacle) if self.batch else \
                 self._collide_loop(fa, fb, grow, seg, obstacle)
             out[obstacle[hit], seg[hit]] = True
+        link = None
         for s in self._surface:  # capsules wholly inside a closed mesh meet no triangle
-            status = np.zeros(P * N, dtype=np.int8)
-            near = seg[obstacle == s]
-            status[near] = np.where(out[s, near], 2, 1)
-            out[s] |= self._field._sides(s, a, b, status)
+            near = np.unique(seg[obstacle == s])
+            if not near.size:
+                continue
+            if link is None:
+                link = self._field._links(a, b)
+            out[s, self._field._sides(s, a, link, near, out[s, near])] = True
         return out.reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
 
     @staticmethod

@@ -34,6 +34,41 @@ PointQuery = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 #: The most rounds of bisection: a segment 2^60 times longer than the tolerance is beyond any scene.
 MAX_ROUNDS = 60
 
+#: Consecutive segments of a route per box in the broad phase (:func:`near_pairs`).
+RUN = 24
+
+
+def near_pairs(lo: np.ndarray, hi: np.ndarray, box_lo: np.ndarray, box_hi: np.ndarray,
+               run: int = RUN) -> tuple[np.ndarray, np.ndarray]:
+    """``(flat index p * N + j, obstacle)`` of the boxes lo, hi (P, N, 3 each) that meet the obstacles' boxes
+    box_lo, box_hi (m, 3 each), in obstacle order.
+
+    Two levels, all in numpy: the common box of each run of :data:`RUN` consecutive boxes of a route against
+    every obstacle's box at once (P * N / RUN x m comparisons, not P * N x m), then the members of the runs
+    that meet one against it. Exact: a box that meets an obstacle's box lies in a run whose box does."""
+    P, N, _ = lo.shape
+    m = len(box_lo)
+    if not (P and N and m):
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    first = np.arange(0, N, run)
+    run_lo = np.minimum.reduceat(lo, first, axis=1).reshape(-1, 1, 3)
+    run_hi = np.maximum.reduceat(hi, first, axis=1).reshape(-1, 1, 3)
+    meet = ((run_lo <= box_hi[None]) & (run_hi >= box_lo[None])).all(axis=2)  # (P * runs, m)
+    obstacle, r = np.nonzero(meet.T)
+    p, k = np.divmod(r, len(first))
+    j = (k * run)[:, None] + np.arange(run)
+    keep = j < N
+    flat = ((p * N)[:, None] + j)[keep]
+    obstacle = np.broadcast_to(obstacle[:, None], j.shape)[keep]
+    lo, hi = lo.reshape(-1, 3), hi.reshape(-1, 3)
+    exact = ((lo[flat] <= box_hi[obstacle]) & (hi[flat] >= box_lo[obstacle])).all(axis=1)
+    return flat[exact].astype(np.int64), obstacle[exact].astype(np.int64)
+
+
+def _by_obstacle(flat: np.ndarray, obstacle: np.ndarray, m: int) -> list[np.ndarray]:
+    """:func:`near_pairs`' indices split per obstacle (they come in obstacle order)."""
+    return np.split(flat, np.searchsorted(obstacle, np.arange(1, m)))
+
 
 class FieldModel(CollisionModel):
     """Obstacles in 3-D given by bounding boxes (m, 6), membership tests and signed distances.
@@ -59,53 +94,50 @@ class FieldModel(CollisionModel):
     def _holds(self, i: int, p: np.ndarray) -> np.ndarray:
         return np.asarray(self._contains[i](p[:, 0], p[:, 1], p[:, 2]), dtype=bool)
 
-    def _sides(self, i: int, a: np.ndarray, b: np.ndarray, status: np.ndarray) -> np.ndarray:
-        """Whether each segment that keeps clear of obstacle i's surface lies inside it, with as few
-        membership queries as the chain of segments allows.
-
-        *a*, *b* (P, N, 3) are the segments and *status* (P * N,) says 0 for a segment known to lie outside
-        (its box misses the obstacle's box), 1 for one clear of the surface (inside or outside as a whole), 2
-        for one that meets it. Consecutive segments of a row that share an end (b[p, j] == a[p, j + 1], as
-        routes' chords do) lie on one side while both are clear, so a run of clear segments takes the side
-        of a neighbour known to be outside, or else one query of its first segment's start.
-        Returns a bool array (P * N,), True for the clear segments found inside.
-        """
+    @staticmethod
+    def _links(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(P * N,) True where segment j of route p ends where segment j + 1 starts (routes' chords do)."""
         P, N, _ = a.shape
         link = np.zeros((P, N), dtype=bool)
         link[:, :-1] = (b[:, :-1] == a[:, 1:]).all(axis=-1)
-        link = link.ravel()
-        clear = status == 1
-        previous = np.concatenate([[False], link[:-1] & clear[:-1]])
-        first = np.flatnonzero(clear & ~previous)
-        run = np.cumsum(clear & ~previous) - 1  # the run of each clear segment
-        last = self._run_ends(first, clear, link)
-        before = np.zeros(len(first), dtype=bool)
-        has = first > 0
-        before[has] = link[first[has] - 1] & (status[first[has] - 1] == 0)
-        after = np.zeros(len(first), dtype=bool)
-        has = last < len(status) - 1
-        after[has] = link[last[has]] & (status[last[has] + 1] == 0)
-        ask = np.flatnonzero(~before & ~after)
-        inside_run = np.zeros(len(first), dtype=bool)
+        return link.ravel()
+
+    def _sides(self, i: int, a: np.ndarray, link: np.ndarray, near: np.ndarray, met: np.ndarray) -> np.ndarray:
+        """Which of the segments *near* obstacle i (sorted flat indices p * N + j into a (P, N, 3)) that keep
+        clear of its surface (``~met``) lie inside it, with as few membership queries as the chain allows.
+
+        A segment that is not near lies outside (its box misses the obstacle's box). Consecutive segments
+        that share an end (*link*, :meth:`_links`) lie on one side while both keep clear of the surface, so a
+        run of clear segments takes the side of a linked neighbour that is not near (outside), or else one
+        query of its first segment's start. Returns the flat indices of the clear segments found inside.
+        """
+        clear = near[~met]
+        if not clear.size:
+            return clear
+
+        def member(q: np.ndarray, of: np.ndarray) -> np.ndarray:
+            k = np.minimum(np.searchsorted(of, q), len(of) - 1)
+            return of[k] == q
+
+        previous = np.maximum(clear - 1, 0)
+        joined = (clear > 0) & link[previous] & member(previous, clear)  # the previous segment: clear, linked
+        first, run = clear[~joined], np.cumsum(~joined) - 1
+        last = clear[np.concatenate([np.flatnonzero(~joined)[1:], [clear.size]]) - 1]
+        before = np.maximum(first - 1, 0)
+        outside_before = (first > 0) & link[before] & ~member(before, near)
+        after = np.minimum(last + 1, len(link) - 1)
+        outside_after = link[last] & ~member(after, near)
+        inside_run = np.zeros(first.size, dtype=bool)
+        ask = np.flatnonzero(~outside_before & ~outside_after)
         if ask.size:
             inside_run[ask] = self._holds(i, a.reshape(-1, 3)[first[ask]])
-        out = np.zeros(len(status), dtype=bool)
-        out[clear] = inside_run[run[clear]]
-        return out
-
-    @staticmethod
-    def _run_ends(first: np.ndarray, clear: np.ndarray, link: np.ndarray) -> np.ndarray:
-        """The last segment of each run of linked clear segments that starts at *first*."""
-        # a run ends where the next segment is not clear or not linked
-        ends = np.flatnonzero(clear & ~np.concatenate([link[:-1] & clear[1:], [False]]))
-        return ends[np.searchsorted(ends, first)]
+        return clear[inside_run[run]]
 
     def inside(self, points: np.ndarray) -> np.ndarray:
         P, n, _ = points.shape
         flat = points.reshape(-1, 3)
         out = np.zeros((self.n_obstacles, P * n), dtype=bool)
-        for i in range(self.n_obstacles):
-            near = np.flatnonzero(((flat >= self.lo[i]) & (flat <= self.hi[i])).all(axis=1))
+        for i, near in enumerate(_by_obstacle(*near_pairs(points, points, self.lo, self.hi), self.n_obstacles)):
             if near.size:
                 q = flat[near]
                 out[i, near] = self._contains[i](q[:, 0], q[:, 1], q[:, 2])
@@ -138,17 +170,20 @@ class FieldModel(CollisionModel):
                 box = np.flatnonzero(((probe >= self.lo[i]) & (probe <= self.hi[i])).all(axis=1))
                 f[box[self._holds(i, probe[box])]] = 0.0
             reach = np.minimum(reach, f.reshape(P, -1).min(axis=1))
-        for i in range(self.n_obstacles):
-            gap = self._gap(i, fa, fb)
-            near = np.flatnonzero(gap <= np.repeat(reach, N))
-            out[i] = gap
+        grow = reach.reshape(-1, 1, 1)
+        link = None
+        candidates = _by_obstacle(*near_pairs(np.minimum(a, b) - grow, np.maximum(a, b) + grow, self.lo, self.hi),
+                                  self.n_obstacles)
+        for i, near in enumerate(candidates):
+            out[i] = self._gap(i, fa, fb)
+            near = near[out[i, near] <= reach[near // N]]
             if near.size:
                 d = self._segment_distance(i, fa[near], fb[near])
                 out[i, near] = d
                 if not self._signed[i]:  # clear of the surface: wholly inside (distance 0) or wholly outside
-                    status = np.zeros(P * N, dtype=np.int8)
-                    status[near] = np.where(d > 0.0, 1, 2)
-                    out[i, self._sides(i, a, b, status)] = 0.0
+                    if link is None:
+                        link = self._links(a, b)
+                    out[i, self._sides(i, a, link, near, d <= 0.0)] = 0.0
         return out.reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
 
     def _segment_distance(self, i: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -186,8 +221,12 @@ class FieldModel(CollisionModel):
         r = np.repeat(np.asarray(radius, dtype=float).reshape(-1), N)
         out = np.zeros((self.n_obstacles, P * N), dtype=bool)
         tol = self.tolerance
-        for i in range(self.n_obstacles):
-            near = np.flatnonzero(self._gap(i, fa, fb) <= r)
+        grow = np.asarray(radius, dtype=float).reshape(-1, 1, 1)
+        link = None
+        candidates = _by_obstacle(*near_pairs(np.minimum(a, b) - grow, np.maximum(a, b) + grow, self.lo, self.hi),
+                                  self.n_obstacles)
+        for i, near in enumerate(candidates):
+            near = near[self._gap(i, fa[near], fb[near]) <= r[near]]
             if not near.size:
                 continue
             p0, p1, rr = fa[near], fb[near], r[near]
@@ -211,9 +250,9 @@ class FieldModel(CollisionModel):
                 f0, f1 = np.concatenate([f0, fm]), np.concatenate([fm, f1])
             out[i, near] = hit
             if not self._signed[i]:  # clear of the surface by more than the radius: inside or outside
-                status = np.zeros(P * N, dtype=np.int8)
-                status[near] = np.where(hit, 2, 1)
-                out[i] |= self._sides(i, a, b, status)
+                if link is None:
+                    link = self._links(a, b)
+                out[i, self._sides(i, a, link, near, hit)] = True
         return out.reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
 
 
