@@ -166,8 +166,8 @@ class Fcl3dModel(CollisionModel):
     # -- inside -------------------------------------------------------------------------------------------
 
     def inside(self, points: np.ndarray) -> np.ndarray:
-        """Points in an obstacle's box: a reused ``fcl.Sphere(0)`` moved to each against the solid pieces;
-        against a mesh, trimesh's ray test (a point does not meet a surface)."""
+        """Points in an obstacle's box: a reused ``fcl.Sphere(0)`` moved to each against the solid pieces.
+        Against a mesh (a surface, which a point does not meet): :meth:`_inside_surface`."""
         fcl = self._fcl
         points = np.asarray(points, dtype=float)
         P, n = points.shape[:2]
@@ -176,7 +176,8 @@ class Fcl3dModel(CollisionModel):
         q, i = self._near(points, points)
         for s in self._surface:
             pick = q[i == s]
-            out[s, pick] = self._field._holds(s, flat[pick])
+            if pick.size:
+                out[s] = self._inside_surface(s, points, pick)
         solid = ~np.isin(i, self._surface)
         point, request = self._point, self._request
         for k, j in zip(q[solid].tolist(), i[solid].tolist()):
@@ -186,6 +187,36 @@ class Fcl3dModel(CollisionModel):
                     out[j, k] = True
                     break
         return out.reshape(self.n_obstacles, P, n).transpose(1, 0, 2)
+
+    def _inside_surface(self, s: int, points: np.ndarray, near: np.ndarray) -> np.ndarray:
+        """(P * n,) which points (P, n, 3) lie inside mesh obstacle s, given those in its box (*near*, flat).
+
+        fcl decides which chords between consecutive samples cross the surface (a capsule of radius 0, grown
+        by GJK's tolerance, against the BVH model: a few microseconds each, for the chords with an end in the
+        box); the samples joined by chords that do not cross lie on one side, so a run of them that reaches a
+        sample outside the box is outside, and any other run takes one ray test of its first sample
+        (trimesh's, 0.2 ms or more a point: so the ray test is paid per crossing, not per sample)."""
+        P, n = points.shape[:2]
+        flat = points.reshape(-1, 3)
+        in_box = np.zeros(P * n, dtype=bool)
+        in_box[near] = True
+        # chords q -> q + 1 within a route with an end in the box, their capsules against the mesh
+        row_end = (np.arange(P * n) % n) == n - 1
+        chord = np.flatnonzero(~row_end[:-1] & (in_box[:-1] | in_box[1:]))
+        grow = np.full(P * n, self._grow)
+        crosses = self._collide_loop(flat, np.roll(flat, -1, axis=0), grow, chord, np.full(chord.size, s))
+        link = ~row_end.copy()  # consecutive samples of a route, both outside the box: one side (outside)
+        link[chord] = ~crosses
+        start = np.concatenate([[True], ~link[:-1]])
+        run = np.cumsum(start) - 1
+        outside = np.zeros(run[-1] + 1, dtype=bool)
+        outside[run[~in_box]] = True  # a run with a sample outside the box is outside
+        first = np.flatnonzero(start)
+        ask = np.flatnonzero(~outside)
+        inside_run = np.zeros(outside.size, dtype=bool)
+        if ask.size:
+            inside_run[ask] = self._field._holds(s, flat[first[ask]])
+        return inside_run[run] & in_box
 
     # -- distance -----------------------------------------------------------------------------------------
 
