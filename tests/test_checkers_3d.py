@@ -156,3 +156,18 @@ def test_shapely_says_it_is_2d_only(tmp_path):
     config = tmp_path / "c.toml"
     config.write_text('[scenario]\nname = "demo/city"\n[checker]\nbackend = "shapely"\n[optimizer]\nname = "ga"\n')
     assert main(["run", str(config)]) == 2
+
+
+def test_inside_of_route_samples_in_the_torus_matches_a_ray_test_per_sample():
+    """fcl and trimesh decide samples in a mesh's box by the chords between them (one ray test per run of
+    samples whose chords do not cross the surface); the reference tests every sample."""
+    from curveplan_builtins.checkers._fields import MeshSurface
+
+    by = problems(KINDS["mesh"])
+    X = routes(by["fcl"], 20, 5)
+    pts = by["fcl"].family.points(X)
+    surface = MeshSurface(*by["fcl"].scenario.obstacles[0].mesh(0.0))
+    reference = surface.contains_rays(*pts.reshape(-1, 3).T).reshape(pts.shape[:2])
+    assert reference.any()
+    for name, p in by.items():
+        assert np.array_equal(p.model.inside(pts)[:, 0], reference), name

@@ -49,7 +49,7 @@ import numpy as np
 
 from curveplan import CollisionModel, Solid
 
-from ._fields import FieldModel, MeshSurface, near_pairs
+from ._fields import FieldModel, MeshSurface, chain_inside, near_pairs
 
 #: The distance tolerance as a share of the checker's tolerance.
 FIELD_SHARE = 0.01
@@ -196,27 +196,11 @@ class Fcl3dModel(CollisionModel):
         box); the samples joined by chords that do not cross lie on one side, so a run of them that reaches a
         sample outside the box is outside, and any other run takes one ray test of its first sample
         (trimesh's, 0.2 ms or more a point: so the ray test is paid per crossing, not per sample)."""
-        P, n = points.shape[:2]
         flat = points.reshape(-1, 3)
-        in_box = np.zeros(P * n, dtype=bool)
-        in_box[near] = True
-        # chords q -> q + 1 within a route with an end in the box, their capsules against the mesh
-        row_end = (np.arange(P * n) % n) == n - 1
-        chord = np.flatnonzero(~row_end[:-1] & (in_box[:-1] | in_box[1:]))
-        grow = np.full(P * n, self._grow)
-        crosses = self._collide_loop(flat, np.roll(flat, -1, axis=0), grow, chord, np.full(chord.size, s))
-        link = ~row_end.copy()  # consecutive samples of a route, both outside the box: one side (outside)
-        link[chord] = ~crosses
-        start = np.concatenate([[True], ~link[:-1]])
-        run = np.cumsum(start) - 1
-        outside = np.zeros(run[-1] + 1, dtype=bool)
-        outside[run[~in_box]] = True  # a run with a sample outside the box is outside
-        first = np.flatnonzero(start)
-        ask = np.flatnonzero(~outside)
-        inside_run = np.zeros(outside.size, dtype=bool)
-        if ask.size:
-            inside_run[ask] = self._field._holds(s, flat[first[ask]])
-        return inside_run[run] & in_box
+        grow = np.full(flat.shape[0], self._grow)
+        return chain_inside(points, near, lambda q: self._collide_loop(flat, np.roll(flat, -1, axis=0), grow, q,
+                                                                      np.full(q.size, s)),
+                            lambda p: self._field._holds(s, p))
 
     # -- distance -----------------------------------------------------------------------------------------
 

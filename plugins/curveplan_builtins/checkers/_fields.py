@@ -65,6 +65,36 @@ def near_pairs(lo: np.ndarray, hi: np.ndarray, box_lo: np.ndarray, box_hi: np.nd
     return flat[exact].astype(np.int64), obstacle[exact].astype(np.int64)
 
 
+def chain_inside(points: np.ndarray, near: np.ndarray, crosses: Callable[[np.ndarray], np.ndarray],
+                 holds: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """(P * n,) which points (P, n, 3) lie inside a closed surface, given the flat indices *near* of those in
+    its box, with few membership queries.
+
+    ``crosses(chords)`` says for flat indices q whether the chord from point q to point q + 1 may meet the
+    surface (True when unsure); ``holds(p (K, 3))`` is the membership test. Samples joined by chords that do
+    not meet the surface lie on one side; a run of them that reaches a sample outside the box is outside, and
+    any other run takes one membership query of its first sample: so the membership test is paid per crossing
+    of the surface, not per sample."""
+    P, n = points.shape[:2]
+    flat = points.reshape(-1, 3)
+    in_box = np.zeros(P * n, dtype=bool)
+    in_box[near] = True
+    row_end = (np.arange(P * n) % n) == n - 1
+    chord = np.flatnonzero(~row_end[:-1] & (in_box[:-1] | in_box[1:]))  # chords with an end in the box
+    link = ~row_end  # two consecutive samples of a route outside the box: both outside
+    link[chord] = ~np.asarray(crosses(chord), dtype=bool)
+    start = np.concatenate([[True], ~link[:-1]])
+    run = np.cumsum(start) - 1
+    outside = np.zeros(run[-1] + 1, dtype=bool)
+    outside[run[~in_box]] = True
+    first = np.flatnonzero(start)
+    ask = np.flatnonzero(~outside)
+    inside_run = np.zeros(outside.size, dtype=bool)
+    if ask.size:
+        inside_run[ask] = holds(flat[first[ask]])
+    return inside_run[run] & in_box
+
+
 def _by_obstacle(flat: np.ndarray, obstacle: np.ndarray, m: int) -> list[np.ndarray]:
     """:func:`near_pairs`' indices split per obstacle (they come in obstacle order)."""
     return np.split(flat, np.searchsorted(obstacle, np.arange(1, m)))
@@ -138,9 +168,16 @@ class FieldModel(CollisionModel):
         flat = points.reshape(-1, 3)
         out = np.zeros((self.n_obstacles, P * n), dtype=bool)
         for i, near in enumerate(_by_obstacle(*near_pairs(points, points, self.lo, self.hi), self.n_obstacles)):
-            if near.size:
+            if not near.size:
+                continue
+            if self._signed[i]:
                 q = flat[near]
                 out[i, near] = self._contains[i](q[:, 0], q[:, 1], q[:, 2])
+            else:  # membership queries only where the samples' chords cross the surface
+                def crosses(q: np.ndarray, i: int = i) -> np.ndarray:
+                    return self._hits(i, flat[q], flat[q + 1], np.zeros(q.size))
+
+                out[i] = chain_inside(points, near, crosses, lambda p, i=i: self._holds(i, p))
         return out.reshape(self.n_obstacles, P, n).transpose(1, 0, 2)
 
     def _gap(self, i: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -211,6 +248,30 @@ class FieldModel(CollisionModel):
             np.minimum.at(low, item, (f0 + f1 - np.sqrt(((p1 - p0) ** 2).sum(axis=1))) / 2.0)
         return np.clip(np.minimum(low, best), 0.0, None)
 
+    def _hits(self, i: int, p0: np.ndarray, p1: np.ndarray, rr: np.ndarray) -> np.ndarray:
+        """Whether each segment p0 -> p1 (K, 3) comes within rr (K,) of obstacle i (by its distance function):
+        True where a point found is that close or a part shorter than the tolerance stays undecided."""
+        tol = self.tolerance
+        f0, f1 = self._f(i, p0), self._f(i, p1)
+        hit = np.minimum(f0, f1) <= rr
+        item = np.flatnonzero(~hit)
+        p0, p1, f0, f1 = p0[item], p1[item], f0[item], f1[item]
+        for _ in range(MAX_ROUNDS):
+            length = np.sqrt(((p1 - p0) ** 2).sum(axis=1))
+            open_ = (f0 + f1 - length) / 2.0 <= rr[item]
+            short = open_ & (length <= tol)
+            hit[item[short]] = True
+            keep = open_ & ~short & ~hit[item]
+            if not keep.any():
+                break
+            item, p0, p1, f0, f1 = item[keep], p0[keep], p1[keep], f0[keep], f1[keep]
+            mid = (p0 + p1) / 2.0
+            fm = self._f(i, mid)
+            hit[item[fm <= rr[item]]] = True
+            item, p0, p1 = np.concatenate([item, item]), np.concatenate([p0, mid]), np.concatenate([mid, p1])
+            f0, f1 = np.concatenate([f0, fm]), np.concatenate([fm, f1])
+        return hit
+
     def pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
         """True where segment j of route p comes within ``radius[p]`` of obstacle i: where an end is that
         close, or where bisection finds a point that close; False where the Lipschitz bound keeps every part
@@ -220,7 +281,6 @@ class FieldModel(CollisionModel):
         fa, fb = a.reshape(-1, 3), b.reshape(-1, 3)
         r = np.repeat(np.asarray(radius, dtype=float).reshape(-1), N)
         out = np.zeros((self.n_obstacles, P * N), dtype=bool)
-        tol = self.tolerance
         grow = np.asarray(radius, dtype=float).reshape(-1, 1, 1)
         link = None
         candidates = _by_obstacle(*near_pairs(np.minimum(a, b) - grow, np.maximum(a, b) + grow, self.lo, self.hi),
@@ -229,25 +289,7 @@ class FieldModel(CollisionModel):
             near = near[self._gap(i, fa[near], fb[near]) <= r[near]]
             if not near.size:
                 continue
-            p0, p1, rr = fa[near], fb[near], r[near]
-            f0, f1 = self._f(i, p0), self._f(i, p1)
-            hit = np.minimum(f0, f1) <= rr
-            item = np.flatnonzero(~hit)
-            p0, p1, f0, f1 = p0[item], p1[item], f0[item], f1[item]
-            for _ in range(MAX_ROUNDS):
-                length = np.sqrt(((p1 - p0) ** 2).sum(axis=1))
-                open_ = (f0 + f1 - length) / 2.0 <= rr[item]
-                short = open_ & (length <= tol)
-                hit[item[short]] = True
-                keep = open_ & ~short & ~hit[item]
-                if not keep.any():
-                    break
-                item, p0, p1, f0, f1 = item[keep], p0[keep], p1[keep], f0[keep], f1[keep]
-                mid = (p0 + p1) / 2.0
-                fm = self._f(i, mid)
-                hit[item[fm <= rr[item]]] = True
-                item, p0, p1 = np.concatenate([item, item]), np.concatenate([p0, mid]), np.concatenate([mid, p1])
-                f0, f1 = np.concatenate([f0, fm]), np.concatenate([fm, f1])
+            hit = self._hits(i, fa[near], fb[near], r[near])
             out[i, near] = hit
             if not self._signed[i]:  # clear of the surface by more than the radius: inside or outside
                 if link is None:
