@@ -5,7 +5,9 @@ The independent reference of the 3-D tests: it uses no obstacle's exact formulas
 polyhedra and mesh files):
 
 - inside: trimesh's ray test (``Trimesh.contains``; it uses embree by itself when embreex is installed, which
-  curveplan does not require), for the points inside the obstacle's bounding box only.
+  curveplan does not require), for the points inside the obstacle's bounding box only, and of those once per
+  run of consecutive samples whose chords keep clear of the surface (:func:`._fields.chain_inside`; the
+  chords by bisection on the surface distance): a ray test costs 0.2 ms or more a point.
 - distance to the surface: exact, from trimesh's r-tree of the faces and its vectorized closest point on a
   triangle (:class:`._fields.MeshSurface`, faster than ``trimesh.proximity.signed_distance``, which loops over
   points in Python and answered 20,000 points on 1,280 faces in 2 to 8 s here). The sign is not asked of
