@@ -13,8 +13,10 @@ are never evaluated against it.
 An obstacle may instead give the *unsigned* distance to its surface (``signed=False``), which is what a
 triangle mesh answers cheaply (:class:`MeshSurface`): it is 1-Lipschitz too, so the same bisection finds where
 a segment comes near the surface; a segment that keeps clear of the surface lies wholly inside or wholly
-outside (a closed surface separates the two), and one containment test of its first end tells which. So a mesh
-costs one membership query per segment that stays clear of its surface, not one per bisection point.
+outside (a closed surface separates the two), and one containment test of its first end tells which; the
+consecutive chords of a route share their ends, so a run of chords clear of the surface needs one test, or none
+when it reaches a chord outside the obstacle's box. So a mesh costs one membership query per crossing of its
+surface, not one per bisection point or per chord; :func:`chain_inside` does the same for sample points.
 
 Written here because none of the dependencies computes segment-to-solid distances for primitives and meshes
 alike: python-fcl's distances are unreliable (LIBRARY-NOTES.md), trimesh has point queries only.
