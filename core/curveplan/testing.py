@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from .errors import ConfigError
+from .errors import ConfigError, InapplicableError
 from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
 from .manager import Plugins, get_plugin_manager
 from .obstacles import Circle, Obstacle, Polygon, Rectangle, Solid
@@ -43,6 +43,11 @@ CONTRACT_SCENARIO = Scenario(
                Polygon(vertices=((6.0, 1.0), (8.5, 2.0), (7.0, 4.0))),
                Polygon(vertices=((1.0, 6.0), (3.0, 6.0), (3.0, 7.0), (2.0, 7.0), (2.0, 9.0), (1.0, 9.0)))),
 )
+
+
+#: The 3-D scenario the path families' contract also runs on (families that take 3-D scenes).
+CONTRACT_SCENARIO_3D = Scenario(
+    name="contract-3d", bounds=(0.0, 10.0, 0.0, 10.0, 0.0, 5.0), start=(0.5, 1.0, 0.5), goal=(9.0, 8.5, 4.0))
 
 
 def _fail(who: str, what: str) -> None:
@@ -74,27 +79,44 @@ def _population(lower: np.ndarray, upper: np.ndarray, size: int, seed: int) -> n
     return np.random.default_rng(seed).uniform(lower, upper, size=(size, lower.size))
 
 
-def check_path_family(cls: type[PathFamily], scenario: Scenario = CONTRACT_SCENARIO, samples: int = 101) -> None:
-    """Shapes (P, n, 2); the curve runs from start to goal; the length is at least the straight distance and
+def check_path_family(cls: type[PathFamily], scenario: Scenario | None = None, samples: int = 101) -> None:
+    """Shapes (P, n, d); the curve runs from start to goal; the length is at least the straight distance and
     matches the sum of chords of a fine sampling; the first and second derivatives match central differences
     of the points; the curvature is finite and non-negative; evaluation is deterministic and the same for a row
     alone as within a population; where the family has an acceleration bound (``has_acceleration_bound``),
-    it is never below |P''| sampled finely on random routes."""
+    it is never below |P''| sampled finely on random routes.
+
+    :param scenario: the scenario to check on; default: :data:`CONTRACT_SCENARIO`, and also
+        :data:`CONTRACT_SCENARIO_3D` unless the family refuses 3-D scenes (raises InapplicableError there).
+    """
     who = _check_identity(cls, "path family")
+    if scenario is not None:
+        _check_family_on(who, cls, scenario, samples)
+        return
+    _check_family_on(who, cls, CONTRACT_SCENARIO, samples)
+    try:
+        cls(CONTRACT_SCENARIO_3D, cls.Options(), samples=samples)
+    except InapplicableError:
+        return
+    _check_family_on(who, cls, CONTRACT_SCENARIO_3D, samples)
+
+
+def _check_family_on(who: str, cls: type[PathFamily], scenario: Scenario, samples: int) -> None:
     family = cls(scenario, cls.Options(), samples=samples)
-    k = family.n_var
+    k, d = family.n_var, scenario.dim
     if family.lower.shape != (k,) or family.upper.shape != (k,) or not np.all(family.lower <= family.upper):
         _fail(who, f"bounds must be two arrays of shape ({k},) with lower <= upper")
     X = _population(family.lower, family.upper, 7, 0)
     pts = family.points(X)
-    if pts.shape != (7, samples, 2):
-        _fail(who, f"points of 7 routes at {samples} samples: expected shape (7, {samples}, 2), got {pts.shape}")
+    if pts.shape != (7, samples, d):
+        _fail(who, f"points of 7 routes at {samples} samples in {d}-D: expected shape (7, {samples}, {d}), got "
+              f"{pts.shape}")
     if not np.allclose(pts[:, 0], scenario.start, atol=1e-9) or not np.allclose(pts[:, -1], scenario.goal, atol=1e-9):
         _fail(who, "every route must start at the scenario's start and end at its goal")
     if not np.array_equal(family.points(X), pts) or not np.allclose(family.points(X[3]), pts[3:4], rtol=1e-12):
         _fail(who, "points must be deterministic and the same for a row alone as within a population")
     length = family.length(X)
-    straight = float(np.hypot(*np.subtract(scenario.goal, scenario.start)))
+    straight = float(np.linalg.norm(np.subtract(scenario.goal, scenario.start)))
     if length.shape != (7,) or np.any(length < straight * (1 - 1e-9)):
         _fail(who, "lengths must be (P,) and at least the straight start-goal distance")
     fine = family.points(X, np.linspace(0.0, 1.0, 20001))
@@ -116,13 +138,13 @@ def check_path_family(cls: type[PathFamily], scenario: Scenario = CONTRACT_SCENA
 
 
 def _first_differences(points: np.ndarray, h: float) -> np.ndarray:
-    """Central first differences at the middle third of points (P, 3n, 2) taken at t - h, t, t + h."""
+    """Central first differences at the middle third of points (P, 3n, d) taken at t - h, t, t + h."""
     before, _, after = np.split(points, 3, axis=1)
     return (after - before) / (2 * h)
 
 
 def _second_differences(points: np.ndarray, h: float) -> np.ndarray:
-    """Central second differences at the middle third of points (P, 3n, 2) taken at t - h, t, t + h."""
+    """Central second differences at the middle third of points (P, 3n, d) taken at t - h, t, t + h."""
     before, at, after = np.split(points, 3, axis=1)
     return (after - 2 * at + before) / h**2
 
