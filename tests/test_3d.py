@@ -140,6 +140,12 @@ def test_a_mesh_file_is_taken_relative_to_the_config(tmp_path, monkeypatch) -> N
                                                      {"kind": "mesh", "file": ring.file, "scale": 0.5,
                                                       "translation": [1.0, 2.0, 3.0]}]}})
     assert np.allclose(moved.scenario.obstacles[1].bbox(), (4.0, 8.0, 5.0, 9.0, 5.0, 6.0), atol=0.03)
+    import tomllib
+
+    data = tomllib.loads(MESH.replace("MESH", "ring.stl").replace("CHECKER", "fcl"))
+    assert curveplan.load_config(data, base=folder).scenario.obstacles[1].file == str(folder / "ring.stl")
+    with pytest.raises(curveplan.ConfigError, match="scenario.obstacles.1..file: no such file"):
+        curveplan.load_config(data)  # a dict's relative names are taken from the current folder
 
 
 def test_the_built_in_3d_scenes_parse_and_round_trip() -> None:

@@ -97,12 +97,15 @@ class Config:
 
 
 def load_config(config: str | os.PathLike[str] | Mapping[str, Any], *, seed: int | None = None,
-                plugins: Plugins | None = None) -> Config:
+                plugins: Plugins | None = None, base: str | os.PathLike[str] | None = None) -> Config:
     """Read and check a configuration: a TOML file's path, or the same content as a dict.
 
     :param seed: replaces the seed of every optimizer.
     :param plugins: the plugin registries to look names up in; by default a new manager honouring
         ``[plugins] disable``.
+    :param base: the folder that relative file names in the scenario (a mesh's ``file``) are taken from;
+        default: the config file's folder, or the current folder for a dict. The resolved config holds
+        them as absolute paths.
     :raises ConfigError: naming the source and the dotted key of the first problem found.
     """
     if isinstance(config, Mapping):
@@ -110,8 +113,10 @@ def load_config(config: str | os.PathLike[str] | Mapping[str, Any], *, seed: int
     else:
         source = os.fspath(config)
         data = _read_toml(source)
+    if base is None and source != "<dict>":
+        base = os.path.dirname(os.path.abspath(source))
     try:
-        return _load(data, source, seed, plugins)
+        return _load(data, source, seed, plugins, os.fspath(base) if base is not None else None)
     except ConfigError as err:
         raise err.within(source=source) from None
     except CurveplanError as err:  # unknown or duplicate plugin names, inapplicable plugins
@@ -173,7 +178,7 @@ def _check_nesting(data: Any, source: str) -> None:
             stack.extend((v, f"{key}[{i}]", depth + 1) for i, v in enumerate(value))
 
 
-def _load(data: dict[str, Any], source: str, seed: int | None, plugins: Plugins | None) -> Config:
+def _load(data: dict[str, Any], source: str, seed: int | None, plugins: Plugins | None, base: str | None) -> Config:
     for key in data:
         if key not in TABLES:
             raise ConfigError(key, f"unknown table; valid tables: {', '.join(TABLES)}")
@@ -184,7 +189,6 @@ def _load(data: dict[str, Any], source: str, seed: int | None, plugins: Plugins 
     if plugins is None:
         plugins = get_plugin_manager(blocked=plugin_table["disable"])
 
-    base = os.path.dirname(os.path.abspath(source)) if source != "<dict>" else None
     scenario, scenario_dict = _scenario(_table(data["scenario"], "scenario"), plugins, base)
 
     path_core, path_rest = _core("path", _table(data.get("path", {}), "path"))
