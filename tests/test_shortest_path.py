@@ -317,4 +317,5 @@ def test_results_carry_the_bound_and_the_ratio(tmp_path, capsys) -> None:
     path.write_text('[scenario]\nname = "demo/five-obstacles"\n[optimizer]\nname = "gwo"\nseed = 2\n')
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 0
     out = capsys.readouterr().out
-    assert f"shortest collision-free polyline {bound:.6g}" in out and f"ratio {row['ratio']:.4f}" in out
+    assert f"lower bound {bound:.6g}, the shortest collision-free polyline" in out
+    assert f"ratio {row['ratio']:.4f}" in out

@@ -89,8 +89,11 @@ def test_every_optimizer_starts_from_the_fits(optimizer, monkeypatch) -> None:
     monkeypatch.setattr(Search, "evaluate", recording)
     run_optimizer(problem, config.optimizers[0])
     span = problem.upper - problem.lower
-    # the GA evaluates its 10-bit codes: within half a code step of each fit
-    gap = np.abs(first[0][:, None, :] - fits[None]).max(axis=2).min(axis=0)
+    # the GA evaluates its 10-bit codes: within half a code step of each fit that has a row (init_share 0.5 of
+    # 20 rows: the first ten fits, the shortest classes at the largest margin first)
+    used = fits[: min(len(fits), 10)]
+    assert len(used) == 10
+    gap = np.abs(first[0][:, None, :] - used[None]).max(axis=2).min(axis=0)
     assert np.all(gap <= span.max() / (2**10 - 1))
 
 

@@ -208,8 +208,8 @@ def _run(args: argparse.Namespace) -> int:
     folder.write(files)
     if not quiet:
         bound = report.problem.lower_bound
-        print(f"{_printable(config.scenario.name)}: shortest collision-free polyline {bound:.6g} (the ratio's "
-              "denominator)")
+        what = "shortest collision-free polyline" if config.scenario.dim == 2 else "straight start-goal distance"
+        print(f"{_printable(config.scenario.name)}: lower bound {bound:.6g}, the {what} (the ratio's denominator)")
         print(f"  {config.path.name} path, {config.checker.name} checker, "
               f"{config.constraint.name} constraint")
         for r in report.runs:

@@ -24,7 +24,7 @@ from .interfaces import CollisionModel, ConstraintHandler, PathFamily, as_popula
 from .scenario import Scenario
 from .shortest_path import ShortestPath, shortest_path
 
-__all__ = ["RouteProblem", "RouteEvaluation", "TESTS", "HOMOTOPY_CLASSES", "START_MARGIN"]
+__all__ = ["RouteProblem", "RouteEvaluation", "TESTS", "HOMOTOPY_CLASSES", "START_MARGINS"]
 
 #: The feasibility tests, ``[checker] test``.
 TESTS = ("continuous", "samples")
@@ -46,8 +46,9 @@ CHUNK_ENTRIES = 1 << 23
 #: How many homotopy classes' shortest paths :attr:`RouteProblem.shortest_path_starts` fits (per margin).
 HOMOTOPY_CLASSES = 4
 
-#: The extra clearance, relative to the extent, of the first set of shortest paths fitted for a warm start.
-START_MARGIN = 0.02
+#: The extra clearances, relative to the extent, of the sets of shortest paths fitted for a warm start (then
+#: one set at the clearance alone), largest first.
+START_MARGINS = (0.01, 0.005, 0.0025)
 
 #: The shortest path of a scenario and clearance, computed once per process (repeated runs of one config).
 _shortest = functools.lru_cache(maxsize=64)(shortest_path)
@@ -77,7 +78,8 @@ class RouteEvaluation:
         unless asked for. In continuous mode every feasible route is verified.
     :ivar clearance: smallest distance from the continuous route to any obstacle (P,); None unless asked for.
     :ivar lower_bound: the length of the shortest collision-free polyline from start to goal with the required
-        clearance (:func:`curveplan.shortest_path`), below which no route can be; None unless asked for.
+        clearance (:func:`curveplan.shortest_path`; in 3-D the straight distance), below which no route can be;
+        None unless asked for.
     """
 
     length: np.ndarray
@@ -358,8 +360,8 @@ class RouteProblem:
     @property
     def shortest(self) -> ShortestPath:
         """The shortest collision-free polyline from start to goal that keeps the required clearance
-        (:func:`curveplan.shortest_path`). Computed once per scenario and clearance in a process (cached), so
-        repeated runs of one config do not pay for it again."""
+        (:func:`curveplan.shortest_path`; in 3-D the straight segment). Computed once per scenario and
+        clearance in a process (cached), so repeated runs of one config do not pay for it again."""
         return _shortest(self.scenario, self.clearance)
 
     @property
@@ -400,19 +402,21 @@ class RouteProblem:
     def shortest_path_starts(self) -> np.ndarray:
         """What ``[optimizer] init = "shortest-path"`` draws around, computed once per problem: the family's
         fits (M, k) of the shortest polylines of up to :data:`HOMOTOPY_CLASSES` distinct homotopy classes
-        (:func:`~curveplan.shortest_path.shortest_paths`), first of those that keep the required clearance
-        plus :data:`START_MARGIN` of the extent, then of those that keep the clearance alone, each set
-        shortest first.
+        (:func:`~curveplan.shortest_path.shortest_paths`), for the required clearance plus each of
+        :data:`START_MARGINS` of the extent, then for the clearance alone; each set shortest first.
 
-        The margin is there because a fitted curve cuts the corners its polyline bends at: the fits of the
+        The margins are there because a fitted curve cuts the corners its polyline bends at: the fits of the
         polylines that hug the obstacles collide at their corners, and under the death penalty a colliding
-        start is no better than a uniform one; measured in docs/warm-start.md. The fits without it keep the
-        way through passages too narrow for the margin."""
+        start is no better than a uniform one. Several margins, because one margin wide enough to keep every
+        fit clear closes the narrow passages the shortest classes run through (a single 2% margin left GWO's
+        routes among demo/circles 20% above the bound; margins of 1%, 0.5% and 0.25% bring them within
+        0.5%: docs/warm-start.md). The fits without a margin keep the way through passages too narrow for
+        any of them."""
         from .shortest_path import shortest_paths
 
-        margin = START_MARGIN * self.scenario.extent
-        paths = [*shortest_paths(self.scenario, HOMOTOPY_CLASSES, self.clearance + margin),
-                 *shortest_paths(self.scenario, HOMOTOPY_CLASSES, self.clearance)]
+        extent = self.scenario.extent
+        paths = [path for margin in (*START_MARGINS, 0.0)
+                 for path in shortest_paths(self.scenario, HOMOTOPY_CLASSES, self.clearance + margin * extent)]
         return np.array([self.family.fit(p.polyline) for p in paths]).reshape(len(paths), self.n_var)
 
     def objective(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
