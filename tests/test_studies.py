@@ -145,9 +145,11 @@ def test_a_run_equals_curveplan_run_of_its_config(tmp_path) -> None:
     checked = curveplan.load_study(write(tmp_path))
     cell = checked.cells[1]
     record = studies.execute({"key": "k", "label": cell.label, "config": cell.run_config(7), "seed": 7})
-    alone = curveplan.run(cell.run_config(7)).runs[0].to_dict()
+    run = curveplan.run(cell.run_config(7)).runs[0]
+    alone = run.to_dict()
     for key in ("length", "fitness", "feasible", "verified", "ratio", "params", "evaluations"):
         assert record[key] == alone[key], key
+    assert record["fun"] == run.result.fun and record["iteration_history"] == alone["history"]
     assert record["history"][-1][0] == record["evaluations"]
     assert record["history"][-1][1] == pytest.approx(max(alone["history"]))
 

@@ -140,6 +140,10 @@ class Cell:
         config["optimizer"][0]["seed"] = int(seed)
         return config
 
+    def problem(self) -> RouteProblem:
+        """The cell's problem, built once per process (the one :func:`load_study` checked)."""
+        return _problem(self.config)[1]
+
     def key(self, seed: int) -> str:
         """The run's identity: a hash of the cell's label and the run's resolved config (seed included). A
         finished run is reused only under the same key; a changed config is a new run."""
@@ -178,14 +182,17 @@ class Study:
                        "versions": versions(self.cells[0].loaded)})
 
 
-def load_study(study: str | os.PathLike[str] | Mapping[str, Any], *, plugins: Plugins | None = None) -> Study:
+def load_study(study: str | os.PathLike[str] | Mapping[str, Any], *, plugins: Plugins | None = None,
+               source: str | None = None) -> Study:
     """Read and check a study file (a TOML path, or the same content as a dict): every cell is loaded as a run
     config and its problem built, so that every mistake shows before anything runs.
 
+    :param source: how errors and study.json name a dict's origin (default ``"<dict>"``), e.g. the file it
+        was read from before overrides were applied.
     :raises ConfigError: naming the source, the dotted key and, for a mistake in one cell, the cell.
     """
     if isinstance(study, Mapping):
-        source, data = "<dict>", copy.deepcopy(dict(study))
+        source, data = source or "<dict>", copy.deepcopy(dict(study))
     else:
         source = os.fspath(study)
         data = _read_toml(source)
@@ -485,6 +492,9 @@ def execute(task: Mapping[str, Any]) -> dict[str, Any]:
         "iterations": result.nit, "message": result.message,
         "params": None if result.x is None else result.x.tolist(), "control_points": control,
         "history": tracker.close(),
+        # the optimizer's own view: its best fitness (``fitness`` is the best route's, assessed afresh, which can
+        # differ in the last digit) and the best fitness after the initial population and after each iteration
+        "fun": result.fun, "iteration_history": list(result.history),
     }
     return finite(record)
 
