@@ -1,5 +1,5 @@
 """The paper's seven built-in cases (curveplan_builtins/scenarios/paper.toml) against the rules of issue 3, and the
-``curveplan paper`` command."""
+``curveplan paper`` command, which runs the study files shipped in curveplan_builtins/studies."""
 
 from __future__ import annotations
 
@@ -12,9 +12,10 @@ import shapely
 
 import curveplan
 from curveplan.cli import main
-from curveplan_builtins.paper import CASES, PUBLISHED
+from curveplan_builtins.paper import PUBLISHED, cases, load_studies
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+CASES = cases()
 
 #: (1) the kinds each case has, as the paper describes it (a triangle is a polygon of three vertices).
 KINDS = {
@@ -129,23 +130,69 @@ def test_the_example_config_runs(tmp_path) -> None:
     assert [r["optimizer"] for r in data["runs"]] == ["ga", "gwo"] and data["runs"][0]["scenario"] == "paper/triangle"
 
 
-def test_the_paper_command_smoke(tmp_path, capsys) -> None:
+#: `curveplan paper --seeds 3 --cases paper/triangle,paper/combination-1` as made by the command before it ran the
+#: shipped study files (its own loop over run_optimizer, main at f62b83b): the table must not change. (The
+#: table's "paper/" prefixes and last "|" are left out here, to keep the lines short.)
+TABLE_3_SEEDS = """\
+| triangle | bezier | GA | 0.15987 | 0.166926 | 0.166037 | 0.007750 (0.158732-0.166482) | 100% | 100% | 100%
+| triangle | bezier | GWO | 0.1614 | 0.168599 | 0.168368 | 0.001446 (0.167037-0.168483) | 100% | 33% | 33%
+| combination-1 | bezier | GA | 0.064472 | 0.069415 | 0.069202 | 0.000920 (0.068388-0.069309) | 100% | 67% | 67%
+| combination-1 | bezier | GWO | 0.071091 | 0.074049 | 0.069303 | 0.006462 (0.065214-0.071676) | 100% | 67% | 67%
+| combination-1 | polynomial | GA | 0.070343 | 0.062201 | 0.059729 | 0.001924 (0.059041-0.060965) | 100% | 67% | 67%
+| combination-1 | polynomial | GWO | 0.074111 | 0.075039 | 0.073501 | 0.004279 (0.069991-0.074270) | 100% | 100% | 100%
+| triangle | polynomial | GA | - | 0.000000 | 0.000000 | 0.000000 (0.000000-0.000000) | 0% | 0% | 0%
+| triangle | polynomial | GWO | - | 0.000000 | 0.000000 | 0.000000 (0.000000-0.000000) | 0% | 0% | 0%
+- paper/triangle: reached: better median 0.168368 (GWO) vs published best 0.161400; success 100% (need 100%)
+- paper/combination-1: NOT reached: better median 0.069303 (GWO) vs published best 0.071091; success 100% (need 100%)
+"""
+
+
+def test_the_paper_command_makes_todays_table(tmp_path, capsys) -> None:
     out = tmp_path / "paper"
-    assert main(["paper", "--seeds", "2", "--cases", "triangle,combination-1", "--out", str(out)]) == 0
+    assert main(["paper", "--seeds", "3", "--cases", "triangle,combination-1", "--out", str(out)]) == 0
     err = capsys.readouterr().err
-    assert "[1/4] paper/triangle (bezier)" in err and "paper/triangle (polynomial)" in err
+    assert "[1/4] paper/triangle (bezier)" in err and "[4/4] paper/triangle (polynomial)" in err
+    md = (out / "paper.md").read_text()
+    table = [line.replace("| paper/", "| ").removesuffix(" |") for line in md.splitlines()
+             if line.startswith(("| paper/", "- paper/"))]
+    assert "".join(line + "\n" for line in table) == TABLE_3_SEEDS
+    assert "curveplan paper --seeds 3 --cases triangle,combination-1" in md and "seeds 0..2." in md
     data = json.loads((out / "paper.json").read_text())
+    assert data["settings"] == {"population": 20, "iterations": 25, "samples": 700,
+                                "ga": {"bits": 10, "mutation_rate": 0.1, "selection_rate": 0.5}, "gwo": {},
+                                "seeds": 3, "checker": "analytic", "test": "samples", "constraint": "death"}
     rows = {(r["case"], r["family"], r["method"]): r for r in data["results"]}
     assert len(rows) == 8
     row = rows[("paper/combination-1", "bezier", "gwo")]
-    assert row["published"] == 0.071091 and len(row["fitness"]) == 2 and len(row["history"][0]) == 26
-    assert 0.0 <= row["success_rate"] <= 1.0 and row["best"] == max(row["fitness"])
-    assert rows[("paper/triangle", "polynomial", "ga")]["success_rate"] == 0.0
-    md = (out / "paper.md").read_text()
-    assert "| paper/triangle | bezier | GWO | 0.1614 |" in md and "curveplan paper --seeds 2" in md
+    assert row["published"] == 0.071091 and len(row["fitness"]) == 3 and len(row["history"][0]) == 26
+    assert row["best"] == max(row["fitness"]) and row["best_params"] is not None
+    # the same runs as curveplan run of the paper's settings, to the last digit
+    config = {"scenario": {"name": "paper/triangle"}, "path": {"family": "bezier", "samples": 700},
+              "checker": {"backend": "analytic", "test": "samples"}, "objective": {"constraint": "death"},
+              "optimizer": [{"name": "ga", "label": f"ga {s}", "population": 20, "iterations": 25, "seed": s,
+                             "bits": 10, "mutation_rate": 0.1, "selection_rate": 0.5} for s in range(3)]}
+    alone = curveplan.run(config).runs
+    got = rows[("paper/triangle", "bezier", "ga")]
+    assert got["fitness"] == [r.result.fun for r in alone]
+    assert got["history"] == [list(r.result.history) for r in alone]
     for name in ("triangle-bezier-routes.png", "triangle-bezier-evolution.png", "combination-1-polynomial-routes.png",
                  "triangle-published.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    runs = (out / "study" / "paper" / "runs.csv").read_text().splitlines()
+    assert len(runs) == 1 + 2 * 2 * 3 and (out / "study" / "paper-polynomial" / "runs.jsonl").exists()
+
+
+def test_the_shipped_study_files_are_the_papers_experiments() -> None:
+    bezier, polynomial = load_studies()
+    assert len(bezier.cells) == 14 and len(bezier.runs()) == 420 and bezier.seeds == tuple(range(30))
+    assert [c.scenario for c in bezier.cells[::2]] == list(CASES)
+    assert [(c.scenario, c.label) for c in polynomial.cells] == [
+        ("paper/combination-1", "ga"), ("paper/combination-1", "gwo"), ("paper/triangle", "ga"),
+        ("paper/triangle", "gwo")]
+    assert all(c.config["path"]["family"] == "polynomial" for c in polynomial.cells)
+    (only,) = load_studies(2, ["paper/rectangle"])
+    assert only.seeds == (0, 1) and [c.scenario for c in only.cells] == ["paper/rectangle"] * 2
+    assert only.source == "curveplan_builtins.studies/paper.toml"
 
 
 def test_the_paper_command_is_quiet_on_request(tmp_path, capsys) -> None:

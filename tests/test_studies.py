@@ -387,24 +387,3 @@ def test_progress_bar_on_stderr(tmp_path, capsys) -> None:
     assert main(["study", str(write(tmp_path)), "--out", str(tmp_path / "out")]) == 0
     err = capsys.readouterr().err
     assert "8/8" in err and "run" in err
-
-
-def test_the_paper_as_a_study_file_gives_the_paper_commands_runs() -> None:
-    from curveplan_builtins.paper import _config
-
-    example = Path(__file__).parent.parent / "examples" / "study-paper.toml"
-    checked = curveplan.load_study(example)
-    assert len(checked.cells) == 14 and len(checked.runs()) == 420
-    polynomial = curveplan.load_study(example.with_name("study-paper-polynomial.toml"))
-    assert [(c.scenario, c.label) for c in polynomial.cells] == [
-        ("paper/combination-1", "ga"), ("paper/combination-1", "gwo"), ("paper/triangle", "ga"),
-        ("paper/triangle", "gwo")]
-    assert all(c.config["path"]["family"] == "polynomial" for c in polynomial.cells)
-    cells = {(c.scenario, c.label): c for c in checked.cells}
-    paper = curveplan.run(_config("paper/triangle", "bezier", 2))  # what `curveplan paper` runs, seeds 0 and 1
-    for run in paper.runs:
-        cell = cells[("paper/triangle", run.optimizer)]
-        record = studies.execute({"key": "k", "label": cell.label, "config": cell.run_config(run.seed),
-                                  "seed": run.seed})
-        assert record["params"] == run.result.x.tolist() and record["evaluations"] == run.result.nfev
-        assert record["fitness"] == pytest.approx(run.result.fun, rel=1e-12)

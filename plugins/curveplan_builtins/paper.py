@@ -1,27 +1,31 @@
 """Plugin: the ``curveplan paper`` command, the paper's experiments over many seeds.
 
-``curveplan paper [--seeds N] [--out DIR] [--cases a,b] [--quiet]`` runs GA and GWO at the paper's settings
+``curveplan paper [--seeds N] [--out DIR] [--cases a,b] [--jobs N] [--dask ADDRESS|local] [--quiet]`` runs the
+study files shipped in ``curveplan_builtins/studies``: ``paper.toml``, GA and GWO at the paper's settings
 (population 20, 25 iterations, 700 samples, Simpson's rule; GA with 10 bits, mutation rate 0.1, selection
-rate 0.5) with the cubic Bezier on each of the seven built-in ``paper/*`` scenarios, and the quartic
-polynomial path (Section V.E) on combination-1 and on the triangle, for seeds 0 .. N-1. Each problem is
-built once per case and path family; only the optimizer runs per seed.
+rate 0.5) with the cubic Bezier on each of the seven built-in ``paper/*`` scenarios, and
+``paper-polynomial.toml``, the quartic polynomial path (Section V.E) on combination-1 and on the triangle.
+``--seeds N`` sets their ``[study] seeds`` (0 .. N-1; default: the files' 30) and ``--cases`` keeps only
+those scenarios. They run on the engine of ``curveplan study`` (:func:`curveplan.study`), into
+``DIR/study/paper`` and ``DIR/study/paper-polynomial`` (runs.csv, runs.jsonl, summary.csv, study.json).
 
-It writes ``DIR/paper.json`` (every run's fitness and the statistics), ``DIR/paper.md`` (the table: per
-case and method the published fitness and ours: best, median, interquartile range and success rate, the
-share of seeds that found any collision-free route by the paper's test, ``test = "samples"``, next to the
-share whose best route also passes the continuous test and the verification), and PNGs in DIR: per case
-and family the best seed's route of each method (``<case>-<family>-routes.png``, like the paper's
-Figs. 12b-16; dashed where it fails verification), the fitness evolution as the median over the seeds
-with an IQR band per method (``<case>-<family>-evolution.png``, like Figs. 12a-17), and the scene with
-the published routes (``<case>-published.png``).
+From the study's runs it writes ``DIR/paper.json`` (every run's fitness and the statistics), ``DIR/paper.md``
+(the table: per case and method the published fitness and ours: best, median, interquartile range and
+success rate, the share of seeds that found any collision-free route by the paper's test,
+``test = "samples"``, next to the share whose best route also passes the continuous test and the
+verification), and PNGs in DIR: per case and family the best seed's route of each method
+(``<case>-<family>-routes.png``, like the paper's Figs. 12b-16; dashed where it fails verification), the
+fitness evolution as the median over the seeds with an IQR band per method (``<case>-<family>-evolution.png``,
+like Figs. 12a-17), and the scene with the published routes (``<case>-published.png``).
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
-import time
-from collections.abc import Callable, Sequence
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
@@ -31,14 +35,8 @@ import curveplan
 from curveplan import Command
 from curveplan.output import dumps, output_folder
 from curveplan.plotting import draw_route, draw_scene, figure
-from curveplan.run import RunResult, run_optimizer
-from curveplan.studies import summarize
 
-__all__ = ["CASES", "PUBLISHED", "study", "write_outputs"]
-
-#: The seven built-in cases, in the paper's order (rectangle and circle have no published results).
-CASES = ("paper/rectangle", "paper/circle", "paper/triangle", "paper/curve-two-lines", "paper/two-curves",
-         "paper/combination-1", "paper/combination-2")
+__all__ = ["PUBLISHED", "STUDY_FILES", "cases", "load_studies", "tables", "write_outputs"]
 
 #: The published solutions (Tables I-VI; NOTES.md): case -> family -> method -> (fitness, params or None).
 PUBLISHED: dict[str, dict[str, dict[str, tuple[float, list[float] | None]]]] = {
@@ -56,76 +54,116 @@ PUBLISHED: dict[str, dict[str, dict[str, tuple[float, list[float] | None]]]] = {
                                        "gwo": (0.053024, [20.0, 1.2472, 11.153, 1.3631])}},
 }
 
-#: Where the polynomial path family runs (the paper: it works on combination-1, fails on the triangle).
-POLYNOMIAL_CASES = ("paper/combination-1", "paper/triangle")
+#: The package holding the shipped study files, and the paper's, in the order their tables list them.
+STUDIES_PACKAGE = "curveplan_builtins.studies"
+STUDY_FILES = ("paper.toml", "paper-polynomial.toml")
 
-#: The paper's settings (Section V).
-SETTINGS: dict[str, Any] = {"population": 20, "iterations": 25, "samples": 700,
-                            "ga": {"bits": 10, "mutation_rate": 0.1, "selection_rate": 0.5}, "gwo": {}}
-METHODS = ("ga", "gwo")
-
-
-def _config(case: str, family: str, seeds: int) -> dict[str, Any]:
-    optimizers = [{"name": m, "label": f"{m} seed {s}", "population": SETTINGS["population"],
-                   "iterations": SETTINGS["iterations"], "seed": s, **SETTINGS[m]}
-                  for m in METHODS for s in range(seeds)]
-    return {"scenario": {"name": case}, "path": {"family": family, "samples": SETTINGS["samples"]},
-            "checker": {"backend": "analytic", "test": "samples"}, "objective": {"constraint": "death"},
-            "optimizer": optimizers}
+#: One run's record (a line of a study's runs.jsonl).
+Record = Mapping[str, Any]
 
 
-def study(seeds: int, cases: Sequence[str] = CASES,
-          progress: Callable[[str], None] | None = None) -> tuple[dict[str, Any], dict[tuple[str, str], Any]]:
-    """Run the experiments: every case with the Bezier family, the polynomial on its cases.
+def _read(name: str) -> dict[str, Any]:
+    return tomllib.loads((files(STUDIES_PACKAGE) / name).read_text(encoding="utf-8"))
 
-    :returns: the JSON-able summary and, per (case, family), the problem and the runs (for the figures).
-    """
-    jobs = [(case, "bezier") for case in cases] + [(c, "polynomial") for c in POLYNOMIAL_CASES if c in cases]
-    summary: dict[str, Any] = {"settings": {**SETTINGS, "seeds": seeds, "checker": "analytic", "test": "samples",
-                                            "constraint": "death"}, "results": []}
+
+def cases() -> tuple[str, ...]:
+    """The paper's cases: the scenarios of the shipped study files, in their order."""
+    names = [s["name"] for name in STUDY_FILES for s in _read(name)["study"]["scenarios"]]
+    return tuple(dict.fromkeys(names))
+
+
+def load_studies(seeds: int | None = None, only: Sequence[str] | None = None) -> list[curveplan.Study]:
+    """The shipped study files, checked: with ``[study] seeds = seeds`` (0 .. seeds-1) if given, and only the
+    scenarios named in *only* (a file left without scenarios is left out)."""
+    checked = []
+    for name in STUDY_FILES:
+        data = _read(name)
+        table = data["study"]
+        if seeds is not None:
+            table["seeds"] = seeds
+        if only is not None:
+            table["scenarios"] = [s for s in table["scenarios"] if s["name"] in only]
+            if not table["scenarios"]:
+                continue
+        checked.append(curveplan.load_study(data, source=f"{STUDIES_PACKAGE}/{name}"))
+    return checked
+
+
+def _fitness(record: Record) -> float:
+    """A run's best fitness as its optimizer found it, 1/L, if that route is collision-free by the study's
+    test, else 0."""
+    return float(record["fun"]) if record["feasible"] else 0.0
+
+
+def _settings(study: curveplan.Study) -> dict[str, Any]:
+    """The settings paper.json and paper.md state: the shared budget, each method's own options as the study
+    file sets them, and the seeds."""
+    config = study.cells[0].config
+    methods: dict[str, dict[str, Any]] = {}
+    for cell in study.cells:
+        methods.setdefault(cell.config["optimizer"][0]["name"],
+                           {k.split(".", 1)[1]: v for k, v in cell.overrides.items()
+                            if k.startswith("optimizer.") and k != "optimizer.name"})
+    optimizer = config["optimizer"][0]
+    return {"population": optimizer["population"], "iterations": optimizer["iterations"],
+            "samples": config["path"]["samples"], **methods, "seeds": len(study.seeds),
+            "checker": config["checker"]["backend"], "test": config["checker"]["test"],
+            "constraint": config["objective"]["constraint"]}
+
+
+def _row(problem: curveplan.RouteProblem, case: str, family: str, method: str,
+         runs: Sequence[Record]) -> dict[str, Any]:
+    """paper.json's entry for one case, family and method over its seeds."""
+    fitness = np.array([_fitness(r) for r in runs])
+    q25, median, q75 = (float(v) for v in np.percentile(fitness, [25, 50, 75]))
+    published, params = PUBLISHED.get(case, {}).get(family, {}).get(method, (None, None))
+    best = runs[int(np.argmax(fitness))]
+    # The continuous test and the verification of every (samples-)feasible best route, at once.
+    found = [r["params"] for r in runs if r["feasible"] and r["params"] is not None]
+    continuous = verified = np.zeros(0, dtype=bool)
+    if found:
+        X = np.array(found)
+        continuous = ~problem.violations(X, "continuous").any(axis=(1, 2))
+        verified = problem.verify(X)[0]
+    return {
+        "case": case, "family": family, "method": method, "published": published, "published_params": params,
+        "best": float(fitness.max()), "median": median, "q25": q25, "q75": q75, "iqr": q75 - q25,
+        "success_rate": float(np.mean([bool(r["feasible"]) for r in runs])),
+        "continuous_rate": float(continuous.sum() / len(fitness)),
+        "verified_rate": float(verified.sum() / len(fitness)),
+        "best_seed": best["seed"], "best_params": best["params"],
+        "fitness": fitness.tolist(), "history": [list(r["iteration_history"]) for r in runs],
+    }
+
+
+def tables(done: Sequence[curveplan.StudyResult], progress: Callable[[str], None] | None = None) \
+        -> tuple[dict[str, Any], dict[tuple[str, str], Any]]:
+    """paper.json's content from the finished studies' runs, and per (case, family) the problem and the runs
+    by method (for the figures)."""
+    summary: dict[str, Any] = {"settings": _settings(done[0].study), "results": []}
     kept: dict[tuple[str, str], Any] = {}
-    for k, (case, family) in enumerate(jobs, 1):
-        started = time.perf_counter()
-        config = curveplan.load_config(_config(case, family, seeds))
-        problem = curveplan.build_problem(config)  # once per case and family; only the optimizer runs per seed
-        runs: dict[str, list[RunResult]] = {m: [] for m in METHODS}
-        for spec in config.optimizers:
-            result, seconds = run_optimizer(problem, spec)
-            runs[spec.name].append(RunResult(scenario=case, family=family, checker="analytic", constraint="death",
-                                             optimizer=spec.name, seed=spec.seed, result=result, evaluation=None,
-                                             control_points=None, seconds=seconds))
+    groups: list[tuple[curveplan.StudyResult, str, str, dict[str, list[Record]]]] = []
+    for result in done:
+        by_case: dict[tuple[str, str], dict[str, list[Record]]] = {}
+        for record in result.records:
+            by_case.setdefault((record["scenario"], record["family"]), {}).setdefault(
+                record["optimizer"], []).append(record)
+        groups += [(result, case, family, runs) for (case, family), runs in by_case.items()]
+    for k, (result, case, family, runs) in enumerate(groups, 1):
+        label = next(iter(runs.values()))[0]["label"]
+        problem = next(c for c in result.study.cells if (c.scenario, c.label) == (case, label)).problem()
         line = []
-        for method in METHODS:
-            fitness = np.array([r.result.fun if r.result.success else 0.0 for r in runs[method]])
-            stats = summarize([r.result for r in runs[method]])
-            published, params = PUBLISHED.get(case, {}).get(family, {}).get(method, (None, None))
-            best = runs[method][int(np.argmax(fitness))]
-            # The continuous test and the verification of every (samples-)feasible best route, at once.
-            found = [r.result.x for r in runs[method] if r.result.success and r.result.x is not None]
-            continuous = verified = np.zeros(0, dtype=bool)
-            if found:
-                continuous, verified = _continuous(problem, np.array(found)), problem.verify(np.array(found))[0]
-            summary["results"].append({
-                "case": case, "family": family, "method": method, "published": published,
-                "published_params": params, "best": stats.best, "median": stats.median, "q25": stats.q1,
-                "q75": stats.q3, "iqr": stats.iqr, "success_rate": stats.success_rate,
-                "continuous_rate": float(continuous.sum() / len(fitness)),
-                "verified_rate": float(verified.sum() / len(fitness)),
-                "best_seed": best.seed, "best_params": None if best.result.x is None else best.result.x.tolist(),
-                "fitness": fitness.tolist(), "history": [list(r.result.history) for r in runs[method]],
-            })
+        for method, rs in runs.items():
+            row = _row(problem, case, family, method, rs)
+            summary["results"].append(row)
+            fitness = np.array(row["fitness"])
             line.append(f"{method} median {np.median(fitness):.6f} best {fitness.max():.6f} "
                         f"success {np.mean(fitness > 0):.0%}")
         kept[(case, family)] = (problem, runs)
         if progress is not None:
-            progress(f"[{k}/{len(jobs)}] {case} ({family}): {'; '.join(line)} "
-                     f"({time.perf_counter() - started:.1f} s)")
+            seconds = sum(r["seconds"] for rs in runs.values() for r in rs)
+            progress(f"[{k}/{len(groups)}] {case} ({family}): {'; '.join(line)} ({seconds:.1f} s)")
     return summary, kept
-
-
-def _continuous(problem: curveplan.RouteProblem, X: np.ndarray) -> np.ndarray:
-    """The continuous test's verdict (P,) on routes X (P, k) of a samples-mode problem."""
-    return ~problem.violations(X, "continuous").any(axis=(1, 2))
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -199,13 +237,14 @@ def plot_published(problem: curveplan.RouteProblem, case: str, path: Path) -> No
     fig.savefig(path, dpi=110)
 
 
-def plot_evolution(runs: dict[str, list[RunResult]], title: str, path: Path) -> None:
+def plot_evolution(runs: Mapping[str, Sequence[Record]], title: str, path: Path) -> None:
     """Median best fitness per iteration over the seeds, with the IQR band, per method."""
     fig = figure(6.4, 4.0)
     ax = fig.add_subplot()
     for k, (method, rs) in enumerate(runs.items()):
-        length = max(len(r.result.history) for r in rs)
-        h = np.array([np.pad(r.result.history, (0, length - len(r.result.history)), mode="edge") for r in rs])
+        histories = [r["iteration_history"] for r in rs]
+        length = max(len(h) for h in histories)
+        h = np.array([np.pad(h, (0, length - len(h)), mode="edge") for h in histories])
         q25, median, q75 = np.percentile(h, [25, 50, 75], axis=0)
         it = np.arange(length)
         ax.plot(it, median, color=f"C{k}", marker=".", label=f"{method.upper()} median of {len(rs)} seeds")
@@ -218,21 +257,22 @@ def plot_evolution(runs: dict[str, list[RunResult]], title: str, path: Path) -> 
     fig.savefig(path, dpi=110)
 
 
-def plot_best_routes(problem: curveplan.RouteProblem, runs: dict[str, list[RunResult]], title: str,
+def plot_best_routes(problem: curveplan.RouteProblem, runs: Mapping[str, Sequence[Record]], title: str,
                      path: Path) -> None:
     """The best seed's route of each method."""
     fig = figure(6.0, 5.6)
     ax = fig.add_subplot()
     draw_scene(ax, problem.scenario)
     for k, (method, rs) in enumerate(runs.items()):
-        best = max(rs, key=lambda r: r.result.fun if r.result.success else 0.0)
-        if best.result.x is None or not best.result.success:
+        best = max(rs, key=_fitness)
+        if best["params"] is None or not best["feasible"]:
             ax.plot([], [], color=f"C{k}", label=f"{method.upper()}: no collision-free route")
             continue
-        verified = bool(problem.verify(best.result.x)[0][0])
+        verified = bool(problem.verify(best["params"])[0][0])
         verdict = "verified" if verified else "samples only, NOT verified"
-        draw_route(ax, problem.family, best.result.x, f"C{k}",
-                   f"{method.upper()} (seed {best.seed}): F = {best.result.fun:.6f} ({verdict})", dashed=not verified)
+        draw_route(ax, problem.family, best["params"], f"C{k}",
+                   f"{method.upper()} (seed {best['seed']}): F = {_fitness(best):.6f} ({verdict})",
+                   dashed=not verified)
     ax.set_title(title)
     ax.legend(loc="best", fontsize="small")
     fig.savefig(path, dpi=110)
@@ -262,38 +302,51 @@ def write_outputs(summary: dict[str, Any], kept: dict[tuple[str, str], Any], out
 
 
 def _add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--seeds", type=int, default=30, metavar="N", help="seeds 0..N-1 per method (default 30)")
+    parser.add_argument("--seeds", type=int, metavar="N", help="seeds 0..N-1 per method (default: the study "
+                        "files' 30)")
     parser.add_argument("--out", default="results/paper", metavar="DIR", help="output folder (default results/paper)")
     parser.add_argument("--cases", metavar="A,B", help="comma-separated subset of the cases, e.g. "
                         "triangle,combination-1 (default: all seven)")
-    parser.add_argument("--quiet", action="store_true", help="no progress lines on standard error (as the global -q)")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
+    parser.add_argument("--dask", metavar="ADDRESS", help="run on Dask: 'local' (two single-threaded workers) or a "
+                        "scheduler address")
+    parser.add_argument("--quiet", action="store_true", help="no progress on standard error (as the global -q)")
     parser.add_argument("--force", action="store_true", help="replace what a previous run left in --out")
 
 
 def _run(args: argparse.Namespace) -> int:
-    if args.seeds < 1:
+    if args.seeds is not None and args.seeds < 1:
         raise curveplan.ConfigError("--seeds", f"expected an integer >= 1, got {args.seeds}")
-    cases = list(CASES)
+    known = cases()
+    only = None
     if args.cases:
         wanted = [c.strip() for c in args.cases.split(",") if c.strip()]
-        names = {c.split("/")[-1]: c for c in CASES}
-        unknown = [w for w in wanted if w not in names and w not in CASES]
+        names = {c.split("/")[-1]: c for c in known}
+        unknown = [w for w in wanted if w not in names and w not in known]
         if unknown or not wanted:
             raise curveplan.ConfigError("--cases", f"unknown case {unknown[0] if unknown else args.cases!r}; "
                                         f"known: {', '.join(names)}")
-        cases = [c for c in CASES if c in wanted or c.split("/")[-1] in wanted]
+        only = [c for c in known if c in wanted or c.split("/")[-1] in wanted]
+    quiet = args.quiet or args.less > 0
+    checked = load_studies(args.seeds, only)
     command = "curveplan paper --seeds {}{} --out {}".format(
-        args.seeds, f" --cases {args.cases}" if args.cases else "", args.out)
+        len(checked[0].seeds), f" --cases {args.cases}" if args.cases else "", args.out)
 
     def progress(line: str) -> None:
-        if not args.quiet:
+        if not quiet:
             logging.getLogger("curveplan.paper").info(line)
 
     folder = output_folder(args.out, force=args.force)
-    summary, kept = study(args.seeds, cases, progress)
     written: list[Path] = []
-    folder.write(lambda staging: written.extend(write_outputs(summary, kept, staging, command)))
-    progress(f"wrote {len(written)} files to {args.out} (paper.md, paper.json, figures)")
+
+    def write(staging: Path) -> None:
+        done = [curveplan.study(s, staging / "study" / Path(s.source).stem, jobs=args.jobs, dask=args.dask,
+                                progress=not quiet, report=False) for s in checked]
+        summary, kept = tables(done, progress)
+        written.extend(write_outputs(summary, kept, staging, command))
+
+    folder.write(write)
+    progress(f"wrote {len(written)} files to {args.out} (paper.md, paper.json, figures; the runs in study/)")
     return 0
 
 
