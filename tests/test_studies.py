@@ -387,3 +387,52 @@ def test_progress_bar_on_stderr(tmp_path, capsys) -> None:
     assert main(["study", str(write(tmp_path)), "--out", str(tmp_path / "out")]) == 0
     err = capsys.readouterr().err
     assert "8/8" in err and "run" in err
+
+
+@pytest.mark.parametrize("address, expected", [
+    ("tcp://127.0.0.1:9", "no Dask scheduler answered at 'tcp://127.0.0.1:9' within 1s"),
+    ("nonsense://x", "'nonsense://x' is not a scheduler address"),
+])
+def test_an_unusable_dask_address_exits_2_naming_it(tmp_path, address, expected) -> None:
+    import os
+    import subprocess
+    import sys
+    import time
+
+    pytest.importorskip("dask.distributed")
+    env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "1s"}  # Dask's default is 30 s
+    started = time.monotonic()
+    done = subprocess.run([sys.executable, "-m", "curveplan.cli", "study", str(write(tmp_path)), "--out",
+                           str(tmp_path / "out"), "--dask", address], capture_output=True, text=True, env=env,
+                          timeout=60)
+    assert done.returncode == 2 and time.monotonic() - started < 30
+    assert done.stderr.count("\n") == 1 and done.stderr.startswith("curveplan: error: --dask: ")
+    assert expected in done.stderr and done.stdout == ""
+
+
+@pytest.mark.slow
+def test_sigint_on_dask_local_then_rerun_does_only_the_missing_runs(tmp_path) -> None:
+    """About 8 s, most of it the local cluster's start (run with ``pytest -m slow``)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    pytest.importorskip("dask.distributed")
+    text = STUDY.replace("seeds = 2", "seeds = 6").replace("iterations = 4", "iterations = 30")
+    path, out = write(tmp_path, text), tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "curveplan.cli", "study", str(path), "--out", str(out),
+                                "--dask", "local", "--quiet"], stderr=subprocess.PIPE, text=True)
+    jsonl = out / "runs.jsonl"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and process.poll() is None:
+        if jsonl.exists() and jsonl.read_text().count("\n") >= 2:
+            break
+        time.sleep(0.01)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and err.strip().splitlines()[-1] == "curveplan: error: interrupted"
+    finished = jsonl.read_text().count("\n")
+    assert 2 <= finished < 24
+    resumed = curveplan.study(path, out, report=False)
+    assert resumed.ran == 24 - finished and len(resumed.records) == 24

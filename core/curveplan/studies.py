@@ -15,6 +15,7 @@ its seed.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import hashlib
@@ -25,7 +26,7 @@ import math
 import os
 import sys
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -697,31 +698,29 @@ def study(study: str | os.PathLike[str] | Mapping[str, Any] | Study, out: str | 
                 for cell, seed, key in plan if key not in done]
         write_atomic(folder / "study.json", dumps(checked.to_dict(), indent=2) + "\n")
         start = time.perf_counter()
-        bar = None
-        if progress and todo:
-            from tqdm import tqdm
+        with contextlib.ExitStack() as stack:
+            # connect first: an unreachable scheduler is one error line, not a progress bar stuck at 0
+            client = stack.enter_context(_dask_client(dask)) if dask is not None and todo else None
+            bar = None
+            if progress and todo:
+                from tqdm import tqdm
 
-            bar = tqdm(total=len(todo), unit="run", desc="study", file=sys.stderr, dynamic_ncols=True)
+                bar = stack.enter_context(tqdm(total=len(todo), unit="run", desc="study", file=sys.stderr,
+                                               dynamic_ncols=True))
 
-        def finished(record: dict[str, Any]) -> None:
-            store.append(record)
-            done[record["key"]] = record
-            if bar is not None:
-                bar.update(1)
+            def finished(record: dict[str, Any]) -> None:
+                store.append(record)
+                done[record["key"]] = record
+                if bar is not None:
+                    bar.update(1)
 
-        try:
-            if not todo:
-                pass
-            elif dask is not None:
-                _run_dask(todo, dask, finished)
+            if client is not None:
+                _run_dask(todo, client, finished)
             elif jobs > 1 and len(todo) > 1:
                 _run_pool(todo, jobs, finished)
             else:
                 for task in todo:
                     finished(execute(task))
-        finally:
-            if bar is not None:
-                bar.close()
         seconds = time.perf_counter() - start
         records = tuple(done[key] for _, _, key in plan)
         write_atomic(store.path, "".join(dumps(r, sort_keys=True) + "\n" for r in records))
@@ -786,14 +785,20 @@ def _run_pool(todo: list[dict[str, Any]], jobs: int, finished: Callable[[dict[st
     pool.shutdown()
 
 
-def _run_dask(todo: list[dict[str, Any]], address: str, finished: Callable[[dict[str, Any]], None]) -> None:
-    """Runs on a Dask cluster: ``"local"`` starts two single-threaded worker processes, anything else is a
-    scheduler's address. Workers get plain data and build their own problems."""
+@contextlib.contextmanager
+def _dask_client(address: str) -> Iterator[Any]:
+    """A Dask client: ``"local"`` starts a cluster of two single-threaded worker processes, anything else is a
+    scheduler's address, connected to within Dask's ``distributed.comm.timeouts.connect`` (30 s unless
+    configured, e.g. ``DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT=60s``).
+
+    :raises ConfigError: on ``--dask``, naming the address, when dask is missing, the address is malformed or
+        no scheduler answers there in time.
+    """
     try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        import dask
+        from dask.distributed import Client, LocalCluster
     except ImportError:
         raise ConfigError("--dask", "needs dask[distributed]: pip install \"dask[distributed]\"") from None
-    import dask
 
     cluster = None
     with dask.config.set({"distributed.nanny.pre-spawn-environ": SINGLE_THREADED}):
@@ -802,15 +807,27 @@ def _run_dask(todo: list[dict[str, Any]], address: str, finished: Callable[[dict
                                    env=SINGLE_THREADED)
             client = Client(cluster)
         else:
+            timeout = dask.config.get("distributed.comm.timeouts.connect")
             try:
-                client = Client(address, timeout=30)
-            except (OSError, ValueError, TimeoutError) as err:
-                raise ConfigError("--dask", f"cannot connect to {address!r}: {err}") from None
+                client = Client(address, timeout=timeout)
+            except ValueError as err:
+                raise ConfigError("--dask", f"{address!r} is not a scheduler address ('local' or like "
+                                  f"tcp://host:8786): {err}") from None
+            except OSError as err:  # TimeoutError included
+                raise ConfigError("--dask", f"no Dask scheduler answered at {address!r} within {timeout} "
+                                  f"({err}; the limit is Dask's distributed.comm.timeouts.connect)") from None
     try:
-        futures = [client.submit(execute, task, key=f"curveplan-run-{task['key']}", pure=False) for task in todo]
-        for future in as_completed(futures):
-            finished(future.result())
+        yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _run_dask(todo: list[dict[str, Any]], client: Any, finished: Callable[[dict[str, Any]], None]) -> None:
+    """Runs on a Dask cluster; workers get plain data and build their own problems."""
+    from dask.distributed import as_completed
+
+    futures = [client.submit(execute, task, key=f"curveplan-run-{task['key']}", pure=False) for task in todo]
+    for future in as_completed(futures):
+        finished(future.result())
