@@ -147,7 +147,8 @@ def test_a_run_equals_curveplan_run_of_its_config(tmp_path) -> None:
     record = studies.execute({"key": "k", "label": cell.label, "config": cell.run_config(7), "seed": 7})
     run = curveplan.run(cell.run_config(7)).runs[0]
     alone = run.to_dict()
-    for key in ("length", "fitness", "feasible", "verified", "ratio", "params", "evaluations"):
+    for key in ("length", "fitness", "feasible", "verified", "ratio", "params", "evaluations", "samples_feasible",
+                "continuous_feasible"):
         assert record[key] == alone[key], key
     assert record["fun"] == run.result.fun and record["iteration_history"] == alone["history"]
     assert record["history"][-1][0] == record["evaluations"]

@@ -487,6 +487,7 @@ def execute(task: Mapping[str, Any]) -> dict[str, Any]:
         "key": task["key"], "scenario": config.scenario.name, "label": task["label"], "family": config.path.name,
         "checker": config.checker.name, "test": config.test, "constraint": config.constraint.name,
         "optimizer": spec.name, "seed": spec.seed, "feasible": bool(row.get("feasible", False)),
+        "samples_feasible": row.get("samples_feasible"), "continuous_feasible": row.get("continuous_feasible"),
         "verified": row.get("verified"), "length": row.get("length"), "fitness": row.get("fitness", result.fun),
         "lower_bound": row.get("lower_bound", bound), "ratio": row.get("ratio"), "clearance": row.get("clearance"),
         "evaluations": result.nfev, "first_feasible_evaluation": tracker.first_feasible, "seconds": seconds,

@@ -111,26 +111,19 @@ def _settings(study: curveplan.Study) -> dict[str, Any]:
             "constraint": config["objective"]["constraint"]}
 
 
-def _row(problem: curveplan.RouteProblem, case: str, family: str, method: str,
-         runs: Sequence[Record]) -> dict[str, Any]:
+def _row(case: str, family: str, method: str, runs: Sequence[Record]) -> dict[str, Any]:
     """paper.json's entry for one case, family and method over its seeds."""
     fitness = np.array([_fitness(r) for r in runs])
     q25, median, q75 = (float(v) for v in np.percentile(fitness, [25, 50, 75]))
     published, params = PUBLISHED.get(case, {}).get(family, {}).get(method, (None, None))
     best = runs[int(np.argmax(fitness))]
-    # The continuous test and the verification of every (samples-)feasible best route, at once.
-    found = [r["params"] for r in runs if r["feasible"] and r["params"] is not None]
-    continuous = verified = np.zeros(0, dtype=bool)
-    if found:
-        X = np.array(found)
-        continuous = ~problem.violations(X, "continuous").any(axis=(1, 2))
-        verified = problem.verify(X)[0]
+    found = [r for r in runs if r["feasible"]]  # the runs whose best route passes the study's (samples) test
     return {
         "case": case, "family": family, "method": method, "published": published, "published_params": params,
         "best": float(fitness.max()), "median": median, "q25": q25, "q75": q75, "iqr": q75 - q25,
-        "success_rate": float(np.mean([bool(r["feasible"]) for r in runs])),
-        "continuous_rate": float(continuous.sum() / len(fitness)),
-        "verified_rate": float(verified.sum() / len(fitness)),
+        "success_rate": len(found) / len(runs),
+        "continuous_rate": sum(r["continuous_feasible"] is True for r in found) / len(runs),
+        "verified_rate": sum(r["verified"] is True for r in found) / len(runs),
         "best_seed": best["seed"], "best_params": best["params"],
         "fitness": fitness.tolist(), "history": [list(r["iteration_history"]) for r in runs],
     }
@@ -154,7 +147,7 @@ def tables(done: Sequence[curveplan.StudyResult], progress: Callable[[str], None
         problem = next(c for c in result.study.cells if (c.scenario, c.label) == (case, label)).problem()
         line = []
         for method, rs in runs.items():
-            row = _row(problem, case, family, method, rs)
+            row = _row(case, family, method, rs)
             summary["results"].append(row)
             fitness = np.array(row["fitness"])
             line.append(f"{method} median {np.median(fitness):.6f} best {fitness.max():.6f} "
@@ -268,7 +261,7 @@ def plot_best_routes(problem: curveplan.RouteProblem, runs: Mapping[str, Sequenc
         if best["params"] is None or not best["feasible"]:
             ax.plot([], [], color=f"C{k}", label=f"{method.upper()}: no collision-free route")
             continue
-        verified = bool(problem.verify(best["params"])[0][0])
+        verified = best["verified"] is True
         verdict = "verified" if verified else "samples only, NOT verified"
         draw_route(ax, problem.family, best["params"], f"C{k}",
                    f"{method.upper()} (seed {best['seed']}): F = {_fitness(best):.6f} ({verdict})",
