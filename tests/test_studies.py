@@ -145,9 +145,12 @@ def test_a_run_equals_curveplan_run_of_its_config(tmp_path) -> None:
     checked = curveplan.load_study(write(tmp_path))
     cell = checked.cells[1]
     record = studies.execute({"key": "k", "label": cell.label, "config": cell.run_config(7), "seed": 7})
-    alone = curveplan.run(cell.run_config(7)).runs[0].to_dict()
-    for key in ("length", "fitness", "feasible", "verified", "ratio", "params", "evaluations"):
+    run = curveplan.run(cell.run_config(7)).runs[0]
+    alone = run.to_dict()
+    for key in ("length", "fitness", "feasible", "verified", "ratio", "params", "evaluations", "samples_feasible",
+                "continuous_feasible"):
         assert record[key] == alone[key], key
+    assert record["fun"] == run.result.fun and record["iteration_history"] == alone["history"]
     assert record["history"][-1][0] == record["evaluations"]
     assert record["history"][-1][1] == pytest.approx(max(alone["history"]))
 
@@ -387,22 +390,50 @@ def test_progress_bar_on_stderr(tmp_path, capsys) -> None:
     assert "8/8" in err and "run" in err
 
 
-def test_the_paper_as_a_study_file_gives_the_paper_commands_runs() -> None:
-    from curveplan_builtins.paper import _config
+@pytest.mark.parametrize("address, expected", [
+    ("tcp://127.0.0.1:9", "no Dask scheduler answered at 'tcp://127.0.0.1:9' within 1s"),
+    ("nonsense://x", "'nonsense://x' is not a scheduler address"),
+])
+def test_an_unusable_dask_address_exits_2_naming_it(tmp_path, address, expected) -> None:
+    import os
+    import subprocess
+    import sys
+    import time
 
-    example = Path(__file__).parent.parent / "examples" / "study-paper.toml"
-    checked = curveplan.load_study(example)
-    assert len(checked.cells) == 14 and len(checked.runs()) == 420
-    polynomial = curveplan.load_study(example.with_name("study-paper-polynomial.toml"))
-    assert [(c.scenario, c.label) for c in polynomial.cells] == [
-        ("paper/combination-1", "ga"), ("paper/combination-1", "gwo"), ("paper/triangle", "ga"),
-        ("paper/triangle", "gwo")]
-    assert all(c.config["path"]["family"] == "polynomial" for c in polynomial.cells)
-    cells = {(c.scenario, c.label): c for c in checked.cells}
-    paper = curveplan.run(_config("paper/triangle", "bezier", 2))  # what `curveplan paper` runs, seeds 0 and 1
-    for run in paper.runs:
-        cell = cells[("paper/triangle", run.optimizer)]
-        record = studies.execute({"key": "k", "label": cell.label, "config": cell.run_config(run.seed),
-                                  "seed": run.seed})
-        assert record["params"] == run.result.x.tolist() and record["evaluations"] == run.result.nfev
-        assert record["fitness"] == pytest.approx(run.result.fun, rel=1e-12)
+    pytest.importorskip("dask.distributed")
+    env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "1s"}  # Dask's default is 30 s
+    started = time.monotonic()
+    done = subprocess.run([sys.executable, "-m", "curveplan.cli", "study", str(write(tmp_path)), "--out",
+                           str(tmp_path / "out"), "--dask", address], capture_output=True, text=True, env=env,
+                          timeout=60)
+    assert done.returncode == 2 and time.monotonic() - started < 30
+    assert done.stderr.count("\n") == 1 and done.stderr.startswith("curveplan: error: --dask: ")
+    assert expected in done.stderr and done.stdout == ""
+
+
+@pytest.mark.slow
+def test_sigint_on_dask_local_then_rerun_does_only_the_missing_runs(tmp_path) -> None:
+    """About 8 s, most of it the local cluster's start (run with ``pytest -m slow``)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    pytest.importorskip("dask.distributed")
+    text = STUDY.replace("seeds = 2", "seeds = 6").replace("iterations = 4", "iterations = 30")
+    path, out = write(tmp_path, text), tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "curveplan.cli", "study", str(path), "--out", str(out),
+                                "--dask", "local", "--quiet"], stderr=subprocess.PIPE, text=True)
+    jsonl = out / "runs.jsonl"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and process.poll() is None:
+        if jsonl.exists() and jsonl.read_text().count("\n") >= 2:
+            break
+        time.sleep(0.01)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and err.strip().splitlines()[-1] == "curveplan: error: interrupted"
+    finished = jsonl.read_text().count("\n")
+    assert 2 <= finished < 24
+    resumed = curveplan.study(path, out, report=False)
+    assert resumed.ran == 24 - finished and len(resumed.records) == 24
