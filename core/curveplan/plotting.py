@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     from matplotlib.colors import Colormap, Normalize
     from matplotlib.figure import Figure
 
-__all__ = ["figure", "draw_scene", "draw_route", "plot_routes", "plot_convergence"]
+__all__ = ["figure", "draw_scene", "draw_route", "plot_routes", "routes_figure", "plot_convergence"]
 
 #: A mesh with more triangles than this is drawn from a subset of them in the 3-D view (mplot3d sorts every
 #: triangle by depth, in Python), and its footprint from all of them without the union's outline.
@@ -85,14 +85,20 @@ def draw_route(ax: Axes, family: PathFamily, x: np.ndarray, color: str, label: s
 
 
 def plot_routes(problem: RouteProblem, runs: Sequence[RunResult], path: str | os.PathLike[str]) -> None:
-    """Draw the obstacles, start, goal, each run's best route and its control polygon into *path* (PNG).
+    """Draw the obstacles, start, goal, each run's best route and its control polygon into *path* (PNG): the
+    figure of :func:`routes_figure`."""
+    routes_figure(problem, runs).savefig(path, dpi=120 if problem.scenario.dim == 2 else 110)
+
+
+def routes_figure(problem: RouteProblem, runs: Sequence[RunResult]) -> Figure:
+    """The figure of :func:`plot_routes`: the obstacles, start, goal, each run's best route and its control
+    polygon; for a 3-D scenario a 3-D view and a top view side by side, with one legend below them.
 
     A route that is not verified (:meth:`RouteProblem.verify`; also when it cannot be verified) is drawn
     dashed, and its label never says feasible.
     """
     if problem.scenario.dim == 3:
-        _plot_routes_3d(problem, runs, path)
-        return
+        return _routes_figure_3d(problem, runs)
     fig = figure(6.4, 6.0)
     ax = fig.add_subplot()
     draw_scene(ax, problem.scenario)
@@ -105,7 +111,7 @@ def plot_routes(problem: RouteProblem, runs: Sequence[RunResult], path: str | os
             draw_route(ax, problem.family, run.result.x, f"C{k}", label, dashed=not verified)
     ax.set_title(f"{problem.scenario.name}: {problem.family.name} routes")
     ax.legend(loc="best", fontsize="small")
-    fig.savefig(path, dpi=120)
+    return fig
 
 
 def _labelled(problem: RouteProblem, runs: Sequence[RunResult]) -> list[tuple[RunResult | None, str, bool]]:
@@ -128,8 +134,8 @@ def _labelled(problem: RouteProblem, runs: Sequence[RunResult]) -> list[tuple[Ru
     return out
 
 
-def _plot_routes_3d(problem: RouteProblem, runs: Sequence[RunResult], path: str | os.PathLike[str]) -> None:
-    """plot_routes of a 3-D scenario: the 3-D view and the top view side by side, one legend below them."""
+def _routes_figure_3d(problem: RouteProblem, runs: Sequence[RunResult]) -> Figure:
+    """routes_figure of a 3-D scenario: the 3-D view and the top view side by side, one legend below them."""
     scenario = problem.scenario
     fig = figure(12.5, 6.4)
     view = fig.add_subplot(1, 2, 1, projection="3d")
@@ -151,7 +157,7 @@ def _plot_routes_3d(problem: RouteProblem, runs: Sequence[RunResult], path: str 
     handles, labels = view.get_legend_handles_labels()
     if handles:
         fig.legend(handles, labels, loc="outside lower center", fontsize="small")
-    fig.savefig(path, dpi=110)
+    return fig
 
 
 def _is_3d(ax: Axes) -> bool:
