@@ -24,8 +24,8 @@ def test_every_worked_example_is_an_excerpt_of_the_example_package() -> None:
 
 def test_there_is_a_worked_example_of_every_kind() -> None:
     shown = {path for path, _ in _BLOCK.findall(DOC)}
-    modules = {f"{PACKAGE}src/acme_curveplan/{m}.py" for m in ("plugin", "es", "sine", "ellipse", "conic", "count",
-                                                               "outline")}
+    modules = {f"{PACKAGE}src/acme_curveplan/{m}.py" for m in ("plugin", "es", "sine", "ellipse", "capsule",
+                                                               "conic", "count", "outline")}
     assert modules | {PACKAGE + "pyproject.toml", PACKAGE + "tests/test_acme.py"} == shown
     plugin = "".join(text for path, text in _BLOCK.findall(DOC) if path.endswith("plugin.py"))
     assert len(re.findall(r"@curveplan.hookimpl\ndef curveplan_register_\w+\(\)", plugin)) == 7

@@ -6,6 +6,7 @@ import pathlib
 
 import acme_curveplan.plugin
 import pytest
+from acme_curveplan.capsule import Capsule
 from acme_curveplan.ellipse import Ellipse
 
 import curveplan
@@ -39,3 +40,18 @@ def test_the_example_config_finds_a_verified_route():
     assert es.evaluation.verified[0] and es.evaluation.clearance[0] > 0
     straight = 9.0
     assert straight < 1 / es.result.fun < 1.5 * straight
+
+
+@pytest.mark.parametrize("ends", [([5.0, 0.0, 0.0], [5.0, 10.0, 6.0]), ([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])])
+def test_capsule_slanted_or_a_ball(ends):
+    check_obstacle_kind(Capsule, a=ends[0], b=ends[1], radius=0.7)
+
+
+def test_the_analytic_checker_plans_past_the_capsule():
+    plugins = curveplan.get_plugin_manager(autoload=False, extra=[acme_curveplan.plugin])
+    config = {"scenario": {"name": "acme/pipes"}, "path": {"family": "bezier", "samples": 200},
+              "checker": {"backend": "analytic"},
+              "optimizer": {"name": "gwo", "population": 20, "iterations": 25, "seed": 1}}
+    gwo = curveplan.run(curveplan.load_config(config, plugins=plugins)).runs[0]
+    assert gwo.result.success and gwo.evaluation.verified[0]
+    assert 9.0 < 1 / gwo.result.fun < 1.5 * 9.0

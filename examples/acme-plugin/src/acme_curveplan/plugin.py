@@ -8,6 +8,7 @@ from __future__ import annotations
 import curveplan
 from curveplan import Checker, Command, ConstraintHandler, Obstacle, Optimizer, PathFamily, ScenarioEntry
 
+from .capsule import Capsule
 from .conic import Conic
 from .count import Count
 from .ellipse import Ellipse
@@ -32,10 +33,27 @@ ELLIPSES = ScenarioEntry(
     },
 )
 
+#: A 3-D scenario (six bounds): a pipe on a slant and a ball; the analytic checker takes the capsule through
+#: its exact contains and signed_distance, fcl and trimesh through its mesh.
+PIPES = ScenarioEntry(
+    name="acme/pipes",
+    description="3-D: a slanted pipe (capsule) and a ball between start and goal",
+    source="acme_curveplan.plugin",
+    table={
+        "bounds": [0.0, 10.0, 0.0, 10.0, 0.0, 8.0],
+        "start": [0.5, 5.0, 2.0],
+        "goal": [9.5, 5.0, 2.0],
+        "obstacles": [
+            {"kind": "capsule", "a": [5.0, 0.0, 0.0], "b": [5.0, 10.0, 6.0], "radius": 1.0},
+            {"kind": "sphere", "center": [7.5, 5.0, 5.0], "radius": 1.2},
+        ],
+    },
+)
+
 
 @curveplan.hookimpl
 def curveplan_register_obstacle_kinds() -> list[type[Obstacle]]:
-    return [Ellipse]
+    return [Ellipse, Capsule]
 
 
 @curveplan.hookimpl
@@ -60,7 +78,7 @@ def curveplan_register_constraints() -> list[type[ConstraintHandler]]:
 
 @curveplan.hookimpl
 def curveplan_register_scenarios() -> list[ScenarioEntry]:
-    return [ELLIPSES]
+    return [ELLIPSES, PIPES]
 
 
 @curveplan.hookimpl
