@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import pathlib
 
 import numpy as np
 import pytest
@@ -175,3 +176,15 @@ def test_a_3d_study_writes_its_report(tmp_path) -> None:
     for suffix in ("ratio", "convergence", "ecdf"):
         assert (tmp_path / "out" / f"test-small-3d-{suffix}.png").exists()
     assert (tmp_path / "out" / "summary.csv").exists()
+
+
+EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
+
+
+def test_the_3d_examples_check() -> None:
+    city = curveplan.load_config(EXAMPLES / "city.toml")
+    assert city.scenario.dim == 3 and [o.name for o in city.optimizers] == ["ga", "gwo"]
+    study = curveplan.load_study(EXAMPLES / "study-3d.toml")
+    assert len(study.cells) == 8 and len(study.seeds) == 5
+    mesh = curveplan.load_config(EXAMPLES / "mesh.toml")  # checked; running it needs fcl in 3-D
+    assert mesh.scenario.obstacles[1].name == "mesh" and mesh.checker.name == "fcl"

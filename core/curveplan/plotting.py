@@ -153,7 +153,7 @@ def _routes_figure_3d(problem: RouteProblem, runs: Sequence[RunResult]) -> Figur
                 draw_route(ax, problem.family, run.result.x, f"C{k}", label if ax is view else "",
                            dashed=not verified)
     view.set_title(f"{scenario.name}: {problem.family.name} routes (shadows on the floor)")
-    top.set_title("top view: shade and numbers, obstacle heights; boxes, route z")
+    top.set_title("top view: obstacle heights (shade, numbers), route heights (boxes)")
     handles, labels = view.get_legend_handles_labels()
     if handles:
         fig.legend(handles, labels, loc="outside lower center", fontsize="small")
