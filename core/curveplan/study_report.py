@@ -234,8 +234,9 @@ def _markdown(result: Any, tests: Sequence[Mapping[str, Any]], ranks: Sequence[M
     study = result.study
     lines = [f"# Study {Path(study.source).name}", "",
              f"{len(study.cells)} cells x {len(study.seeds)} seeds = {len(result.records)} runs. Success: the best "
-             "route is feasible by the configured test and passes verification. Ratio = length / the shortest "
-             "collision-free polyline (lower is better; 1 is the bound). Files: runs.csv, runs.jsonl, "
+             "route is feasible by the configured test and passes verification. Ratio = length / the lower bound, "
+             "the shortest collision-free polyline (in 3-D the straight start-goal distance; lower is better, 1 is "
+             "the bound). Files: runs.csv, runs.jsonl, "
              "summary.csv, tests.csv, ranks.csv, study.json.", "",
              "## Summary", "",
              "| scenario | cell | runs | success (95% Wilson) | ratio median (IQR) | best ratio | length median "
