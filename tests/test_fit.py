@@ -49,13 +49,7 @@ def _moderate(family: PathFamily, offsets: np.ndarray) -> np.ndarray:
     return np.clip(line + offsets[: family.n_var] * span / 20, family.lower, family.upper)
 
 
-KNOWN_STALLS = pytest.mark.xfail(strict=False, reason=(
-    "open defect: the joint fit's per-target parameters u can bunch up and leave part of a 6-point B-spline "
-    "unconstrained (hypothesis finds cases; a tiny residual at the targets, a control point at the bound); "
-    "keeping u monotone should fix it"))
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=KNOWN_STALLS) if n == "bspline-6" else n for n in FAMILIES])
+@pytest.mark.parametrize("name", list(FAMILIES))
 @settings(max_examples=6, deadline=None)
 @given(offsets=hnp.arrays(float, 12, elements=st.floats(-1.0, 1.0)))
 def test_a_curve_of_the_family_is_fitted_back_to_itself(name, offsets) -> None:

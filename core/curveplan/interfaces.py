@@ -163,10 +163,11 @@ class PathFamily(_Plugin, abc.ABC):
         linear solve for the linear families); then the decision variables x and one curve parameter u_i per
         target are refined together, minimizing sum_i |C_x(u_i) - Q_i|^2 by scipy.optimize.least_squares
         (x within the bounds, u in [0, 1]; in the Jacobian residual i depends on x and u_i alone, by
-        dC/du; at most 300 evaluations). Refining u makes the fit independent of how the family parametrizes
-        its curves, so a curve of the family sampled as a polyline is fitted back to itself; fitting x alone,
-        alternating with moving each u_i to its target's foot (Hoschek's parameter correction), converges far
-        more slowly.
+        dC/du; at most 300 evaluations), from the start of :meth:`_fit_start` and, unless that fits every
+        target, also from u = t; the better end is kept. Refining u makes the fit independent of how the
+        family parametrizes its curves, so a curve of the family sampled as a polyline is fitted back to
+        itself; fitting x alone, alternating with moving each u_i to its target's foot (Hoschek's parameter
+        correction), converges far more slowly.
 
         :raises ValueError: *polyline* is not (V, d) with V >= 2 finite points and a positive length.
         """
@@ -179,36 +180,79 @@ class PathFamily(_Plugin, abc.ABC):
         inner = slice(1, -1)  # u_0 = 0 and u_(n-1) = 1: the curve's ends are the polyline's
         lower, upper = self.lower, self.upper
         free = lower < upper  # least_squares wants lower < upper; a variable with lower == upper stays there
-        x = np.where(free, np.clip(self._fit(t, target, None), lower, upper), lower)
-        u = t.copy()
-
+        x0 = np.where(free, np.clip(self._fit(t, target, None), lower, upper), lower)
         m = int(free.sum())
-
-        def unpack(z: np.ndarray) -> None:
-            x[free], u[inner] = z[:m], z[m:]
-
-        def residuals(z: np.ndarray) -> np.ndarray:
-            unpack(z)
-            return (self._points(x[None], u)[0] - target).ravel()
-
-        def jacobian(z: np.ndarray) -> Any:
-            # residuals (d n,) as x0, y0, x1, y1, ...: each depends on x, by forward differences (one population
-            # of m shifted copies of x); rows d i ... d i + d - 1 on u_i alone, by the derivative dC/du
-            unpack(z)
-            h = 1e-7 * np.maximum(1.0, np.abs(x[free]))
-            shifted = np.repeat(x[None], m, axis=0)
-            shifted[np.arange(m), np.flatnonzero(free)] += h
-            by_x = ((self._points(shifted, u) - self._points(x[None], u)) / h[:, None, None]).reshape(m, -1).T
-            by_u = np.zeros((n, d, n - 2))
-            by_u[np.arange(1, n - 1), :, np.arange(n - 2)] = self._derivative(x[None], u, 1)[0][inner]
-            return np.hstack([by_x, by_u.reshape(d * n, n - 2)])
-
-        z0 = np.concatenate([x[free], u[inner]])
         bounds = (np.concatenate([lower[free], np.zeros(n - 2)]), np.concatenate([upper[free], np.ones(n - 2)]))
-        solved = least_squares(residuals, np.clip(z0, *bounds), jac=jacobian, bounds=bounds, xtol=1e-12,
-                               ftol=1e-12, gtol=1e-12, max_nfev=300)
-        x[free] = solved.x[: free.sum()]
+
+        def refine(x: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
+            x, u = x.copy(), u.copy()
+
+            def unpack(z: np.ndarray) -> None:
+                x[free], u[inner] = z[:m], z[m:]
+
+            def residuals(z: np.ndarray) -> np.ndarray:
+                unpack(z)
+                return (self._points(x[None], u)[0] - target).ravel()
+
+            def jacobian(z: np.ndarray) -> Any:
+                # residuals (d n,) as x0, y0, x1, y1, ...: each depends on x, by forward differences (one
+                # population of m shifted copies of x); rows d i ... d i + d - 1 on u_i alone, by dC/du
+                unpack(z)
+                h = 1e-7 * np.maximum(1.0, np.abs(x[free]))
+                shifted = np.repeat(x[None], m, axis=0)
+                shifted[np.arange(m), np.flatnonzero(free)] += h
+                by_x = ((self._points(shifted, u) - self._points(x[None], u)) / h[:, None, None]).reshape(m, -1).T
+                by_u = np.zeros((n, d, n - 2))
+                by_u[np.arange(1, n - 1), :, np.arange(n - 2)] = self._derivative(x[None], u, 1)[0][inner]
+                return np.hstack([by_x, by_u.reshape(d * n, n - 2)])
+
+            z0 = np.clip(np.concatenate([x[free], u[inner]]), *bounds)
+            solved = least_squares(residuals, z0, jac=jacobian, bounds=bounds, xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                                   max_nfev=300)
+            unpack(solved.x)
+            return float(np.abs(solved.fun).max()), x
+
+        # from the corrected start (_fit_start) and, unless that fits every target to 1e-5 of the extent, also
+        # from the plain one (targets at equal arc-length shares matched to equal steps of t); the better end
+        # wins: each start alone has cases where it ends in a poor local minimum at the bounds
+        best = refine(*self._fit_start(x0, t.copy(), target, free))
+        if best[0] > 1e-5 * self.scenario.extent:
+            best = min(best, refine(x0, t), key=lambda r: r[0])
+        x = best[1]
         return np.clip(x, lower, upper)
+
+    def _fit_start(self, x: np.ndarray, u: np.ndarray, target: np.ndarray,
+                   free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The joint refinement's starting point: a few rounds from *x*, each trying two sets of parameters u
+        (the targets' nearest points on the curve, by a k-d tree over 2,001 of its points, kept in order along
+        it: Hoschek's correction; and the parameters at the targets' arc-length shares of the curve), fitting
+        x at each; the best residual so far is kept and the next round starts from it.
+
+        Without it the refinement starts from targets at equal arc-length shares matched to equally spaced t,
+        which for a curve whose speed varies a lot (a wiggly polynomial, control points bunched together)
+        is far from the answer and ended in poor local minima at the bounds."""
+        from scipy.spatial import cKDTree
+
+        grid = np.linspace(0.0, 1.0, 2001)
+        lower, upper = self.lower, self.upper
+
+        def error(x: np.ndarray, u: np.ndarray) -> float:
+            return float(((self._points(x[None], u)[0] - target) ** 2).sum())
+
+        shares = np.linspace(0.0, 1.0, len(target))  # the targets' arc-length shares (see fit)
+        best = (error(x, u), x, u)
+        for _ in range(6):
+            curve = self._points(x[None], grid)[0]
+            walked = np.concatenate([[0.0], np.cumsum(np.sqrt((np.diff(curve, axis=0) ** 2).sum(axis=1)))])
+            candidates = [np.maximum.accumulate(grid[cKDTree(curve).query(target)[1]])]
+            if walked[-1] > 0.0:
+                candidates.append(np.interp(shares, walked / walked[-1], grid))  # the same shares on the curve
+            for u in candidates:
+                u[0], u[-1] = 0.0, 1.0
+                fitted = np.where(free, np.clip(self._fit(u, target, x), lower, upper), lower)
+                best = min(best, (error(fitted, u), fitted, u), key=lambda item: item[0])
+            x = best[1]
+        return best[1].copy(), best[2].copy()
 
     def _fit(self, t: np.ndarray, target: np.ndarray, guess: np.ndarray | None) -> np.ndarray:
         """The decision variables (k,) minimizing the squared distances between the curve's points at *t*

@@ -84,7 +84,8 @@ def check_path_family(cls: type[PathFamily], scenario: Scenario | None = None, s
     matches the sum of chords of a fine sampling; the first and second derivatives match central differences
     of the points; the curvature is finite and non-negative; evaluation is deterministic and the same for a row
     alone as within a population; where the family has an acceleration bound (``has_acceleration_bound``),
-    it is never below |P''| sampled finely on random routes.
+    it is never below |P''| sampled finely on random routes; ``fit`` of one of its routes gives that route
+    back.
 
     :param scenario: the scenario to check on; default: :data:`CONTRACT_SCENARIO`, and also
         :data:`CONTRACT_SCENARIO_3D` unless the family refuses 3-D scenes (raises InapplicableError there).
@@ -135,6 +136,28 @@ def _check_family_on(who: str, cls: type[PathFamily], scenario: Scenario, sample
         _fail(who, "curvature must be (P, n), non-negative and never NaN")
     if cls.has_acceleration_bound:
         _check_acceleration_bound(who, family, X, straight)
+    _check_fit(who, family, straight)
+
+
+def _check_fit(who: str, family: PathFamily, straight: float) -> None:
+    """``fit`` (what ``init = "shortest-path"`` uses) gives back decision variables within the bounds whose
+    curve is the family's own route it was given, sampled as a polyline: within 1e-3 of the start-goal
+    distance in the (discrete, dense) Hausdorff distance. The route is a moderate one: the shortest of 64
+    random routes."""
+    from scipy.spatial import cKDTree
+
+    X = _population(family.lower, family.upper, 64, 1)
+    x = X[int(np.argmin(family.length(X)))]
+    t = np.linspace(0.0, 1.0, 2001)
+    route = family.points(x, t)[0]
+    fitted = np.asarray(family.fit(route), dtype=float)
+    if fitted.shape != (family.n_var,) or np.any(fitted < family.lower) or np.any(fitted > family.upper):
+        _fail(who, f"fit must return ({family.n_var},) decision variables within the bounds, got {fitted.shape}")
+    again = family.points(fitted, t)[0]
+    gap = max(cKDTree(route).query(again)[0].max(), cKDTree(again).query(route)[0].max())
+    if gap > 1e-3 * straight:
+        _fail(who, f"fit of the family's own route strays {gap:.3g} from it (Hausdorff; more than 1e-3 of the "
+              "start-goal distance)")
 
 
 def _first_differences(points: np.ndarray, h: float) -> np.ndarray:
