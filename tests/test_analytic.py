@@ -22,9 +22,11 @@ def _model(obstacle: curveplan.Obstacle) -> curveplan.CollisionModel:
 
 
 def _compare(obstacle: curveplan.Obstacle, reference: np.ndarray, boundary: shapely.Geometry,
-             points: np.ndarray) -> None:
+             points: np.ndarray, geoms: np.ndarray | None = None) -> None:
+    """*geoms*: the points as shapely geometries, when the caller has them already (building 100,000 costs
+    more than the rest of a comparison)."""
     got = _model(obstacle).inside(points[None])[0, 0]
-    near = shapely.distance(boundary, shapely.points(points)) < 1e-9
+    near = shapely.distance(boundary, shapely.points(points) if geoms is None else geoms) < 1e-9
     assert (~near).sum() > 0.99 * len(points)
     np.testing.assert_array_equal(got[~near], reference[~near])
     assert 0 < reference.sum() < len(points)  # the test sees both answers
@@ -59,6 +61,8 @@ triangles = st.lists(st.tuples(st.floats(0, 10), st.floats(0, 10)), min_size=3, 
 
 #: The fixed cloud of test points; hypothesis varies the shapes, so that a failure shrinks to a small shape.
 CLOUD = _points(7)
+#: CLOUD as shapely points, built once for all the examples.
+CLOUD_GEOMS = shapely.points(CLOUD)
 
 
 @settings(max_examples=25, deadline=None)
@@ -66,7 +70,7 @@ CLOUD = _points(7)
 def test_triangle_angle_test_agrees_with_shapely(vertices: list[tuple[float, float]]) -> None:
     ob = curveplan.Polygon(vertices=tuple(vertices))
     geom = shapely.Polygon(vertices)
-    _compare(ob, shapely.intersects_xy(geom, CLOUD[:, 0], CLOUD[:, 1]), geom.boundary, CLOUD)
+    _compare(ob, shapely.intersects_xy(geom, CLOUD[:, 0], CLOUD[:, 1]), geom.boundary, CLOUD, CLOUD_GEOMS)
 
 
 #: A star-shaped (generally non-convex) polygon around (5, 5): 4 to 12 distinct angles, each with a radius.
@@ -81,7 +85,7 @@ def test_polygon_crossing_test_agrees_with_shapely(star: list[tuple[float, float
     geom = shapely.Polygon(vertices)
     assume(geom.is_valid and geom.area >= 0.5)
     ob = curveplan.Polygon(vertices=tuple(vertices))
-    _compare(ob, shapely.intersects_xy(geom, CLOUD[:, 0], CLOUD[:, 1]), geom.boundary, CLOUD)
+    _compare(ob, shapely.intersects_xy(geom, CLOUD[:, 0], CLOUD[:, 1]), geom.boundary, CLOUD, CLOUD_GEOMS)
 
 
 def test_boundaries_and_vertices_count_as_inside() -> None:

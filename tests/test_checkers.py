@@ -46,10 +46,12 @@ def reference_distance(ob: dict, geoms: np.ndarray) -> np.ndarray:
     return np.maximum(d - ob["radius"], 0.0) if ob["kind"] == "circle" else d
 
 
-def boundary_distance(ob: dict, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def boundary_distance(ob: dict, x: np.ndarray, y: np.ndarray, geoms: np.ndarray | None = None) -> np.ndarray:
+    """Distance from points (x, y) to the obstacle's boundary; *geoms*: the same points as shapely points, when
+    the caller has them already."""
     if ob["kind"] == "circle":
         return np.abs(np.hypot(x - ob["center"][0], y - ob["center"][1]) - ob["radius"])
-    return shapely.distance(reference_geometry(ob).boundary, shapely.points(x, y))
+    return shapely.distance(reference_geometry(ob).boundary, shapely.points(x, y) if geoms is None else geoms)
 
 
 # -- strategies: obstacles inside [1, 9]^2 so that start (0, 0) and goal (10, 10) stay free ----------------
@@ -102,7 +104,13 @@ def problems(obstacles: list[dict], **kw) -> dict[str, curveplan.RouteProblem]:
 # -- differential ------------------------------------------------------------------------------------------
 
 #: The fixed cloud of test points; hypothesis varies the scenes, so that a failure shrinks to a small scene.
-CLOUD = np.random.default_rng(0).uniform(0.0, 10.0, (100_000, 2))
+#: Ordered in strips of height 0.1, left to right in each, as the samples of a route come: a checker's broad
+#: phase over runs of consecutive points (fcl's) then culls as it does for routes, instead of meeting every
+#: obstacle with every run of a scattered cloud (which cost fcl 1.5 s per scene). The same points either way.
+_cloud = np.random.default_rng(0).uniform(0.0, 10.0, (100_000, 2))
+CLOUD = _cloud[np.lexsort((_cloud[:, 0], np.floor(_cloud[:, 1] * 10.0)))]
+#: CLOUD as shapely points, built once.
+CLOUD_GEOMS = shapely.points(CLOUD)
 
 
 @SETTINGS
@@ -112,7 +120,7 @@ def test_backends_agree_on_inside(obstacles):
     tol = 1e-4 * math.hypot(10, 10)
     near = np.zeros(len(pts), dtype=bool)
     for ob in obstacles:
-        near |= boundary_distance(ob, pts[:, 0], pts[:, 1]) <= tol
+        near |= boundary_distance(ob, pts[:, 0], pts[:, 1], CLOUD_GEOMS) <= tol
     keep = pts[~near][None]
     # Reference: shapely's own predicate on independently built geometries (a disc by its radius).
     expected = np.stack([
