@@ -334,15 +334,24 @@ class AnalyticModel(GridModel):
     def _near_ring(self, i: int, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray,
                    reach: np.ndarray) -> np.ndarray:
         """Whether each segment comes within *reach* of an edge of obstacle *i*'s ring (the exact
-        segment-to-segment distance, segments against edges broadcast, a chunk of edges at a time)."""
+        segment-to-segment distance, segments against edges broadcast, a chunk of edges at a time, each chunk
+        only against the segments whose box grown by the reach (and a rounding margin) meets the chunk's)."""
         p, q = self._ring_edges[i]
-        dx, dy = (bx - ax)[:, None], (by - ay)[:, None]
-        ax, ay, reach2 = ax[:, None], ay[:, None], (reach * reach)[:, None]
+        first = np.arange(0, len(p), _CULL_VERTICES)
+        edge_lo, edge_hi = np.minimum(p, q), np.maximum(p, q)
+        chunk_lo, chunk_hi = np.minimum.reduceat(edge_lo, first), np.maximum.reduceat(edge_hi, first)
+        grow = reach * (1.0 + 1e-9) + 1e-12 * (1.0 + np.abs(edge_lo).max() + np.abs(edge_hi).max())
+        lox, hix = np.minimum(ax, bx) - grow, np.maximum(ax, bx) + grow
+        loy, hiy = np.minimum(ay, by) - grow, np.maximum(ay, by) + grow
         near = np.zeros(len(reach), dtype=bool)
-        for s in range(0, len(p), _CULL_VERTICES):
+        for s, lo, hi in zip(first, chunk_lo, chunk_hi):
+            k = np.flatnonzero((lox <= hi[0]) & (hix >= lo[0]) & (loy <= hi[1]) & (hiy >= lo[1]))
+            if k.size == 0:
+                continue
             e0, e1 = p[s:s + _CULL_VERTICES], q[s:s + _CULL_VERTICES]
-            near |= _segments_near(ax, ay, dx, dy, e0[:, 0], e0[:, 1], e1[:, 0] - e0[:, 0], e1[:, 1] - e0[:, 1],
-                                   reach2).any(axis=1)
+            sx, sy = ax[k, None], ay[k, None]
+            near[k] |= _segments_near(sx, sy, bx[k, None] - sx, by[k, None] - sy, e0[:, 0], e0[:, 1],
+                                      e1[:, 0] - e0[:, 0], e1[:, 1] - e0[:, 1], (reach[k] ** 2)[:, None]).any(axis=1)
         return near
 
 
