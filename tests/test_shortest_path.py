@@ -294,9 +294,16 @@ def test_no_collision_free_route_of_any_family_is_shorter(name) -> None:
                     verified_routes += 1
                     assert route["length"] >= bound * (1 - 1e-9), (family, run.optimizer)
         problem = report.problem
-        X = np.random.default_rng(0).uniform(problem.lower, problem.upper, (200, problem.n_var))
-        verified, _ = problem.verify(X)
-        assert np.all(problem.family.length(X)[verified] >= bound * (1 - 1e-9)), family
+        # random routes around the straight line from start to goal, most of them shorter than the bound (routes
+        # uniform in the bounds never were, so they tested nothing): none of those may pass verification
+        sc = problem.scenario
+        line = problem.family.fit(np.linspace(sc.start, sc.goal, 20))
+        step = np.random.default_rng(0).normal(0.0, 0.004, (30, problem.n_var)) * (problem.upper - problem.lower)
+        X = np.clip(line + step, problem.lower, problem.upper)
+        short = problem.family.length(X) < bound * (1 - 1e-9)
+        assert np.count_nonzero(short) >= 10, family
+        verified, _ = problem.verify(X[short])
+        assert not verified.any(), family
     assert verified_routes >= 3
 
 
