@@ -160,6 +160,20 @@ def test_segment_distance_matches_shapely(ob, a, step, points_only):
         assert np.all(got[:, 0] <= expected + 1e-9), be  # never larger than the true distance
 
 
+def test_analytic_clearance_is_the_smallest_of_all_segment_distances(mixed):
+    """The analytic clearance measures only the (segment, obstacle) pairs whose boxes' distance can beat the
+    route's best so far: it must still be the minimum over every pair, exactly. Short random polylines around
+    one obstacle of each kind, many inside the obstacles' boxes but clear of them (where the box bound says
+    little), others crossing them."""
+    problem = curveplan.build_problem({**mixed, "checker": {"backend": "analytic"}})
+    rng = np.random.default_rng(0)
+    polylines = rng.uniform(1.0, 9.0, (400, 1, 2)) + np.cumsum(rng.normal(0.0, 0.3, (400, 8, 2)), axis=1)
+    full = problem.model.distance(polylines[:, :-1], polylines[:, 1:]).min(axis=(1, 2))
+    got = problem.model.clearance(polylines)
+    assert np.count_nonzero((full > 0) & (full < 0.5)) >= 50 and np.count_nonzero(full == 0) >= 50
+    np.testing.assert_array_equal(got, full)
+
+
 # -- hand-built cases ---------------------------------------------------------------------------------------
 
 def straight(start, goal) -> np.ndarray:

@@ -51,7 +51,14 @@ import numpy as np
 
 import curveplan
 from curveplan import Checker, Circle, Obstacle, Polygon, Rectangle, Scenario
-from curveplan.geometry import crossing_step, in_angle, segment_ring_distance, segments_cross
+from curveplan.geometry import (
+    crossing_step,
+    in_angle,
+    point_segment_distance2,
+    segment_ring_distance,
+    segment_segment_distance2,
+    segments_cross,
+)
 
 from ._broad import BRUTE_MAX, BoxGrid, FewPieces, GridModel, Outlines, obstacle_boxes, scatter
 
@@ -249,13 +256,75 @@ class AnalyticModel(GridModel):
         return self._outlines.distance(a, b, self.inside(a))
 
     def clearance(self, polylines: np.ndarray) -> np.ndarray:
-        """As :meth:`CollisionModel.clearance`, exact, but for rings of many vertices only the segments that
-        can be a route's closest are measured exactly (:func:`_culled_segment_ring_distance`)."""
+        """As :meth:`CollisionModel.clearance`, exact, but only the (segment, obstacle) pairs that can be a
+        route's closest are measured exactly.
+
+        Discs are measured in full (their closed form is cheap). A segment's distance to a ring is at least
+        the distance between their boxes. Per route, the discs' distances and the exact distance of the
+        segment nearest by that bound to each ring give an upper bound U of the clearance; then only the
+        (segment, ring) pairs whose bound is at most U (plus a rounding margin) are measured, so the minimum,
+        the clearance, is the one of all pairs. Rings of many vertices are measured whole rows at a time by
+        :func:`_culled_segment_ring_distance`, which culls per route itself. Polylines with a non-finite
+        coordinate are measured in full (NaN stays NaN)."""
         if self.n_obstacles == 0:
             return np.full(polylines.shape[0], np.inf)
         polylines = np.asarray(polylines, dtype=float)
         a, b = polylines[:, :-1], polylines[:, 1:]
-        return self._outlines.distance(a, b, self.inside(a), _ring_distance_for_clearance).min(axis=(1, 2))
+        inside_a = self.inside(a)
+        outlines = self._outlines
+        if not np.isfinite(polylines).all():
+            return outlines.distance(a, b, inside_a, _ring_distance_for_clearance).min(axis=(1, 2))
+        P, N = a.shape[:2]
+        ax, ay, bx, by = a[..., 0], a[..., 1], b[..., 0], b[..., 1]
+        lox, hix, loy, hiy = np.minimum(ax, bx), np.maximum(ax, bx), np.minimum(ay, by), np.maximum(ay, by)
+        rows = np.arange(P)
+
+        def exact(i: int, k: np.ndarray) -> np.ndarray:
+            """Distances of the segments with flat indices *k* to obstacle *i*, as Outlines.distance gives."""
+            sax, say, sbx, sby = ax.reshape(-1)[k], ay.reshape(-1)[k], bx.reshape(-1)[k], by.reshape(-1)[k]
+            ins = inside_a[:, i].reshape(-1)[k]
+            ring = outlines.rings[i]
+            if ring is None:
+                (cx, cy), r = outlines.centre[i], outlines.radius[i]
+                d = np.sqrt(point_segment_distance2(cx, cy, sax, say, sbx - sax, sby - say)) - r
+            else:  # segment_ring_distance's values, the edges broadcast (few segments: one call per ring)
+                p, q = self._ring_edges[i]
+                ex, ey = q[:, 0] - p[:, 0], q[:, 1] - p[:, 1]
+                sdx, sdy = sbx - sax, sby - say
+                d2 = np.empty(k.size)
+                for c in range(0, k.size, 2048):
+                    r = slice(c, c + 2048)
+                    d2[r] = segment_segment_distance2(sax[r, None], say[r, None], sdx[r, None], sdy[r, None], p[:, 0],
+                                                      p[:, 1], ex, ey).min(axis=1)
+                d = np.sqrt(d2)
+            return np.maximum(np.where(ins, 0.0, d) - outlines.slack[i], 0.0)
+
+        best = np.full(P, np.inf)
+        bounds = {}
+        for i, ring in enumerate(outlines.rings):
+            if ring is None:  # a disc: its closed form costs less than the bounds
+                np.minimum(best, exact(i, np.arange(P * N)).reshape(P, N).min(axis=1), out=best)
+                continue
+            if len(ring) > _CULL_VERTICES:
+                d = _culled_segment_ring_distance(ax, ay, bx, by, ring, inside_a[:, i])
+                np.minimum(best, np.maximum(np.where(inside_a[:, i], 0.0, d) - outlines.slack[i], 0.0).min(axis=1),
+                           out=best)
+                continue
+            (xmin, ymin), (xmax, ymax) = ring.min(axis=0), ring.max(axis=0)
+            gx = np.maximum(np.maximum(lox - xmax, xmin - hix), 0.0)
+            gy = np.maximum(np.maximum(loy - ymax, ymin - hiy), 0.0)
+            bound = np.maximum(np.sqrt(gx * gx + gy * gy) - outlines.slack[i], 0.0)
+            bounds[i] = bound
+            np.minimum(best, exact(i, rows * N + bound.argmin(axis=1)), out=best)
+        # distances are >= 0: a route at 0 already (a segment starting inside) needs nothing more
+        limit = np.where(best > 0.0, best * (1.0 + 1e-9) + 1e-12, -1.0)[:, None]
+        for i, bound in bounds.items():
+            k = np.flatnonzero(bound <= limit)
+            if k.size:
+                near = np.full(P * N, np.inf)
+                near[k] = exact(i, k)
+                np.minimum(best, near.reshape(P, N).min(axis=1), out=best)
+        return best
 
     def pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
         """The continuous test behind the grid broad phase: boxes of the segments, grown by the radius,
