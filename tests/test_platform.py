@@ -71,6 +71,27 @@ def test_run_builds_one_plugin_manager(monkeypatch, tmp_path) -> None:
     assert len(built) == 1
 
 
+def test_a_loaded_config_builds_its_problem_once(monkeypatch) -> None:
+    """run() and evaluate() on one loaded config reuse its problem, with the same results as a fresh build;
+    a config given as a dict is built anew each time."""
+    config = curveplan.load_config({"scenario": {"name": "paper/triangle"}, "checker": {"test": "samples"},
+                                    "optimizer": [{"name": "ga", "seed": 3}, {"name": "gwo", "seed": 3}]})
+    fresh = curveplan.run(config.resolved)
+    built = []
+    build = run_module.build_problem
+    monkeypatch.setattr(run_module, "build_problem", lambda c: built.append(c) or build(c))
+    first, second = curveplan.run(config), curveplan.run(config)
+    ev = curveplan.evaluate(config, [1.3488, 0.9339, 3.5406, 0.8569])
+    assert len(built) == 1 and first.problem is second.problem
+    def rows(report):
+        return [{k: v for k, v in row.items() if k != "seconds"} for row in report.to_dict()["runs"]]
+
+    assert rows(first) == rows(second) == rows(fresh)
+    assert ev.row(0) == fresh.problem.assess([1.3488, 0.9339, 3.5406, 0.8569]).row(0)
+    curveplan.run(config.resolved)
+    assert len(built) == 2
+
+
 def test_versions_are_looked_up_once_per_process(monkeypatch) -> None:
     config = curveplan.load_config(EXAMPLE)
     first = run_module.versions(config)

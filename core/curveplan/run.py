@@ -37,6 +37,28 @@ def _as_config(config: ConfigLike) -> Config:
     return config if isinstance(config, Config) else load_config(config)
 
 
+#: Problems built for :class:`Config` objects, by identity (a Config holds dicts, so it has no hash), the
+#: config kept alive beside its problem so that its id is not reused; the most recent few.
+_PROBLEMS: dict[int, tuple[Config, RouteProblem]] = {}
+_MAX_PROBLEMS = 8
+
+
+def _problem(config: Config) -> RouteProblem:
+    """:func:`build_problem` once per loaded config: a Config is frozen and a RouteProblem is not changed by
+    evaluating, running or verifying on it (studies share one per cell the same way), so repeated
+    ``run(config)`` and ``evaluate(config, ...)`` calls on one loaded config reuse it (about 0.5 ms per call
+    at the paper's scenes; a config given as a path or a dict is loaded and built anew each time)."""
+    key = id(config)
+    hit = _PROBLEMS.get(key)
+    if hit is not None and hit[0] is config:
+        return hit[1]
+    problem = build_problem(config)
+    if len(_PROBLEMS) >= _MAX_PROBLEMS:
+        _PROBLEMS.pop(next(iter(_PROBLEMS)))
+    _PROBLEMS[key] = (config, problem)
+    return problem
+
+
 def build_problem(config: ConfigLike) -> RouteProblem:
     """The configured problem: scenario, path family, compiled collision model and constraint handling.
 
@@ -235,15 +257,17 @@ def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[Opti
 def _best_verified(problem: RouteProblem, search: Search, batch: int = 32) -> np.ndarray | None:
     """The fittest feasible point the search evaluated whose route passes verification, or None.
 
-    Candidates are verified best first, a batch at a time, so the usual case (one of the first few passes)
-    costs a few verifications, not one per evaluation.
+    Candidates are verified best first in batches of 1, 2, 4, ... up to *batch*, so the usual case (one of
+    the first few passes) costs a few verifications, not one per evaluation nor a whole batch.
     """
     X, _ = search.feasible_seen()
-    for start in range(0, len(X), batch):
-        verified, _ = problem.verify(X[start:start + batch])
+    start, size = 0, 1
+    while start < len(X):
+        verified, _ = problem.verify(X[start:start + size])
         hit = np.flatnonzero(verified)
         if hit.size:
             return X[start + int(hit[0])]
+        start, size = start + size, min(2 * size, batch)
     return None
 
 
@@ -254,8 +278,9 @@ def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None 
     :param callback: called after each iteration of each optimizer with an intermediate
         :class:`OptimizeResult`; raising ``StopIteration`` ends that optimizer's run.
     """
+    loaded = isinstance(config, Config)  # a loaded config's problem is built once (_problem)
     config = _as_config(config)
-    problem = build_problem(config)
+    problem = _problem(config) if loaded else build_problem(config)
     runs = []
     for spec in config.optimizers:
         search, result, seconds = _search(problem, spec, callback)
@@ -281,7 +306,7 @@ def evaluate(config: ConfigLike, params: Any) -> RouteEvaluation:
     """Evaluate and verify given decision variables (k,) or (P, k) on the configured problem; arrays over P
     (P = 1 for a single vector). ``verified`` and ``clearance`` are None when the family or checker cannot
     verify routes."""
-    return build_problem(config).assess(params)
+    return (_problem(config) if isinstance(config, Config) else build_problem(config)).assess(params)
 
 
 def versions(config: Config) -> dict[str, str]:
