@@ -403,13 +403,19 @@ class AnalyticModel(GridModel):
     def _near_ring(self, i: int, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray,
                    reach: np.ndarray) -> np.ndarray:
         """Whether each segment comes within *reach* of an edge of obstacle *i*'s ring (the exact
-        segment-to-segment distance, segments against edges broadcast, a chunk of edges at a time, each chunk
-        only against the segments whose box grown by the reach (and a rounding margin) meets the chunk's)."""
+        segment-to-segment distance, segments against edges broadcast, a chunk of edges at a time).
+
+        Two exact culls (each with a rounding margin) keep the exact test to the pairs that can be near: a
+        chunk of edges is tested only against the segments whose box grown by the reach meets the chunk's;
+        and a (segment, edge) pair only when the segment's ends are not both farther than the reach on one
+        side of the edge's line (the signed distance is linear along the segment, so the whole segment would
+        be)."""
         p, q = self._ring_edges[i]
         first = np.arange(0, len(p), _CULL_VERTICES)
         edge_lo, edge_hi = np.minimum(p, q), np.maximum(p, q)
         chunk_lo, chunk_hi = np.minimum.reduceat(edge_lo, first), np.maximum.reduceat(edge_hi, first)
-        grow = reach * (1.0 + 1e-9) + 1e-12 * (1.0 + np.abs(edge_lo).max() + np.abs(edge_hi).max())
+        scale = 1.0 + np.abs(edge_lo).max() + np.abs(edge_hi).max()
+        grow = reach * (1.0 + 1e-9) + 1e-12 * scale
         lox, hix = np.minimum(ax, bx) - grow, np.maximum(ax, bx) + grow
         loy, hiy = np.minimum(ay, by) - grow, np.maximum(ay, by) + grow
         near = np.zeros(len(reach), dtype=bool)
@@ -418,9 +424,19 @@ class AnalyticModel(GridModel):
             if k.size == 0:
                 continue
             e0, e1 = p[s:s + _CULL_VERTICES], q[s:s + _CULL_VERTICES]
-            sx, sy = ax[k, None], ay[k, None]
-            near[k] |= _segments_near(sx, sy, bx[k, None] - sx, by[k, None] - sy, e0[:, 0], e0[:, 1],
-                                      e1[:, 0] - e0[:, 0], e1[:, 1] - e0[:, 1], (reach[k] ** 2)[:, None]).any(axis=1)
+            ex, ey = e1[:, 0] - e0[:, 0], e1[:, 1] - e0[:, 1]
+            # reach x |edge| (the cross products below are |edge| times the signed distances), grown
+            side = (reach[k, None] * (1.0 + 1e-9) + 1e-9 * scale) * np.sqrt(ex * ex + ey * ey)
+            sa = ex * (ay[k, None] - e0[:, 1]) - ey * (ax[k, None] - e0[:, 0])
+            sb = ex * (by[k, None] - e0[:, 1]) - ey * (bx[k, None] - e0[:, 0])
+            row, col = np.nonzero(((sa <= side) | (sb <= side)) & ((sa >= -side) | (sb >= -side)))
+            if row.size == 0:
+                continue
+            seg = k[row]
+            sx, sy = ax[seg], ay[seg]
+            hit = _segments_near(sx, sy, bx[seg] - sx, by[seg] - sy, e0[col, 0], e0[col, 1], ex[col], ey[col],
+                                 reach[seg] ** 2)
+            near[seg[hit]] = True
         return near
 
 
