@@ -5,11 +5,13 @@ Goals on this machine: ``curveplan --version`` <= 0.3 s, ``import curveplan`` <=
 ``curveplan plugins`` <= 0.6 s; ``curveplan.run(config)`` at the paper's budget (population 20, 25
 iterations, 700 samples) <= 10 ms per call, building the problem, verification and the result included.
 
-Run:  python benchmarks/startup.py  (prints a markdown report; docs/performance.md holds its output)
+Run:  python benchmarks/startup.py [--calls-only] [--repeat N]  (prints a markdown report; docs/performance.md
+holds its output; --calls-only skips the fresh-process start-up timings)
 """
 
 from __future__ import annotations
 
+import argparse
 import datetime
 import os
 import platform
@@ -24,7 +26,10 @@ import numpy as np
 
 import curveplan
 
-EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "five-obstacles.toml"
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+EXAMPLE = EXAMPLES / "five-obstacles.toml"
+#: The per-call table's configs: the five-obstacle scene and the paper's triangle case, each optimizer alone.
+PER_CALL = (("five obstacles", EXAMPLE), ("paper triangle", EXAMPLES / "paper-triangle.toml"))
 
 
 def wall(argv: list[str], repeat: int) -> float:
@@ -64,36 +69,48 @@ def run_calls(config: curveplan.Config, repeat: int) -> tuple[float, float]:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calls-only", action="store_true", help="skip the fresh-process start-up timings")
+    parser.add_argument("--repeat", type=int, default=30, help="calls per per-call figure (median)")
+    args = parser.parse_args()
     script = shutil.which("curveplan", path=os.path.dirname(sys.executable)) or shutil.which("curveplan")
     command = [script] if script else [sys.executable, "-m", "curveplan.cli"]
-    print("### Start-up, median of 15 fresh processes\n")
     print(f"{datetime.date.today().isoformat()}; machine: {platform.machine()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}, numpy {np.__version__}; `{' '.join(Path(c).name for c in command)}`.\n")
-    print("| command | goal (s) | wall (s) |")
-    print("|---|---:|---:|")
-    for label, argv, goal in [("curveplan --version", [*command, "--version"], 0.3),
-                              ('python -c "import curveplan"', [sys.executable, "-c", "import curveplan"], 0.25),
-                              ("curveplan plugins", [*command, "plugins"], 0.6)]:
-        print(f"| `{label}` | {goal} | {wall(argv, 15):.3f} |")
+          f"Python {platform.python_version()}, numpy {np.__version__}, load average "
+          f"{os.getloadavg()[0]:.1f}; OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}.\n")
+    if not args.calls_only:
+        print("### Start-up, median of 15 fresh processes\n")
+        print(f"`{' '.join(Path(c).name for c in command)}`.\n")
+        print("| command | goal (s) | wall (s) |")
+        print("|---|---:|---:|")
+        for label, argv, goal in [("curveplan --version", [*command, "--version"], 0.3),
+                                  ('python -c "import curveplan"', [sys.executable, "-c", "import curveplan"], 0.25),
+                                  ("curveplan plugins", [*command, "plugins"], 0.6)]:
+            print(f"| `{label}` | {goal} | {wall(argv, 15):.3f} |")
+        print()
 
-    print("\n### Per call, on a config loaded once with load_config (median of 30 calls)\n")
-    print("The solver time is each run's own `seconds`; the rest is building the problem, verifying the best "
-          "route and making the report.\n")
+    print(f"### Per call, on a config loaded once with load_config (median of {args.repeat} calls)\n")
+    print("Goal: `run` at the paper's budget (population 20, 25 iterations, 700 samples) <= 10 ms per call. The "
+          "solver time is each run's own `seconds`; the rest is building the problem (once per loaded config), "
+          "verifying the best route and making the report.\n")
     print("| call | per call (ms) | of which solver (ms) | the rest (ms) |")
     print("|---|---:|---:|---:|")
+    for scene, path in PER_CALL:
+        base = curveplan.load_config(path)
+        for test in ("samples", "continuous"):
+            for optimizer in base.resolved["optimizer"]:
+                one = curveplan.load_config({**base.resolved, "checker": {**base.resolved["checker"], "test": test},
+                                             "optimizer": [optimizer]})
+                total, solver = run_calls(one, args.repeat)
+                print(f"| `run`, {optimizer['name']} only, {test} test ({scene}) | "
+                      f"{total * 1e3:.2f} | {solver * 1e3:.2f} | {(total - solver) * 1e3:.2f} |")
     two = curveplan.load_config(EXAMPLE)
-    for test in ("samples", "continuous"):
-        for optimizer in two.resolved["optimizer"]:
-            one = curveplan.load_config({**two.resolved, "checker": {**two.resolved["checker"], "test": test},
-                                         "optimizer": [optimizer]})
-            total, solver = run_calls(one, 30)
-            print(f"| `run`, {optimizer['name']} only, {test} test (paper budget, five obstacles) | "
-                  f"{total * 1e3:.2f} | {solver * 1e3:.2f} | {(total - solver) * 1e3:.2f} |")
-    total, solver = run_calls(two, 30)
-    print(f"| `run`, examples/five-obstacles.toml (ga and gwo) | {total * 1e3:.2f} | {solver * 1e3:.2f} | "
-          f"{(total - solver) * 1e3:.2f} |")
-    t = per_call(lambda: curveplan.evaluate(two, [[1.3, 1.5, 1.1, 7.5]]), 30)
-    print(f"| `evaluate`, one route (problem built, route verified) | {t * 1e3:.2f} | - | - |")
+    total, solver = run_calls(two, args.repeat)
+    print(f"| `run`, examples/five-obstacles.toml (ga and gwo, {two.test}) | {total * 1e3:.2f} | "
+          f"{solver * 1e3:.2f} | {(total - solver) * 1e3:.2f} |")
+    t = per_call(lambda: curveplan.evaluate(two, [[1.3, 1.5, 1.1, 7.5]]), args.repeat)
+    print(f"| `evaluate`, one route (problem built once, route verified, lower bound) | {t * 1e3:.2f} | - | - |")
+
 
 if __name__ == "__main__":
     main()
