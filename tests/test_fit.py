@@ -69,7 +69,11 @@ def test_a_curve_of_the_family_is_fitted_back_to_itself(name, offsets) -> None:
     # the polyline's vertices are equally spaced in t, not in arc length: the fit must find the parameters
     polyline = family.points(x, fine)[0]
     fitted = family.fit(polyline)
-    gap = shapely.hausdorff_distance(shapely.LineString(polyline), shapely.LineString(family.points(fitted, fine)[0]))
+    # compared on 2,001 samples of each (shapely's Hausdorff distance is quadratic in the vertices: 4,001 cost
+    # 0.3-0.45 s per example); the vertex spacing, about 2.5e-4 of the extent, is far below the tolerance
+    check = fine[::2]
+    gap = shapely.hausdorff_distance(shapely.LineString(family.points(x, check)[0]),
+                                     shapely.LineString(family.points(fitted, check)[0]))
     assert gap < 1e-3 * SCENE.extent
     if isinstance(family, Polynomial):
         np.testing.assert_allclose(fitted, x, atol=1e-6 * np.max(family.upper - family.lower))
