@@ -101,9 +101,12 @@ def _verified_lengths(report) -> list[float]:
 @pytest.mark.parametrize("optimizer", ["gwo", "de"])
 def test_staggered_walls_are_passed_from_the_shortest_paths_not_from_uniform_starts(optimizer) -> None:
     """A 6-point B-spline through three staggered walls at population 40 and 100 iterations: every seed of 10
-    finds a verified route from the shortest path's fits, at most 2 from uniform initial populations."""
+    finds a verified route from the shortest path's fits, at most 2 from uniform initial populations. (300
+    samples instead of the default 700: the same outcome, measured 10 and 0 for both optimizers at each, for
+    about 70-90% of the time.)"""
     def config(init):
-        return {"scenario": {"name": "demo/staggered-walls"}, "path": {"family": "bspline", "control_points": 6},
+        return {"scenario": {"name": "demo/staggered-walls"},
+                "path": {"family": "bspline", "control_points": 6, "samples": 300},
                 "optimizer": [{"name": optimizer, "population": 40, "iterations": 100, "seed": s, "init": init,
                                "label": f"s{s}"} for s in range(10)]}
 
