@@ -85,6 +85,7 @@ class Search:
         self.starts = None if starts is None or len(starts) == 0 else np.asarray(starts, dtype=float)
         self.start_share = float(start_share)
         self._slack = 1e-9 * np.maximum(1.0, np.abs(self.upper - self.lower))
+        self._low, self._high = self.lower - self._slack, self.upper + self._slack  # what evaluate accepts
         self.nfev = 0
         self.history: list[float] = []
         self.best_x: np.ndarray | None = None
@@ -155,12 +156,13 @@ class Search:
         X = np.asarray(X, dtype=float)
         if X.ndim != 2 or X.shape[1] != self.n_var:
             raise ValueError(f"optimizer evaluated X of shape {X.shape}; expected (P, {self.n_var})")
-        if np.any(X < self.lower - self._slack) or np.any(X > self.upper + self._slack):
+        if (X < self._low).any() or (X > self._high).any():
             raise ValueError("optimizer evaluated a point outside the bounds")
-        if self.remaining <= 0:
+        remaining = self.remaining
+        if remaining <= 0:
             raise SearchStopped(1)
-        cut = X.shape[0] > self.remaining
-        X = X[: self.remaining]
+        cut = X.shape[0] > remaining
+        X = X[:remaining]
         fitness, feasible = self._objective(X)
         self.nfev += X.shape[0]
         self._record(X, fitness, feasible)
@@ -199,7 +201,7 @@ class Search:
             self.best_fitness = float(fitness[i])
             self.best_x = X[i].copy()
             self.best_feasible = bool(feasible[i])
-        if np.any(feasible):
+        if feasible.any():
             if self.first_feasible_iteration is None:
                 self.first_feasible_iteration = len(self.history)
             self._archive_x.append(X[feasible])

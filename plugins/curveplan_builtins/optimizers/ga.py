@@ -92,6 +92,9 @@ class GeneticAlgorithm(Optimizer):
         n_children = P - keep
         n_pairs = -(-n_children // 2)
         column = np.arange(width)
+        children_changed = np.zeros(P, dtype=bool)  # the children's rows; the parents' change by mutation only
+        children_changed[keep:] = True
+        elite = min(opt.elitism, P)
 
         pop = encode(search.initial_population(rng), search.lower, search.upper, opt.bits)
         fit = search.evaluate(decode(pop, search.lower, search.upper, opt.bits))
@@ -108,12 +111,10 @@ class GeneticAlgorithm(Optimizer):
                 swap = (column >= cuts[:, :1]) & (column < cuts[:, 1:])
             children = np.concatenate([np.where(swap, fathers, mothers), np.where(swap, mothers, fathers)])
             pop = np.concatenate([pop[:keep], children[:n_children]])
-            changed = np.zeros(P, dtype=bool)
-            changed[keep:] = True
             flips = rng.random((P, width)) < opt.mutation_rate
-            flips[: min(opt.elitism, P)] = False
-            pop ^= flips.astype(np.uint8)
-            changed |= flips.any(axis=1)
+            flips[:elite] = False
+            pop ^= flips.view(np.uint8)  # bool is one byte, 0 or 1
+            changed = children_changed | flips.any(axis=1)
             if changed.any():
                 fit[changed] = search.evaluate(decode(pop[changed], search.lower, search.upper, opt.bits))
             search.end_iteration()
