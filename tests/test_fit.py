@@ -49,13 +49,7 @@ def _moderate(family: PathFamily, offsets: np.ndarray) -> np.ndarray:
     return np.clip(line + offsets[: family.n_var] * span / 20, family.lower, family.upper)
 
 
-KNOWN_STALLS = pytest.mark.xfail(strict=False, reason=(
-    "open defect: the joint fit's per-target parameters u can bunch up and leave part of a 6-point B-spline "
-    "unconstrained (hypothesis finds cases; a tiny residual at the targets, a control point at the bound); "
-    "keeping u monotone should fix it"))
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=KNOWN_STALLS) if n == "bspline-6" else n for n in FAMILIES])
+@pytest.mark.parametrize("name", list(FAMILIES))
 @settings(max_examples=6, deadline=None)
 @given(offsets=hnp.arrays(float, 12, elements=st.floats(-1.0, 1.0)))
 def test_a_curve_of_the_family_is_fitted_back_to_itself(name, offsets) -> None:
@@ -69,7 +63,11 @@ def test_a_curve_of_the_family_is_fitted_back_to_itself(name, offsets) -> None:
     # the polyline's vertices are equally spaced in t, not in arc length: the fit must find the parameters
     polyline = family.points(x, fine)[0]
     fitted = family.fit(polyline)
-    gap = shapely.hausdorff_distance(shapely.LineString(polyline), shapely.LineString(family.points(fitted, fine)[0]))
+    # compared on 2,001 samples of each (shapely's Hausdorff distance is quadratic in the vertices: 4,001 cost
+    # 0.3-0.45 s per example); the vertex spacing, about 2.5e-4 of the extent, is far below the tolerance
+    check = fine[::2]
+    gap = shapely.hausdorff_distance(shapely.LineString(family.points(x, check)[0]),
+                                     shapely.LineString(family.points(fitted, check)[0]))
     assert gap < 1e-3 * SCENE.extent
     if isinstance(family, Polynomial):
         np.testing.assert_allclose(fitted, x, atol=1e-6 * np.max(family.upper - family.lower))

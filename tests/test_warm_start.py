@@ -89,8 +89,11 @@ def test_every_optimizer_starts_from_the_fits(optimizer, monkeypatch) -> None:
     monkeypatch.setattr(Search, "evaluate", recording)
     run_optimizer(problem, config.optimizers[0])
     span = problem.upper - problem.lower
-    # the GA evaluates its 10-bit codes: within half a code step of each fit
-    gap = np.abs(first[0][:, None, :] - fits[None]).max(axis=2).min(axis=0)
+    # the GA evaluates its 10-bit codes: within half a code step of each fit that has a row (init_share 0.5 of
+    # 20 rows: the first ten fits, the shortest classes at the largest margin first)
+    used = fits[: min(len(fits), 10)]
+    assert len(used) == 10
+    gap = np.abs(first[0][:, None, :] - used[None]).max(axis=2).min(axis=0)
     assert np.all(gap <= span.max() / (2**10 - 1))
 
 
@@ -101,9 +104,12 @@ def _verified_lengths(report) -> list[float]:
 @pytest.mark.parametrize("optimizer", ["gwo", "de"])
 def test_staggered_walls_are_passed_from_the_shortest_paths_not_from_uniform_starts(optimizer) -> None:
     """A 6-point B-spline through three staggered walls at population 40 and 100 iterations: every seed of 10
-    finds a verified route from the shortest path's fits, at most 2 from uniform initial populations."""
+    finds a verified route from the shortest path's fits, at most 2 from uniform initial populations. (300
+    samples instead of the default 700: the same outcome, measured 10 and 0 for both optimizers at each, for
+    about 70-90% of the time.)"""
     def config(init):
-        return {"scenario": {"name": "demo/staggered-walls"}, "path": {"family": "bspline", "control_points": 6},
+        return {"scenario": {"name": "demo/staggered-walls"},
+                "path": {"family": "bspline", "control_points": 6, "samples": 300},
                 "optimizer": [{"name": optimizer, "population": 40, "iterations": 100, "seed": s, "init": init,
                                "label": f"s{s}"} for s in range(10)]}
 

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from .errors import ConfigError
+from .errors import ConfigError, InapplicableError
 from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
 from .manager import Plugins, get_plugin_manager
 from .obstacles import Circle, Obstacle, Polygon, Rectangle, Solid
@@ -45,11 +45,14 @@ CONTRACT_SCENARIO = Scenario(
 )
 
 
+#: The 3-D scenario the path families' contract also runs on (families that take 3-D scenes).
+CONTRACT_SCENARIO_3D = Scenario(
+    name="contract-3d", bounds=(0.0, 10.0, 0.0, 10.0, 0.0, 5.0), start=(0.5, 1.0, 0.5), goal=(9.0, 8.5, 4.0))
 
 
 def _contract_scenario_3d() -> Scenario:
-    """One solid of each primitive kind (a rotated box, a ball, a cylinder, an L-shaped prism), built through
-    the registered kinds (they are a built-in plugin's, not core's)."""
+    """The 3-D scenario of the checkers' contract: one solid of each primitive kind (a rotated box, a ball, a
+    cylinder, an L-shaped prism), built through the registered kinds (they are a built-in plugin's, not core's)."""
     kinds = get_plugin_manager(autoload=False).obstacle_kinds
     table = {"name": "contract-3d", "bounds": [0.0, 10.0, 0.0, 10.0, 0.0, 10.0], "start": [0.5, 0.5, 0.5],
              "goal": [9.5, 9.5, 9.5], "obstacles": [
@@ -90,27 +93,45 @@ def _population(lower: np.ndarray, upper: np.ndarray, size: int, seed: int) -> n
     return np.random.default_rng(seed).uniform(lower, upper, size=(size, lower.size))
 
 
-def check_path_family(cls: type[PathFamily], scenario: Scenario = CONTRACT_SCENARIO, samples: int = 101) -> None:
-    """Shapes (P, n, 2); the curve runs from start to goal; the length is at least the straight distance and
+def check_path_family(cls: type[PathFamily], scenario: Scenario | None = None, samples: int = 101) -> None:
+    """Shapes (P, n, d); the curve runs from start to goal; the length is at least the straight distance and
     matches the sum of chords of a fine sampling; the first and second derivatives match central differences
     of the points; the curvature is finite and non-negative; evaluation is deterministic and the same for a row
     alone as within a population; where the family has an acceleration bound (``has_acceleration_bound``),
-    it is never below |P''| sampled finely on random routes."""
+    it is never below |P''| sampled finely on random routes; ``fit`` of one of its routes gives that route
+    back.
+
+    :param scenario: the scenario to check on; default: :data:`CONTRACT_SCENARIO`, and also
+        :data:`CONTRACT_SCENARIO_3D` unless the family refuses 3-D scenes (raises InapplicableError there).
+    """
     who = _check_identity(cls, "path family")
+    if scenario is not None:
+        _check_family_on(who, cls, scenario, samples)
+        return
+    _check_family_on(who, cls, CONTRACT_SCENARIO, samples)
+    try:
+        cls(CONTRACT_SCENARIO_3D, cls.Options(), samples=samples)
+    except InapplicableError:
+        return
+    _check_family_on(who, cls, CONTRACT_SCENARIO_3D, samples)
+
+
+def _check_family_on(who: str, cls: type[PathFamily], scenario: Scenario, samples: int) -> None:
     family = cls(scenario, cls.Options(), samples=samples)
-    k = family.n_var
+    k, d = family.n_var, scenario.dim
     if family.lower.shape != (k,) or family.upper.shape != (k,) or not np.all(family.lower <= family.upper):
         _fail(who, f"bounds must be two arrays of shape ({k},) with lower <= upper")
     X = _population(family.lower, family.upper, 7, 0)
     pts = family.points(X)
-    if pts.shape != (7, samples, 2):
-        _fail(who, f"points of 7 routes at {samples} samples: expected shape (7, {samples}, 2), got {pts.shape}")
+    if pts.shape != (7, samples, d):
+        _fail(who, f"points of 7 routes at {samples} samples in {d}-D: expected shape (7, {samples}, {d}), got "
+              f"{pts.shape}")
     if not np.allclose(pts[:, 0], scenario.start, atol=1e-9) or not np.allclose(pts[:, -1], scenario.goal, atol=1e-9):
         _fail(who, "every route must start at the scenario's start and end at its goal")
     if not np.array_equal(family.points(X), pts) or not np.allclose(family.points(X[3]), pts[3:4], rtol=1e-12):
         _fail(who, "points must be deterministic and the same for a row alone as within a population")
     length = family.length(X)
-    straight = float(np.hypot(*np.subtract(scenario.goal, scenario.start)))
+    straight = float(np.linalg.norm(np.subtract(scenario.goal, scenario.start)))
     if length.shape != (7,) or np.any(length < straight * (1 - 1e-9)):
         _fail(who, "lengths must be (P,) and at least the straight start-goal distance")
     fine = family.points(X, np.linspace(0.0, 1.0, 20001))
@@ -129,16 +150,38 @@ def check_path_family(cls: type[PathFamily], scenario: Scenario = CONTRACT_SCENA
         _fail(who, "curvature must be (P, n), non-negative and never NaN")
     if cls.has_acceleration_bound:
         _check_acceleration_bound(who, family, X, straight)
+    _check_fit(who, family, straight)
+
+
+def _check_fit(who: str, family: PathFamily, straight: float) -> None:
+    """``fit`` (what ``init = "shortest-path"`` uses) gives back decision variables within the bounds whose
+    curve is the family's own route it was given, sampled as a polyline: within 1e-3 of the start-goal
+    distance in the (discrete, dense) Hausdorff distance. The route is a moderate one: the shortest of 64
+    random routes."""
+    from scipy.spatial import cKDTree
+
+    X = _population(family.lower, family.upper, 64, 1)
+    x = X[int(np.argmin(family.length(X)))]
+    t = np.linspace(0.0, 1.0, 2001)
+    route = family.points(x, t)[0]
+    fitted = np.asarray(family.fit(route), dtype=float)
+    if fitted.shape != (family.n_var,) or np.any(fitted < family.lower) or np.any(fitted > family.upper):
+        _fail(who, f"fit must return ({family.n_var},) decision variables within the bounds, got {fitted.shape}")
+    again = family.points(fitted, t)[0]
+    gap = max(cKDTree(route).query(again)[0].max(), cKDTree(again).query(route)[0].max())
+    if gap > 1e-3 * straight:
+        _fail(who, f"fit of the family's own route strays {gap:.3g} from it (Hausdorff; more than 1e-3 of the "
+              "start-goal distance)")
 
 
 def _first_differences(points: np.ndarray, h: float) -> np.ndarray:
-    """Central first differences at the middle third of points (P, 3n, 2) taken at t - h, t, t + h."""
+    """Central first differences at the middle third of points (P, 3n, d) taken at t - h, t, t + h."""
     before, _, after = np.split(points, 3, axis=1)
     return (after - before) / (2 * h)
 
 
 def _second_differences(points: np.ndarray, h: float) -> np.ndarray:
-    """Central second differences at the middle third of points (P, 3n, 2) taken at t - h, t, t + h."""
+    """Central second differences at the middle third of points (P, 3n, d) taken at t - h, t, t + h."""
     before, at, after = np.split(points, 3, axis=1)
     return (after - 2 * at + before) / h**2
 
