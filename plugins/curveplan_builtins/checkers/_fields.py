@@ -272,6 +272,8 @@ class FieldModel(CollisionModel):
             hit[item[fm <= rr[item]]] = True
             item, p0, p1 = np.concatenate([item, item]), np.concatenate([p0, mid]), np.concatenate([mid, p1])
             f0, f1 = np.concatenate([f0, fm]), np.concatenate([fm, f1])
+        else:  # parts still undecided after MAX_ROUNDS (unreachable in a sane scene): conservatively True
+            hit[item] = True
         return hit
 
     def pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
