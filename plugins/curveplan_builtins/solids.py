@@ -128,7 +128,9 @@ class Sphere(Solid):
 
     def mesh(self, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
         """An icosphere scaled out until its faces' planes keep at least ``radius`` from the center, so that
-        it contains the ball; subdivided until its vertices stray by at most *tolerance* (at most 6 times)."""
+        it contains the ball; subdivided until its vertices stray by at most *tolerance*, but at most 6 times
+        (81,920 faces): a finer tolerance than that gives is not met, which the ``trimesh`` checker measures
+        and refuses (fcl and analytic use the exact ball)."""
         import trimesh
 
         for level in range(7):
@@ -174,7 +176,8 @@ class Cylinder(Solid):
 
     def mesh(self, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
         """A prism over a regular polygon whose edges touch the circle from outside (its vertices at
-        r / cos(pi / n)), with n chosen so that they stray by at most *tolerance*."""
+        r / cos(pi / n)), with n chosen so that they stray by at most *tolerance*, but at most 4,096 sides
+        (a finer tolerance is not met; the ``trimesh`` checker measures it and refuses)."""
         import trimesh
 
         r = self.radius
