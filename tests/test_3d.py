@@ -4,6 +4,7 @@ dense reference (the solids' exact distances on a very fine polyline)."""
 from __future__ import annotations
 
 import json
+import tomllib
 
 import numpy as np
 import pytest
@@ -146,6 +147,20 @@ def test_a_mesh_file_is_taken_relative_to_the_config(tmp_path, monkeypatch) -> N
     assert curveplan.load_config(data, base=folder).scenario.obstacles[1].file == str(folder / "ring.stl")
     with pytest.raises(curveplan.ConfigError, match="scenario.obstacles.1..file: no such file"):
         curveplan.load_config(data)  # a dict's relative names are taken from the current folder
+
+
+@pytest.mark.parametrize("suffix", ["stl", "obj", "ply", "glb"])
+def test_mesh_files_load_in_every_format_trimesh_writes(suffix, tmp_path) -> None:
+    import trimesh
+
+    _torus(tmp_path / "ring.stl")
+    ring = trimesh.load(tmp_path / "ring.stl", force="mesh")
+    ring.export(tmp_path / f"copy.{suffix}")
+    config = curveplan.load_config(tomllib.loads(MESH.replace("MESH", f"copy.{suffix}").replace("CHECKER", "fcl")),
+                                   base=tmp_path)
+    vertices, faces = config.scenario.obstacles[1].mesh(0.0)
+    assert len(faces) == len(ring.faces)
+    assert np.allclose(np.sort(vertices, axis=0), np.sort(ring.vertices, axis=0), atol=1e-6)
 
 
 def test_the_built_in_3d_scenes_parse_and_round_trip() -> None:
