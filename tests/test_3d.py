@@ -83,7 +83,8 @@ BAD_3D = {
                       "scenario.obstacles[3].vertices: the polygon intersects itself"),
     "start in a box": (CITY.replace("start = [1, 1, 2]", "start = [8, 8, 2]"),
                        "scenario.start: the start [8.0, 8.0, 2.0] lies inside obstacle scenario.obstacles[0] (box)"),
-    "polynomial": (CITY + '[path]\nfamily = "polynomial"\n', "path.family", "2-D only"),
+    "polynomial": (CITY + '[path]\nfamily = "polynomial"\n', "path.family: path family 'polynomial' handles 2-D "
+                   "scenarios only; this one is 3-D"),
     "shapely": (CITY + '[checker]\nbackend = "shapely"\n', "checker.backend", "2-D scenarios only"),
     "mesh with analytic": (CITY.replace('kind = "sphere"\ncenter = [14, 12, 4]\nradius = 2',
                                         'kind = "mesh"\nfile = "MESH"'),

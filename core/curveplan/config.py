@@ -199,6 +199,11 @@ def _load(data: dict[str, Any], source: str, seed: int | None, plugins: Plugins 
     checker_core, checker_rest = _core("checker", _table(data.get("checker", {}), "checker"))
     checker = _plugin(plugins.checkers, checker_core["backend"], "checker.backend", checker_rest, "checker",
                       tuple(_CORE_KEYS["checker"]))
+    for key, spec, what in (("path.family", path, "path family"), ("checker.backend", checker, "checker")):
+        dims = getattr(spec.cls, "dims", (2,))
+        if scenario.dim not in dims:
+            raise ConfigError(key, f"{what} {spec.name!r} handles {' and '.join(f'{d}-D' for d in dims)} scenarios "
+                              f"only; this one is {scenario.dim}-D")
     if checker_core["test"] == "continuous" and not path.cls.has_acceleration_bound:
         raise ConfigError("checker.test", f"path family {path.name!r} gives no bound of |P''(t)|, so its curves "
                           "cannot be tested between samples; set test = \"samples\"")

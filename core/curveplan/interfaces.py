@@ -71,15 +71,25 @@ class PathFamily(_Plugin, abc.ABC):
     :param samples: the number n of curve points checked and used for the length (the paper: 700).
     :cvar has_acceleration_bound: whether the family implements :meth:`_acceleration_bound`, which
         :meth:`polyline` and so the verification of its routes need; set by the class itself.
+    :cvar dims: the scenario dimensions the family handles, ``(2,)`` by default; ``(2, 3)`` for a family
+        whose points have the scenario's ``dim`` coordinates.
     """
 
     has_acceleration_bound: ClassVar[bool] = False
+    #: the dimensions of the scenarios the family draws curves in: (2,) unless the family says (2, 3); a
+    #: scenario of another dimension makes it inapplicable (checked before the family is built for a run).
+    dims: ClassVar[tuple[int, ...]] = (2,)
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         cls.has_acceleration_bound = cls._acceleration_bound is not PathFamily._acceleration_bound
 
     def __init__(self, scenario: Scenario, options: Any = None, samples: int = 700) -> None:
+        if scenario.dim not in self.dims:
+            from .errors import InapplicableError
+
+            raise InapplicableError(f"path family {self.name!r} handles {' and '.join(f'{d}-D' for d in self.dims)} "
+                                    f"scenarios only; this one is {scenario.dim}-D")
         super().__init__(options)
         self.scenario = scenario
         self.samples = int(samples)
@@ -109,11 +119,13 @@ class PathFamily(_Plugin, abc.ABC):
         The rule is scipy.integrate.simpson's (Cartwright's correction for an even count), applied as a
         fixed weight vector so that a population costs one matrix product. The speed is summed per
         coordinate rather than with ``np.linalg.norm`` or ``np.hypot``, which are several times slower
-        on these shapes here (benchmarks/).
+        on these shapes here (benchmarks/), in place in one array.
         """
         velocity = self.derivative(params)
-        speed = np.sqrt(sum(velocity[..., j] ** 2 for j in range(velocity.shape[-1])))
-        return speed @ self._simpson_weights
+        speed = velocity[..., 0] * velocity[..., 0]
+        for j in range(1, velocity.shape[-1]):
+            speed += velocity[..., j] * velocity[..., j]
+        return np.sqrt(speed, out=speed) @ self._simpson_weights
 
     def control_points(self, params: Any) -> np.ndarray | None:
         """The control polygon of each curve, shape (P, m, d), for plots; None when the family has none."""

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from .errors import ConfigError, InapplicableError
+from .errors import ConfigError
 from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
 from .manager import Plugins, get_plugin_manager
 from .obstacles import Circle, Obstacle, Polygon, Rectangle, Solid
@@ -102,18 +102,15 @@ def check_path_family(cls: type[PathFamily], scenario: Scenario | None = None, s
     back.
 
     :param scenario: the scenario to check on; default: :data:`CONTRACT_SCENARIO`, and also
-        :data:`CONTRACT_SCENARIO_3D` unless the family refuses 3-D scenes (raises InapplicableError there).
+        :data:`CONTRACT_SCENARIO_3D` for a family whose ``dims`` include 3.
     """
     who = _check_identity(cls, "path family")
     if scenario is not None:
         _check_family_on(who, cls, scenario, samples)
         return
     _check_family_on(who, cls, CONTRACT_SCENARIO, samples)
-    try:
-        cls(CONTRACT_SCENARIO_3D, cls.Options(), samples=samples)
-    except InapplicableError:
-        return
-    _check_family_on(who, cls, CONTRACT_SCENARIO_3D, samples)
+    if 3 in cls.dims:
+        _check_family_on(who, cls, CONTRACT_SCENARIO_3D, samples)
 
 
 def _check_family_on(who: str, cls: type[PathFamily], scenario: Scenario, samples: int) -> None:

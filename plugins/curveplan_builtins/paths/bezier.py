@@ -35,6 +35,7 @@ class Bezier(PathFamily):
     """Bezier curve from start to goal whose inner control points are the decision variables."""
 
     name = "bezier"
+    dims = (2, 3)
     description = "Bezier curve (cubic by default) whose free control points are searched"
 
     @dataclasses.dataclass(frozen=True)

@@ -56,6 +56,7 @@ class BSplinePath(PathFamily):
     """Clamped B-spline from start to goal whose inner control points are the decision variables."""
 
     name = "bspline"
+    dims = (2, 3)
     description = "clamped uniform B-spline (cubic, 4 free control points by default) whose control points are searched"
 
     @dataclasses.dataclass(frozen=True)

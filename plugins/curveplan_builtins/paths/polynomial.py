@@ -51,16 +51,12 @@ class Polynomial(PathFamily):
                 check_interval(getattr(self, key), key)
 
     def __init__(self, scenario: curveplan.Scenario, options: object = None, samples: int = 700) -> None:
-        if scenario.dim != 2:
-            raise InapplicableError(
-                f"path family 'polynomial' is 2-D only (a route y(x) in the plane); this scenario is {scenario.dim}-D: "
-                "use the 'bezier' or 'bspline' family")
+        super().__init__(scenario, options, samples)  # first: it refuses a 3-D scenario (dims)
         (x0, _), (xf, _) = scenario.start, scenario.goal
         if x0 == xf:
             raise InapplicableError(
                 f"path family 'polynomial' needs start and goal at different x (a route y(x) cannot run "
                 f"vertically), got x = {x0:g} for both; use the 'bezier' family")
-        super().__init__(scenario, options, samples)
 
     def _variables(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         o = self.options
