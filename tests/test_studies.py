@@ -270,26 +270,33 @@ def test_jobs_give_the_same_runs_as_serial(tmp_path) -> None:
     assert [{k: v for k, v in r.items() if k != "seconds"} for r in pooled.records] == strip
 
 
-def test_sigterm_then_rerun_does_only_the_missing_runs(tmp_path) -> None:
-    import signal
+def _interrupted_study(path, out, options: list[str], sig: int) -> tuple[int, str, int]:
+    """Run ``curveplan study`` in a subprocess, send it *sig* once two runs are in runs.jsonl; return its exit
+    status, its stderr and how many runs were kept."""
     import subprocess
     import sys
     import time
 
-    text = STUDY.replace("seeds = 2", "seeds = 12").replace("iterations = 4", "iterations = 20")
-    path, out = write(tmp_path, text), tmp_path / "out"
     process = subprocess.Popen([sys.executable, "-m", "curveplan.cli", "study", str(path), "--out", str(out),
-                                "--quiet"], stderr=subprocess.PIPE, text=True)
+                                *options, "--quiet"], stderr=subprocess.PIPE, text=True)
     jsonl = out / "runs.jsonl"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and process.poll() is None:
         if jsonl.exists() and jsonl.read_text().count("\n") >= 2:
             break
         time.sleep(0.01)
-    process.send_signal(signal.SIGTERM)
+    process.send_signal(sig)
     _, err = process.communicate(timeout=60)
-    assert process.returncode == 130 and "interrupted" in err
-    finished = jsonl.read_text().count("\n")
+    return process.returncode, err, jsonl.read_text().count("\n")
+
+
+def test_sigterm_then_rerun_does_only_the_missing_runs(tmp_path) -> None:
+    import signal
+
+    text = STUDY.replace("seeds = 2", "seeds = 12").replace("iterations = 4", "iterations = 20")
+    path, out = write(tmp_path, text), tmp_path / "out"
+    status, err, finished = _interrupted_study(path, out, [], signal.SIGTERM)
+    assert status == 130 and "interrupted" in err
     assert 2 <= finished < 48
     resumed = curveplan.study(path, out, report=False)
     assert resumed.ran == 48 - finished and len(resumed.records) == 48
@@ -415,25 +422,12 @@ def test_an_unusable_dask_address_exits_2_naming_it(tmp_path, address, expected)
 def test_sigint_on_dask_local_then_rerun_does_only_the_missing_runs(tmp_path) -> None:
     """About 8 s, most of it the local cluster's start (run with ``pytest -m slow``)."""
     import signal
-    import subprocess
-    import sys
-    import time
 
     pytest.importorskip("dask.distributed")
     text = STUDY.replace("seeds = 2", "seeds = 6").replace("iterations = 4", "iterations = 30")
     path, out = write(tmp_path, text), tmp_path / "out"
-    process = subprocess.Popen([sys.executable, "-m", "curveplan.cli", "study", str(path), "--out", str(out),
-                                "--dask", "local", "--quiet"], stderr=subprocess.PIPE, text=True)
-    jsonl = out / "runs.jsonl"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and process.poll() is None:
-        if jsonl.exists() and jsonl.read_text().count("\n") >= 2:
-            break
-        time.sleep(0.01)
-    process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=60)
-    assert process.returncode == 130 and err.strip().splitlines()[-1] == "curveplan: error: interrupted"
-    finished = jsonl.read_text().count("\n")
+    status, err, finished = _interrupted_study(path, out, ["--dask", "local"], signal.SIGINT)
+    assert status == 130 and err.strip().splitlines()[-1] == "curveplan: error: interrupted"
     assert 2 <= finished < 24
     resumed = curveplan.study(path, out, report=False)
     assert resumed.ran == 24 - finished and len(resumed.records) == 24
