@@ -29,6 +29,7 @@ from .manager import get_plugin_manager
 from .options import MAX_MAGNITUDE
 from .output import dumps, output_folder
 from .run import build_problem, run
+from .studies import add_parallel_arguments
 
 __all__ = ["main"]
 
@@ -70,9 +71,7 @@ def _parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
     p.add_argument("config", metavar="FILE", help="a study file: a run config plus [study] (docs/studies.md)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: results/<file name>); a rerun into it "
                    "does only the runs not finished there")
-    p.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
-    p.add_argument("--dask", metavar="ADDRESS", help="run on Dask: 'local' (two single-threaded workers) or a "
-                   "scheduler address")
+    add_parallel_arguments(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
     p = sub.add_parser("plugins", help="list every registered plugin contribution")

@@ -42,9 +42,17 @@ from .result import OptimizeResult
 from .run import run_optimizer
 
 __all__ = ["run_seeds", "SeedSummary", "summarize", "Study", "Cell", "StudyResult", "load_study", "study",
-           "execute", "success", "summary_rows", "wilson", "RUN_COLUMNS", "SUMMARY_COLUMNS"]
+           "add_parallel_arguments", "execute", "success", "summary_rows", "wilson", "RUN_COLUMNS", "SUMMARY_COLUMNS"]
 
 _log = logging.getLogger("curveplan")
+
+
+def add_parallel_arguments(parser: Any) -> None:
+    """Declare ``--jobs N`` and ``--dask ADDRESS`` on an argparse parser: how a command that runs a study
+    (``curveplan study``, a plugin's command) spreads its runs; pass them on to :func:`study`."""
+    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
+    parser.add_argument("--dask", metavar="ADDRESS", help="run on Dask: 'local' (two single-threaded workers) or a "
+                        "scheduler address")
 
 
 def run_seeds(problem: RouteProblem, spec: OptimizerSpec, seeds: Iterable[int]) -> list[OptimizeResult]:

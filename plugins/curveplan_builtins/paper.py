@@ -35,6 +35,7 @@ import curveplan
 from curveplan import Command
 from curveplan.output import dumps, output_folder
 from curveplan.plotting import draw_route, draw_scene, figure
+from curveplan.studies import add_parallel_arguments
 
 __all__ = ["PUBLISHED", "STUDY_FILES", "cases", "load_studies", "tables", "write_outputs"]
 
@@ -300,9 +301,7 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="results/paper", metavar="DIR", help="output folder (default results/paper)")
     parser.add_argument("--cases", metavar="A,B", help="comma-separated subset of the cases, e.g. "
                         "triangle,combination-1 (default: all seven)")
-    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
-    parser.add_argument("--dask", metavar="ADDRESS", help="run on Dask: 'local' (two single-threaded workers) or a "
-                        "scheduler address")
+    add_parallel_arguments(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress on standard error (as the global -q)")
     parser.add_argument("--force", action="store_true", help="replace what a previous run left in --out")
 
