@@ -303,3 +303,25 @@ def test_a_kind_without_an_outline_is_refused_by_every_checker():
     for name in BACKENDS:
         with pytest.raises(InapplicableError, match="blob"):
             checker(name).compile(blob)
+
+
+@pytest.mark.parametrize("backend", ["shapely", "fcl"])
+def test_distances_to_curved_kinds_stay_within_half_the_tolerance(backend):
+    """The continuous test is tight within tau only if a backend's distance undershoots the true one by at
+    most tau / 2 (docs/checkers.md): shapely and fcl polygonize curve-bounded kinds at tau / 4 for that. The
+    reference is the analytic checker's, which measures to a ring 50x finer (2e-5 of the obstacle's size)."""
+    for name in ("paper/curve-two-lines", "paper/two-curves"):
+        config = curveplan.load_config({"scenario": {"name": name}, "checker": {"backend": backend},
+                                        "optimizer": {"name": "gwo"}})
+        scenario = config.scenario
+        tau = config.test_tolerance
+        model = curveplan.build_problem(config).model
+        exact = curveplan.build_problem({**config.resolved, "checker": {"backend": "analytic"}}).model
+        rng = np.random.default_rng(5)
+        lo, hi = scenario.lower, scenario.upper
+        points = rng.uniform(lo, hi, (1, 4000, 2))
+        d, reference = model.distance(points, points), exact.distance(points, points)
+        near = reference < 0.5  # where a polygon's chords matter
+        assert near.sum() > 100
+        assert np.all(d <= reference + 1e-9)
+        assert np.all(reference - d <= tau / 2 + 4e-5 * scenario.extent), (name, float((reference - d).max()), tau)

@@ -58,6 +58,13 @@ class ToleranceOptions:
         """The tolerance for a scenario of this *extent*."""
         return self.tolerance if self.tolerance is not None else 1e-4 * extent
 
+    def outline_tolerance(self, extent: float) -> float:
+        """What curved boundaries are polygonized at: a quarter of :meth:`resolve` (which is also the
+        continuous test's tolerance tau). A distance to such a polygon, less this, is a lower bound of the
+        true distance and at most twice this below it, so the backend's slack stays within the tau / 2 that
+        keeps the continuous test tight within tau."""
+        return self.resolve(extent) / 4.0
+
 
 def option_fields(options_cls: type) -> dict[str, tuple[Any, Any]]:
     """Map each field of an ``Options`` dataclass to ``(type, default)``; default is MISSING when required."""

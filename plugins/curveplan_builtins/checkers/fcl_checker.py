@@ -256,7 +256,7 @@ class FclChecker(Checker):
             from ._fcl3d import Fcl3dModel
 
             return Fcl3dModel(scenario.obstacles, self.options.resolve(scenario.extent))
-        return FclModel(scenario.obstacles, self.options.resolve(scenario.extent))
+        return FclModel(scenario.obstacles, self.options.outline_tolerance(scenario.extent))
 
 
 @curveplan.hookimpl

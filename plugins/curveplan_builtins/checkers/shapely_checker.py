@@ -11,7 +11,9 @@ Compiling turns each obstacle into one geometry, once:
   to such an obstacle is reported as ``max(0, d - tolerance)`` so that it stays a lower bound of the true
   distance, and inside is the polygon's own test (exact except within ``tolerance`` of the boundary).
 
-``tolerance`` (option, absolute) defaults to 1e-4 of the scenario's extent (the diagonal of its bounds).
+``tolerance`` (option, absolute) defaults to 1e-4 of the scenario's extent (the diagonal of its bounds); it is
+the continuous test's tolerance tau, and outlines are polygonized at a quarter of it
+(``ToleranceOptions.outline_tolerance``), so that the test stays tight within tau.
 
 Queries never loop over points or obstacles in Python: the shared grid broad phase
 (:class:`._broad.BoxGrid`) gives the candidate (point, obstacle) pairs, and ``shapely.intersects_xy`` takes
@@ -147,7 +149,7 @@ class ShapelyChecker(Checker):
     Options = ToleranceOptions
 
     def _compile(self, scenario: Scenario) -> ShapelyModel:
-        return ShapelyModel(scenario.obstacles, self.options.resolve(scenario.extent))
+        return ShapelyModel(scenario.obstacles, self.options.outline_tolerance(scenario.extent))
 
 
 @curveplan.hookimpl
