@@ -20,6 +20,11 @@ STATUS_MESSAGES = {
 class OptimizeResult:
     """The outcome of one optimizer on one problem, fitness maximized.
 
+    The field names are scipy.optimize's, with two differences in meaning: ``fun`` is the largest fitness
+    found (curveplan maximizes 1/length, as the paper does; scipy minimizes), and ``success`` says whether
+    the best point is a feasible route (scipy: whether the solver ended normally; here ``status`` and
+    ``message`` say that).
+
     :ivar x: best decision variables found (k,), or None when nothing was evaluated.
     :ivar fun: their fitness (the maximum found).
     :ivar success: whether that best point is feasible (collision-free).
