@@ -38,8 +38,9 @@ _HEAVY = ("matplotlib", "shapely", "fcl", "trimesh", "scipy.integrate", "scipy.o
 
 def test_registering_the_plugins_imports_no_heavy_module() -> None:
     """matplotlib, shapely, python-fcl, trimesh and the big scipy modules are imported when used, not when
-    ``import curveplan`` runs or the plugins register (checked in a fresh interpreter)."""
-    code = ("import sys, curveplan; curveplan.get_plugin_manager(); "
+    ``import curveplan`` runs or the built-in plugins register (checked in a fresh interpreter; installed
+    third-party plugins are left out: what they import is theirs)."""
+    code = ("import sys, curveplan; curveplan.get_plugin_manager(autoload=False); "
             f"print(sorted(m for m in sys.modules if m.startswith({_HEAVY!r})))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "[]"
