@@ -55,8 +55,9 @@ class Bezier(PathFamily):
 
     def _control_points(self, params: np.ndarray) -> np.ndarray:
         P, d = params.shape[0], self.scenario.dim
-        ends = np.broadcast_to(np.array([self.scenario.start, self.scenario.goal], dtype=float), (P, 2, d))
-        return np.concatenate([ends[:, :1], params.reshape(P, -1, d), ends[:, 1:]], axis=1)
+        out = np.empty((P, self.options.degree + 1, d))
+        out[:, 0], out[:, -1], out[:, 1:-1] = self.scenario.start, self.scenario.goal, params.reshape(P, -1, d)
+        return out
 
     def _basis(self, degree: int, t: np.ndarray | None) -> np.ndarray:
         return _basis_cached(degree, self.samples) if t is None else bernstein(degree, t)
