@@ -19,7 +19,7 @@ from typing import ClassVar
 import numpy as np
 
 from .errors import ConfigError
-from .options import check_interval, check_point
+from .options import check_interval, check_point, check_positive
 
 __all__ = ["Obstacle", "Solid", "Rectangle", "Circle", "Polygon"]
 
@@ -99,8 +99,7 @@ class Circle(Obstacle):
 
     def __post_init__(self) -> None:
         check_point(self.center, "center")
-        if not self.radius > 0:
-            raise ConfigError("radius", f"expected a number > 0, got {self.radius!r}")
+        check_positive(self.radius, "radius")
 
     def outline(self, tolerance: float) -> np.ndarray:
         # A chord of angle h deviates from the arc by r (1 - cos(h / 2)); choose h so that is <= tolerance.

@@ -24,7 +24,7 @@ from typing import Any, Literal
 from .errors import ConfigError
 
 __all__ = ["NoOptions", "ToleranceOptions", "parse_options", "check_value", "option_fields", "in_range",
-           "check_point", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
+           "check_point", "check_positive", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
 
 #: The largest magnitude of a number in a config: coordinates, radii and their squares and products stay
 #: finite and keep about four significant digits after the differences a route's geometry takes.
@@ -51,8 +51,8 @@ class ToleranceOptions:
     tolerance: float | None = None
 
     def __post_init__(self) -> None:
-        if self.tolerance is not None and not self.tolerance > 0:
-            raise ConfigError("tolerance", f"expected a number > 0, got {self.tolerance!r}")
+        if self.tolerance is not None:
+            check_positive(self.tolerance, "tolerance")
 
     def resolve(self, extent: float) -> float:
         """The tolerance for a scenario of this *extent*."""
@@ -163,6 +163,13 @@ def check_point(values: tuple[float, ...], key: str, dim: int = 2) -> tuple[floa
     if len(values) != dim:
         raise ConfigError(key, f"expected a point [{', '.join('xyz'[:dim])}], got {list(values)}")
     return tuple(float(v) for v in values)
+
+
+def check_positive(value: float, key: str) -> float:
+    """*value* as a float, or ConfigError naming *key* unless it is > 0."""
+    if not value > 0:
+        raise ConfigError(key, f"expected a number > 0, got {value!r}")
+    return float(value)
 
 
 def check_interval(values: tuple[float, ...], key: str) -> tuple[float, float]:

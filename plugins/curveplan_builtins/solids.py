@@ -22,7 +22,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, Obstacle, Solid
-from curveplan.options import check_point
+from curveplan.options import check_point, check_positive
 
 __all__ = ["Box", "Sphere", "Cylinder", "Prism", "Mesh"]
 
@@ -111,8 +111,7 @@ class Sphere(Solid):
 
     def __post_init__(self) -> None:
         check_point(self.center, "center", 3)
-        if not self.radius > 0:
-            raise ConfigError("radius", f"expected a number > 0, got {self.radius!r}")
+        check_positive(self.radius, "radius")
 
     def contains(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
         cx, cy, cz = self.center
@@ -157,8 +156,7 @@ class Cylinder(Solid):
 
     def __post_init__(self) -> None:
         check_point(self.center, "center")
-        if not self.radius > 0:
-            raise ConfigError("radius", f"expected a number > 0, got {self.radius!r}")
+        check_positive(self.radius, "radius")
         _check_heights(self.zmin, self.zmax)
 
     def contains(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -259,8 +257,7 @@ class Mesh(Solid):
 
     def __post_init__(self) -> None:
         check_point(self.translation, "translation", 3)
-        if not self.scale > 0:
-            raise ConfigError("scale", f"expected a number > 0, got {self.scale!r}")
+        check_positive(self.scale, "scale")
         _load_mesh(self.file, self.scale, self.translation)  # errors name the key now, not in a checker
 
     def mesh(self, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
