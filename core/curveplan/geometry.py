@@ -8,6 +8,8 @@ were measured too large here (docs/checkers.md); these formulas are exact.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 __all__ = ["point_segment_distance2", "segment_segment_distance2", "segment_ring_distance", "point_ring_distance",
@@ -16,22 +18,23 @@ __all__ = ["point_segment_distance2", "segment_segment_distance2", "segment_ring
 
 def in_angle(x: np.ndarray, y: np.ndarray, apex: np.ndarray, first: np.ndarray, second: np.ndarray) -> np.ndarray:
     """Whether (x, y) lies in the closed angle at *apex* from the ray towards *first* to the ray towards
-    *second* (the narrower way round): the paper's angle test (Figs. 4-6).
+    *second* (the narrower way round, narrower than pi): the paper's angle test (Figs. 4-6).
 
-    Each angle is measured relative to the ray towards *first* with ``arctan2(cross, dot)``, a signed value in
-    (-pi, pi] that never wraps inside an angle narrower than pi; the point is in the angle iff that value has
-    the angle's sign and a magnitude of at most its width. The apex itself is in it (there arctan2 of two
-    signed zeros could give pi).
+    The test is decided by signs rather than by angles. With e = first - apex, f = second - apex and
+    d = (x, y) - apex, every d is a combination alpha e + beta f, and cross(e, d) = beta cross(e, f),
+    cross(d, f) = alpha cross(e, f); so d lies in the angle (alpha, beta >= 0) iff both cross products have
+    the sign of cross(e, f) or are 0. This is the set the paper's criterion describes (each direction's angle
+    measured from the ray towards *first* and compared with the angle's width; printed with absolute angles,
+    ambiguous where they wrap at +-pi), without an arctan2 per point, which cost about 2.5 ms of a
+    paper-budget run on paper/triangle. The apex itself is in it.
 
     *apex*, *first* and *second* are (2,) or, one triangle per point, (..., 2) broadcasting with x and y.
     """
     e, f = first - apex, second - apex
-    ex, ey = e[..., 0], e[..., 1]
-    width = np.arctan2(ex * f[..., 1] - ey * f[..., 0], ex * f[..., 0] + ey * f[..., 1])
+    ex, ey, fx, fy = e[..., 0], e[..., 1], f[..., 0], f[..., 1]
+    turn = np.sign(ex * fy - ey * fx)
     dx, dy = x - apex[..., 0], y - apex[..., 1]
-    angle = np.arctan2(ex * dy - ey * dx, ex * dx + ey * dy)
-    at_apex = (dx == 0.0) & (dy == 0.0)
-    return ((angle * np.sign(width) >= 0.0) & (np.abs(angle) <= abs(width))) | at_apex
+    return (turn * (ex * dy - ey * dx) >= 0.0) & (turn * (dx * fy - dy * fx) >= 0.0)
 
 
 def point_segment_distance2(px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.ndarray, dx: np.ndarray,
@@ -81,21 +84,38 @@ def segment_ring_distance(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np
     """Exact distance from segments a -> b (arrays of one shape) to the closed region bounded by *ring*
     (V, 2): 0 where a segment touches or crosses an edge or starts inside (*inside_a*, from the caller's
     point test; a segment that starts inside and crosses no edge lies inside); otherwise the smallest
-    segment-to-edge distance (:func:`segment_segment_distance2`)."""
+    segment-to-edge distance (:func:`segment_segment_distance2`), edges broadcast against the segments a
+    chunk at a time (:func:`_edge_chunks`)."""
+    ax, ay, bx, by = (np.ravel(v) for v in np.broadcast_arrays(ax, ay, bx, by))
     dx, dy = bx - ax, by - ay
-    best = np.full(np.shape(ax), np.inf)
-    for (px, py), (qx, qy) in zip(ring, np.roll(ring, -1, axis=0)):
-        np.minimum(best, segment_segment_distance2(ax, ay, dx, dy, px, py, qx - px, qy - py), out=best)
-    return np.where(inside_a, 0.0, np.sqrt(best))
+    best = np.full(ax.shape, np.inf)
+    for px, py, ex, ey in _edge_chunks(ring, ax.size):
+        np.minimum(best, segment_segment_distance2(ax, ay, dx, dy, px, py, ex, ey).min(axis=0), out=best)
+    return np.where(inside_a, 0.0, np.sqrt(best).reshape(np.shape(inside_a)))
 
 
 def point_ring_distance(x: np.ndarray, y: np.ndarray, ring: np.ndarray, inside: np.ndarray) -> np.ndarray:
     """Exact distance from points to the closed region bounded by *ring* (0 where *inside*): the segment
     case with a == b, at a quarter of the cost."""
-    best = np.full(np.shape(x), np.inf)
-    for (px, py), (qx, qy) in zip(ring, np.roll(ring, -1, axis=0)):
-        np.minimum(best, point_segment_distance2(x, y, px, py, qx - px, qy - py), out=best)
-    return np.where(inside, 0.0, np.sqrt(best))
+    x, y = (np.ravel(v) for v in np.broadcast_arrays(x, y))
+    best = np.full(x.shape, np.inf)
+    for px, py, ex, ey in _edge_chunks(ring, x.size):
+        np.minimum(best, point_segment_distance2(x, y, px, py, ex, ey).min(axis=0), out=best)
+    return np.where(inside, 0.0, np.sqrt(best).reshape(np.shape(inside)))
+
+
+def _edge_chunks(ring: np.ndarray, count: int,
+                 entries: int = 1 << 16) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """The edges of *ring* (V, 2) as columns ``(px, py, ex, ey)`` of shape (c, 1) each (start and vector), c
+    edges at a time so that c x *count* stays within *entries* (at least one edge): broadcast against
+    *count* flat segments or points, one call per chunk computes all their (edge, element) pairs. Edges
+    lead, so that numpy's inner loops run along the long axis; one call per edge (the simple loop) costs
+    some 80 numpy calls an edge, 60 ms a route against an outline of 800 edges."""
+    ring = np.asarray(ring, dtype=float)
+    p, e = ring, np.roll(ring, -1, axis=0) - ring
+    step = max(1, entries // max(count, 1))
+    for c in range(0, len(ring), step):
+        yield p[c:c + step, 0, None], p[c:c + step, 1, None], e[c:c + step, 0, None], e[c:c + step, 1, None]
 
 
 def crossing_step(x: np.ndarray, y: np.ndarray, x0: np.ndarray, y0: np.ndarray, x1: np.ndarray,

@@ -11,9 +11,9 @@ area at once; only the points inside that box get the obstacle's own test:
   inside iff the direction A->P lies in the angle between A->B and A->C and the direction C->P lies in the
   angle between C->A and C->B; the two angular sectors meet exactly in the triangle. The printed criterion
   ``|theta_p1 - theta_1| > dtheta_1`` compares absolute angles, which is ambiguous where angles wrap at
-  +-pi; here each angle is measured *relative to one edge* with ``arctan2(cross, dot)``, a signed value in
-  (-pi, pi] that never wraps inside a triangle's sector (every sector is narrower than pi), and P is in the
-  sector iff that value has the sector's sign and a magnitude of at most its width.
+  +-pi; here a direction lies in a sector iff it turns from each bounding ray towards the other the way the
+  sector does, by the signs of two cross products (:func:`curveplan.geometry.in_angle`: the same set, with
+  no arctan2 per point).
 - polygon with more vertices: the even-odd crossing-number test (a horizontal ray from P crosses the
   boundary an odd number of times), evaluated for every point at once, one edge at a time, with points on an
   edge (exactly collinear with it, within its extent) counted inside.
@@ -93,6 +93,10 @@ OUTLINE_TOLERANCE = 1e-5
 
 #: Rings with more vertices than this (the polygonized curved kinds) get the culled clearance.
 _CULL_VERTICES = 64
+
+#: (segment, ring) pairs measured in one call of the clearance's exact pass: at most _CULL_VERTICES edge rows
+#: each, so a call's arrays stay within some 2^18 rows.
+_PAIRS = 4096
 
 
 def _culled_segment_ring_distance(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray,
@@ -189,7 +193,6 @@ class AnalyticModel(GridModel):
         self._grid = BoxGrid(obstacle_boxes(obstacles))
         self._kind = np.full(m, _OWN)
         self._triangle = np.zeros((m, 3, 2))
-        self._edge0, self._edges = np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64)
         self._own: dict[int, Test] = {}
         for i, (ob, ring) in enumerate(zip(obstacles, out.rings)):
             if isinstance(ob, Rectangle):
@@ -199,12 +202,19 @@ class AnalyticModel(GridModel):
             elif isinstance(ob, Polygon) and len(ob.vertices) == 3:
                 self._kind[i], self._triangle[i] = _TRIANGLE, ob.vertices
             elif isinstance(ob, Polygon) and len(ob.vertices) <= _CULL_VERTICES:
-                self._kind[i], self._edge0[i], self._edges[i] = _POLYGON, out.first[i], len(ring)
+                self._kind[i] = _POLYGON
             else:
                 self._own[i] = ob.contains if ob.has_contains() else _crossing(ring)  # type: ignore[attr-defined]
         #: per ring obstacle: its edges' starts and ends (E, 2 each)
         self._ring_edges = {i: (ring, np.roll(ring, -1, axis=0)) for i, ring in enumerate(out.rings)
                             if ring is not None}
+        #: each obstacle's edge count (0 for a disc); the rings measured pair by pair in clearance (at most
+        #: _CULL_VERTICES edges) and their boxes (xmin, xmax, ymin, ymax), and the longer rings
+        self._ring_size = np.array([0 if ring is None else len(ring) for ring in out.rings], dtype=np.int64)
+        self._short_rings = np.flatnonzero((self._ring_size > 0) & (self._ring_size <= _CULL_VERTICES))
+        self._long_rings = np.flatnonzero(self._ring_size > _CULL_VERTICES)
+        self._ring_boxes = np.array([(r[:, 0].min(), r[:, 0].max(), r[:, 1].min(), r[:, 1].max())
+                                     for r in (out.rings[i] for i in self._short_rings)]).reshape(-1, 4)
 
     def _contains(self, x: np.ndarray, y: np.ndarray, obstacle: np.ndarray) -> np.ndarray:
         kind = self._kind[obstacle]
@@ -221,10 +231,7 @@ class AnalyticModel(GridModel):
         sel = np.flatnonzero(kind == _POLYGON)
         if sel.size:
             # one row per (point, edge of its polygon); XOR of the crossings and OR of on-edge per point
-            count = self._edges[obstacle[sel]]
-            first = np.cumsum(count) - count
-            row = np.repeat(np.arange(sel.size), count)
-            edge = np.arange(len(row)) - first[row] + self._edge0[obstacle[sel]][row]
+            row, edge, first = self._ring_rows(obstacle[sel])
             p, v = self._outlines.start[edge], self._outlines.vec[edge]
             crosses, on = crossing_step(x[sel][row], y[sel][row], p[:, 0], p[:, 1], p[:, 0] + v[:, 0],
                                         p[:, 1] + v[:, 1])
@@ -264,13 +271,17 @@ class AnalyticModel(GridModel):
         """As :meth:`CollisionModel.clearance`, exact, but only the (segment, obstacle) pairs that can be a
         route's closest are measured exactly.
 
-        Discs are measured in full (their closed form is cheap). A segment's distance to a ring is at least
-        the distance between their boxes. Per route, the discs' distances and the exact distance of the
-        segment nearest by that bound to each ring give an upper bound U of the clearance; then only the
-        (segment, ring) pairs whose bound is at most U (plus a rounding margin) are measured, so the minimum,
-        the clearance, is the one of all pairs. Rings of many vertices are measured whole rows at a time by
-        :func:`_culled_segment_ring_distance`, which culls per route itself. Polylines with a non-finite
-        coordinate are measured in full (NaN stays NaN)."""
+        Discs are measured in full (their closed form is cheap), all at once. A segment's distance to a ring
+        is at least the distance between their boxes. Per route, the discs' distances and the exact distance
+        of the segment nearest by that bound to each ring give an upper bound U of the clearance; then only
+        the (segment, ring) pairs whose bound is at most U (plus a rounding margin) are measured, so the
+        minimum, the clearance, is the one of all pairs. Each pass measures its pairs of every ring in one
+        flat array of (segment, edge) rows (:meth:`_pair_distances`): per-call overhead, not arithmetic, is
+        the cost at a route or a population (six calls of ~80 numpy operations each cost 0.6 ms a route at
+        the paper's scenes). Rings of many vertices are measured whole rows at a time by
+        :func:`_culled_segment_ring_distance`, which culls per route itself. A route with a segment that
+        starts inside an obstacle has clearance 0 without more. Polylines with a non-finite coordinate are
+        measured in full (NaN stays NaN)."""
         if self.n_obstacles == 0:
             return np.full(polylines.shape[0], np.inf)
         polylines = np.asarray(polylines, dtype=float)
@@ -280,56 +291,74 @@ class AnalyticModel(GridModel):
         if not np.isfinite(polylines).all():
             return outlines.distance(a, b, inside_a, _ring_distance_for_clearance).min(axis=(1, 2))
         P, N = a.shape[:2]
+        touching = inside_a.any(axis=(1, 2))
+        if touching.any():  # a segment starts inside an obstacle: clearance 0, nothing to measure
+            best = np.zeros(P)
+            if not touching.all():
+                best[~touching] = self.clearance(polylines[~touching])
+            return best
         ax, ay, bx, by = a[..., 0], a[..., 1], b[..., 0], b[..., 1]
-        lox, hix, loy, hiy = np.minimum(ax, bx), np.maximum(ax, bx), np.minimum(ay, by), np.maximum(ay, by)
-        rows = np.arange(P)
-
-        def exact(i: int, k: np.ndarray) -> np.ndarray:
-            """Distances of the segments with flat indices *k* to obstacle *i*, as Outlines.distance gives."""
-            sax, say, sbx, sby = ax.reshape(-1)[k], ay.reshape(-1)[k], bx.reshape(-1)[k], by.reshape(-1)[k]
-            ins = inside_a[:, i].reshape(-1)[k]
-            ring = outlines.rings[i]
-            if ring is None:
-                (cx, cy), r = outlines.centre[i], outlines.radius[i]
-                d = np.sqrt(point_segment_distance2(cx, cy, sax, say, sbx - sax, sby - say)) - r
-            else:  # segment_ring_distance's values, the edges broadcast (few segments: one call per ring)
-                p, q = self._ring_edges[i]
-                ex, ey = q[:, 0] - p[:, 0], q[:, 1] - p[:, 1]
-                sdx, sdy = sbx - sax, sby - say
-                d2 = np.empty(k.size)
-                for c in range(0, k.size, 2048):
-                    r = slice(c, c + 2048)
-                    d2[r] = segment_segment_distance2(sax[r, None], say[r, None], sdx[r, None], sdy[r, None], p[:, 0],
-                                                      p[:, 1], ex, ey).min(axis=1)
-                d = np.sqrt(d2)
-            return np.maximum(np.where(ins, 0.0, d) - outlines.slack[i], 0.0)
-
         best = np.full(P, np.inf)
-        bounds = {}
-        for i, ring in enumerate(outlines.rings):
-            if ring is None:  # a disc: its closed form costs less than the bounds
-                np.minimum(best, exact(i, np.arange(P * N)).reshape(P, N).min(axis=1), out=best)
-                continue
-            if len(ring) > _CULL_VERTICES:
-                d = _culled_segment_ring_distance(ax, ay, bx, by, ring, inside_a[:, i])
-                np.minimum(best, np.maximum(np.where(inside_a[:, i], 0.0, d) - outlines.slack[i], 0.0).min(axis=1),
-                           out=best)
-                continue
-            (xmin, ymin), (xmax, ymax) = ring.min(axis=0), ring.max(axis=0)
-            gx = np.maximum(np.maximum(lox - xmax, xmin - hix), 0.0)
-            gy = np.maximum(np.maximum(loy - ymax, ymin - hiy), 0.0)
-            bound = np.maximum(np.sqrt(gx * gx + gy * gy) - outlines.slack[i], 0.0)
-            bounds[i] = bound
-            np.minimum(best, exact(i, rows * N + bound.argmin(axis=1)), out=best)
+        discs = np.flatnonzero(outlines.is_disc)
+        if discs.size:  # (discs, P, N): the small axis first, as numpy's inner loops run along the last
+            (cx, cy), r = outlines.centre[discs, :, None, None].transpose(1, 0, 2, 3), outlines.radius[discs]
+            d = np.sqrt(point_segment_distance2(cx, cy, ax, ay, bx - ax, by - ay)) - r[:, None, None]
+            best = np.maximum(np.where(inside_a[:, discs].transpose(1, 0, 2), 0.0, d), 0.0).min(axis=(0, 2))
+        for i in self._long_rings:
+            d = _culled_segment_ring_distance(ax, ay, bx, by, outlines.rings[i], inside_a[:, i])
+            np.minimum(best, np.maximum(np.where(inside_a[:, i], 0.0, d) - outlines.slack[i], 0.0).min(axis=1),
+                       out=best)
+        rings = self._short_rings
+        if rings.size == 0:
+            return best
+        lox, hix, loy, hiy = np.minimum(ax, bx), np.maximum(ax, bx), np.minimum(ay, by), np.maximum(ay, by)
+        bound = np.empty((rings.size, P, N))  # the box distances less the slack, at least 0, one ring at a time
+        for row, (xmin, xmax, ymin, ymax), slack in zip(bound, self._ring_boxes, outlines.slack[rings]):
+            gx, gy = lox - xmax, loy - ymax
+            np.maximum(np.maximum(gx, xmin - hix, out=gx), 0.0, out=gx)
+            np.maximum(np.maximum(gy, ymin - hiy, out=gy), 0.0, out=gy)
+            gx *= gx
+            gy *= gy
+            gx += gy
+            np.maximum(np.sqrt(gx, out=gx) - slack, 0.0, out=row)
+        nearest = bound.argmin(axis=2).ravel()  # per (ring, route), the segment nearest by the bound
+        ring, route = np.repeat(rings, P), np.tile(np.arange(P), rings.size)
+        np.minimum(best, self._pair_distances(route, nearest, ring, a, b, inside_a).reshape(-1, P).min(axis=0),
+                   out=best)
         # distances are >= 0: a route at 0 already (a segment starting inside) needs nothing more
-        limit = np.where(best > 0.0, best * (1.0 + 1e-9) + 1e-12, -1.0)[:, None]
-        for i, bound in bounds.items():
-            k = np.flatnonzero(bound <= limit)
-            if k.size:
-                near = np.full(P * N, np.inf)
-                near[k] = exact(i, k)
-                np.minimum(best, near.reshape(P, N).min(axis=1), out=best)
+        limit = np.where(best > 0.0, best * (1.0 + 1e-9) + 1e-12, -1.0)
+        which, route, segment = np.nonzero(bound <= limit[:, None])
+        if route.size:
+            np.minimum.at(best, route, self._pair_distances(route, segment, rings[which], a, b, inside_a))
         return best
+
+    def _pair_distances(self, route: np.ndarray, segment: np.ndarray, ring: np.ndarray, a: np.ndarray,
+                        b: np.ndarray, inside_a: np.ndarray) -> np.ndarray:
+        """Distances (K,) of the segments ``a[route, segment] -> b[route, segment]`` to the ring obstacles
+        *ring*, as Outlines.distance gives them: 0 where the segment starts inside, else the smallest exact
+        segment-to-edge distance less the outline's slack (at least 0); one row per (pair, edge of its ring),
+        :data:`_PAIRS` pairs at a time."""
+        outlines = self._outlines
+        out = np.empty(route.size)
+        for c in range(0, route.size, _PAIRS):
+            part = slice(c, c + _PAIRS)
+            row, edge, first = self._ring_rows(ring[part])
+            sa, sb = a[route[part], segment[part]][row], b[route[part], segment[part]][row]
+            p, v = outlines.start[edge], outlines.vec[edge]
+            d2 = segment_segment_distance2(sa[:, 0], sa[:, 1], sb[:, 0] - sa[:, 0], sb[:, 1] - sa[:, 1], p[:, 0],
+                                           p[:, 1], v[:, 0], v[:, 1])
+            d = np.sqrt(np.minimum.reduceat(d2, first))
+            ins = inside_a[route[part], ring[part], segment[part]]
+            out[part] = np.maximum(np.where(ins, 0.0, d) - outlines.slack[ring[part]], 0.0)
+        return out
+
+    def _ring_rows(self, ring: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For K pairs with ring obstacles *ring* (K,): one row per (pair, edge of its ring), as ``(pair of
+        each row, flat element index of its edge in Outlines, first row of each pair)``."""
+        count = self._ring_size[ring]
+        first = np.cumsum(count) - count
+        row = np.repeat(np.arange(ring.size), count)
+        return row, np.arange(row.size) - first[row] + self._outlines.first[ring][row], first
 
     def pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
         """The continuous test behind the grid broad phase: boxes of the segments, grown by the radius,
