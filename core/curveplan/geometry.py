@@ -43,13 +43,28 @@ def point_segment_distance2(px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: 
 
     A segment of length 0 is its point.
     """
-    len2 = dx * dx + dy * dy
-    ux, uy = px - ax, py - ay
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(len2 > 0.0, (ux * dx + uy * dy) / np.where(len2 > 0.0, len2, 1.0), 0.0)
-    t = np.clip(t, 0.0, 1.0)
-    ex, ey = ux - t * dx, uy - t * dy
-    return ex * ex + ey * ey
+        return _nearest_point_distance2(((px, py),), ax, ay, dx, dy)
+
+
+def _nearest_point_distance2(points: tuple[tuple[np.ndarray, np.ndarray], ...], ax: np.ndarray, ay: np.ndarray,
+                             dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """The smallest squared distance from the points ``(px, py)`` of *points* to the segments from (ax, ay)
+    along (dx, dy), all broadcast: the segment's squared length and its guard computed once for them all (the
+    segment distance's callers measure two ends against one segment). The caller sets numpy's errstate."""
+    len2 = dx * dx + dy * dy
+    positive = len2 > 0.0
+    scale = np.where(positive, len2, 1.0)
+    best = None
+    for px, py in points:
+        ux, uy = px - ax, py - ay
+        t = np.where(positive, (ux * dx + uy * dy) / scale, 0.0)
+        t = np.minimum(np.maximum(t, 0.0), 1.0)
+        ex, ey = ux - t * dx, uy - t * dy
+        d2 = ex * ex + ey * ey
+        best = d2 if best is None else np.minimum(best, d2)
+    assert best is not None
+    return best
 
 
 def segments_cross(ax: np.ndarray, ay: np.ndarray, dx: np.ndarray, dy: np.ndarray, px: np.ndarray,
@@ -73,9 +88,9 @@ def segment_segment_distance2(ax: np.ndarray, ay: np.ndarray, dx: np.ndarray, dy
     the four endpoint-to-segment distances."""
     qx, qy, bx, by = px + ex, py + ey, ax + dx, ay + dy
     cross = segments_cross(ax, ay, dx, dy, px, py, ex, ey)
-    d2 = np.minimum(
-        np.minimum(point_segment_distance2(ax, ay, px, py, ex, ey), point_segment_distance2(bx, by, px, py, ex, ey)),
-        np.minimum(point_segment_distance2(px, py, ax, ay, dx, dy), point_segment_distance2(qx, qy, ax, ay, dx, dy)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d2 = np.minimum(_nearest_point_distance2(((ax, ay), (bx, by)), px, py, ex, ey),
+                        _nearest_point_distance2(((px, py), (qx, qy)), ax, ay, dx, dy))
     return np.where(cross, 0.0, d2)
 
 

@@ -164,7 +164,7 @@ class PathFamily(_Plugin, abc.ABC):
         """
         X = as_population(params, self.n_var, self.name)
         n = int(np.max(self.polyline_size(X, tolerance)))
-        return self._points(X, np.linspace(0.0, 1.0, n))
+        return self._points(X, None if n == self.samples else np.linspace(0.0, 1.0, n))  # None: the samples' t
 
     def fit(self, polyline: Any) -> np.ndarray:
         """The decision variables (k,) of the family's curve closest to *polyline* (V, d), a route from the
