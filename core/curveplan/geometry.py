@@ -143,10 +143,13 @@ def crossing_step(x: np.ndarray, y: np.ndarray, x0: np.ndarray, y0: np.ndarray, 
     edges of a ring by XOR and OR: one edge at a time (a loop over the edges) or as a flat array of
     (point, edge) rows reduced per point.
     """
-    flat = y0 == y1
+    dx, dy = x1 - x0, y1 - y0
+    run = (y - y0) * dx
     with np.errstate(divide="ignore", invalid="ignore"):
         # a horizontal edge never crosses a horizontal ray: its straddle test is False, its division masked
-        crosses = ((y0 > y) != (y1 > y)) & (x < x0 + (y - y0) * (x1 - x0) / np.where(flat, 1.0, y1 - y0))
-    on_edge = (((x1 - x0) * (y - y0) == (y1 - y0) * (x - x0)) & (y >= np.minimum(y0, y1))
-               & (y <= np.maximum(y0, y1)) & (x >= np.minimum(x0, x1)) & (x <= np.maximum(x0, x1)))
+        crosses = ((y0 > y) != (y1 > y)) & (x < x0 + run / np.where(dy == 0.0, 1.0, dy))
+    on_edge = run == dy * (x - x0)  # collinear; within the edge's extent only where any point is (rarely)
+    if on_edge.any():
+        on_edge &= ((y >= np.minimum(y0, y1)) & (y <= np.maximum(y0, y1)) & (x >= np.minimum(x0, x1))
+                    & (x <= np.maximum(x0, x1)))
     return crosses, on_edge
