@@ -259,13 +259,17 @@ class GridModel(CollisionModel):
         if self.n_obstacles > BRUTE_MAX:
             return scatter((P, self.n_obstacles, n), *self.inside_pairs(points))
         x, y = points[..., 0], points[..., 1]
-        out = np.zeros((P, self.n_obstacles, n), dtype=bool)
-        for i, ((xmin, ymin), (xmax, ymax)) in enumerate(zip(self._grid.lo, self._grid.hi)):
-            box = (x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax)
-            count = int(np.count_nonzero(box))
-            if count:
-                out[:, i][box] = self._contains_one(i, x[box], y[box])
-        return out
+        flat_x, flat_y = x.reshape(-1), y.reshape(-1)
+        out = np.zeros((self.n_obstacles, P, n), dtype=bool)  # obstacle first: each one's rows contiguous
+        for row, ((xmin, ymin), (xmax, ymax)) in enumerate(zip(self._grid.lo.tolist(), self._grid.hi.tolist())):
+            box = x >= xmin
+            box &= x <= xmax
+            box &= y >= ymin
+            box &= y <= ymax
+            k = np.flatnonzero(box)
+            if k.size:
+                out[row].reshape(-1)[k] = self._contains_one(row, flat_x[k], flat_y[k])
+        return out.transpose(1, 0, 2)
 
     def _contains_one(self, i: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """:meth:`_contains` for points that all meet obstacle *i*'s box; a subclass may answer faster."""
