@@ -254,13 +254,15 @@ def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[Opti
     return search, result, time.perf_counter() - start
 
 
-def _best_verified(problem: RouteProblem, search: Search, batch: int = 32) -> np.ndarray | None:
-    """The fittest feasible point the search evaluated whose route passes verification, or None.
+def _best_verified(problem: RouteProblem, search: Search, failed: np.ndarray, batch: int = 32) -> np.ndarray | None:
+    """The fittest feasible point the search evaluated whose route passes verification, or None; *failed*
+    (k,) is a point known to fail it (the best one), not verified again.
 
     Candidates are verified best first in batches of 1, 2, 4, ... up to *batch*, so the usual case (one of
     the first few passes) costs a few verifications, not one per evaluation nor a whole batch.
     """
     X, _ = search.feasible_seen()
+    X = X[~(X == failed).all(axis=1)]
     start, size = 0, 1
     while start < len(X):
         verified, _ = problem.verify(X[start:start + size])
@@ -294,7 +296,7 @@ def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None 
                                seed=spec.seed,
                                result=result, evaluation=evaluation, control_points=control, seconds=seconds)
         if run_result.tunnels and problem.test == "samples":
-            fallback = _best_verified(problem, search)
+            fallback = _best_verified(problem, search, result.x)
             if fallback is not None:
                 fallback_ev = problem.evaluate(fallback, verify=True)
             run_result = dataclasses.replace(run_result, verified_x=fallback, verified_evaluation=fallback_ev)
