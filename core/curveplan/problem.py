@@ -325,7 +325,8 @@ class RouteProblem:
     def _evaluate(self, X: np.ndarray, verify: bool) -> RouteEvaluation:
         violated = self.violations(X)
         m = self.model.n_obstacles
-        feasible = ~violated.any(axis=(1, 2))
+        rows = violated.any(axis=2)  # (P, c): which constraints each route violates anywhere
+        feasible = ~rows.any(axis=1)
         verdicts = {self.test: feasible}
         verified = clearance = None
         if verify:
@@ -341,7 +342,7 @@ class RouteProblem:
         for verdict in (*verdicts.values(), *(() if verified is None else (verified,))):  # feasible among them
             verdict[invalid] = False
         return RouteEvaluation(length=length, fitness=fitness, feasible=feasible,
-                               per_obstacle=~violated[:, :m].any(axis=2), test=self.test,
+                               per_obstacle=~rows[:, :m], test=self.test,
                                samples_feasible=verdicts.get("samples"),
                                continuous_feasible=verdicts.get("continuous"), verified=verified,
                                clearance=clearance)

@@ -258,9 +258,9 @@ class AnalyticModel(GridModel):
             va, vb, vc = self._triangle[i]
             return in_angle(x, y, va, vb, vc) & in_angle(x, y, vc, va, vb)
         if kind == _POLYGON:
-            p, q = self._ring_edges[i]
-            crosses, on = crossing_step(x[:, None], y[:, None], p[:, 0], p[:, 1], q[:, 0], q[:, 1])
-            return np.bitwise_xor.reduce(crosses, axis=1) | on.any(axis=1)
+            p, q = self._ring_edges[i]  # (edges, points): the points along numpy's inner loops
+            crosses, on = crossing_step(x, y, p[:, 0, None], p[:, 1, None], q[:, 0, None], q[:, 1, None])
+            return np.bitwise_xor.reduce(crosses, axis=0) | on.any(axis=0)
         return self._own[i](x, y)
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -459,11 +459,13 @@ class AnalyticModel(GridModel):
                 continue
             e0, e1 = p[s:s + _CULL_VERTICES], q[s:s + _CULL_VERTICES]
             ex, ey = e1[:, 0] - e0[:, 0], e1[:, 1] - e0[:, 1]
+            # (edges, segments), the edges leading so that numpy's inner loops run along the segments;
             # reach x |edge| (the cross products below are |edge| times the signed distances), grown
-            side = (reach[k, None] * (1.0 + 1e-9) + 1e-9 * scale) * np.sqrt(ex * ex + ey * ey)
-            sa = ex * (ay[k, None] - e0[:, 1]) - ey * (ax[k, None] - e0[:, 0])
-            sb = ex * (by[k, None] - e0[:, 1]) - ey * (bx[k, None] - e0[:, 0])
-            row, col = np.nonzero(((sa <= side) | (sb <= side)) & ((sa >= -side) | (sb >= -side)))
+            cx, cy, px, py = ex[:, None], ey[:, None], e0[:, 0, None], e0[:, 1, None]
+            side = (reach[k] * (1.0 + 1e-9) + 1e-9 * scale) * np.sqrt(cx * cx + cy * cy)
+            sa = cx * (ay[k] - py) - cy * (ax[k] - px)
+            sb = cx * (by[k] - py) - cy * (bx[k] - px)
+            col, row = np.nonzero(((sa <= side) | (sb <= side)) & ((sa >= -side) | (sb >= -side)))
             if row.size == 0:
                 continue
             seg = k[row]
