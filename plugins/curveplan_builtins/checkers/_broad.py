@@ -167,25 +167,22 @@ class FewPieces:
             self.loy, self.hiy = np.minimum(ay, by), np.maximum(ay, by)
         self.a, self.b = a, b
         self.radius = np.asarray(radius, dtype=float).reshape(-1)
-        self._flat: list[np.ndarray] | None = None
 
     def candidates(self, lo: np.ndarray, hi: np.ndarray, grow: float) -> np.ndarray:
         """Flat indices of the segments whose box grown by *grow* (one number: the largest radius, so the
         comparisons are with numbers, not per-route arrays) meets the box ``lo``-``hi`` (2,) each."""
-        return np.flatnonzero((self.lox <= hi[0] + grow) & (self.hix >= lo[0] - grow)
-                              & (self.loy <= hi[1] + grow) & (self.hiy >= lo[1] - grow))
+        meets = self.lox <= hi[0] + grow
+        meets &= self.hix >= lo[0] - grow
+        meets &= self.loy <= hi[1] + grow
+        meets &= self.hiy >= lo[1] - grow
+        return np.flatnonzero(meets)
 
     def take(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(ax, ay, bx, by, radius)`` of the segments with flat indices *k*."""
-        if self._flat is None:
-            planes = [self.a[..., 0], self.a[..., 1]]
-            if not self.same:
-                planes += [self.b[..., 0], self.b[..., 1]]
-            self._flat = [v.reshape(-1) for v in planes]
-            if self.same:
-                self._flat += self._flat
-        ax, ay, bx, by = (v[k] for v in self._flat)
-        return ax, ay, bx, by, self.radius[k // self.shape[1]]
+        """``(ax, ay, bx, by, radius)`` of the segments with flat indices *k*, gathered by (route, piece)
+        from the (P, N, 2) arrays as they are (flattening them would copy each strided plane whole)."""
+        p, j = np.divmod(k, self.shape[1])
+        a, b = self.a, self.b
+        return a[p, j, 0], a[p, j, 1], b[p, j, 0], b[p, j, 1], self.radius[p]
 
 
 def run_boxes(lo: np.ndarray, hi: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
