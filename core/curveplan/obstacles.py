@@ -60,8 +60,8 @@ class Obstacle:
         """Whether the kind implements the exact test ``contains(x, y)``."""
         return callable(getattr(cls, "contains", None))
 
-    def bbox(self) -> tuple[float, float, float, float]:
-        """``(xmin, xmax, ymin, ymax)`` of the obstacle."""
+    def bbox(self) -> tuple[float, ...]:
+        """``(xmin, xmax, ymin, ymax)`` of the obstacle (a :class:`Solid`'s adds ``zmin, zmax``)."""
         ring = self.outline(1e-3)
         return (float(ring[:, 0].min()), float(ring[:, 0].max()),
                 float(ring[:, 1].min()), float(ring[:, 1].max()))
@@ -151,7 +151,7 @@ class Solid(Obstacle):
 
     dim: ClassVar[int] = 3
 
-    def bbox(self) -> tuple[float, float, float, float, float, float]:  # type: ignore[override]
+    def bbox(self) -> tuple[float, float, float, float, float, float]:
         """``(xmin, xmax, ymin, ymax, zmin, zmax)`` of the solid."""
         vertices, _ = self.mesh(1e-3)
         lo, hi = vertices.min(axis=0), vertices.max(axis=0)

@@ -16,20 +16,22 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from .interfaces import PathFamily
+from .obstacles import Solid
 from .problem import RouteProblem
 from .run import RunResult
 from .scenario import Scenario
 
 if TYPE_CHECKING:
-    import shapely
     from matplotlib.axes import Axes
     from matplotlib.colors import Colormap, Normalize
     from matplotlib.figure import Figure
+    from mpl_toolkits.mplot3d import Axes3D
+    from shapely.geometry.base import BaseGeometry
 
 __all__ = ["figure", "draw_scene", "draw_route", "plot_routes", "routes_figure", "plot_convergence"]
 
@@ -59,8 +61,8 @@ def draw_scene(ax: Axes, scenario: Scenario) -> None:
         ax.add_patch(PolygonPatch(ob.outline(tolerance), closed=True, facecolor="0.75", edgecolor="0.3"))
     ax.plot(*scenario.start, "ks", ms=7)
     ax.plot(*scenario.goal, "k*", ms=11)
-    ax.annotate("start", scenario.start, textcoords="offset points", xytext=(6, -12))
-    ax.annotate("goal", scenario.goal, textcoords="offset points", xytext=(6, 4))
+    ax.annotate("start", _xy(scenario.start), textcoords="offset points", xytext=(6, -12))
+    ax.annotate("goal", _xy(scenario.goal), textcoords="offset points", xytext=(6, 4))
     xmin, xmax, ymin, ymax = scenario.bounds
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
@@ -108,6 +110,7 @@ def routes_figure(problem: RouteProblem, runs: Sequence[RunResult]) -> Figure:
                 label=f"shortest polyline {problem.lower_bound:.4f} (lower bound)")
     for k, (run, label, verified) in enumerate(_labelled(problem, runs)):
         if run is not None:
+            assert run.result.x is not None  # _labelled gives None for a run without a route
             draw_route(ax, problem.family, run.result.x, f"C{k}", label, dashed=not verified)
     ax.set_title(f"{problem.scenario.name}: {problem.family.name} routes")
     ax.legend(loc="best", fontsize="small")
@@ -149,6 +152,7 @@ def _routes_figure_3d(problem: RouteProblem, runs: Sequence[RunResult]) -> Figur
         top.plot(shortest[:, 0], shortest[:, 1], color="0.45", lw=1, ls=":")
     for k, (run, label, verified) in enumerate(_labelled(problem, runs)):
         if run is not None:
+            assert run.result.x is not None  # _labelled gives None for a run without a route
             for ax in (view, top):
                 draw_route(ax, problem.family, run.result.x, f"C{k}", label if ax is view else "",
                            dashed=not verified)
@@ -164,13 +168,18 @@ def _is_3d(ax: Axes) -> bool:
     return getattr(ax, "name", "") == "3d"
 
 
+def _xy(point: Sequence[float] | np.ndarray) -> tuple[float, float]:
+    """The first two coordinates of *point*: the pair that ``Axes.annotate`` takes."""
+    return point[0], point[1]
+
+
 def _solids(scenario: Scenario) -> list[tuple[np.ndarray, np.ndarray, tuple[float, ...]]]:
     """Each obstacle's ``(vertices, faces, bbox)``, meshed to 0.05% of the scene's diagonal (fine enough to draw,
     coarse enough to sort)."""
     tolerance = 5e-4 * scenario.extent
     out = []
     for ob in scenario.obstacles:
-        vertices, faces = ob.mesh(tolerance)
+        vertices, faces = cast(Solid, ob).mesh(tolerance)  # the kinds of 3-D scenarios derive from Solid
         out.append((np.asarray(vertices, dtype=float), np.asarray(faces), tuple(ob.bbox())))
     return out
 
@@ -185,7 +194,7 @@ def _heights(scenario: Scenario) -> tuple[Colormap, Normalize]:
     return cmap, Normalize(float(scenario.lower[2]), float(scenario.upper[2]))
 
 
-def _scene_3d(ax: Axes, scenario: Scenario) -> None:
+def _scene_3d(ax: Axes3D, scenario: Scenario) -> None:
     """The 3-D view: each obstacle's mesh, light, translucent and shaded, start and goal, the bounds' box."""
     from matplotlib.colors import LightSource
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -211,7 +220,7 @@ def _scene_3d(ax: Axes, scenario: Scenario) -> None:
     ax.set_zlabel("z")
 
 
-def _footprint(vertices: np.ndarray, faces: np.ndarray) -> shapely.Geometry | None:
+def _footprint(vertices: np.ndarray, faces: np.ndarray) -> BaseGeometry | None:
     """The union of the mesh's triangles projected on the plane z = 0 (a shapely geometry), or None for a mesh
     too large to union quickly."""
     import shapely
@@ -249,14 +258,14 @@ def _scene_top(ax: Axes, scenario: Scenario) -> None:
                 ax.add_patch(PathPatch(path, facecolor=color, edgecolor="0.3", lw=0.8, zorder=z))
             if not parts:
                 continue
-            anchor = max(parts, key=lambda g: g.area).point_on_surface().coords[0]
+            anchor = _xy(max(parts, key=lambda g: g.area).point_on_surface().coords[0])
         floating = box[4] > scenario.lower[2] + 1e-9 * scenario.extent
         text = f"{box[4]:.3g}-{box[5]:.3g}" if floating else f"{box[5]:.3g}"
         ax.annotate(text, anchor, ha="center", va="center", fontsize=7, zorder=z)
     for point, marker, ms, text, offset in ((scenario.start, "s", 7, "start", (6, -12)),
                                             (scenario.goal, "*", 11, "goal", (6, 4))):
         ax.plot(point[0], point[1], color="k", marker=marker, ms=ms, ls="none", zorder=4)
-        ax.annotate(f"{text} (z {point[2]:.3g})", point[:2], textcoords="offset points", xytext=offset, zorder=4)
+        ax.annotate(f"{text} (z {point[2]:.3g})", _xy(point), textcoords="offset points", xytext=offset, zorder=4)
     lo, hi = scenario.lower, scenario.upper
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -266,7 +275,7 @@ def _scene_top(ax: Axes, scenario: Scenario) -> None:
     ax.figure.colorbar(ScalarMappable(norm, cmap), ax=ax, label="obstacle top height z", shrink=0.8)
 
 
-def _route_3d(ax: Axes, route: np.ndarray, control: np.ndarray | None, color: str, label: str,
+def _route_3d(ax: Axes3D, route: np.ndarray, control: np.ndarray | None, color: str, label: str,
               dashed: bool) -> None:
     """A route in space (Line3D, dashed when unverified), its control polygon, its shadow on the floor."""
     ls = "--" if dashed else "-"
@@ -288,7 +297,7 @@ def _route_top(ax: Axes, route: np.ndarray, control: np.ndarray | None, color: s
                 zorder=3)
     for i in np.linspace(0, len(route) - 1, 7).round().astype(int)[1:-1]:
         ax.plot(route[i, 0], route[i, 1], color=color, marker="o", ms=3, zorder=3)
-        ax.annotate(f"{route[i, 2]:.3g}", route[i, :2], textcoords="offset points", xytext=(4, 4), fontsize=7,
+        ax.annotate(f"{route[i, 2]:.3g}", _xy(route[i]), textcoords="offset points", xytext=(4, 4), fontsize=7,
                     color=color, zorder=5,
                     bbox={"boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "0.6", "alpha": 0.8})
 

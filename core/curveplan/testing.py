@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import pickle
 import re
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import shapely
+from shapely.geometry.base import BaseGeometry
 
 from .errors import ConfigError
 from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
@@ -80,7 +82,7 @@ def _check_name(item: Any, kind: str, pattern: str = r"[a-z0-9][a-z0-9_\-]*") ->
     return who
 
 
-def _check_identity(cls: type, kind: str) -> str:
+def _check_identity(cls: type[PathFamily | Checker | Optimizer | ConstraintHandler], kind: str) -> str:
     who = _check_name(cls, kind)
     try:
         cls.Options()
@@ -165,7 +167,7 @@ def _check_fit(who: str, family: PathFamily, straight: float) -> None:
     if fitted.shape != (family.n_var,) or np.any(fitted < family.lower) or np.any(fitted > family.upper):
         _fail(who, f"fit must return ({family.n_var},) decision variables within the bounds, got {fitted.shape}")
     again = family.points(fitted, t)[0]
-    gap = max(cKDTree(route).query(again)[0].max(), cKDTree(again).query(route)[0].max())
+    gap = max(np.max(cKDTree(route).query(again)[0]), np.max(cKDTree(again).query(route)[0]))
     if gap > 1e-3 * straight:
         _fail(who, f"fit of the family's own route strays {gap:.3g} from it (Hausdorff; more than 1e-3 of the "
               "start-goal distance)")
@@ -243,15 +245,16 @@ def check_checker(cls: type[Checker], scenario: Scenario = CONTRACT_SCENARIO, po
         _fail(who, f"distance of (1, 500) segments must be (1, {m}, 500), got {dist.shape}")
     lines = shapely.linestrings(np.stack([a[0], b[0]], axis=1))
     for i, geom in enumerate(geoms):
-        ref = shapely.distance(lines, geom)
-        if np.any(dist[0, i] > ref + tolerance):
+        true_distance = shapely.distance(lines, geom)
+        if np.any(dist[0, i] > true_distance + tolerance):
             _fail(who, f"distance to obstacle {i} is larger than the true distance: never allowed "
                   "(verification relies on it)")
-        if np.any(dist[0, i] < ref - 10 * tolerance):
+        if np.any(dist[0, i] < true_distance - 10 * tolerance):
             _fail(who, f"distance to obstacle {i} is far below the true distance")
     rect = next((i for i, ob in enumerate(scenario.obstacles) if isinstance(ob, Rectangle)), None)
     if rect is not None:
         ob = scenario.obstacles[rect]
+        assert isinstance(ob, Rectangle)  # rect is the index of the first Rectangle
         edge = np.array([[[ob.x[0], (ob.y[0] + ob.y[1]) / 2], [(ob.x[0] + ob.x[1]) / 2, ob.y[1]]]])
         if not model.inside(edge)[0, rect].all():
             _fail(who, "points on a rectangle's edge must be inside (obstacles are closed sets)")
@@ -264,7 +267,8 @@ def _check_checker_3d(who: str, cls: type[Checker], scenario: Scenario, points: 
     clearance, which a backend must give within its tolerance; farther obstacles may get lower bounds) is
     not far below the smallest possible one."""
     model = cls(cls.Options()).compile(scenario)
-    m = len(scenario.obstacles)
+    solids = cast(tuple[Solid, ...], scenario.obstacles)  # the kinds of 3-D scenarios derive from Solid
+    m = len(solids)
     if model.n_obstacles != m:
         _fail(who, f"n_obstacles is {model.n_obstacles} for {m} obstacles")
     rng = np.random.default_rng(0)
@@ -274,7 +278,7 @@ def _check_checker_3d(who: str, cls: type[Checker], scenario: Scenario, points: 
     if inside.shape != (4, m, points // 4) or inside.dtype != bool:
         _fail(who, f"inside of (4, {points // 4}, 3) points must be a bool array (4, {m}, {points // 4})")
     inside = inside.transpose(1, 0, 2).reshape(m, -1)
-    for i, ob in enumerate(scenario.obstacles):
+    for i, ob in enumerate(solids):
         sdf = np.asarray(ob.signed_distance(*pts.T))
         bad = np.flatnonzero((inside[i] != (sdf <= 0.0)) & (np.abs(sdf) > tolerance))
         if bad.size:
@@ -291,8 +295,8 @@ def _check_checker_3d(who: str, cls: type[Checker], scenario: Scenario, points: 
     along = a + (b - a) * s[None, :, None]  # (60, 401, 3)
     half_step = np.sqrt(((b - a) ** 2).sum(axis=-1))[:, 0] / 800.0
     sampled = np.stack([np.maximum(np.asarray(ob.signed_distance(*along.reshape(-1, 3).T)).reshape(60, -1).min(axis=1),
-                                   0.0) for ob in scenario.obstacles], axis=1)  # (60, m)
-    for i, ob in enumerate(scenario.obstacles):
+                                   0.0) for ob in solids], axis=1)  # (60, m)
+    for i, ob in enumerate(solids):
         if np.any(dist[:, i, 0] > sampled[:, i] + tolerance):
             _fail(who, f"distance to obstacle {i} ({ob.name}) is larger than the true distance: never allowed "
                   "(verification relies on it)")
@@ -300,7 +304,7 @@ def _check_checker_3d(who: str, cls: type[Checker], scenario: Scenario, points: 
         _fail(who, "a segment's distance to the nearest obstacle (its clearance) is far below the true one")
 
 
-def _reference(ob: Any) -> shapely.Geometry:
+def _reference(ob: Any) -> BaseGeometry:
     if isinstance(ob, Circle):
         return shapely.Point(ob.center).buffer(ob.radius, quad_segs=4096)
     return shapely.Polygon(ob.outline(1e-6))
@@ -339,9 +343,10 @@ def check_optimizer(cls: type[Optimizer], population: int = 12, iterations: int 
               f"{len(first.history)} calls for {iterations} iterations")
     again = _solve(cls, 1, budget, [])
     other = _solve(cls, 2, budget, [])
-    if again.history != first.history or not np.array_equal(again.x, first.x):
+    # (x is None for an optimizer that returned no point; numpy compares None as a 0-d object array)
+    if again.history != first.history or not np.array_equal(again.x, first.x):  # type: ignore[arg-type]
         _fail(who, "the same seed gave a different run: draw only from the rng passed in")
-    if np.array_equal(other.x, first.x):
+    if np.array_equal(other.x, first.x):  # type: ignore[arg-type]  # (x may be None, as above)
         _fail(who, "two seeds gave the same best point: is the rng used at all?")
     if not first.history[-1] > first.history[0]:
         _fail(who, "did not improve on its initial population on a smooth function")
@@ -385,8 +390,9 @@ def check_obstacle_kind(cls: type[Obstacle], **fields: Any) -> Obstacle:
         _fail(who, "must be a dataclass deriving from curveplan.Obstacle")
     try:
         ob = parse_options(cls, fields, cls.name)
-        world = ((0.0, 1.0, 0.0, 1.0), (0.0, 0.0), (1.0, 1.0)) if cls.dim == 2 else \
-            ((0.0, 1.0) * 3, (0.0,) * 3, (1.0,) * 3)
+        world: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] = (  # bounds, start, goal
+            ((0.0, 1.0, 0.0, 1.0), (0.0, 0.0), (1.0, 1.0)) if cls.dim == 2 else
+            ((0.0, 1.0) * 3, (0.0,) * 3, (1.0,) * 3))
         plain = Scenario("contract", *world, (ob,)).to_dict()["obstacles"][0]
         again = parse_options(cls, {k: v for k, v in plain.items() if k != "kind"}, cls.name)
     except (ConfigError, TypeError) as err:
@@ -593,7 +599,7 @@ def contract_cases(plugin: object | None = None) -> list[ContractCase]:
         registry = getattr(plugins, attr)
         for item in registry:
             if own is None or registry.provider(item.name) == own:
-                cases.append(ContractCase(registry.kind, item.name, lambda check=check, item=item: check(item)))
+                cases.append(ContractCase(registry.kind, item.name, functools.partial(check, item)))
     return cases
 
 
