@@ -13,7 +13,7 @@ import os
 import stat
 import tomllib
 from collections.abc import Mapping
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 
@@ -49,7 +49,7 @@ class PluginSpec:
     """A plugin chosen by name with its checked options."""
 
     name: str
-    cls: type
+    cls: type[Any]  # the plugin's class, of its kind's base (the registries hold every kind: Registry[Any])
     options: Any
 
     def build(self, *args: Any, **kwargs: Any) -> Any:
@@ -87,7 +87,7 @@ class Config:
     path: PluginSpec
     samples: int
     checker: PluginSpec
-    test: str
+    test: Literal["continuous", "samples"]
     constraint: PluginSpec
     clearance: float
     max_curvature: float | None
@@ -338,7 +338,8 @@ def _optimizer(table: Mapping[str, Any], prefix: str, plugins: Plugins, seed: in
         raise ConfigError(f"{prefix}.label", "expected a non-empty label")
     run_seed = seed if seed is not None else core["seed"]
     if run_seed is None:
-        run_seed = int(np.random.SeedSequence().entropy % (2**63))  # a fresh seed, recorded in the results
+        # a fresh seed, recorded in the results (entropy drawn by SeedSequence itself is an int)
+        run_seed = int(cast(int, np.random.SeedSequence().entropy) % (2**63))
     if run_seed < 0:
         raise ConfigError(f"{prefix}.seed", f"expected an integer >= 0, got {run_seed}")
     budget = Budget(core["population"], core["iterations"], core["evaluations"])

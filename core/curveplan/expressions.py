@@ -31,8 +31,8 @@ from .errors import ConfigError
 
 __all__ = ["Expression", "FUNCTIONS", "CONSTANTS", "MAX_LENGTH", "MAX_DEPTH"]
 
-#: The functions an expression may call, each with one argument.
-FUNCTIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+#: The functions an expression may call, each with one argument (numpy's ufuncs).
+FUNCTIONS: dict[str, np.ufunc] = {
     name: getattr(np, name) for name in (
         "sin", "cos", "tan", "arcsin", "arccos", "arctan", "sinh", "cosh", "tanh", "arcsinh", "arccosh",
         "arctanh", "exp", "expm1", "log", "log10", "log2", "log1p", "sqrt", "cbrt", "abs", "sign", "floor",
@@ -49,13 +49,15 @@ MAX_LENGTH = 2000
 #: so a deeper tree could overflow the stack when evaluated, long after it parsed.
 MAX_DEPTH = 200
 
-_Fn = Callable[[np.ndarray], np.ndarray]
+#: A closure of the tree: x to f(x), or to a float where the subtree is a constant (Expression.__call__
+#: broadcasts it to x's shape).
+_Fn = Callable[[np.ndarray], np.ndarray | float]
 
-_BINARY: dict[type, tuple[str, Callable[[np.ndarray, np.ndarray], np.ndarray]]] = {
+_BINARY: dict[type, tuple[str, np.ufunc]] = {
     ast.Add: ("+", np.add), ast.Sub: ("-", np.subtract), ast.Mult: ("*", np.multiply),
     ast.Div: ("/", np.divide), ast.Pow: ("**", np.power),
 }
-_UNARY: dict[type, tuple[str, Callable[[np.ndarray], np.ndarray]]] = {
+_UNARY: dict[type, tuple[str, np.ufunc]] = {
     ast.USub: ("-", np.negative), ast.UAdd: ("+", np.positive),
 }
 #: How a rejected node is named in the message (tokens as the user typed them, where there is one).
@@ -172,7 +174,7 @@ def _closure(node: ast.AST, key: str) -> _Fn:
             raise _reject(key, node.id, "a function must be called, e.g. sin(x)")
         raise _reject(key, node.id, "unknown name")
     if isinstance(node, ast.BinOp):
-        op = type(node.op)
+        op: type[ast.AST] = type(node.op)  # (the UnaryOp branch below reuses the name for an ast.unaryop)
         if op not in _BINARY:
             raise _reject(key, _OPERATORS.get(op, op.__name__), "unsupported operator")
         left, right = _closure(node.left, key), _closure(node.right, key)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -325,13 +325,14 @@ class RouteProblem:
     def _evaluate(self, X: np.ndarray, verify: bool) -> RouteEvaluation:
         violated = self.violations(X)
         m = self.model.n_obstacles
-        feasible = ~violated.any(axis=(1, 2))
-        verdicts = {self.test: feasible}
+        # (the verdicts are arrays (P,): any() over axes of a 3-D array; numpy's stubs also allow a scalar)
+        feasible = cast(np.ndarray, ~violated.any(axis=(1, 2)))
+        verdicts: dict[str, np.ndarray] = {self.test: feasible}
         verified = clearance = None
         if verify:
             other = "samples" if self.test == "continuous" else "continuous"
             if other == "samples" or self.continuous_issue is None:
-                verdicts[other] = ~self.violations(X, other).any(axis=(1, 2))
+                verdicts[other] = cast(np.ndarray, ~self.violations(X, other).any(axis=(1, 2)))
             verified, clearance = self.verify(X)
         length = self.family.length(X)
         fitness = self.constraint.fitness(length, violated)
@@ -341,7 +342,7 @@ class RouteProblem:
         for verdict in (*verdicts.values(), *(() if verified is None else (verified,))):  # feasible among them
             verdict[invalid] = False
         return RouteEvaluation(length=length, fitness=fitness, feasible=feasible,
-                               per_obstacle=~violated[:, :m].any(axis=2), test=self.test,
+                               per_obstacle=cast(np.ndarray, ~violated[:, :m].any(axis=2)), test=self.test,
                                samples_feasible=verdicts.get("samples"),
                                continuous_feasible=verdicts.get("continuous"), verified=verified,
                                clearance=clearance)

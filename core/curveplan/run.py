@@ -296,6 +296,7 @@ def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None 
                                seed=spec.seed,
                                result=result, evaluation=evaluation, control_points=control, seconds=seconds)
         if run_result.tunnels and problem.test == "samples":
+            assert result.x is not None  # it tunnels: the best route exists and was evaluated
             fallback = _best_verified(problem, search, result.x)
             if fallback is not None:
                 fallback_ev = problem.evaluate(fallback, verify=True)

@@ -38,7 +38,8 @@ from .obstacles import Circle, Obstacle, Polygon, Rectangle
 from .scenario import Scenario
 
 if TYPE_CHECKING:
-    import shapely
+    import scipy.sparse
+    from shapely.geometry.base import BaseGeometry
 
 __all__ = ["ShortestPath", "shortest_path", "shortest_paths", "signature", "obstacle_region"]
 
@@ -81,7 +82,9 @@ def shortest_path(scenario: Scenario, clearance: float = 0.0) -> ShortestPath:
     graph = _visibility_graph(scenario, clearance)
     if graph is None:
         return ShortestPath(np.inf, None)
-    dist, pred = dijkstra(graph.matrix(), directed=False, indices=0, return_predecessors=True)
+    # (scipy-stubs type `indices` as an array only; scipy documents and accepts an int, giving 1-D results)
+    dist, pred = dijkstra(graph.matrix(), directed=False, indices=0,  # type: ignore[call-overload]
+                          return_predecessors=True)
     if not np.isfinite(dist[1]):
         return ShortestPath(np.inf, None)
     order = [1]
@@ -207,7 +210,7 @@ class _Graph:
     weight: np.ndarray
     anchors: np.ndarray
 
-    def matrix(self):  # type: ignore[no-untyped-def]
+    def matrix(self) -> scipy.sparse.csr_matrix:
         """The symmetric CSR adjacency matrix (N, N) of edge lengths."""
         from scipy.sparse import coo_matrix
 
@@ -237,7 +240,7 @@ def _visibility_graph(scenario: Scenario, clearance: float) -> _Graph | None:
     return _Graph(nodes, i, j, np.hypot(*(nodes[j] - nodes[i]).T), _anchors(scenario, region))
 
 
-def _anchors(scenario: Scenario, region: shapely.Geometry) -> np.ndarray:
+def _anchors(scenario: Scenario, region: BaseGeometry) -> np.ndarray:
     """A point inside each component of *region* (C, 2), the components ordered by the first obstacle of the
     scenario's that lies in each (the union's own order depends on the geometry)."""
     import shapely  # here, not at the top: importing curveplan should not load it
@@ -251,7 +254,7 @@ def _anchors(scenario: Scenario, region: shapely.Geometry) -> np.ndarray:
     return shapely.get_coordinates(shapely.point_on_surface(parts[np.argsort(first, kind="stable")]))
 
 
-def obstacle_region(scenario: Scenario, clearance: float = 0.0) -> shapely.Geometry:
+def obstacle_region(scenario: Scenario, clearance: float = 0.0) -> BaseGeometry:
     """The union of polygons inside the obstacles, grown by *clearance*: what :func:`shortest_path` avoids."""
     import shapely  # here, not at the top: importing curveplan should not load it
 
@@ -262,7 +265,7 @@ def obstacle_region(scenario: Scenario, clearance: float = 0.0) -> shapely.Geome
     return shapely.union_all(polygons) if polygons else shapely.Polygon()
 
 
-def _inscribed(ob: Obstacle, tolerance: float) -> shapely.Geometry:
+def _inscribed(ob: Obstacle, tolerance: float) -> BaseGeometry:
     import shapely  # here, not at the top: importing curveplan should not load it
 
     if isinstance(ob, (Rectangle, Polygon, Circle)):
@@ -270,8 +273,8 @@ def _inscribed(ob: Obstacle, tolerance: float) -> shapely.Geometry:
     return shapely.buffer(shapely.Polygon(ob.outline(tolerance)), -2.0 * tolerance)
 
 
-def _convex_vertices(region: shapely.Geometry,
-                     bounds: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _convex_vertices(region: BaseGeometry,
+                     bounds: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The vertices of *region* whose interior angle is below 180 degrees and that lie strictly inside
     *bounds*, with each one's neighbours along its ring: ``(vertices, previous, next)``, each (V, 2)."""
     import shapely  # here, not at the top: importing curveplan should not load it

@@ -257,7 +257,7 @@ def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> S
     cells: list[Cell] = []
     seen: dict[tuple[str, str], int] = {}
     for s, scenario in enumerate(scenarios):
-        for variant in variants or [None]:
+        for variant in variants or (None,):
             for point in points:
                 overrides = dict(variant.items()) if variant else {}
                 label_parts = [overrides.pop("label")] if variant else []

@@ -87,8 +87,8 @@ def _compare(a: Mapping[int, float], b: Mapping[int, float]) -> tuple[str, float
     x, y = np.array(list(a.values())), np.array(list(b.values()))
     if np.all(x == x[0]) and np.all(y == x[0]):
         return "mannwhitneyu", float(x.size * y.size / 2), 1.0
-    res = stats.mannwhitneyu(x, y, alternative="two-sided")
-    return "mannwhitneyu", float(res.statistic), float(res.pvalue)
+    u = stats.mannwhitneyu(x, y, alternative="two-sided")
+    return "mannwhitneyu", float(u.statistic), float(u.pvalue)
 
 
 def pairwise_tests(records: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
@@ -96,7 +96,7 @@ def pairwise_tests(records: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]
     rows: list[dict[str, Any]] = []
     for scenario, cells in scores(records).items():
         labels = list(cells)
-        block = []
+        block: list[dict[str, Any]] = []
         for i, a in enumerate(labels):
             for b in labels[i + 1:]:
                 test, statistic, p = _compare(cells[a], cells[b])
@@ -189,7 +189,8 @@ def _figures(result: Any, folder: Path) -> dict[str, list[str]]:
         # convergence and fixed-target ECDFs against evaluations
         top = max(max(r["evaluations"] for r in runs) for runs in cells.values())
         grid = np.unique(np.linspace(1, max(top, 1), 200).round().astype(int))
-        conv = figure(7.0, 4.5).add_subplot()
+        conv_fig = figure(7.0, 4.5)
+        conv = conv_fig.add_subplot()
         ecdf_fig = figure(11.0, 4.0)
         feas_ax, target_ax = ecdf_fig.subplots(1, 2, sharey=True)
         for k, (label, runs) in enumerate(cells.items()):
@@ -206,7 +207,7 @@ def _figures(result: Any, folder: Path) -> dict[str, list[str]]:
         conv.set_title(f"{scenario}: convergence")
         conv.legend(fontsize="small")
         names.append(f"{slug}-convergence.png")
-        conv.figure.savefig(folder / names[-1], dpi=110)
+        conv_fig.savefig(folder / names[-1], dpi=110)
         feas_ax.set_title("share of runs with a feasible route")
         target_ax.set_title(f"share of runs with ratio <= {target:g}")
         for ax in (feas_ax, target_ax):
