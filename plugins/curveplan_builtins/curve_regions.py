@@ -158,7 +158,7 @@ class CurveTwoLines(Obstacle):
     @property
     def expression(self) -> Expression:
         """The parsed curve."""
-        return self._f  # type: ignore[attr-defined, no-any-return]
+        return self._f  # type: ignore[attr-defined]
 
     def slopes(self) -> tuple[float, float]:
         """Slopes (lower, upper) of the two lines from A (for x > a.x)."""
@@ -259,12 +259,12 @@ class TwoCurves(Obstacle):
     @property
     def upper_expression(self) -> Expression:
         """The parsed upper curve."""
-        return self._fu  # type: ignore[attr-defined, no-any-return]
+        return self._fu  # type: ignore[attr-defined]
 
     @property
     def lower_expression(self) -> Expression:
         """The parsed lower curve."""
-        return self._fl  # type: ignore[attr-defined, no-any-return]
+        return self._fl  # type: ignore[attr-defined]
 
     def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The paper's test (Fig. 6): free if x < a.x or x > b.x; otherwise theta, the angle of A->P

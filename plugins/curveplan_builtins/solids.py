@@ -16,13 +16,16 @@ import dataclasses
 import functools
 import math
 import os
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 import curveplan
 from curveplan import ConfigError, Obstacle, Solid
 from curveplan.options import check_point, check_positive
+
+if TYPE_CHECKING:
+    import shapely
 
 __all__ = ["Box", "Sphere", "Cylinder", "Prism", "Mesh"]
 
@@ -310,7 +313,7 @@ def _load_mesh(file: str, scale: float, translation: tuple[float, ...]) -> tuple
     return vertices, faces
 
 
-def _shapely_polygon(ring: np.ndarray):  # type: ignore[no-untyped-def]
+def _shapely_polygon(ring: np.ndarray) -> shapely.Polygon:
     import shapely
 
     return shapely.Polygon(ring)

@@ -43,13 +43,16 @@ fcl objects do not pickle: a worker process compiles its own model from the scen
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from curveplan import CollisionModel, Solid
 
 from ._fields import FieldModel, MeshSurface, chain_inside, near_pairs
+
+if TYPE_CHECKING:
+    from ..solids import Box, Cylinder, Prism, Sphere
 
 #: The distance tolerance as a share of the checker's tolerance.
 FIELD_SHARE = 0.01
@@ -90,24 +93,29 @@ class Fcl3dModel(CollisionModel):
         contains, distances, signed = [], [], []
         for i, ob in enumerate(obstacles):
             name = ob.name
+            # the built-in kinds by name (kind names are unique, so "box" is solids.Box, and so on)
             if name == "box":
                 from scipy.spatial.transform import Rotation
 
-                lo, hi = np.asarray(ob.min, dtype=float), np.asarray(ob.max, dtype=float)
-                R = Rotation.from_euler("xyz", ob.rotation, degrees=True).as_matrix()  # as solids.Box turns it
+                box = cast("Box", ob)
+                lo, hi = np.asarray(box.min, dtype=float), np.asarray(box.max, dtype=float)
+                R = Rotation.from_euler("xyz", box.rotation, degrees=True).as_matrix()  # as solids.Box turns it
                 geoms = [(fcl.Box(*(hi - lo)), R, (lo + hi) / 2.0)]
             elif name == "sphere":
-                geoms = [(fcl.Sphere(float(ob.radius)), np.eye(3), np.asarray(ob.center, dtype=float))]
+                ball = cast("Sphere", ob)
+                geoms = [(fcl.Sphere(float(ball.radius)), np.eye(3), np.asarray(ball.center, dtype=float))]
             elif name == "cylinder":
-                middle = [ob.center[0], ob.center[1], (ob.zmin + ob.zmax) / 2.0]
-                geoms = [(fcl.Cylinder(float(ob.radius), float(ob.zmax - ob.zmin)), np.eye(3), np.array(middle))]
+                cyl = cast("Cylinder", ob)
+                middle = [cyl.center[0], cyl.center[1], (cyl.zmin + cyl.zmax) / 2.0]
+                geoms = [(fcl.Cylinder(float(cyl.radius), float(cyl.zmax - cyl.zmin)), np.eye(3), np.array(middle))]
             elif name == "prism":
+                prism = cast("Prism", ob)
                 geoms = []
-                for piece in _convex_pieces(np.asarray(ob.vertices, dtype=float)):
+                for piece in _convex_pieces(np.asarray(prism.vertices, dtype=float)):
                     k = len(piece)
                     fan = np.column_stack([np.zeros(k - 2, dtype=int), np.arange(1, k - 1), np.arange(2, k)])
-                    solid = creation.extrude_triangulation(piece, fan, height=float(ob.zmax - ob.zmin))
-                    verts = np.asarray(solid.vertices, dtype=float) + [0.0, 0.0, ob.zmin]
+                    solid = creation.extrude_triangulation(piece, fan, height=float(prism.zmax - prism.zmin))
+                    verts = np.asarray(solid.vertices, dtype=float) + [0.0, 0.0, prism.zmin]
                     centre = (verts.min(axis=0) + verts.max(axis=0)) / 2.0
                     faces = np.column_stack([np.full(len(solid.faces), 3), solid.faces]).ravel()
                     geoms.append((fcl.Convex(verts - centre, len(solid.faces), faces), np.eye(3), centre))
@@ -261,7 +269,8 @@ class Fcl3dModel(CollisionModel):
         fcl = self._fcl
         chords = np.unique(seg)
         length, rotation, centre = self._capsules(fa, fb, chords)
-        objects, index = [], {}
+        objects: list[Any] = []
+        index: dict[bytes, list[int]] = {}  # a capsule's centre -> the chords whose capsule is centred there
         for k, q in enumerate(chords.tolist()):
             obj = fcl.CollisionObject(fcl.Capsule(float(grow[q]), float(length[k])),
                                       fcl.Transform(rotation[k], centre[k]))
@@ -279,6 +288,7 @@ class Fcl3dModel(CollisionModel):
             chord_key = o2.getTranslation().tobytes()
             if pieces is None:  # the managers handed the pair the other way round
                 pieces, chord_key = keys.get(self._key(o2)), o1.getTranslation().tobytes()
+            assert pieces is not None  # one of the pair is an obstacle's piece, keyed in self._keys
             chords_there = index[chord_key]
             if len(chords_there) > 1 or len(pieces) > 1:  # which chord or piece met is unknown: redo them
                 redo.update(chords_there)

@@ -179,7 +179,10 @@ class FieldModel(CollisionModel):
                 def crosses(q: np.ndarray, i: int = i) -> np.ndarray:
                     return self._hits(i, flat[q], flat[q + 1], np.zeros(q.size))
 
-                out[i] = chain_inside(points, near, crosses, lambda p, i=i: self._holds(i, p))
+                def holds(p: np.ndarray, i: int = i) -> np.ndarray:
+                    return self._holds(i, p)
+
+                out[i] = chain_inside(points, near, crosses, holds)
         return out.reshape(self.n_obstacles, P, n).transpose(1, 0, 2)
 
     def _gap(self, i: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:

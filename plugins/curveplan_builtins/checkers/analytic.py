@@ -50,11 +50,12 @@ In 3-D the checker takes the solids that carry exact formulas (box, sphere, cyli
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import cast
 
 import numpy as np
 
 import curveplan
-from curveplan import Checker, Circle, CollisionModel, Obstacle, Polygon, Rectangle, Scenario
+from curveplan import Checker, Circle, CollisionModel, Obstacle, Polygon, Rectangle, Scenario, Solid
 from curveplan.geometry import (
     crossing_step,
     in_angle,
@@ -116,7 +117,7 @@ def _culled_segment_ring_distance(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray
     samples, spacing = _ring_samples(ring)
     mid = np.stack([(ax + bx) / 2.0, (ay + by) / 2.0], axis=-1)
     half = np.hypot(bx - ax, by - ay) / 2.0
-    upper = cKDTree(samples).query(mid.reshape(-1, 2))[0].reshape(ax.shape)
+    upper = cast(np.ndarray, cKDTree(samples).query(mid.reshape(-1, 2))[0]).reshape(ax.shape)  # (stubs: array or float)
     lower = np.maximum(upper - half - spacing / 2.0, 0.0)
     exact = (lower <= upper.min(axis=-1, keepdims=True)) | inside_a
     out = np.where(inside_a, 0.0, lower)
@@ -204,6 +205,7 @@ class AnalyticModel(GridModel):
             elif isinstance(ob, Polygon) and len(ob.vertices) <= _CULL_VERTICES:
                 self._kind[i] = _POLYGON
             else:
+                assert ring is not None  # only a disc has no ring
                 self._own[i] = ob.contains if ob.has_contains() else _crossing(ring)  # type: ignore[attr-defined]
         #: per ring obstacle: its edges' starts and ends (E, 2 each)
         self._ring_edges = {i: (ring, np.roll(ring, -1, axis=0)) for i, ring in enumerate(out.rings)
@@ -214,7 +216,8 @@ class AnalyticModel(GridModel):
         self._short_rings = np.flatnonzero((self._ring_size > 0) & (self._ring_size <= _CULL_VERTICES))
         self._long_rings = np.flatnonzero(self._ring_size > _CULL_VERTICES)
         self._ring_boxes = np.array([(r[:, 0].min(), r[:, 0].max(), r[:, 1].min(), r[:, 1].max())
-                                     for r in (out.rings[i] for i in self._short_rings)]).reshape(-1, 4)
+                                     for r in (cast(np.ndarray, out.rings[i]) for i in self._short_rings)
+                                     ]).reshape(-1, 4)
 
     def _contains(self, x: np.ndarray, y: np.ndarray, obstacle: np.ndarray) -> np.ndarray:
         kind = self._kind[obstacle]
@@ -305,7 +308,7 @@ class AnalyticModel(GridModel):
             d = np.sqrt(point_segment_distance2(cx, cy, ax, ay, bx - ax, by - ay)) - r[:, None, None]
             best = np.maximum(np.where(inside_a[:, discs].transpose(1, 0, 2), 0.0, d), 0.0).min(axis=(0, 2))
         for i in self._long_rings:
-            d = _culled_segment_ring_distance(ax, ay, bx, by, outlines.rings[i], inside_a[:, i])
+            d = _culled_segment_ring_distance(ax, ay, bx, by, cast(np.ndarray, outlines.rings[i]), inside_a[:, i])
             np.minimum(best, np.maximum(np.where(inside_a[:, i], 0.0, d) - outlines.slack[i], 0.0).min(axis=1),
                        out=best)
         rings = self._short_rings
@@ -498,7 +501,7 @@ FIELD_TOLERANCE = 1e-6
 def _solids_model(scenario: Scenario) -> FieldModel:
     """In 3-D: the solids' own exact membership tests and signed distances (box, sphere, cylinder, prism),
     segments by the Lipschitz bisection of :class:`._fields.FieldModel`."""
-    obs = scenario.obstacles
+    obs = cast(tuple[Solid, ...], scenario.obstacles)  # the kinds of 3-D scenarios derive from Solid
     return FieldModel(np.array([ob.bbox() for ob in obs]).reshape(-1, 6), [ob.contains for ob in obs],
                       [ob.signed_distance for ob in obs], FIELD_TOLERANCE * scenario.extent)
 

@@ -43,15 +43,18 @@ convex pieces, meshes as BVH models; capsules for the continuous test; see that 
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
 import curveplan
-from curveplan import Checker, Circle, CollisionModel, InapplicableError, Obstacle, Polygon, Rectangle, Scenario
+from curveplan import Checker, Circle, CollisionModel, InapplicableError, Obstacle, Polygon, Rectangle, Scenario, Solid
 from curveplan.options import ToleranceOptions
 
 from ._broad import Outlines, obstacle_boxes, run_boxes, run_members
+
+if TYPE_CHECKING:
+    from shapely.geometry.base import BaseGeometry
 
 #: Consecutive curve samples per broad-phase chunk box in :meth:`FclModel.inside`.
 CHUNK = 24
@@ -74,11 +77,13 @@ def _convex_pieces(ring: np.ndarray) -> list[np.ndarray]:
     """*ring* (V, 2) as convex rings: itself when convex, else its constrained Delaunay triangles."""
     import shapely  # imported when a model is built, as fcl and trimesh are, not when the plugin registers
 
-    poly = shapely.Polygon(ring)
+    poly: BaseGeometry = shapely.Polygon(ring)
     if not poly.is_valid:
         poly = shapely.make_valid(poly)
     if abs(poly.convex_hull.area - poly.area) <= 1e-12 * max(poly.area, 1e-300):
-        return [np.asarray(shapely.get_coordinates(poly.exterior)[:-1])]
+        # a Polygon, unless make_valid gave a collection (say a polygon and a collapsed line), which has no
+        # exterior
+        return [np.asarray(shapely.get_coordinates(cast(shapely.Polygon, poly).exterior)[:-1])]
     tris = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
     return [np.asarray(shapely.get_coordinates(t.exterior)[:-1]) for t in tris]
 
@@ -96,6 +101,7 @@ class FclModel(CollisionModel):
         objects = []
         for i, ob in enumerate(obstacles):
             z = float(i + 1)
+            geoms: list[tuple[Any, tuple[float, ...]]]  # (fcl geometry, its centre (x, y))
             if isinstance(ob, Rectangle):
                 (a, b), (c, d) = ob.x, ob.y
                 geoms = [(fcl.Box(b - a, d - c, 2.0 * half), ((a + b) / 2.0, (c + d) / 2.0))]
@@ -255,7 +261,8 @@ class FclChecker(Checker):
         if scenario.dim == 3:
             from ._fcl3d import Fcl3dModel
 
-            return Fcl3dModel(scenario.obstacles, self.options.resolve(scenario.extent))
+            solids = cast(tuple[Solid, ...], scenario.obstacles)  # the kinds of 3-D scenarios derive from Solid
+            return Fcl3dModel(solids, self.options.resolve(scenario.extent))
         return FclModel(scenario.obstacles, self.options.outline_tolerance(scenario.extent))
 
 

@@ -28,7 +28,7 @@ Geometries are rebuilt per process (prepared geometries and trees do not pickle;
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar, cast
 
 import numpy as np
 
@@ -37,6 +37,9 @@ from curveplan import Checker, Circle, Obstacle, Polygon, Rectangle, Scenario
 from curveplan.options import ToleranceOptions
 
 from ._broad import BoxGrid, GridModel, obstacle_boxes, scatter
+
+if TYPE_CHECKING:
+    from shapely.geometry.base import BaseGeometry
 
 
 class ShapelyModel(GridModel):
@@ -58,6 +61,7 @@ class ShapelyModel(GridModel):
         self._disc = np.zeros(len(obstacles), dtype=bool)
         self._centre, self._radius = np.zeros((len(obstacles), 2)), np.zeros(len(obstacles))
         for i, ob in enumerate(obstacles):
+            geom: BaseGeometry
             if isinstance(ob, Circle):
                 self._disc[i], self._centre[i], self._radius[i] = True, ob.center, ob.radius
                 geom = shapely.Point(ob.center)  # measured from the centre, less the radius
@@ -94,9 +98,10 @@ class ShapelyModel(GridModel):
         no distance to a LineString of two equal points)."""
         import shapely
 
+        # (K,) arrays of geometries for K rows of coordinates (the stubs also allow a single geometry)
         if a is b or np.array_equal(a, b):
-            return shapely.points(a)
-        geoms = shapely.linestrings(np.stack([a, b], axis=-2))
+            return cast(np.ndarray, shapely.points(a))
+        geoms = cast(np.ndarray, shapely.linestrings(np.stack([a, b], axis=-2)))
         same = np.all(a == b, axis=1)
         if same.any():
             geoms[same] = shapely.points(a[same])

@@ -26,7 +26,7 @@ It is slow (tens of microseconds per point query near a mesh): a reference, not 
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import ClassVar, cast
 
 import numpy as np
 
@@ -92,7 +92,8 @@ class TrimeshChecker(Checker):
             raise InapplicableError(f"checker 'trimesh' needs trimesh>=4 and rtree>=1.0, which failed to import "
                                     f"({type(err).__name__}: {err}); install them or choose another "
                                     "checker.backend") from err
-        return TrimeshModel(scenario.obstacles, self.options.resolve(scenario.extent))
+        solids = cast(tuple[Solid, ...], scenario.obstacles)  # the kinds of 3-D scenarios derive from Solid
+        return TrimeshModel(solids, self.options.resolve(scenario.extent))
 
 
 @curveplan.hookimpl

@@ -50,15 +50,15 @@ class DifferentialEvolution(Optimizer):
         strategy: Strategy = "best1bin"
 
         def __post_init__(self) -> None:
-            if isinstance(self.mutation, float):
-                object.__setattr__(self, "mutation", (self.mutation,))
-            if len(self.mutation) not in (1, 2):
-                raise ConfigError("mutation", f"expected one value F or two [min, max], got {list(self.mutation)}")
-            for i, value in enumerate(self.mutation):
+            mutation = (self.mutation,) if isinstance(self.mutation, float) else self.mutation
+            object.__setattr__(self, "mutation", mutation)
+            if len(mutation) not in (1, 2):
+                raise ConfigError("mutation", f"expected one value F or two [min, max], got {list(mutation)}")
+            for i, value in enumerate(mutation):
                 if not 0.0 <= value < 2.0:
                     raise ConfigError(f"mutation[{i}]", f"expected a value in [0, 2), got {value!r}")
-            if len(self.mutation) == 2 and self.mutation[0] > self.mutation[1]:
-                raise ConfigError("mutation", f"expected [min, max] with min <= max, got {list(self.mutation)}")
+            if len(mutation) == 2 and mutation[0] > mutation[1]:
+                raise ConfigError("mutation", f"expected [min, max] with min <= max, got {list(mutation)}")
             in_range(self.recombination, "recombination", 0.0, 1.0)
 
     def _optimize(self, search: Search, rng: np.random.Generator) -> None:
@@ -81,8 +81,11 @@ class DifferentialEvolution(Optimizer):
             search.end_iteration()
 
         mutation = opt.mutation[0] if len(opt.mutation) == 1 else tuple(opt.mutation)
+        # (scipy-stubs type the objective as scalar-valued and the bounds as a Bounds or one pair of arrays;
+        # scipy also takes a vectorized objective's (S,) values, with vectorized=True, and a list of pairs)
+        bounds = list(zip(lower, upper))
         differential_evolution(
-            negated_fitness, list(zip(lower, upper)), strategy=opt.strategy, maxiter=search.iterations,
+            negated_fitness, bounds, strategy=opt.strategy, maxiter=search.iterations,  # type: ignore[arg-type]
             init=init, tol=0.0, atol=-1.0, mutation=mutation, recombination=opt.recombination, rng=rng,
             callback=callback, polish=False, updating="deferred", vectorized=True)
 

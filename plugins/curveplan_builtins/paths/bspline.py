@@ -22,6 +22,7 @@ knot, which makes it exact, and the continuous test needs samples that include e
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -77,7 +78,7 @@ class BSplinePath(PathFamily):
                                   f"control points (degree + 1 in all, with start and goal), got "
                                   f"{self.control_points}")
 
-    def __init__(self, *args, **kwargs) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.knots = clamped_knots(self.options.control_points + 2, self.options.degree)
         self._cache: dict[int, np.ndarray] = {}
@@ -137,7 +138,7 @@ class BSplinePath(PathFamily):
         return (f"a degree-1 B-spline has kinks at its knots, which its {self.samples} samples miss; the continuous "
                 f"test needs samples - 1 to be a multiple of {spans} (e.g. {fit})")
 
-    def polyline(self, params, tolerance: float) -> np.ndarray:  # type: ignore[no-untyped-def]
+    def polyline(self, params: Any, tolerance: float) -> np.ndarray:
         """As :meth:`PathFamily.polyline`; for degree 1 the equally spaced t include every knot, so the
         polyline is the curve itself."""
         if self.options.degree >= 2:
