@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -325,14 +325,15 @@ class RouteProblem:
     def _evaluate(self, X: np.ndarray, verify: bool) -> RouteEvaluation:
         violated = self.violations(X)
         m = self.model.n_obstacles
-        rows = violated.any(axis=2)  # (P, c): which constraints each route violates anywhere
-        feasible = ~rows.any(axis=1)
-        verdicts = {self.test: feasible}
+        # (the verdicts are arrays (P,): any() over axes of a 3-D array; numpy's stubs also allow a scalar)
+        rows = cast(np.ndarray, violated.any(axis=2))  # (P, c): which constraints each route violates anywhere
+        feasible = cast(np.ndarray, ~rows.any(axis=1))
+        verdicts: dict[str, np.ndarray] = {self.test: feasible}
         verified = clearance = None
         if verify:
             other = "samples" if self.test == "continuous" else "continuous"
             if other == "samples" or self.continuous_issue is None:
-                verdicts[other] = ~self.violations(X, other).any(axis=(1, 2))
+                verdicts[other] = cast(np.ndarray, ~self.violations(X, other).any(axis=(1, 2)))
             verified, clearance = self.verify(X)
         length = self.family.length(X)
         fitness = self.constraint.fitness(length, violated)
