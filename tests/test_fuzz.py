@@ -276,7 +276,7 @@ VALUES = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=20), st.booleans(),
     st.lists(st.floats(-1e3, 1e3), max_size=6), st.just([]), st.just({}), st.just({"kind": "circle"}),
     st.sampled_from(["ga", "gwo", "de", "bspline", "shapely", "fcl", "graded", "polygon", "x**2", "sin(x"]),
-)
+).map(copy.deepcopy)  # st.just's objects are shared between examples: a mutation of one must not reach the next
 
 
 def _paths(value: Any, prefix: tuple = ()) -> list[tuple]:
