@@ -57,6 +57,19 @@ class Outside(curveplan.Optimizer):
         search.evaluate(np.full((search.population, search.n_var), 2.0))
 
 
+class NoBest(curveplan.Optimizer):
+    name = "no-best"
+    description = "evaluates, then returns a result without its best point"
+
+    def optimize(self, search, rng):
+        return dataclasses.replace(super().optimize(search, rng), x=None)
+
+    def _optimize(self, search, rng):
+        for _ in range(search.iterations + 1):
+            search.evaluate(search.initial_population(rng))
+            search.end_iteration()
+
+
 class Lenient(curveplan.ConstraintHandler):
     name = "lenient"
     description = "forgives a few violations"
@@ -111,6 +124,7 @@ def _help(parser):
 @pytest.mark.parametrize("check, plugin, message", [
     (check_optimizer, GlobalRandom, "the same seed gave a different run"),
     (check_optimizer, Outside, "outside the bounds"),
+    (check_optimizer, NoBest, r"its result has no best point \(x is None\)"),
     (check_constraint, Lenient, "an infeasible route ranks at or above a feasible one"),
     (check_checker, Leaky, "inside disagrees with shapely for obstacle 1 \\(circle\\)"),
     (check_path_family, LooseBound, r"_acceleration_bound .* is below \|P''\| = .* sampled on route 0"),

@@ -19,7 +19,7 @@ import functools
 import pickle
 import re
 from collections.abc import Callable
-from typing import Any, cast
+from typing import Any, NoReturn, cast
 
 import numpy as np
 import shapely
@@ -66,7 +66,7 @@ def _contract_scenario_3d() -> Scenario:
     return Scenario.from_table(table, kinds)
 
 
-def _fail(who: str, what: str) -> None:
+def _fail(who: str, what: str) -> NoReturn:
     raise AssertionError(f"{who}: {what}")
 
 
@@ -341,12 +341,13 @@ def check_optimizer(cls: type[Optimizer], population: int = 12, iterations: int 
     if first.nit != iterations or len(first.history) != iterations + 1:
         _fail(who, f"must call end_iteration once after the initial population and once per iteration: "
               f"{len(first.history)} calls for {iterations} iterations")
+    if first.x is None:
+        _fail(who, "evaluated points, but its result has no best point (x is None)")
     again = _solve(cls, 1, budget, [])
     other = _solve(cls, 2, budget, [])
-    # (x is None for an optimizer that returned no point; numpy compares None as a 0-d object array)
-    if again.history != first.history or not np.array_equal(again.x, first.x):  # type: ignore[arg-type]
+    if again.history != first.history or again.x is None or not np.array_equal(again.x, first.x):
         _fail(who, "the same seed gave a different run: draw only from the rng passed in")
-    if np.array_equal(other.x, first.x):  # type: ignore[arg-type]  # (x may be None, as above)
+    if other.x is not None and np.array_equal(other.x, first.x):
         _fail(who, "two seeds gave the same best point: is the rng used at all?")
     if not first.history[-1] > first.history[0]:
         _fail(who, "did not improve on its initial population on a smooth function")
