@@ -78,12 +78,12 @@ def _convex_pieces(ring: np.ndarray) -> list[np.ndarray]:
     import shapely  # imported when a model is built, as fcl and trimesh are, not when the plugin registers
 
     poly: BaseGeometry = shapely.Polygon(ring)
-    if not poly.is_valid:
-        poly = shapely.make_valid(poly)
-    if abs(poly.convex_hull.area - poly.area) <= 1e-12 * max(poly.area, 1e-300):
-        # a Polygon, unless make_valid gave a collection (say a polygon and a collapsed line), which has no
-        # exterior
-        return [np.asarray(shapely.get_coordinates(cast(shapely.Polygon, poly).exterior)[:-1])]
+    if not poly.is_valid:  # its polygonal parts: make_valid may add collapsed lines or points, which hold nothing
+        parts = [g for g in shapely.get_parts(shapely.get_parts(shapely.make_valid(poly)))
+                 if isinstance(g, shapely.Polygon)]
+        poly = parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)
+    if isinstance(poly, shapely.Polygon) and abs(poly.convex_hull.area - poly.area) <= 1e-12 * max(poly.area, 1e-300):
+        return [np.asarray(shapely.get_coordinates(poly.exterior)[:-1])]
     tris = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
     return [np.asarray(shapely.get_coordinates(t.exterior)[:-1]) for t in tris]
 
