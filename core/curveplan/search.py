@@ -156,7 +156,7 @@ class Search:
         X = np.asarray(X, dtype=float)
         if X.ndim != 2 or X.shape[1] != self.n_var:
             raise ValueError(f"optimizer evaluated X of shape {X.shape}; expected (P, {self.n_var})")
-        if (X < self._low).any() or (X > self._high).any():
+        if ((X < self._low) | (X > self._high)).any():
             raise ValueError("optimizer evaluated a point outside the bounds")
         remaining = self.remaining
         if remaining <= 0:
@@ -196,7 +196,7 @@ class Search:
     def _record(self, X: np.ndarray, fitness: np.ndarray, feasible: np.ndarray) -> None:
         if X.shape[0] == 0:
             return
-        i = int(np.argmax(fitness))
+        i = int(fitness.argmax())
         if fitness[i] > self.best_fitness:
             self.best_fitness = float(fitness[i])
             self.best_x = X[i].copy()
