@@ -210,6 +210,7 @@ class AnalyticModel(GridModel):
         #: per ring obstacle: its edges' starts and ends (E, 2 each)
         self._ring_edges = {i: (ring, np.roll(ring, -1, axis=0)) for i, ring in enumerate(out.rings)
                             if ring is not None}
+        self._chunks: dict[int, tuple[float, list[tuple[np.ndarray, ...]]]] = {}  # _ring_chunks, by obstacle
         #: each obstacle's edge count (0 for a disc); the rings measured pair by pair in clearance (at most
         #: _CULL_VERTICES edges) and their boxes (xmin, xmax, ymin, ymax), and the longer rings
         self._ring_size = np.array([0 if ring is None else len(ring) for ring in out.rings], dtype=np.int64)
@@ -447,25 +448,19 @@ class AnalyticModel(GridModel):
         and a (segment, edge) pair only when the segment's ends are not both farther than the reach on one
         side of the edge's line (the signed distance is linear along the segment, so the whole segment would
         be)."""
-        p, q = self._ring_edges[i]
-        first = np.arange(0, len(p), _CULL_VERTICES)
-        edge_lo, edge_hi = np.minimum(p, q), np.maximum(p, q)
-        chunk_lo, chunk_hi = np.minimum.reduceat(edge_lo, first), np.maximum.reduceat(edge_hi, first)
-        scale = 1.0 + np.abs(edge_lo).max() + np.abs(edge_hi).max()
+        scale, chunks = self._ring_chunks(i)
         grow = reach * (1.0 + 1e-9) + 1e-12 * scale
         lox, hix = np.minimum(ax, bx) - grow, np.maximum(ax, bx) + grow
         loy, hiy = np.minimum(ay, by) - grow, np.maximum(ay, by) + grow
         near = np.zeros(len(reach), dtype=bool)
-        for s, lo, hi in zip(first, chunk_lo, chunk_hi):
+        for lo, hi, e0, ex, ey, length in chunks:
             k = np.flatnonzero((lox <= hi[0]) & (hix >= lo[0]) & (loy <= hi[1]) & (hiy >= lo[1]))
             if k.size == 0:
                 continue
-            e0, e1 = p[s:s + _CULL_VERTICES], q[s:s + _CULL_VERTICES]
-            ex, ey = e1[:, 0] - e0[:, 0], e1[:, 1] - e0[:, 1]
             # (edges, segments), the edges leading so that numpy's inner loops run along the segments;
             # reach x |edge| (the cross products below are |edge| times the signed distances), grown
             cx, cy, px, py = ex[:, None], ey[:, None], e0[:, 0, None], e0[:, 1, None]
-            side = (reach[k] * (1.0 + 1e-9) + 1e-9 * scale) * np.sqrt(cx * cx + cy * cy)
+            side = (reach[k] * (1.0 + 1e-9) + 1e-9 * scale) * length
             sa = cx * (ay[k] - py) - cy * (ax[k] - px)
             sb = cx * (by[k] - py) - cy * (bx[k] - px)
             col, row = np.nonzero(((sa <= side) | (sb <= side)) & ((sa >= -side) | (sb >= -side)))
@@ -477,6 +472,22 @@ class AnalyticModel(GridModel):
                                  reach[seg] ** 2)
             near[seg[hit]] = True
         return near
+
+    def _ring_chunks(self, i: int) -> tuple[float, list[tuple[np.ndarray, ...]]]:
+        """What :meth:`_near_ring` needs of obstacle *i*'s ring, computed once: a rounding scale (1 plus the
+        largest coordinate) and, per chunk of :data:`_CULL_VERTICES` edges, the chunk's box ``lo``, ``hi`` (2,),
+        the edges' starts (E, 2), vectors ``ex``, ``ey`` (E,) and lengths (E, 1)."""
+        if i not in self._chunks:
+            p, q = self._ring_edges[i]
+            edge_lo, edge_hi = np.minimum(p, q), np.maximum(p, q)
+            chunks: list[tuple[np.ndarray, ...]] = []
+            for s in range(0, len(p), _CULL_VERTICES):
+                e0, e1 = p[s:s + _CULL_VERTICES], q[s:s + _CULL_VERTICES]
+                ex, ey = e1[:, 0] - e0[:, 0], e1[:, 1] - e0[:, 1]
+                chunks.append((edge_lo[s:s + _CULL_VERTICES].min(axis=0), edge_hi[s:s + _CULL_VERTICES].max(axis=0),
+                               e0, ex, ey, np.sqrt(ex * ex + ey * ey)[:, None]))
+            self._chunks[i] = (float(1.0 + np.abs(edge_lo).max() + np.abs(edge_hi).max()), chunks)
+        return self._chunks[i]
 
 
 class Analytic(Checker):
