@@ -37,26 +37,28 @@ def _as_config(config: ConfigLike) -> Config:
     return config if isinstance(config, Config) else load_config(config)
 
 
-#: Problems built for :class:`Config` objects, by identity (a Config holds dicts, so it has no hash), the
-#: config kept alive beside its problem so that its id is not reused; the most recent few.
-_PROBLEMS: dict[int, tuple[Config, RouteProblem]] = {}
+#: Problems built for :class:`Config` objects, with the versions a report names, by identity (a Config holds
+#: dicts, so it has no hash), the config kept alive beside them so that its id is not reused; the most recent
+#: few.
+_PROBLEMS: dict[int, tuple[Config, RouteProblem, dict[str, str]]] = {}
 _MAX_PROBLEMS = 8
 
 
-def _problem(config: Config) -> RouteProblem:
-    """:func:`build_problem` once per loaded config: a Config is frozen and a RouteProblem is not changed by
-    evaluating, running or verifying on it (studies share one per cell the same way), so repeated
-    ``run(config)`` and ``evaluate(config, ...)`` calls on one loaded config reuse it (about 0.5 ms per call
-    at the paper's scenes; a config given as a path or a dict is loaded and built anew each time)."""
+def _loaded(config: Config) -> tuple[RouteProblem, dict[str, str]]:
+    """:func:`build_problem` and :func:`versions` once per loaded config: a Config is frozen and a RouteProblem
+    is not changed by evaluating, running or verifying on it (studies share one per cell the same way), so
+    repeated ``run(config)`` and ``evaluate(config, ...)`` calls on one loaded config reuse them (about 0.5 ms
+    and 0.3 ms per call at the paper's scenes; a config given as a path or a dict is loaded and built anew
+    each time)."""
     key = id(config)
     hit = _PROBLEMS.get(key)
     if hit is not None and hit[0] is config:
-        return hit[1]
-    problem = build_problem(config)
+        return hit[1], hit[2]
+    problem, found = build_problem(config), versions(config)
     if len(_PROBLEMS) >= _MAX_PROBLEMS:
         _PROBLEMS.pop(next(iter(_PROBLEMS)))
-    _PROBLEMS[key] = (config, problem)
-    return problem
+    _PROBLEMS[key] = (config, problem, found)
+    return problem, found
 
 
 def build_problem(config: ConfigLike) -> RouteProblem:
@@ -282,7 +284,7 @@ def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None 
     """
     loaded = isinstance(config, Config)  # a loaded config's problem is built once (_problem)
     config = _as_config(config)
-    problem = _problem(config) if loaded else build_problem(config)
+    problem, found = _loaded(config) if loaded else (build_problem(config), versions(config))
     runs = []
     for spec in config.optimizers:
         search, result, seconds = _search(problem, spec, callback)
@@ -302,14 +304,14 @@ def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None 
                 fallback_ev = problem.evaluate(fallback, verify=True)
             run_result = dataclasses.replace(run_result, verified_x=fallback, verified_evaluation=fallback_ev)
         runs.append(run_result)
-    return Report(config=config.resolved, versions=versions(config), runs=tuple(runs), problem=problem)
+    return Report(config=config.resolved, versions=dict(found), runs=tuple(runs), problem=problem)
 
 
 def evaluate(config: ConfigLike, params: Any) -> RouteEvaluation:
     """Evaluate and verify given decision variables (k,) or (P, k) on the configured problem; arrays over P
     (P = 1 for a single vector). ``verified`` and ``clearance`` are None when the family or checker cannot
     verify routes."""
-    return (_problem(config) if isinstance(config, Config) else build_problem(config)).assess(params)
+    return (_loaded(config)[0] if isinstance(config, Config) else build_problem(config)).assess(params)
 
 
 def versions(config: Config) -> dict[str, str]:
