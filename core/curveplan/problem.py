@@ -306,9 +306,10 @@ class RouteProblem:
 
         A population whose arrays would exceed :data:`CHUNK_ENTRIES` is evaluated in chunks of rows."""
         X = as_population(params, self.n_var, "evaluate")
-        parts = _chunks(len(X), self._entries_per_route)
-        if len(parts) == 1:
+        per_route = self._entries_per_route
+        if len(X) * per_route <= CHUNK_ENTRIES:  # one chunk, as _chunks would say
             return self._evaluate(X, verify)
+        parts = _chunks(len(X), per_route)
         done = [self._evaluate(X[part], verify) for part in parts]
         fields = {f.name: getattr(done[0], f.name) for f in dataclasses.fields(RouteEvaluation)}
         for name, value in fields.items():
@@ -339,9 +340,10 @@ class RouteProblem:
         fitness = self.constraint.fitness(length, violated)
         # a route with a NaN or infinite decision variable is no route: never feasible, below every other one
         invalid = ~np.isfinite(X).all(axis=1)
-        fitness[invalid] = -np.inf
-        for verdict in (*verdicts.values(), *(() if verified is None else (verified,))):  # feasible among them
-            verdict[invalid] = False
+        if invalid.any():
+            fitness[invalid] = -np.inf
+            for verdict in (*verdicts.values(), *(() if verified is None else (verified,))):  # feasible among them
+                verdict[invalid] = False
         return RouteEvaluation(length=length, fitness=fitness, feasible=feasible,
                                per_obstacle=~rows[:, :m], test=self.test,
                                samples_feasible=verdicts.get("samples"),

@@ -175,7 +175,7 @@ class FewPieces:
         meets &= self.hix >= lo[0] - grow
         meets &= self.loy <= hi[1] + grow
         meets &= self.hiy >= lo[1] - grow
-        return np.flatnonzero(meets)
+        return meets.ravel().nonzero()[0]
 
     def take(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(ax, ay, bx, by, radius)`` of the segments with flat indices *k*, gathered by (route, piece)
@@ -263,7 +263,7 @@ class GridModel(CollisionModel):
             box &= x <= xmax
             box &= y >= ymin
             box &= y <= ymax
-            k = np.flatnonzero(box)
+            k = box.ravel().nonzero()[0]
             if k.size:
                 out[row].reshape(-1)[k] = self._contains_one(row, flat_x[k], flat_y[k])
         return out.transpose(1, 0, 2)

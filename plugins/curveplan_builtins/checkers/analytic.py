@@ -421,7 +421,7 @@ class AnalyticModel(GridModel):
                 continue
             inside = self._ends_inside(i, ax, ay, bx, by, a is b)
             out[i].reshape(-1)[k[inside]] = True
-            rest = np.flatnonzero(~inside)
+            rest = (~inside).nonzero()[0]
             if rest.size:
                 near = self._near_ring(i, ax[rest], ay[rest], bx[rest], by[rest], r[rest] + slack)
                 out[i].reshape(-1)[k[rest[near]]] = True
@@ -433,7 +433,7 @@ class AnalyticModel(GridModel):
         lo, hi = self._grid.lo[i], self._grid.hi[i]
         x, y = (ax, ay) if same else (np.concatenate([ax, bx]), np.concatenate([ay, by]))
         inside = (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1])
-        boxed = np.flatnonzero(inside)
+        boxed = inside.nonzero()[0]
         if self._kind[i] != _BOX and boxed.size:
             inside[boxed] = self._contains_one(i, x[boxed], y[boxed])
         return inside if same else inside[:len(ax)] | inside[len(ax):]
@@ -454,7 +454,7 @@ class AnalyticModel(GridModel):
         loy, hiy = np.minimum(ay, by) - grow, np.maximum(ay, by) + grow
         near = np.zeros(len(reach), dtype=bool)
         for lo, hi, e0, ex, ey, length in chunks:
-            k = np.flatnonzero((lox <= hi[0]) & (hix >= lo[0]) & (loy <= hi[1]) & (hiy >= lo[1]))
+            k = ((lox <= hi[0]) & (hix >= lo[0]) & (loy <= hi[1]) & (hiy >= lo[1])).nonzero()[0]
             if k.size == 0:
                 continue
             # (edges, segments), the edges leading so that numpy's inner loops run along the segments;
