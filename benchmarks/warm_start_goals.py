@@ -1,0 +1,557 @@
+"""The goals of issue 10, measured: does ``init = "shortest-path"`` find verified, near-best routes?
+
+For each case (a scene and a path family) and each optimizer, both ``[optimizer] init`` values run on the
+same seeds at population 40 and 100 iterations (``warm_start.BUDGET``), graded constraint, analytic checker,
+continuous test (every feasible route is verified), 700 samples. Per optimizer and init: the share of seeds
+with a verified route, the median ratio (length / lower bound, ``curveplan.shortest_path``) over them, and its
+gap to the *reference*: the best verified ratio of a few seeds of every optimizer and init at 10x the
+iterations (10x the evaluations). The goals, for shortest-path init: verified on at least 99% of the seeds
+and a median ratio within 0.5% of the reference, wherever the family can express a collision-free route (a
+case where no run at all, 1x or 10x, finds one is reported as such and left out).
+
+Time to ratio 1.05, 1.01 and 1.005: the run's best fitness after every iteration (the engine's callback; under
+the graded constraint a fitness > 0 is 1 / length of a feasible, hence verified, route) with the wall time at
+that callback, measured from the solver's start (``RunResult.seconds`` less the time after the last
+callback). Shortest-path init adds the warm start's one-off cost per problem (the shortest paths of several
+homotopy classes and margins, and their fits; ``RouteProblem.shortest_path_starts``), timed once per case.
+
+Scenes generated from a seed (``field``, ``corridor``, ``gaps``): see :func:`field_scene`,
+:func:`corridor_scene`, :func:`gaps_scene`; ``--scenes`` prints them as TOML scenario tables.
+
+Run (the figures in docs/warm-start.md; one BLAS thread, one process, about 90 minutes on a shared 2-core
+machine):
+
+    OPENBLAS_NUM_THREADS=1 nice -n 19 python benchmarks/warm_start_goals.py \\
+        --raw docs/warm-start-goals-runs.jsonl > docs/warm-start-goals-output.md
+
+``--quick`` (3 seeds, 1 reference seed) checks the script in a few minutes; ``--cases slalom,paper/circle``
+picks cases by name (a name or its prefix); ``--list`` prints the case names.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import shapely
+from warm_start import BUDGET
+
+import curveplan
+
+#: The optimizers compared (``curveplan plugins``); hybrid and random are left out for time.
+OPTIMIZERS = ("gwo", "de", "cma", "ga")
+INITS = ("random", "shortest-path")
+#: The ratios whose first reaching time is reported.
+TARGETS = (1.05, 1.01, 1.005)
+#: The goals: verified share for shortest-path init, and the median's largest gap to the reference.
+GOAL_VERIFIED = 0.99
+GOAL_GAP = 0.005
+#: The reference's budget: this many times the iterations, at the same population.
+REFERENCE_FACTOR = 10
+#: The reference runs' seeds start here, apart from the measured seeds 0 ... N-1.
+REFERENCE_SEED0 = 10_000
+CONSTRAINT = "graded"
+BSPLINE6 = {"family": "bspline", "control_points": 6}
+BEZIER3 = {"family": "bezier"}
+PAPER_CASES = ("paper/rectangle", "paper/circle", "paper/triangle", "paper/curve-two-lines", "paper/two-curves",
+               "paper/combination-1", "paper/combination-2")
+#: The seed each generated scene is drawn from (one scene per kind): 1, except the field's, 4, the first of
+#: seeds 1-7 whose shortest path is more than 2% longer than the straight segment (in the others the
+#: obstacles leave an almost straight way through: bound / distance 1.003-1.007).
+SCENE_SEEDS = {"field": 4, "corridor": 1, "gaps": 1}
+#: An optimizer table for configs that are only built, never run.
+_PROBE = {"name": "gwo", "population": 4, "iterations": 1}
+#: How many obstacles the field draws at most before it gives up.
+_ATTEMPTS = 100_000
+#: The bounds of every generated scene.
+_BOX = (0.0, 10.0, 0.0, 10.0)
+
+
+# --- generated scenes --------------------------------------------------------------------------------------
+
+def field_scene(seed: int) -> dict[str, Any]:
+    """A random field of 20-50 non-overlapping obstacles, about half circles and half convex polygons of 3-6
+    vertices, in the 10 x 10 box from (0.5, 0.5) to (9.5, 9.5); clearance 0.
+
+    Every obstacle lies in a disc of radius 0.35-0.8 around its centre; discs keep 0.2 apart, 0.4 from start
+    and goal and 0.05 inside the box, so the obstacles never overlap and the ends are free. Drawn by rejection
+    from one Generator, so the scene is a function of *seed*.
+    """
+    rng = np.random.default_rng(seed)
+    start, goal = np.array([0.5, 0.5]), np.array([9.5, 9.5])
+    count = int(rng.integers(20, 51))
+    discs: list[tuple[np.ndarray, float]] = []
+    obstacles: list[dict[str, Any]] = []
+    attempts = 0
+    while len(obstacles) < count:
+        attempts += 1
+        if attempts > _ATTEMPTS:
+            raise ValueError(f"field seed {seed}: {count} obstacles did not fit in {_ATTEMPTS} draws")
+        radius = float(rng.uniform(0.35, 0.8))
+        centre = rng.uniform(radius + 0.05, 10.0 - radius - 0.05, size=2)
+        if min(np.linalg.norm(centre - start), np.linalg.norm(centre - goal)) < radius + 0.4:
+            continue
+        if any(np.linalg.norm(centre - c) < radius + r + 0.2 for c, r in discs):
+            continue
+        discs.append((centre, radius))
+        if rng.random() < 0.5:
+            obstacles.append({"kind": "circle", "center": _rounded(centre), "radius": round(radius, 4)})
+        else:
+            corners = int(rng.integers(3, 7))
+            angles = np.sort(rng.uniform(0.0, 2 * np.pi, size=corners))
+            vertices = centre + radius * np.column_stack([np.cos(angles), np.sin(angles)])
+            obstacles.append({"kind": "polygon", "vertices": [_rounded(v) for v in vertices]})
+    return _scene(f"gen/field-{seed}", f"{count} random circles and convex polygons (seed {seed})",
+                  start, goal, obstacles)
+
+
+def corridor_scene(seed: int) -> dict[str, Any]:
+    """A corridor of width 1.0-1.4 with 3-5 turns through the 10 x 10 box, its walls two polygons: the box
+    less the corridor, which runs from the left wall to the right, top or bottom wall (so it splits the box's
+    rest in two). Horizontal legs go right, vertical legs up or down by 2.5-6; clearance 0.
+
+    The start lies on the first leg 0.5 from the left wall, the goal on the last leg 0.5 from its wall.
+    """
+    rng = np.random.default_rng(seed)
+    turns = int(rng.integers(3, 6))
+    width = float(rng.uniform(1.0, 1.4))
+    verticals = (turns + 1) // 2
+    last_vertical = turns % 2 == 1  # legs alternate H, V, H, ...: an odd turn count ends on a vertical leg
+    xs = _spaced(rng, verticals, 1.8, 8.2, 2 * width + 0.4)
+    y = float(rng.uniform(2.0, 8.0))
+    points = [(0.0, y)]
+    for i, x in enumerate(xs):
+        points.append((x, y))
+        if last_vertical and i == verticals - 1:
+            y = 0.0 if y > 5.0 else 10.0
+        else:
+            y = _next_level(rng, y)
+        points.append((x, y))
+    if not last_vertical:
+        points.append((10.0, y))
+    line = shapely.LineString(points)
+    free = line.buffer(width / 2, cap_style="flat", join_style="mitre")
+    walls = shapely.box(_BOX[0], _BOX[2], _BOX[1], _BOX[3]).difference(free)
+    obstacles = [{"kind": "polygon", "vertices": [_rounded(v) for v in np.asarray(piece.exterior.coords)[:-1]]}
+                 for piece in getattr(walls, "geoms", [walls]) if piece.area > 1e-6]
+    start = np.asarray(line.interpolate(0.5).coords[0])
+    goal = np.asarray(line.interpolate(line.length - 0.5).coords[0])
+    return _scene(f"gen/corridor-{seed}", f"a corridor {width:.2f} wide with {turns} turns (seed {seed})",
+                  start, goal, obstacles)
+
+
+def gaps_scene(seed: int, clearance: float = 0.2) -> dict[str, Any]:
+    """Three walls 0.25 thick across the 10 x 10 box, each with one gap 1.1-1.3 times the route's required
+    width (2 x *clearance*) at a random height; start and goal at random heights near the left and right walls.
+    Run with ``[objective] clearance = clearance``.
+    """
+    rng = np.random.default_rng(seed)
+    thickness = 0.25
+    obstacles: list[dict[str, Any]] = []
+    gaps = []
+    for x in (2.5, 5.0, 7.5):
+        gap = 2 * clearance * float(rng.uniform(1.1, 1.3))
+        low = float(rng.uniform(1.5, 8.5 - gap))
+        gaps.append(round(gap / (2 * clearance), 3))
+        for y0, y1 in ((-1.0, low), (low + gap, 11.0)):
+            obstacles.append({"kind": "rectangle", "x": [x, x + thickness], "y": [round(y0, 4), round(y1, 4)]})
+    start = np.array([0.5, rng.uniform(2.0, 8.0)])
+    goal = np.array([9.5, rng.uniform(2.0, 8.0)])
+    widths = ", ".join(f"{g:.2f}" for g in gaps)
+    return _scene(f"gen/gaps-{seed}", f"three walls, gaps {widths} x the required width (seed {seed})",
+                  start, goal, obstacles)
+
+
+def _scene(name: str, description: str, start: np.ndarray, goal: np.ndarray,
+           obstacles: list[dict[str, Any]]) -> dict[str, Any]:
+    """A scenario table as the built-in TOML files write them."""
+    return {"name": name, "description": description, "bounds": list(_BOX), "start": _rounded(start),
+            "goal": _rounded(goal), "obstacles": obstacles}
+
+
+def _rounded(point: Sequence[float] | np.ndarray) -> list[float]:
+    return [round(float(v), 4) for v in point]
+
+
+def _spaced(rng: np.random.Generator, n: int, low: float, high: float, gap: float) -> list[float]:
+    """n sorted values in [low, high], consecutive ones at least *gap* apart (uniform spacings above the gap)."""
+    slack = high - low - gap * (n - 1)
+    if slack < 0:
+        raise ValueError(f"{n} values {gap} apart do not fit in [{low}, {high}]")
+    offsets = np.sort(rng.uniform(0.0, slack, size=n))
+    return [float(low + offsets[i] + gap * i) for i in range(n)]
+
+
+def _next_level(rng: np.random.Generator, y: float) -> float:
+    """A new height 2.5-6 above or below *y*, within [1.5, 8.5] (the direction that has room, else either)."""
+    while True:
+        step = float(rng.uniform(2.5, 6.0)) * (1 if rng.random() < 0.5 else -1)
+        if 1.5 <= y + step <= 8.5:
+            return y + step
+
+
+def check_scene(table: dict[str, Any], clearance: float = 0.0) -> float:
+    """The lower bound (shortest collision-free polyline's length) of a scene table at *clearance*: finite
+    when start and goal are free and connected; raises ValueError otherwise (and curveplan's ConfigError when
+    the table is not a valid scenario or an end lies inside an obstacle)."""
+    config = curveplan.load_config({"scenario": table, "objective": {"clearance": clearance},
+                                    "optimizer": _PROBE})
+    curveplan.build_problem(config)  # refuses an end inside an obstacle or on the bounds
+    bound = curveplan.shortest_path(config.scenario, clearance).length
+    if not math.isfinite(bound):
+        raise ValueError(f"{table['name']}: no collision-free route at clearance {clearance}")
+    return bound
+
+
+def _toml(table: dict[str, Any]) -> str:
+    """A scenario table as a ``[[scenario]]`` block of a scenarios file (numbers, strings, lists of them)."""
+    def value(v: Any) -> str:
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(u) for u in v) + "]"
+        return repr(float(v)) if isinstance(v, float) else str(v)
+
+    lines = ["[[scenario]]"] + [f"{k} = {value(v)}" for k, v in table.items() if k != "obstacles"]
+    for ob in table["obstacles"]:
+        lines += ["", "[[scenario.obstacles]]"] + [f"{k} = {value(v)}" for k, v in ob.items()]
+    return "\n".join(lines) + "\n"
+
+
+# --- cases -------------------------------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """A scene, a path family and a clearance."""
+
+    name: str
+    scenario: dict[str, Any]
+    path: dict[str, Any]
+    clearance: float = 0.0
+
+    @property
+    def family(self) -> str:
+        return f"bspline, {self.path['control_points']} points" if self.path["family"] == "bspline" else "cubic bezier"
+
+    def config(self, optimizers: list[dict[str, Any]]) -> curveplan.Config:
+        return curveplan.load_config({"scenario": self.scenario, "path": self.path,
+                                      "objective": {"constraint": CONSTRAINT, "clearance": self.clearance},
+                                      "optimizer": optimizers})
+
+
+def _generated() -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """The generated scenes measured: field, corridor, gaps."""
+    return (field_scene(SCENE_SEEDS["field"]), corridor_scene(SCENE_SEEDS["corridor"]),
+            gaps_scene(SCENE_SEEDS["gaps"]))
+
+
+def cases() -> list[Case]:
+    """Every case: demo/slalom, the paper's seven, the generated scenes (cheapest first)."""
+    field, corridor, gaps = _generated()
+    return [Case("demo/slalom", {"name": "demo/slalom"}, BSPLINE6),
+            *(Case(name, {"name": name}, BEZIER3) for name in PAPER_CASES),
+            Case(corridor["name"], corridor, BSPLINE6),
+            Case(gaps["name"], gaps, BSPLINE6, clearance=0.2),
+            Case(field["name"], field, BSPLINE6),
+            Case(field["name"] + " (bezier)", field, BEZIER3)]
+
+
+#: The cases left out unless ``--cases`` names them, for time: at 100 seeds each costs 20-30 minutes here
+#: (the curved regions' continuous test and the field's 42 obstacles make an evaluation 3-5x dearer).
+SLOW_CASES = ("paper/curve-two-lines", "paper/two-curves", "gen/field-4 (bezier)")
+
+
+# --- runs --------------------------------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class RunRecord:
+    """One seed's outcome: its final verified ratio (None if none) and when it first reached each target."""
+
+    optimizer: str
+    init: str
+    seed: int
+    iterations: int
+    ratio: float | None
+    seconds: float
+    reached: dict[float, float | None]
+
+
+class _Trace:
+    """The engine's callback: (wall time, best fitness) after every iteration, one list per run (a run's first
+    call comes after its initial population, with a history of one entry)."""
+
+    def __init__(self) -> None:
+        self.runs: list[list[tuple[float, float]]] = []
+
+    def __call__(self, result: curveplan.OptimizeResult) -> None:
+        if len(result.history) == 1:
+            self.runs.append([])
+        self.runs[-1].append((time.perf_counter(), result.fun))
+
+
+def _reached(trace: list[tuple[float, float]], seconds: float, bound: float, extra: float) -> dict[float, float | None]:
+    """The first time (solver seconds + *extra*) each target ratio is reached in one run's trace."""
+    times = np.array([t for t, _ in trace])
+    times = seconds - (times[-1] - times) + extra
+    fitness = np.array([f for _, f in trace])
+    with np.errstate(divide="ignore"):
+        ratio = np.where(fitness > 0, 1.0 / (np.where(fitness > 0, fitness, 1.0) * bound), np.inf)
+    out: dict[float, float | None] = {}
+    for target in TARGETS:
+        hit = np.flatnonzero(ratio <= target)
+        out[target] = float(times[hit[0]]) if hit.size else None
+    return out
+
+
+def run_cell(case: Case, optimizer: str, init: str, seeds: Sequence[int], iterations: int,
+             extra: float = 0.0) -> list[RunRecord]:
+    """Every seed of one optimizer and init on *case* (one config, one problem), with their traces."""
+    config = case.config([{"name": optimizer, "population": BUDGET["population"], "iterations": iterations,
+                           "seed": s, "init": init, "label": f"s{s}"} for s in seeds])
+    trace = _Trace()
+    report = curveplan.run(config, callback=trace)
+    if len(trace.runs) != len(report.runs):
+        raise RuntimeError(f"{len(trace.runs)} traces for {len(report.runs)} runs")
+    records = []
+    for run, steps in zip(report.runs, trace.runs):
+        row = run.to_dict()
+        route = run.verified_route()
+        bound = row["lower_bound"]
+        records.append(RunRecord(optimizer, init, run.seed, iterations,
+                                 None if route is None else route["length"] / bound, run.seconds,
+                                 _reached(steps, run.seconds, bound, extra)))
+    return records
+
+
+def warm_start_cost(case: Case) -> float:
+    """Seconds to compute the warm start's fits on a freshly built problem (paid once per problem)."""
+    problem = curveplan.build_problem(case.config([_PROBE]))
+    started = time.perf_counter()
+    problem.shortest_path_starts  # noqa: B018 (a cached property: computing it is the point)
+    return time.perf_counter() - started
+
+
+@dataclasses.dataclass
+class CaseResult:
+    """Everything measured on one case."""
+
+    case: Case
+    bound: float
+    warm_seconds: float
+    runs: list[RunRecord]
+    reference: list[RunRecord]
+
+    @property
+    def reference_ratio(self) -> float | None:
+        """The best verified ratio of the 10x runs."""
+        ratios = [r.ratio for r in self.reference if r.ratio is not None]
+        return min(ratios) if ratios else None
+
+    @property
+    def best_1x(self) -> float | None:
+        ratios = [r.ratio for r in self.runs if r.ratio is not None]
+        return min(ratios) if ratios else None
+
+    @property
+    def expressible(self) -> bool:
+        """Whether any run (1x or 10x) found a verified route."""
+        return self.reference_ratio is not None or self.best_1x is not None
+
+    def cell(self, optimizer: str, init: str) -> list[RunRecord]:
+        return [r for r in self.runs if r.optimizer == optimizer and r.init == init]
+
+
+def measure(case: Case, seeds: int, reference_seeds: int, log: Callable[[str], None]) -> CaseResult:
+    """The 1x runs of every optimizer and init on seeds 0 ... seeds-1 and the 10x reference runs."""
+    bound = check_scene(case.scenario, case.clearance)
+    warm = warm_start_cost(case)
+    runs: list[RunRecord] = []
+    reference: list[RunRecord] = []
+    for optimizer in OPTIMIZERS:
+        for init in INITS:
+            extra = warm if init == "shortest-path" else 0.0
+            started = time.perf_counter()
+            runs += run_cell(case, optimizer, init, range(seeds), BUDGET["iterations"], extra)
+            middle = time.perf_counter()
+            reference += run_cell(case, optimizer, init,
+                                  range(REFERENCE_SEED0, REFERENCE_SEED0 + reference_seeds),
+                                  REFERENCE_FACTOR * BUDGET["iterations"], extra)
+            log(f"{case.name} {optimizer} {init}: {middle - started:.0f} s for {seeds} seeds, "
+                f"{time.perf_counter() - middle:.0f} s for {reference_seeds} at 10x")
+    return CaseResult(case, bound, warm, runs, reference)
+
+
+# --- tables ------------------------------------------------------------------------------------------------
+
+def _median_ratio(records: list[RunRecord]) -> float | None:
+    ratios = [r.ratio for r in records if r.ratio is not None]
+    return float(np.median(ratios)) if ratios else None
+
+
+def _fmt(value: float | None, spec: str = ".4f") -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def goals_table(results: list[CaseResult]) -> str:
+    """Per case, optimizer and init: verified share, median ratio, gap to the reference, goals met."""
+    rows = ["| case | family | optimizer | init | verified | median ratio | reference (10x) | gap | goals |",
+            "|---|---|---|---|---:|---:|---:|---:|---|"]
+    for res in results:
+        for optimizer in OPTIMIZERS:
+            for init in INITS:
+                cell = res.cell(optimizer, init)
+                share = sum(r.ratio is not None for r in cell) / len(cell)
+                median, ref = _median_ratio(cell), res.reference_ratio
+                gap = None if median is None or ref is None else median / ref - 1
+                rows.append(f"| {res.case.name} | {res.case.family} | {optimizer} | {init} | {share:.0%} | "
+                            f"{_fmt(median)} | {_fmt(ref)} | {_fmt(None if gap is None else 100 * gap, '.2f')}% | "
+                            f"{_verdict(res, share, gap) if init == 'shortest-path' else ''} |")
+    return "\n".join(rows)
+
+
+def _verdict(res: CaseResult, share: float, gap: float | None) -> str:
+    if not res.expressible:
+        return "no route found by any run: excluded"
+    verified = share >= GOAL_VERIFIED
+    close = gap is not None and gap <= GOAL_GAP
+    if verified and close:
+        return "met"
+    return "not met: " + ", ".join(
+        part for part, ok in ((f"verified < {GOAL_VERIFIED:.0%}", verified), (f"gap > {GOAL_GAP:.1%}", close))
+        if not ok)
+
+
+def cases_table(results: list[CaseResult]) -> str:
+    """Per case: lower bound, reference, best 1x ratio, warm-start cost, goal count."""
+    rows = ["| case | family | lower bound | reference (10x) | best ratio at 1x | warm start s | "
+            "shortest-path goals met |",
+            "|---|---|---:|---:|---:|---:|---|"]
+    for res in results:
+        met = []
+        for optimizer in OPTIMIZERS:
+            cell = res.cell(optimizer, "shortest-path")
+            share = sum(r.ratio is not None for r in cell) / len(cell)
+            median, ref = _median_ratio(cell), res.reference_ratio
+            gap = None if median is None or ref is None else median / ref - 1
+            if _verdict(res, share, gap) == "met":
+                met.append(optimizer)
+        shown = "excluded (no route)" if not res.expressible else (", ".join(met) or "none") + f" of {len(OPTIMIZERS)}"
+        rows.append(f"| {res.case.name} | {res.case.family} | {res.bound:.4f} | {_fmt(res.reference_ratio)} | "
+                    f"{_fmt(res.best_1x)} | {res.warm_seconds:.2f} | {shown} |")
+    return "\n".join(rows)
+
+
+def time_table(results: list[CaseResult]) -> str:
+    """Per case and optimizer: median seconds to each target ratio, random and shortest-path side by side,
+    with the share of seeds that reached it; "-" when fewer than half did (the median is then not reached)."""
+    head = " | ".join(f"{t} {init}" for t in TARGETS for init in ("random", "shortest-path"))
+    rows = [f"| case | optimizer | {head} |", "|---|---|" + "---:|" * (2 * len(TARGETS))]
+    for res in results:
+        for optimizer in OPTIMIZERS:
+            cells = []
+            for target in TARGETS:
+                for init in INITS:
+                    times = [r.reached[target] for r in res.cell(optimizer, init)]
+                    share = sum(t is not None for t in times) / len(times)
+                    median = float(np.median([math.inf if t is None else t for t in times]))
+                    cells.append(f"{_fmt(median if math.isfinite(median) else None, '.3f')} ({share:.0%})")
+            rows.append(f"| {res.case.name} | {optimizer} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def _raw(res: CaseResult) -> list[dict[str, Any]]:
+    """One plain row per run (1x and 10x) of a case, for re-reading without rerunning (:func:`_from_raw`)."""
+    return [{"case": res.case.name, "family": res.case.family, "lower_bound": res.bound,
+             "warm_seconds": res.warm_seconds, "reference": reference, **dataclasses.asdict(rec),
+             "reached": {str(k): v for k, v in rec.reached.items()}}
+            for reference, records in ((False, res.runs), (True, res.reference)) for rec in records]
+
+
+def _from_raw(path: str) -> list[CaseResult]:
+    """The case results written by ``--raw``, in the order written."""
+    by_name = {c.name: c for c in cases()}
+    results: dict[str, CaseResult] = {}
+    with open(path, encoding="utf-8") as lines:
+        for line in lines:
+            row = json.loads(line)
+            res = results.setdefault(row["case"], CaseResult(by_name[row["case"]], row["lower_bound"],
+                                                             row["warm_seconds"], [], []))
+            fields = {f.name: row[f.name] for f in dataclasses.fields(RunRecord)}
+            fields["reached"] = {float(k): v for k, v in row["reached"].items()}
+            (res.reference if row["reference"] else res.runs).append(RunRecord(**fields))
+    return list(results.values())
+
+
+def _tables(results: list[CaseResult]) -> str:
+    return ("## Cases\n\n" + cases_table(results) + "\n\n## Verified share and median ratio\n\n"
+            + goals_table(results) + "\n\n## Seconds to reach a ratio (median over seeds; share of seeds that "
+            "reached it)\n\n" + time_table(results))
+
+
+def _select(names: str | None) -> list[Case]:
+    every = cases()
+    if not names:
+        return [c for c in every if c.name not in SLOW_CASES]
+    if names == "all":
+        return every
+    wanted = [n.strip() for n in names.split(",") if n.strip()]
+    chosen = [c for c in every if any(c.name == w or c.name.startswith(w) for w in wanted)]
+    if not chosen:
+        raise SystemExit(f"no case matches {names!r}; --list prints them")
+    return chosen
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=100, help="seeds 0 ... N-1 per optimizer and init (100)")
+    parser.add_argument("--reference-seeds", type=int, default=2,
+                        help="seeds per optimizer and init at 10x the iterations for the reference (2)")
+    parser.add_argument("--cases", help="comma-separated case names or prefixes, or 'all' (default: all but "
+                        + ", ".join(SLOW_CASES) + ")")
+    parser.add_argument("--quick", action="store_true", help="3 seeds and 1 reference seed, to check the script")
+    parser.add_argument("--raw", help="also write every run as JSON lines to this file, case by case")
+    parser.add_argument("--tables-from", metavar="RAW", help="print the tables of a --raw file and exit")
+    parser.add_argument("--list", action="store_true", help="print the case names and exit")
+    parser.add_argument("--scenes", action="store_true", help="print the generated scenes as TOML and exit")
+    args = parser.parse_args(argv)
+    if args.list:
+        print("\n".join(f"{c.name}  ({c.family}, clearance {c.clearance})" for c in cases()))
+        return
+    if args.tables_from:
+        print(_tables(_from_raw(args.tables_from)))
+        return
+    if args.scenes:
+        print("\n".join(_toml(t) for t in _generated()))
+        return
+    seeds, reference_seeds = (3, 1) if args.quick else (args.seeds, args.reference_seeds)
+    chosen = _select(args.cases)
+
+    def log(message: str) -> None:
+        print(f"progress: {message}", file=sys.stderr, flush=True)
+
+    started = time.perf_counter()
+    if args.raw:
+        open(args.raw, "w", encoding="utf-8").close()
+    results = []
+    for case in chosen:
+        results.append(measure(case, seeds, reference_seeds, log))
+        if args.raw:
+            with open(args.raw, "a", encoding="utf-8") as out:
+                out.writelines(json.dumps(row) + "\n" for row in _raw(results[-1]))
+    print(f"Made by `python benchmarks/warm_start_goals.py --seeds {seeds} --reference-seeds {reference_seeds}"
+          f"{' --cases ' + args.cases if args.cases else ''}`: seeds 0 ... {seeds - 1}, population "
+          f"{BUDGET['population']}, {BUDGET['iterations']} iterations; reference: {reference_seeds} seed(s) per "
+          f"optimizer and init at {REFERENCE_FACTOR * BUDGET['iterations']} iterations; {CONSTRAINT} constraint, "
+          f"analytic checker, continuous test, 700 samples; {time.perf_counter() - started:.0f} s in all.\n")
+    print(_tables(results))
+
+
+if __name__ == "__main__":
+    main()
