@@ -355,6 +355,15 @@ class CaseResult:
         return min(ratios) if ratios else None
 
     @property
+    def reference_by(self) -> str:
+        """Which optimizer and init found the reference ratio ("-" when none did)."""
+        found = [r for r in self.reference if r.ratio is not None]
+        if not found:
+            return "-"
+        best = min(found, key=lambda r: r.ratio or math.inf)
+        return f"{best.optimizer} {best.init}"
+
+    @property
     def best_1x(self) -> float | None:
         ratios = [r.ratio for r in self.runs if r.ratio is not None]
         return min(ratios) if ratios else None
@@ -430,9 +439,9 @@ def _verdict(res: CaseResult, share: float, gap: float | None) -> str:
 
 def cases_table(results: list[CaseResult]) -> str:
     """Per case: lower bound, reference, best 1x ratio, warm-start cost, goal count."""
-    rows = ["| case | family | lower bound | reference (10x) | best ratio at 1x | warm start s | "
+    rows = ["| case | family | lower bound | reference (10x) | found by | best ratio at 1x | warm start s | "
             "shortest-path goals met |",
-            "|---|---|---:|---:|---:|---:|---|"]
+            "|---|---|---:|---:|---|---:|---:|---|"]
     for res in results:
         met = []
         for optimizer in OPTIMIZERS:
@@ -444,7 +453,7 @@ def cases_table(results: list[CaseResult]) -> str:
                 met.append(optimizer)
         shown = "excluded (no route)" if not res.expressible else (", ".join(met) or "none") + f" of {len(OPTIMIZERS)}"
         rows.append(f"| {res.case.name} | {res.case.family} | {res.bound:.4f} | {_fmt(res.reference_ratio)} | "
-                    f"{_fmt(res.best_1x)} | {res.warm_seconds:.2f} | {shown} |")
+                    f"{res.reference_by} | {_fmt(res.best_1x)} | {res.warm_seconds:.2f} | {shown} |")
     return "\n".join(rows)
 
 
