@@ -376,14 +376,20 @@ class CaseResult:
     def cell(self, optimizer: str, init: str) -> list[RunRecord]:
         return [r for r in self.runs if r.optimizer == optimizer and r.init == init]
 
+    @property
+    def optimizers(self) -> list[str]:
+        """The optimizers measured on this case, in :data:`OPTIMIZERS` order."""
+        return [o for o in OPTIMIZERS if any(r.optimizer == o for r in self.runs)]
 
-def measure(case: Case, seeds: int, reference_seeds: int, log: Callable[[str], None]) -> CaseResult:
+
+def measure(case: Case, seeds: int, reference_seeds: int, log: Callable[[str], None],
+            optimizers: Sequence[str] = OPTIMIZERS) -> CaseResult:
     """The 1x runs of every optimizer and init on seeds 0 ... seeds-1 and the 10x reference runs."""
     bound = check_scene(case.scenario, case.clearance)
     warm = warm_start_cost(case)
     runs: list[RunRecord] = []
     reference: list[RunRecord] = []
-    for optimizer in OPTIMIZERS:
+    for optimizer in optimizers:
         for init in INITS:
             extra = warm if init == "shortest-path" else 0.0
             started = time.perf_counter()
@@ -413,7 +419,7 @@ def goals_table(results: list[CaseResult]) -> str:
     rows = ["| case | family | optimizer | init | verified | median ratio | reference (10x) | gap | goals |",
             "|---|---|---|---|---:|---:|---:|---:|---|"]
     for res in results:
-        for optimizer in OPTIMIZERS:
+        for optimizer in res.optimizers:
             for init in INITS:
                 cell = res.cell(optimizer, init)
                 share = sum(r.ratio is not None for r in cell) / len(cell)
@@ -444,14 +450,15 @@ def cases_table(results: list[CaseResult]) -> str:
             "|---|---|---:|---:|---|---:|---:|---|"]
     for res in results:
         met = []
-        for optimizer in OPTIMIZERS:
+        for optimizer in res.optimizers:
             cell = res.cell(optimizer, "shortest-path")
             share = sum(r.ratio is not None for r in cell) / len(cell)
             median, ref = _median_ratio(cell), res.reference_ratio
             gap = None if median is None or ref is None else median / ref - 1
             if _verdict(res, share, gap) == "met":
                 met.append(optimizer)
-        shown = "excluded (no route)" if not res.expressible else (", ".join(met) or "none") + f" of {len(OPTIMIZERS)}"
+        shown = ("excluded (no route)" if not res.expressible
+                 else (", ".join(met) or "none") + f" of {len(res.optimizers)}")
         rows.append(f"| {res.case.name} | {res.case.family} | {res.bound:.4f} | {_fmt(res.reference_ratio)} | "
                     f"{res.reference_by} | {_fmt(res.best_1x)} | {res.warm_seconds:.2f} | {shown} |")
     return "\n".join(rows)
@@ -463,7 +470,7 @@ def time_table(results: list[CaseResult]) -> str:
     head = " | ".join(f"{t} {init}" for t in TARGETS for init in ("random", "shortest-path"))
     rows = [f"| case | optimizer | {head} |", "|---|---|" + "---:|" * (2 * len(TARGETS))]
     for res in results:
-        for optimizer in OPTIMIZERS:
+        for optimizer in res.optimizers:
             cells = []
             for target in TARGETS:
                 for init in INITS:
@@ -483,13 +490,14 @@ def _raw(res: CaseResult) -> list[dict[str, Any]]:
             for reference, records in ((False, res.runs), (True, res.reference)) for rec in records]
 
 
-def _from_raw(path: str) -> list[CaseResult]:
-    """The case results written by ``--raw``, in the order written."""
+def _from_raw(paths: Sequence[str]) -> list[CaseResult]:
+    """The case results written by ``--raw`` into *paths*, in the order written."""
     by_name = {c.name: c for c in cases()}
     results: dict[str, CaseResult] = {}
-    with open(path, encoding="utf-8") as lines:
-        for line in lines:
-            row = json.loads(line)
+    for path in paths:
+        with open(path, encoding="utf-8") as lines:
+            rows = [json.loads(line) for line in lines]
+        for row in rows:
             res = results.setdefault(row["case"], CaseResult(by_name[row["case"]], row["lower_bound"],
                                                              row["warm_seconds"], [], []))
             fields = {f.name: row[f.name] for f in dataclasses.fields(RunRecord)}
@@ -524,9 +532,12 @@ def main(argv: Sequence[str] | None = None) -> None:
                         help="seeds per optimizer and init at 10x the iterations for the reference (2)")
     parser.add_argument("--cases", help="comma-separated case names or prefixes, or 'all' (default: all but "
                         + ", ".join(SLOW_CASES) + ")")
+    parser.add_argument("--optimizers", default=",".join(OPTIMIZERS),
+                        help=f"comma-separated optimizers (default {','.join(OPTIMIZERS)})")
     parser.add_argument("--quick", action="store_true", help="3 seeds and 1 reference seed, to check the script")
     parser.add_argument("--raw", help="also write every run as JSON lines to this file, case by case")
-    parser.add_argument("--tables-from", metavar="RAW", help="print the tables of a --raw file and exit")
+    parser.add_argument("--tables-from", metavar="RAW", nargs="+",
+                        help="print the tables of --raw files (runs of one case in several files merge) and exit")
     parser.add_argument("--list", action="store_true", help="print the case names and exit")
     parser.add_argument("--scenes", action="store_true", help="print the generated scenes as TOML and exit")
     args = parser.parse_args(argv)
@@ -550,7 +561,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         open(args.raw, "w", encoding="utf-8").close()
     results = []
     for case in chosen:
-        results.append(measure(case, seeds, reference_seeds, log))
+        results.append(measure(case, seeds, reference_seeds, log, args.optimizers.split(",")))
         if args.raw:
             with open(args.raw, "a", encoding="utf-8") as out:
                 out.writelines(json.dumps(row) + "\n" for row in _raw(results[-1]))
