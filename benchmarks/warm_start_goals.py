@@ -519,7 +519,8 @@ def _select(names: str | None) -> list[Case]:
     if names == "all":
         return every
     wanted = [n.strip() for n in names.split(",") if n.strip()]
-    chosen = [c for c in every if any(c.name == w or c.name.startswith(w) for w in wanted)]
+    names_ = {c.name for c in every}  # a full name picks that case alone; anything else is a prefix
+    chosen = [c for c in every if any(c.name == w if w in names_ else c.name.startswith(w) for w in wanted)]
     if not chosen:
         raise SystemExit(f"no case matches {names!r}; --list prints them")
     return chosen
