@@ -425,8 +425,9 @@ def goals_table(results: list[CaseResult]) -> str:
                 share = sum(r.ratio is not None for r in cell) / len(cell)
                 median, ref = _median_ratio(cell), res.reference_ratio
                 gap = None if median is None or ref is None else median / ref - 1
+                shown = "-" if gap is None else f"{100 * gap:.2f}%"
                 rows.append(f"| {res.case.name} | {res.case.family} | {optimizer} | {init} | {share:.0%} | "
-                            f"{_fmt(median)} | {_fmt(ref)} | {_fmt(None if gap is None else 100 * gap, '.2f')}% | "
+                            f"{_fmt(median)} | {_fmt(ref)} | {shown} | "
                             f"{_verdict(res, share, gap) if init == 'shortest-path' else ''} |")
     return "\n".join(rows)
 
