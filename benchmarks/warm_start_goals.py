@@ -18,13 +18,23 @@ homotopy classes and margins, and their fits; ``RouteProblem.shortest_path_start
 Scenes generated from a seed (``field``, ``corridor``, ``gaps``): see :func:`field_scene`,
 :func:`corridor_scene`, :func:`gaps_scene`; ``--scenes`` prints them as TOML scenario tables.
 
-Run (the figures in docs/warm-start.md; one BLAS thread, one process, about 90 minutes on a shared 2-core
-machine):
+Run (every default case and optimizer; one BLAS thread; several hours on a shared 2-core machine, the
+generated scenes being the dearest):
 
     OPENBLAS_NUM_THREADS=1 nice -n 19 python benchmarks/warm_start_goals.py \\
         --raw docs/warm-start-goals-runs.jsonl > docs/warm-start-goals-output.md
 
-``--quick`` (3 seeds, 1 reference seed) checks the script in a few minutes; ``--cases slalom,paper/circle``
+The figures in docs/warm-start.md were made, to fit in about 90 minutes, by that command stopped after
+paper/combination-2 (its raw file holds demo/slalom and the paper's five cases), and beside it
+
+    ... warm_start_goals.py --cases gen/field-4 --optimizers gwo,de --raw docs/warm-start-goals-runs-field-gwo-de.jsonl
+    ... warm_start_goals.py --cases gen/gaps-1 --raw docs/warm-start-goals-runs-gaps.jsonl
+    ... warm_start_goals.py --cases gen/corridor-1 --optimizers gwo --raw docs/warm-start-goals-runs-corridor-gwo.jsonl
+
+then ``warm_start_goals.py --tables-from`` the four files (in that order: runs, field, gaps, corridor) for the
+tables.
+
+``--quick`` (3 seeds, 1 reference seed) checks the script in a few minutes; ``--cases demo/slalom,paper/c``
 picks cases by name (a name or its prefix); ``--list`` prints the case names.
 """
 
