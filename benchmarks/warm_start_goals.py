@@ -24,8 +24,8 @@ generated scenes being the dearest):
     OPENBLAS_NUM_THREADS=1 nice -n 19 python benchmarks/warm_start_goals.py \\
         --raw docs/warm-start-goals-runs.jsonl > docs/warm-start-goals-output.md
 
-The figures in docs/warm-start.md were made, to fit in about 90 minutes, by that command stopped after
-paper/combination-2 (its raw file holds demo/slalom and the paper's five cases), and beside it
+The figures in docs/warm-start.md were made, to fit in about 90 minutes, by that command stopped during
+gen/corridor-1 (its raw file holds demo/slalom and the paper's five cases), and beside it
 
     ... warm_start_goals.py --cases gen/field-4 --optimizers gwo,de --raw docs/warm-start-goals-runs-field-gwo-de.jsonl
     ... warm_start_goals.py --cases gen/gaps-1 --raw docs/warm-start-goals-runs-gaps.jsonl
