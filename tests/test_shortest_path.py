@@ -242,6 +242,19 @@ def test_clearance_is_kept_by_every_class() -> None:
     _check_classes(sc, paths, clearance=0.3)
 
 
+def test_a_search_capped_before_any_class_still_gives_the_shortest_path() -> None:
+    """With many obstacles the states (node, signature) multiply and the cap can come before the goal is
+    reached at all (a 42-obstacle field: 200,000 states, none at the goal); the first class, the shortest
+    path, must come back anyway, with its signature, or a warm start silently gets no start."""
+    a, b = Rectangle(x=(2.5, 3.5), y=(4.0, 6.5)), Rectangle(x=(6.5, 7.5), y=(3.0, 5.8))
+    sc = scene(a, b)
+    full, capped = shortest_paths(sc, 3), shortest_paths(sc, 3, max_states=2)
+    assert len(capped) == 1
+    assert capped[0].length == pytest.approx(full[0].length, rel=1e-12)
+    assert capped[0].signature == full[0].signature
+    assert shortest_paths(scene(Rectangle(x=(4.0, 5.0), y=(-1.0, 11.0))), 3, max_states=2) == []
+
+
 def test_no_classes_when_start_and_goal_are_not_connected() -> None:
     assert shortest_paths(scene(Rectangle(x=(4.0, 5.0), y=(-1.0, 11.0))), 3) == []
     with pytest.raises(ValueError, match="k >= 1"):

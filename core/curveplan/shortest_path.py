@@ -116,7 +116,8 @@ def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0, max_state
     pruned: a state whose signature has a count beyond +-1 for some ray, or whose path would visit a node
     twice, is not expanded. Written here with heapq rather than with scipy.sparse.csgraph, which has no
     Dijkstra over such augmented states; the work is capped at *max_states* popped states (fewer than *k*
-    classes may then be returned, as when fewer exist).
+    classes may then be returned, as when fewer exist; when the cap is reached before any class, the one
+    returned is :func:`shortest_path`'s).
 
     :param k: how many classes at most, >= 1.
     :param clearance: the distance required between route and obstacles, >= 0.
@@ -164,6 +165,11 @@ def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0, max_state
         for j, w, sig in zip(neighbours[keep], weights[keep], signatures[keep]):
             heapq.heappush(heap, (length + float(w), pushed, int(j), sig.tobytes(), len(states) - 1))
             pushed += 1
+    if not found and len(states) >= max_states:
+        # the cap was reached before any class (many obstacles: the signatures multiply the states); the first
+        # class is still the shortest path, from scipy's Dijkstra on the plain graph
+        first = shortest_path(scenario, clearance)
+        return [first] if first.polyline is not None else []
     return found
 
 
