@@ -119,12 +119,12 @@ class PathFamily(_Plugin, abc.ABC):
         The rule is scipy.integrate.simpson's (Cartwright's correction for an even count), applied as a
         fixed weight vector so that a population costs one matrix product. The speed is summed per
         coordinate rather than with ``np.linalg.norm`` or ``np.hypot``, which are several times slower
-        on these shapes here (benchmarks/), in place in one array.
+        on these shapes here (benchmarks/), from one array of squares.
         """
-        velocity = self.derivative(params)
-        speed = velocity[..., 0] * velocity[..., 0]
-        for j in range(1, velocity.shape[-1]):
-            speed += velocity[..., j] * velocity[..., j]
+        squares = np.square(self.derivative(params))  # (P, n, d), d >= 2; each plane contiguous from _combine
+        speed = squares[..., 0] + squares[..., 1]
+        for j in range(2, squares.shape[-1]):
+            speed += squares[..., j]
         return np.sqrt(speed, out=speed) @ self._simpson_weights
 
     def control_points(self, params: Any) -> np.ndarray | None:

@@ -16,6 +16,7 @@ it, and the analytic checker answers the continuous test with it (:meth:`Outline
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -258,7 +259,7 @@ class GridModel(CollisionModel):
         x, y = points[..., 0], points[..., 1]
         flat_x, flat_y = x.reshape(-1), y.reshape(-1)
         out = np.zeros((self.n_obstacles, P, n), dtype=bool)  # obstacle first: each one's rows contiguous
-        for row, ((xmin, ymin), (xmax, ymax)) in enumerate(zip(self._grid.lo.tolist(), self._grid.hi.tolist())):
+        for row, ((xmin, ymin), (xmax, ymax)) in enumerate(self._box_corners):
             box = x >= xmin
             box &= x <= xmax
             box &= y >= ymin
@@ -267,6 +268,12 @@ class GridModel(CollisionModel):
             if k.size:
                 out[row].reshape(-1)[k] = self._contains_one(row, flat_x[k], flat_y[k])
         return out.transpose(1, 0, 2)
+
+    @functools.cached_property
+    def _box_corners(self) -> list[tuple[list[float], list[float]]]:
+        """The obstacles' boxes as Python numbers, ``((xmin, ymin), (xmax, ymax))`` each (the point test's
+        loop compares arrays with them)."""
+        return list(zip(self._grid.lo.tolist(), self._grid.hi.tolist()))
 
     def _contains_one(self, i: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """:meth:`_contains` for points that all meet obstacle *i*'s box; a subclass may answer faster."""
