@@ -348,6 +348,12 @@ def warm_start_cost(case: Case) -> float:
     return time.perf_counter() - started
 
 
+def _best_ratio(records: list[RunRecord]) -> float | None:
+    """The smallest verified ratio among *records*, None when none has a verified route."""
+    ratios = [r.ratio for r in records if r.ratio is not None]
+    return min(ratios) if ratios else None
+
+
 @dataclasses.dataclass
 class CaseResult:
     """Everything measured on one case."""
@@ -361,8 +367,7 @@ class CaseResult:
     @property
     def reference_ratio(self) -> float | None:
         """The best verified ratio of the 10x runs."""
-        ratios = [r.ratio for r in self.reference if r.ratio is not None]
-        return min(ratios) if ratios else None
+        return _best_ratio(self.reference)
 
     @property
     def reference_by(self) -> str:
@@ -375,8 +380,8 @@ class CaseResult:
 
     @property
     def best_1x(self) -> float | None:
-        ratios = [r.ratio for r in self.runs if r.ratio is not None]
-        return min(ratios) if ratios else None
+        """The best verified ratio of the runs at the budget."""
+        return _best_ratio(self.runs)
 
     @property
     def expressible(self) -> bool:
