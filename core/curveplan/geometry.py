@@ -101,22 +101,24 @@ def segment_ring_distance(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np
     point test; a segment that starts inside and crosses no edge lies inside); otherwise the smallest
     segment-to-edge distance (:func:`segment_segment_distance2`), edges broadcast against the segments a
     chunk at a time (:func:`_edge_chunks`)."""
+    shape = np.broadcast(ax, ay, bx, by).shape
     ax, ay, bx, by = (np.ravel(v) for v in np.broadcast_arrays(ax, ay, bx, by))
     dx, dy = bx - ax, by - ay
     best = np.full(ax.shape, np.inf)
     for px, py, ex, ey in _edge_chunks(ring, ax.size):
         np.minimum(best, segment_segment_distance2(ax, ay, dx, dy, px, py, ex, ey).min(axis=0), out=best)
-    return np.where(inside_a, 0.0, np.sqrt(best).reshape(np.shape(inside_a)))
+    return np.where(inside_a, 0.0, np.sqrt(best).reshape(shape))
 
 
 def point_ring_distance(x: np.ndarray, y: np.ndarray, ring: np.ndarray, inside: np.ndarray) -> np.ndarray:
     """Exact distance from points to the closed region bounded by *ring* (0 where *inside*): the segment
     case with a == b, at a quarter of the cost."""
+    shape = np.broadcast(x, y).shape
     x, y = (np.ravel(v) for v in np.broadcast_arrays(x, y))
     best = np.full(x.shape, np.inf)
     for px, py, ex, ey in _edge_chunks(ring, x.size):
         np.minimum(best, point_segment_distance2(x, y, px, py, ex, ey).min(axis=0), out=best)
-    return np.where(inside, 0.0, np.sqrt(best).reshape(np.shape(inside)))
+    return np.where(inside, 0.0, np.sqrt(best).reshape(shape))
 
 
 def _edge_chunks(ring: np.ndarray, count: int,

@@ -286,8 +286,8 @@ class AnalyticModel(GridModel):
         :func:`_culled_segment_ring_distance`, which culls per route itself. A route with a segment that
         starts inside an obstacle has clearance 0 without more. Polylines with a non-finite coordinate are
         measured in full (NaN stays NaN)."""
-        if self.n_obstacles == 0:
-            return np.full(polylines.shape[0], np.inf)
+        if self.n_obstacles == 0 or len(polylines) == 0:
+            return np.full(len(polylines), np.inf)
         polylines = np.asarray(polylines, dtype=float)
         a, b = polylines[:, :-1], polylines[:, 1:]
         inside_a = self.inside(a)
