@@ -306,10 +306,9 @@ class RouteProblem:
 
         A population whose arrays would exceed :data:`CHUNK_ENTRIES` is evaluated in chunks of rows."""
         X = as_population(params, self.n_var, "evaluate")
-        per_route = self._entries_per_route
-        if len(X) * per_route <= CHUNK_ENTRIES:  # one chunk, as _chunks would say
+        parts = _chunks(len(X), self._entries_per_route)
+        if len(parts) == 1:
             return self._evaluate(X, verify)
-        parts = _chunks(len(X), per_route)
         done = [self._evaluate(X[part], verify) for part in parts]
         fields = {f.name: getattr(done[0], f.name) for f in dataclasses.fields(RouteEvaluation)}
         for name, value in fields.items():

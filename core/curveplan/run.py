@@ -282,7 +282,7 @@ def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None 
     :param callback: called after each iteration of each optimizer with an intermediate
         :class:`OptimizeResult`; raising ``StopIteration`` ends that optimizer's run.
     """
-    loaded = isinstance(config, Config)  # a loaded config's problem is built once (_problem)
+    loaded = isinstance(config, Config)  # a loaded config's problem is built once (_loaded)
     config = _as_config(config)
     problem, found = _loaded(config) if loaded else (build_problem(config), versions(config))
     runs = []

@@ -294,13 +294,19 @@ class AnalyticModel(GridModel):
         outlines = self._outlines
         if not np.isfinite(polylines).all():
             return outlines.distance(a, b, inside_a, _ring_distance_for_clearance).min(axis=(1, 2))
+        apart = ~inside_a.any(axis=(1, 2))  # a route with a segment that starts inside an obstacle keeps 0
+        if apart.all():
+            return self._clearance_apart(a, b, inside_a)
+        best = np.zeros(len(polylines))
+        if apart.any():
+            best[apart] = self._clearance_apart(a[apart], b[apart], inside_a[apart])
+        return best
+
+    def _clearance_apart(self, a: np.ndarray, b: np.ndarray, inside_a: np.ndarray) -> np.ndarray:
+        """:meth:`clearance` of finite routes (P, N + 1 points) none of whose segments starts inside an
+        obstacle, given their segments a -> b (P, N, 2 each) and the point test of their starts."""
+        outlines = self._outlines
         P, N = a.shape[:2]
-        touching = inside_a.any(axis=(1, 2))
-        if touching.any():  # a segment starts inside an obstacle: clearance 0, nothing to measure
-            best = np.zeros(P)
-            if not touching.all():
-                best[~touching] = self.clearance(polylines[~touching])
-            return best
         ax, ay, bx, by = a[..., 0], a[..., 1], b[..., 0], b[..., 1]
         best = np.full(P, np.inf)
         discs = np.flatnonzero(outlines.is_disc)
