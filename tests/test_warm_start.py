@@ -118,3 +118,51 @@ def test_staggered_walls_are_passed_from_the_shortest_paths_not_from_uniform_sta
     assert len(warm) == 10 and len(cold) <= 2
     bound = shortest_path(curveplan.load_config(config("random")).scenario).length
     assert np.median(warm) < 1.05 * bound
+
+
+def test_polish_follows_init_unless_given() -> None:
+    """``polish`` is on by default exactly with the warm start, and an explicit value wins either way."""
+    specs = curveplan.load_config({**BASE, "optimizer": [
+        {"name": "gwo", "label": "warm", "init": "shortest-path"}, {"name": "gwo", "label": "cold"},
+        {"name": "gwo", "label": "warm-plain", "init": "shortest-path", "polish": False},
+        {"name": "gwo", "label": "cold-polished", "polish": True}]}).optimizers
+    assert [s.polish for s in specs] == [True, False, False, True]
+
+
+def _combination_1(constraint: str) -> curveplan.RouteProblem:
+    return curveplan.build_problem({"scenario": {"name": "paper/combination-1"}, "path": {"samples": 300},
+                                    "objective": {"constraint": constraint},
+                                    "optimizer": {"name": "gwo", "init": "shortest-path"}})
+
+
+def test_colliding_fits_are_moved_out_of_the_obstacles(monkeypatch) -> None:
+    """Among the paper's combination-1 obstacles the cubic Bezier cannot follow the shortest polylines: every
+    least-squares fit collides. The repaired starts include collision-free ones, verified, all within the
+    bounds; under the death penalty (a flat fitness) the repair finds the same starts, its measure being the
+    violations' own. From them DE ends in the basin of the family's best route, 2.05% above the bound
+    (docs/warm-start.md; from the unrepaired fits, as from uniform starts, the median over 100 seeds was 3.3%)."""
+    problem = _combination_1("graded")
+    repaired = problem.shortest_path_starts
+    monkeypatch.setattr(curveplan.RouteProblem, "_repaired", lambda self, x0: x0)
+    raw = _combination_1("graded").shortest_path_starts
+    monkeypatch.undo()
+    assert raw.shape == repaired.shape
+    assert not problem.evaluate(raw).feasible.any()
+    ev = problem.evaluate(repaired, verify=True)
+    assert ev.feasible.any() and np.all(ev.verified[ev.feasible])
+    assert np.all((repaired >= problem.lower) & (repaired <= problem.upper))
+    np.testing.assert_array_equal(_combination_1("death").shortest_path_starts, repaired)
+    specs = curveplan.load_config({"scenario": {"name": "paper/combination-1"}, "optimizer": [
+        {"name": "de", "population": 40, "iterations": 100, "seed": s, "init": "shortest-path", "label": f"s{s}"}
+        for s in range(3)]}).optimizers
+    for spec in specs:
+        result, _ = run_optimizer(problem, spec)
+        assert problem.evaluate(result.x, verify=True).verified[0]
+        assert 1.0 / result.fun < 1.025 * problem.lower_bound
+
+
+def test_a_free_fit_is_kept_as_it_is() -> None:
+    problem = curveplan.build_problem({**BASE, "path": {"samples": 300}})
+    X = np.random.default_rng(0).uniform(problem.lower, problem.upper, (200, problem.n_var))
+    free = X[np.flatnonzero(problem.evaluate(X).feasible)[0]]
+    np.testing.assert_array_equal(problem._repaired(free), free)

@@ -37,7 +37,7 @@ _CORE_KEYS: dict[str, dict[str, tuple[Any, Any]]] = {
     "checker": {"backend": (str, "analytic"), "test": (Literal["continuous", "samples"], "continuous")},
     "optimizer": {"name": (str, dataclasses.MISSING), "label": (str | None, None), "population": (int, 20),
                   "iterations": (int, 25), "seed": (int | None, None), "evaluations": (int | None, None),
-                  "polish": (bool, False), "init": (str, "random"), "init_share": (float, 0.5)},
+                  "polish": (bool | None, None), "init": (str, "random"), "init_share": (float, 0.5)},
     "objective": {"constraint": (str, "death"), "clearance": (float, 0.0), "max_curvature": (float | None, None),
                   "verification_tolerance": (float | None, None)},
     "plugins": {"disable": (tuple[str, ...], ())},
@@ -61,7 +61,9 @@ class PluginSpec:
 class OptimizerSpec(PluginSpec):
     """An optimizer with its budget, seed and label (the name of its run in summaries, plots and JSON), and
     how its initial population is drawn: *init* one of :data:`INITS`, *init_share* the share of it drawn
-    around the shortest paths' fits when *init* is ``"shortest-path"``."""
+    around the shortest paths' fits when *init* is ``"shortest-path"``; whether the best route is polished
+    (``[optimizer] polish``, by default exactly when *init* is ``"shortest-path"``: the warm start's routes
+    lie in the right basin, and a local refinement takes them the last way, docs/warm-start.md)."""
 
     budget: Budget = Budget(20, 25)
     seed: int = 0
@@ -348,7 +350,8 @@ def _optimizer(table: Mapping[str, Any], prefix: str, plugins: Plugins, seed: in
     except ConfigError as err:
         raise err.within(prefix) from None
     return OptimizerSpec(name=spec.name, cls=spec.cls, options=spec.options, budget=budget, seed=run_seed,
-                         label=core["label"] if core["label"] is not None else spec.name, polish=core["polish"],
+                         label=core["label"] if core["label"] is not None else spec.name,
+                         polish=core["polish"] if core["polish"] is not None else core["init"] == "shortest-path",
                          init=core["init"], init_share=core["init_share"])
 
 

@@ -15,10 +15,13 @@ import numpy as np
 
 from .search import Budget, Search, SearchStopped
 
-__all__ = ["reserve", "polish", "SHARE"]
+__all__ = ["reserve", "polish", "initial_simplex", "SHARE", "SIMPLEX_STEP"]
 
 #: The share of the evaluation allowance kept back for polishing (at least 2 (k + 1), a simplex and a step).
 SHARE = 0.1
+
+#: The first simplex's edge, as a share of each variable's range.
+SIMPLEX_STEP = 0.02
 
 
 def reserve(budget: Budget, n_var: int) -> int:
@@ -28,6 +31,13 @@ def reserve(budget: Budget, n_var: int) -> int:
     return max(0, min(want, budget.evaluations - budget.population))
 
 
+def initial_simplex(x0: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Nelder-Mead's first simplex (k + 1, k) around *x0* inside the bounds: *x0* and one vertex per variable,
+    moved by :data:`SIMPLEX_STEP` of its range (down where up would leave the bounds)."""
+    step = SIMPLEX_STEP * (upper - lower)
+    return np.vstack([x0, np.clip(x0 + np.diag(np.where(x0 + step <= upper, step, -step)), lower, upper)])
+
+
 def polish(search: Search, x0: np.ndarray) -> None:
     """Nelder-Mead from *x0* inside the search's bounds, until the search's budget is spent (or the method
     converges); then one more iteration is closed, so the history shows the polish as its last step."""
@@ -35,8 +45,7 @@ def polish(search: Search, x0: np.ndarray) -> None:
 
     lower, upper = search.lower, search.upper
     if search.remaining > 0:
-        step = 0.02 * (upper - lower)
-        simplex = np.vstack([x0, np.clip(x0 + np.diag(np.where(x0 + step <= upper, step, -step)), lower, upper)])
+        simplex = initial_simplex(x0, lower, upper)
 
         def negated(x: np.ndarray) -> float:
             return -float(search.evaluate(np.clip(x, lower, upper)[None])[0])

@@ -24,7 +24,7 @@ from .interfaces import CollisionModel, ConstraintHandler, PathFamily, as_popula
 from .scenario import Scenario
 from .shortest_path import ShortestPath, shortest_path
 
-__all__ = ["RouteProblem", "RouteEvaluation", "TESTS", "HOMOTOPY_CLASSES", "START_MARGINS"]
+__all__ = ["RouteProblem", "RouteEvaluation", "TESTS", "HOMOTOPY_CLASSES", "START_MARGINS", "REPAIR_EVALUATIONS"]
 
 #: The feasibility tests, ``[checker] test``.
 TESTS = ("continuous", "samples")
@@ -50,8 +50,16 @@ HOMOTOPY_CLASSES = 4
 #: one set at the clearance alone), largest first.
 START_MARGINS = (0.01, 0.005, 0.0025)
 
+#: The most evaluations spent on moving one warm-start fit out of the obstacles
+#: (:meth:`RouteProblem._repaired`).
+REPAIR_EVALUATIONS = 100
+
 #: The shortest path of a scenario and clearance, computed once per process (repeated runs of one config).
 _shortest = functools.lru_cache(maxsize=64)(shortest_path)
+
+
+class _Repaired(Exception):
+    """Raised inside Nelder-Mead to stop a repair at its first point that violates no constraint."""
 
 
 def _chunks(rows: int, per_row: float) -> list[slice]:
@@ -414,13 +422,54 @@ class RouteProblem:
         fit clear closes the narrow passages the shortest classes run through (a single 2% margin left GWO's
         routes among demo/circles 20% above the bound; margins of 1%, 0.5% and 0.25% bring them within
         0.5%: docs/warm-start.md). The fits without a margin keep the way through passages too narrow for
-        any of them."""
+        any of them. A fit that still violates a constraint is moved out of the obstacles
+        (:meth:`_repaired`, at most :data:`REPAIR_EVALUATIONS` evaluations each, not counted in any run's
+        budget: like the shortest paths and the fits they are paid once per problem, in its warm-start
+        time)."""
         from .shortest_path import shortest_paths
 
         extent = self.scenario.extent
         paths = [path for margin in (*START_MARGINS, 0.0)
                  for path in shortest_paths(self.scenario, HOMOTOPY_CLASSES, self.clearance + margin * extent)]
-        return np.array([self.family.fit(p.polyline) for p in paths]).reshape(len(paths), self.n_var)
+        return np.array([self._repaired(self.family.fit(p.polyline)) for p in paths]).reshape(len(paths), self.n_var)
+
+    def _repaired(self, x0: np.ndarray) -> np.ndarray:
+        """A warm-start fit *x0* (k,) moved out of the obstacles: unchanged when it violates no constraint;
+        else Nelder-Mead (scipy.optimize, bounded) from it on the share of violating pieces (or samples) plus
+        the share of violated constraints, stopped at the first point that violates none, within
+        :data:`REPAIR_EVALUATIONS` evaluations; the least-violating point when none is found.
+
+        A least-squares fit cuts the corners its polyline bends at, and a family with few control points (a
+        cubic Bezier) may not follow the polyline at all: among the paper's combination-1 obstacles every fit
+        collides, and a population drawn around them ends where a uniform one does, 3.3% above the bound
+        instead of 2.1% (docs/warm-start.md). The measure is the graded rule's, whatever the configured
+        constraint handler, so that the repair has a slope to follow under the death penalty too. One fit at
+        a time: the method is sequential, and the fits are a handful per problem, repaired once."""
+        from scipy.optimize import minimize
+
+        from .polish import initial_simplex
+
+        lower, upper = self.lower, self.upper
+        best: list[object] = [np.inf, x0]
+
+        def violation(x: np.ndarray) -> float:
+            x = np.clip(x, lower, upper)
+            violated = self.violations(x[None])[0]  # (c, N)
+            share = float(violated.any(axis=0).mean() + violated.any(axis=1).mean()) if violated.size else 0.0
+            if share < cast(float, best[0]):
+                best[:] = share, x
+            if share == 0.0:
+                raise _Repaired
+            return share
+
+        try:
+            violation(x0)
+            minimize(violation, x0, method="Nelder-Mead", bounds=list(zip(lower, upper)),
+                     options={"maxfev": REPAIR_EVALUATIONS - 1, "initial_simplex": initial_simplex(x0, lower, upper),
+                              "xatol": 0.0, "fatol": 0.0})
+        except _Repaired:
+            pass
+        return cast(np.ndarray, best[1])
 
     def objective(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(fitness, feasible)`` of X (P, k): the objective a :class:`~curveplan.search.Search` counts."""
