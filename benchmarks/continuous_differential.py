@@ -157,15 +157,17 @@ def main() -> None:
     parser.add_argument("--curved-routes", type=int, default=None,
                         help="routes per checker for the curved kinds (default: as the others)")
     parser.add_argument("--kinds", help="comma-separated subset of the scenes (default: all)")
+    parser.add_argument("--checkers", help="comma-separated subset of the checkers (default: all three)")
     args = parser.parse_args()
     kinds = args.kinds.split(",") if args.kinds else list(SCENES)
+    checkers = args.checkers.split(",") if args.checkers else list(CHECKERS)
     print(f"Made by `python benchmarks/continuous_differential.py {' '.join(sys.argv[1:])}` (curveplan "
           f"{curveplan.__version__}): cubic Bezier, 700 samples, each checker at its default tolerance tau.\n")
     print("| kind | checker | routes | accepted | accepted below required | rejected with > tau to spare | "
           "accepted, not verified | samples test: accepted below required | seconds |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for kind in kinds:
-        for checker in CHECKERS:
+        for checker in checkers:
             n = args.fcl_routes if checker == "fcl" and args.fcl_routes else args.routes
             if kind in CURVED and args.curved_routes:
                 n = args.curved_routes

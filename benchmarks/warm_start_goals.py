@@ -398,14 +398,14 @@ class CaseResult:
 
 
 def measure(case: Case, seeds: int, reference_seeds: int, log: Callable[[str], None],
-            optimizers: Sequence[str] = OPTIMIZERS) -> CaseResult:
+            optimizers: Sequence[str] = OPTIMIZERS, inits: Sequence[str] = INITS) -> CaseResult:
     """The 1x runs of every optimizer and init on seeds 0 ... seeds-1 and the 10x reference runs."""
     bound = check_scene(case.scenario, case.clearance)
     warm = warm_start_cost(case)
     runs: list[RunRecord] = []
     reference: list[RunRecord] = []
     for optimizer in optimizers:
-        for init in INITS:
+        for init in inits:
             extra = warm if init == "shortest-path" else 0.0
             started = time.perf_counter()
             runs += run_cell(case, optimizer, init, range(seeds), BUDGET["iterations"], extra)
@@ -507,18 +507,26 @@ def _raw(res: CaseResult) -> list[dict[str, Any]]:
 
 
 def _from_raw(paths: Sequence[str]) -> list[CaseResult]:
-    """The case results written by ``--raw`` into *paths*, in the order written."""
+    """The case results written by ``--raw`` into *paths*, in the order written. A later file's run replaces
+    an earlier one of the same case, optimizer, init, seed and budget (a rerun of some cells, ``--inits``),
+    and its warm-start seconds replace the case's."""
     by_name = {c.name: c for c in cases()}
     results: dict[str, CaseResult] = {}
+    records: dict[str, dict[tuple[Any, ...], tuple[bool, RunRecord]]] = {}
     for path in paths:
         with open(path, encoding="utf-8") as lines:
             rows = [json.loads(line) for line in lines]
         for row in rows:
             res = results.setdefault(row["case"], CaseResult(by_name[row["case"]], row["lower_bound"],
                                                              row["warm_seconds"], [], []))
+            res.warm_seconds = row["warm_seconds"]
             fields = {f.name: row[f.name] for f in dataclasses.fields(RunRecord)}
             fields["reached"] = {float(k): v for k, v in row["reached"].items()}
-            (res.reference if row["reference"] else res.runs).append(RunRecord(**fields))
+            key = (row["reference"], row["optimizer"], row["init"], row["seed"], row["iterations"])
+            records.setdefault(row["case"], {})[key] = (row["reference"], RunRecord(**fields))
+    for name, res in results.items():
+        for reference, record in records[name].values():
+            (res.reference if reference else res.runs).append(record)
     return list(results.values())
 
 
@@ -551,6 +559,9 @@ def main(argv: Sequence[str] | None = None) -> None:
                         + ", ".join(SLOW_CASES) + ")")
     parser.add_argument("--optimizers", default=",".join(OPTIMIZERS),
                         help=f"comma-separated optimizers (default {','.join(OPTIMIZERS)})")
+    parser.add_argument("--inits", default=",".join(INITS),
+                        help=f"comma-separated inits (default {','.join(INITS)}); a rerun of one init's cells "
+                        "merges with the others' by --tables-from")
     parser.add_argument("--quick", action="store_true", help="3 seeds and 1 reference seed, to check the script")
     parser.add_argument("--raw", help="also write every run as JSON lines to this file, case by case")
     parser.add_argument("--tables-from", metavar="RAW", nargs="+",
@@ -578,7 +589,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         open(args.raw, "w", encoding="utf-8").close()
     results = []
     for case in chosen:
-        results.append(measure(case, seeds, reference_seeds, log, args.optimizers.split(",")))
+        results.append(measure(case, seeds, reference_seeds, log, args.optimizers.split(","), args.inits.split(",")))
         if args.raw:
             with open(args.raw, "a", encoding="utf-8") as out:
                 out.writelines(json.dumps(row) + "\n" for row in _raw(results[-1]))
