@@ -58,6 +58,16 @@ REPAIR_EVALUATIONS = 100
 _shortest = functools.lru_cache(maxsize=64)(shortest_path)
 
 
+@functools.lru_cache(maxsize=64)
+def _classes(scenario: Scenario, clearance: float) -> tuple[ShortestPath, ...]:
+    """:data:`HOMOTOPY_CLASSES` classes' shortest paths of a scenario and clearance, computed once per process
+    (the warm start of every problem built on the scenario asks for them: among 42 obstacles they cost some 20
+    s per clearance, the state cap being reached)."""
+    from .shortest_path import shortest_paths
+
+    return tuple(shortest_paths(scenario, HOMOTOPY_CLASSES, clearance))
+
+
 class _Repaired(Exception):
     """Raised inside Nelder-Mead to stop a repair at its first point that violates no constraint."""
 
@@ -426,11 +436,9 @@ class RouteProblem:
         (:meth:`_repaired`, at most :data:`REPAIR_EVALUATIONS` evaluations each, not counted in any run's
         budget: like the shortest paths and the fits they are paid once per problem, in its warm-start
         time)."""
-        from .shortest_path import shortest_paths
-
         extent = self.scenario.extent
         paths = [path for margin in (*START_MARGINS, 0.0)
-                 for path in shortest_paths(self.scenario, HOMOTOPY_CLASSES, self.clearance + margin * extent)]
+                 for path in _classes(self.scenario, self.clearance + margin * extent)]
         return np.array([self._repaired(self.family.fit(p.polyline)) for p in paths]).reshape(len(paths), self.n_var)
 
     def _repaired(self, x0: np.ndarray) -> np.ndarray:
