@@ -437,6 +437,8 @@ def goals_table(results: list[CaseResult]) -> str:
         for optimizer in res.optimizers:
             for init in INITS:
                 cell = res.cell(optimizer, init)
+                if not cell:  # not run (a rerun of the other init's cells alone)
+                    continue
                 share = sum(r.ratio is not None for r in cell) / len(cell)
                 median, ref = _median_ratio(cell), res.reference_ratio
                 gap = None if median is None or ref is None else median / ref - 1
@@ -468,6 +470,8 @@ def cases_table(results: list[CaseResult]) -> str:
         met = []
         for optimizer in res.optimizers:
             cell = res.cell(optimizer, "shortest-path")
+            if not cell:
+                continue
             share = sum(r.ratio is not None for r in cell) / len(cell)
             median, ref = _median_ratio(cell), res.reference_ratio
             gap = None if median is None or ref is None else median / ref - 1
@@ -491,6 +495,9 @@ def time_table(results: list[CaseResult]) -> str:
             for target in TARGETS:
                 for init in INITS:
                     times = [r.reached[target] for r in res.cell(optimizer, init)]
+                    if not times:
+                        cells.append("not run")
+                        continue
                     share = sum(t is not None for t in times) / len(times)
                     median = float(np.median([math.inf if t is None else t for t in times]))
                     cells.append(f"{_fmt(median if math.isfinite(median) else None, '.3f')} ({share:.0%})")
