@@ -43,3 +43,26 @@ def test_a_scene_without_a_route_is_refused():
     table = goals.gaps_scene(1, clearance=0.2)
     with pytest.raises(ValueError, match="no collision-free route"):
         goals.check_scene(table, clearance=0.3)  # every gap narrower than 2 x 0.3
+
+
+def _row(init, seed, ratio, warm=1.0, reference=False):
+    return {"case": "paper/rectangle", "family": "cubic bezier", "lower_bound": 10.0, "warm_seconds": warm,
+            "reference": reference, "optimizer": "gwo", "init": init, "seed": seed, "iterations": 100,
+            "ratio": ratio, "seconds": 0.1, "reached": {"1.05": None, "1.01": None, "1.005": None}}
+
+
+def test_a_rerun_of_one_init_replaces_its_runs_and_keeps_the_others(tmp_path):
+    import json
+
+    first, second = tmp_path / "first.jsonl", tmp_path / "second.jsonl"
+    first.write_text("".join(json.dumps(r) + "\n" for r in [_row("random", 0, 1.2), _row("shortest-path", 0, 1.1),
+                                                            _row("random", 1, 1.3)]))
+    second.write_text(json.dumps(_row("shortest-path", 0, 1.01, warm=2.0)) + "\n")
+    (res,) = goals._from_raw([str(first), str(second)])
+    assert sorted((r.init, r.seed, r.ratio) for r in res.runs) == [("random", 0, 1.2), ("random", 1, 1.3),
+                                                                    ("shortest-path", 0, 1.01)]
+    assert res.warm_seconds == 2.0
+    tables = goals._tables([res])
+    assert "| paper/rectangle | cubic bezier | gwo | shortest-path | 100% | 1.0100 |" in tables
+    (alone,) = goals._from_raw([str(second)])  # only one init's cells: the tables leave the other out
+    assert "| gwo | random |" not in goals._tables([alone])
