@@ -273,3 +273,14 @@ def test_debug_shows_the_traceback(tmp_path) -> None:
     path.write_text(GOOD.replace("iterations = 3", "iterations = 0"))
     with pytest.raises(curveplan.ConfigError):
         main(["--debug", "run", str(path)])
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "examples").glob("*.toml")), ids=lambda p: p.name)
+def test_every_example_config_loads(path) -> None:
+    """The example configs are meant to run as they are: each one loads (a study's cells too)."""
+    from curveplan.studies import load_study
+
+    if "[study]" in path.read_text(encoding="utf-8"):
+        assert load_study(path).cells
+    else:
+        assert curveplan.load_config(path).optimizers
