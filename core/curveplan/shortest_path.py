@@ -30,6 +30,7 @@ shapely's and scipy's.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -267,8 +268,19 @@ def obstacle_region(scenario: Scenario, clearance: float = 0.0) -> BaseGeometry:
     tolerance = OUTLINE_TOLERANCE * scenario.extent
     polygons = [_inscribed(ob, tolerance) for ob in scenario.obstacles]
     if clearance > 0.0:
-        polygons = [shapely.buffer(p, clearance, quad_segs=16) for p in polygons]
+        polygons = [shapely.buffer(p, clearance, quad_segs=_quad_segments(clearance, tolerance)) for p in polygons]
     return shapely.union_all(polygons) if polygons else shapely.Polygon()
+
+
+def _quad_segments(radius: float, tolerance: float) -> int:
+    """How many segments a quarter of a grown corner's arc of *radius* needs so that its chords stray at most
+    *tolerance* inside the arc, as the circles' polygons do (a chord of angle a strays r (1 - cos(a / 2))).
+    Every vertex of the arc's polygon is a graph node, so a finer arc than the circles' costs nodes for
+    nothing: 16 segments a quarter made 14,002 nodes of 1,000 pentagon vertices at a clearance of 0.05, and a
+    48 s graph (docs/warm-start.md)."""
+    if tolerance >= radius:
+        return 1
+    return max(1, math.ceil((math.pi / 2) / (2.0 * math.acos(1.0 - tolerance / radius))))
 
 
 def _inscribed(ob: Obstacle, tolerance: float) -> BaseGeometry:
