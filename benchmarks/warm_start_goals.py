@@ -5,7 +5,8 @@ same seeds at population 40 and 100 iterations (``warm_start.BUDGET``), graded c
 continuous test (every feasible route is verified), 700 samples. Per optimizer and init: the share of seeds
 with a verified route, the median ratio (length / lower bound, ``curveplan.shortest_path``) over them, and its
 gap to the *reference*: the best verified ratio of a few seeds of every optimizer and init at 10x the
-iterations (10x the evaluations). The goals, for shortest-path init: verified on at least 99% of the seeds
+iterations (10x the evaluations) and of every run at the budget (what a run reaches at 1x is within reach
+of 10x). The goals, for shortest-path init: verified on at least 99% of the seeds
 and a median ratio within 0.5% of the reference, wherever the family can express a collision-free route (a
 case where no run at all, 1x or 10x, finds one is reported as such and left out).
 
@@ -366,17 +367,19 @@ class CaseResult:
 
     @property
     def reference_ratio(self) -> float | None:
-        """The best verified ratio of the 10x runs."""
-        return _best_ratio(self.reference)
+        """The best verified ratio of the 10x runs and of the 1x runs: what a 1x run reaches is within reach of
+        10x its budget too, so the best any method reaches with 10x the budget is at most the better of the
+        two (on paper/curve-two-lines four 1x runs of 400 reach 1.0416, the 10x runs 1.0622)."""
+        return _best_ratio(self.reference + self.runs)
 
     @property
     def reference_by(self) -> str:
-        """Which optimizer and init found the reference ratio ("-" when none did)."""
-        found = [r for r in self.reference if r.ratio is not None]
+        """Which optimizer and init found the reference ratio, and at which budget ("-" when none did)."""
+        found = [r for r in self.reference + self.runs if r.ratio is not None]
         if not found:
             return "-"
         best = min(found, key=lambda r: r.ratio or math.inf)
-        return f"{best.optimizer} {best.init}"
+        return f"{best.optimizer} {best.init}, {'10x' if best in self.reference else '1x'} seed {best.seed}"
 
     @property
     def best_1x(self) -> float | None:
@@ -431,7 +434,7 @@ def _fmt(value: float | None, spec: str = ".4f") -> str:
 
 def goals_table(results: list[CaseResult]) -> str:
     """Per case, optimizer and init: verified share, median ratio, gap to the reference, goals met."""
-    rows = ["| case | family | optimizer | init | verified | median ratio | reference (10x) | gap | goals |",
+    rows = ["| case | family | optimizer | init | verified | median ratio | reference | gap | goals |",
             "|---|---|---|---|---:|---:|---:|---:|---|"]
     for res in results:
         for optimizer in res.optimizers:
@@ -463,7 +466,7 @@ def _verdict(res: CaseResult, share: float, gap: float | None) -> str:
 
 def cases_table(results: list[CaseResult]) -> str:
     """Per case: lower bound, reference, best 1x ratio, warm-start cost, goal count."""
-    rows = ["| case | family | lower bound | reference (10x) | found by | best ratio at 1x | warm start s | "
+    rows = ["| case | family | lower bound | reference | found by | best ratio at 1x | warm start s | "
             "shortest-path goals met |",
             "|---|---|---:|---:|---|---:|---:|---|"]
     for res in results:
