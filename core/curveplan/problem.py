@@ -459,8 +459,11 @@ class RouteProblem:
 
         lower, upper = self.lower, self.upper
         best: list[object] = [np.inf, x0]
+        first: list[float] = []  # the fit's own share, which Nelder-Mead asks for again (its simplex's vertex)
 
         def violation(x: np.ndarray) -> float:
+            if first and np.array_equal(x, x0):
+                return first[0]
             x = np.clip(x, lower, upper)
             violated = self.violations(x[None])[0]  # (c, N)
             share = float(violated.any(axis=0).mean() + violated.any(axis=1).mean()) if violated.size else 0.0
@@ -471,7 +474,7 @@ class RouteProblem:
             return share
 
         try:
-            violation(x0)
+            first.append(violation(x0))
             minimize(violation, x0, method="Nelder-Mead", bounds=list(zip(lower, upper)),
                      options={"maxfev": REPAIR_EVALUATIONS - 1, "initial_simplex": initial_simplex(x0, lower, upper),
                               "xatol": 0.0, "fatol": 0.0})
