@@ -442,14 +442,21 @@ def goals_table(results: list[CaseResult]) -> str:
                 cell = res.cell(optimizer, init)
                 if not cell:  # not run (a rerun of the other init's cells alone)
                     continue
-                share = sum(r.ratio is not None for r in cell) / len(cell)
-                median, ref = _median_ratio(cell), res.reference_ratio
-                gap = None if median is None or ref is None else median / ref - 1
+                share, median, gap = _cell_figures(res, cell)
+                ref = res.reference_ratio
                 shown = "-" if gap is None else f"{100 * gap:.2f}%"
                 rows.append(f"| {res.case.name} | {res.case.family} | {optimizer} | {init} | {share:.0%} | "
                             f"{_fmt(median)} | {_fmt(ref)} | {shown} | "
                             f"{_verdict(res, share, gap) if init == 'shortest-path' else ''} |")
     return "\n".join(rows)
+
+
+def _cell_figures(res: CaseResult, cell: list[RunRecord]) -> tuple[float, float | None, float | None]:
+    """Of one optimizer and init's runs (not empty): the verified share, the median ratio and its gap to the
+    case's reference (None where either is missing)."""
+    share = sum(r.ratio is not None for r in cell) / len(cell)
+    median, ref = _median_ratio(cell), res.reference_ratio
+    return share, median, None if median is None or ref is None else median / ref - 1
 
 
 def _verdict(res: CaseResult, share: float, gap: float | None) -> str:
@@ -475,9 +482,7 @@ def cases_table(results: list[CaseResult]) -> str:
             cell = res.cell(optimizer, "shortest-path")
             if not cell:
                 continue
-            share = sum(r.ratio is not None for r in cell) / len(cell)
-            median, ref = _median_ratio(cell), res.reference_ratio
-            gap = None if median is None or ref is None else median / ref - 1
+            share, _, gap = _cell_figures(res, cell)
             if _verdict(res, share, gap) == "met":
                 met.append(optimizer)
         shown = ("excluded (no route)" if not res.expressible
