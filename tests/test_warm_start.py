@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import curveplan
+from curveplan.problem import START_MARGINS, _classes
 from curveplan.run import run_optimizer
 from curveplan.search import START_SPREAD, Budget, Search
 from curveplan.shortest_path import shortest_path
@@ -135,23 +136,24 @@ def _combination_1(constraint: str) -> curveplan.RouteProblem:
                                     "optimizer": {"name": "gwo", "init": "shortest-path"}})
 
 
-def test_colliding_fits_are_moved_out_of_the_obstacles(monkeypatch) -> None:
+def test_colliding_fits_are_moved_out_of_the_obstacles() -> None:
     """Among the paper's combination-1 obstacles the cubic Bezier cannot follow the shortest polylines: every
-    least-squares fit collides. The repaired starts include collision-free ones, verified, all within the
+    least-squares fit collides. The repaired fits include collision-free ones, verified, all within the
     bounds; under the death penalty (a flat fitness) the repair finds the same starts, its measure being the
-    violations' own. From them DE ends in the basin of the family's best route, 2.05% above the bound
-    (docs/warm-start.md; from the unrepaired fits, as from uniform starts, the median over 100 seeds was 3.3%)."""
+    violations' own. From the starts (the repaired fits and wraps) DE ends in the basin of the family's best
+    route, 2.05% above the bound (docs/warm-start.md; from the unrepaired fits, as from uniform starts, the
+    median over 100 seeds was 3.3%)."""
     problem = _combination_1("graded")
-    repaired = problem.shortest_path_starts
-    monkeypatch.setattr(curveplan.RouteProblem, "_repaired", lambda self, x0: x0)
-    raw = _combination_1("graded").shortest_path_starts
-    monkeypatch.undo()
-    assert raw.shape == repaired.shape
-    assert not problem.evaluate(raw).feasible.any()
+    extent = problem.scenario.extent
+    fits = np.array([problem.family.fit(p.polyline) for margin in (*START_MARGINS, 0.0)
+                     for p in _classes(problem.scenario, problem.clearance + margin * extent)])
+    assert not problem.evaluate(fits).feasible.any()
+    repaired = np.array([problem._repaired(x) for x in fits])
     ev = problem.evaluate(repaired, verify=True)
     assert ev.feasible.any() and np.all(ev.verified[ev.feasible])
     assert np.all((repaired >= problem.lower) & (repaired <= problem.upper))
-    np.testing.assert_array_equal(_combination_1("death").shortest_path_starts, repaired)
+    starts = problem.shortest_path_starts
+    np.testing.assert_array_equal(_combination_1("death").shortest_path_starts, starts)
     specs = curveplan.load_config({"scenario": {"name": "paper/combination-1"}, "optimizer": [
         {"name": "de", "population": 40, "iterations": 100, "seed": s, "init": "shortest-path", "label": f"s{s}"}
         for s in range(3)]}).optimizers

@@ -23,6 +23,7 @@ from .errors import InapplicableError
 from .interfaces import CollisionModel, ConstraintHandler, PathFamily, as_population
 from .scenario import Scenario
 from .shortest_path import ShortestPath, shortest_path
+from .wrap import wrap
 
 __all__ = ["RouteProblem", "RouteEvaluation", "TESTS", "HOMOTOPY_CLASSES", "START_MARGINS", "REPAIR_EVALUATIONS"]
 
@@ -439,7 +440,12 @@ class RouteProblem:
         extent = self.scenario.extent
         paths = [path for margin in (*START_MARGINS, 0.0)
                  for path in _classes(self.scenario, self.clearance + margin * extent)]
-        return np.array([self._repaired(self.family.fit(p.polyline)) for p in paths]).reshape(len(paths), self.n_var)
+        fits = [self.family.fit(p.polyline) for p in paths]
+        found = [self._repaired(x) for p, fit in zip(paths, fits) for x in (fit, wrap(self.family, p.polyline, fit))]
+        starts = np.array(found).reshape(len(found), self.n_var)
+        starts = starts[np.sort(np.unique(starts, axis=0, return_index=True)[1])]  # a wrap with no bend is its fit
+        ev = self.evaluate(starts)
+        return starts[np.lexsort((ev.length, ~ev.feasible))]
 
     def _repaired(self, x0: np.ndarray) -> np.ndarray:
         """A warm-start fit *x0* (k,) moved out of the obstacles: unchanged when it violates no constraint;

@@ -1,0 +1,112 @@
+"""The shortest curve of a family that goes round a polyline's bends: a warm start that cuts no corner.
+
+A least-squares fit (:meth:`PathFamily.fit`) is the family's curve *closest* to a shortest polyline. Where
+the family cannot follow the polyline's bends, the closest curve can be far from the shortest one of the
+same homotopy class: round the tip of the paper's curve-two-lines region the cubic Bezier that fits the
+shortest polyline best overshoots the goal and is 25-29% longer than the bound, while that class's shortest
+collision-free cubic is 4% longer (docs/warm-start.md). :func:`wrap` looks for the shortest curve directly:
+every bend of the polyline (a vertex where it turns round an obstacle's corner) must be passed on its outer
+side, which is where the polyline's homotopy class passes it.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .interfaces import PathFamily
+
+__all__ = ["wrap", "WRAP_ITERATIONS"]
+
+#: The most iterations of SLSQP in :func:`wrap`.
+WRAP_ITERATIONS = 200
+
+
+def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
+    """The decision variables (k,) of the shortest curve of *family*, found from *x0* (k,), that passes each
+    bend of *polyline* (V, d) on the bend's outer side; within the bounds.
+
+    A bend is an inner vertex v_j whose neighbours' midpoint m_j is off v_j: its outer normal is
+    n_j = (v_j - m_j) / |v_j - m_j| (a shortest path turns towards the obstacle it goes round, so the chord
+    between the neighbours runs on the obstacle's side) and its tangent t_j the direction from one neighbour to
+    the other. With one curve parameter u_j per bend, the problem is
+
+        minimize length(x)  subject to  (C_x(u_j) - v_j) . t_j = 0  and  (C_x(u_j) - v_j) . n_j >= 0,
+
+    that is, the curve crosses the line (the plane, in 3-D) through v_j across the polyline on the outer side.
+    Solved by scipy.optimize.minimize's SLSQP (smooth objective and constraints, a handful to a few hundred
+    of them, bounds on x and u), with Jacobians as in :meth:`PathFamily.fit`: forward differences over x
+    (one population of shifted copies), dC/du for u; u starts at the bends' nearest points on x0's curve.
+
+    The constraints hold at the bends only, so between them the curve may still touch an obstacle; the caller
+    checks it (and repairs it, :meth:`RouteProblem._repaired`). Returns *x0* when the polyline has no bend.
+    """
+    from scipy.optimize import minimize
+
+    line = np.asarray(polyline, dtype=float)
+    v, outer, along = _bends(line, family.scenario.extent)
+    if len(v) == 0:
+        return x0
+    lower, upper = family.lower, family.upper
+    free = lower < upper
+    k, j = int(free.sum()), len(v)
+    grid = np.linspace(0.0, 1.0, 2001)
+    curve = family.points(x0, grid)[0]
+    u0 = grid[np.argmin(((curve[None] - v[:, None]) ** 2).sum(axis=-1), axis=1)]
+    rows = np.arange(j)
+
+    def unpack(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = x0.copy()
+        x[free] = z[:k]
+        return x, z[k:]
+
+    def shifted(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        h = 1e-7 * np.maximum(1.0, np.abs(x[free]))
+        copies = np.repeat(x[None], k, axis=0)
+        copies[np.arange(k), np.flatnonzero(free)] += h
+        return copies, h
+
+    def length(z: np.ndarray) -> float:
+        return float(family.length(unpack(z)[0])[0])
+
+    def length_jacobian(z: np.ndarray) -> np.ndarray:
+        x, _ = unpack(z)
+        copies, h = shifted(x)
+        return np.concatenate([(family.length(copies) - family.length(x)[0]) / h, np.zeros(j)])
+
+    def offsets(z: np.ndarray) -> np.ndarray:
+        x, u = unpack(z)
+        return family.points(x, u)[0] - v  # (J, d)
+
+    def offsets_jacobian(z: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        x, u = unpack(z)
+        copies, h = shifted(x)
+        by_x = ((family.points(copies, u) - family.points(x, u)) * direction).sum(axis=-1) / h[:, None]  # (k, J)
+        by_u = np.zeros((j, j))
+        by_u[rows, rows] = (family.derivative(x, u)[0] * direction).sum(axis=-1)
+        return np.hstack([by_x.T, by_u])
+
+    constraints = [
+        {"type": "eq", "fun": lambda z: (offsets(z) * along).sum(axis=-1),
+         "jac": lambda z: offsets_jacobian(z, along)},
+        {"type": "ineq", "fun": lambda z: (offsets(z) * outer).sum(axis=-1),
+         "jac": lambda z: offsets_jacobian(z, outer)},
+    ]
+    bounds = list(zip(lower[free], upper[free])) + [(0.0, 1.0)] * j
+    z0 = np.concatenate([np.clip(x0[free], lower[free], upper[free]), u0])
+    solved = minimize(length, z0, jac=length_jacobian, method="SLSQP", bounds=bounds, constraints=constraints,
+                      options={"maxiter": WRAP_ITERATIONS})
+    return np.clip(unpack(solved.x)[0], lower, upper)
+
+
+def _bends(line: np.ndarray, extent: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The bends of a polyline (V, d): their vertices (J, d), outer normals (J, d) and tangents (J, d)."""
+    v, before, after = line[1:-1], line[:-2], line[2:]
+    outer = v - (before + after) / 2
+    size = np.sqrt((outer ** 2).sum(axis=1))
+    along = after - before
+    span = np.sqrt((along ** 2).sum(axis=1))
+    bend = (size > 1e-9 * extent) & (span > 0.0)
+    return v[bend], outer[bend] / size[bend, None], along[bend] / span[bend, None]
