@@ -88,7 +88,7 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
         by_u[rows, rows] = (family.derivative(x, u)[0] * direction).sum(axis=-1)
         return np.hstack([by_x.T, by_u])
 
-    constraints = [
+    constraints: Any = [  # SLSQP's own form: {"type", "fun", "jac"}
         {"type": "eq", "fun": lambda z: (offsets(z) * along).sum(axis=-1),
          "jac": lambda z: offsets_jacobian(z, along)},
         {"type": "ineq", "fun": lambda z: (offsets(z) * outer).sum(axis=-1),
