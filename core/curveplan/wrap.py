@@ -28,17 +28,21 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
     """The decision variables (k,) of the shortest curve of *family*, found from *x0* (k,), that passes each
     bend of *polyline* (V, d) on the bend's outer side; within the bounds.
 
-    A bend is an inner vertex v_j whose neighbours' midpoint m_j is off v_j: its outer normal is
-    n_j = (v_j - m_j) / |v_j - m_j| (a shortest path turns towards the obstacle it goes round, so the chord
-    between the neighbours runs on the obstacle's side) and its tangent t_j the direction from one neighbour to
-    the other. With one curve parameter u_j per bend, the problem is
+    A bend is an inner vertex v_j off the chord between its neighbours: its tangent t_j is the chord's
+    direction and its outer normal n_j the direction of v_j - m_j across the chord, m_j the chord's midpoint
+    (a shortest path turns towards the obstacle it goes round, so the chord runs on the obstacle's side).
+    With one curve parameter u_j per bend, the problem is
 
         minimize length(x)  subject to  (C_x(u_j) - v_j) . t_j = 0  and  (C_x(u_j) - v_j) . n_j >= 0,
 
     that is, the curve crosses the line (the plane, in 3-D) through v_j across the polyline on the outer side.
     Solved by scipy.optimize.minimize's SLSQP (smooth objective and constraints, a handful to a few hundred
     of them, bounds on x and u), with Jacobians as in :meth:`PathFamily.fit`: forward differences over x
-    (one population of shifted copies), dC/du for u; u starts at the bends' nearest points on x0's curve.
+    (one population of shifted copies), dC/du for u. Twice, u_j starting at v_j's nearest point on x0's curve
+    and at v_j's share of the polyline's length; the shorter end that meets the constraints (to 1e-6 of the
+    extent) is kept. The problem is not convex, and from either start alone SLSQP ended in local minima that
+    rounding could change (on curve-two-lines 1.058 or 1.111 times the bound as OpenBLAS used one thread or
+    two, from the nearest points; on combination-1 1.04 or 1.83, from the shares).
 
     The constraints hold at the bends only, so between them the curve may still touch an obstacle; the caller
     checks it (and repairs it, :meth:`RouteProblem._repaired`). Returns *x0* when the polyline has no bend.
@@ -46,15 +50,12 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
     from scipy.optimize import minimize
 
     line = np.asarray(polyline, dtype=float)
-    v, outer, along = _bends(line, family.scenario.extent)
+    v, outer, along, shares = _bends(line, family.scenario.extent)
     if len(v) == 0:
         return x0
     lower, upper = family.lower, family.upper
     free = lower < upper
     k, j = int(free.sum()), len(v)
-    grid = np.linspace(0.0, 1.0, 2001)
-    curve = family.points(x0, grid)[0]
-    u0 = grid[np.argmin(((curve[None] - v[:, None]) ** 2).sum(axis=-1), axis=1)]
     rows = np.arange(j)
 
     def unpack(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -95,18 +96,31 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
          "jac": lambda z: offsets_jacobian(z, outer)},
     ]
     bounds = list(zip(lower[free], upper[free])) + [(0.0, 1.0)] * j
-    z0 = np.concatenate([np.clip(x0[free], lower[free], upper[free]), u0])
-    solved = minimize(length, z0, jac=length_jacobian, method="SLSQP", bounds=bounds, constraints=constraints,
-                      options={"maxiter": WRAP_ITERATIONS})
-    return np.clip(unpack(solved.x)[0], lower, upper)
+    tolerance = 1e-6 * family.scenario.extent
+    grid = np.linspace(0.0, 1.0, 2001)
+    curve = family.points(x0, grid)[0]
+    nearest = grid[np.argmin(((curve[None] - v[:, None]) ** 2).sum(axis=-1), axis=1)]
+    ends = []
+    for u_start in (nearest, shares):
+        z = minimize(length, np.concatenate([np.clip(x0[free], lower[free], upper[free]), u_start]),
+                     jac=length_jacobian, method="SLSQP", bounds=bounds, constraints=constraints,
+                     options={"maxiter": WRAP_ITERATIONS}).x
+        off = offsets(z)
+        missed = max(float(np.abs((off * along).sum(axis=-1)).max()), float(-(off * outer).sum(axis=-1).min()))
+        ends.append((missed > tolerance, length(z), unpack(z)[0]))
+    return np.clip(min(ends, key=lambda end: end[:2])[2], lower, upper)
 
 
-def _bends(line: np.ndarray, extent: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The bends of a polyline (V, d): their vertices (J, d), outer normals (J, d) and tangents (J, d)."""
+def _bends(line: np.ndarray, extent: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The bends of a polyline (V, d): their vertices (J, d), outer normals (J, d), tangents (J, d) and shares
+    (J,) of the polyline's length from its start."""
+    walked = np.concatenate([[0.0], np.cumsum(np.sqrt((np.diff(line, axis=0) ** 2).sum(axis=1)))])
     v, before, after = line[1:-1], line[:-2], line[2:]
-    outer = v - (before + after) / 2
-    size = np.sqrt((outer ** 2).sum(axis=1))
     along = after - before
     span = np.sqrt((along ** 2).sum(axis=1))
+    along = along / np.where(span > 0.0, span, 1.0)[:, None]
+    outer = v - (before + after) / 2
+    outer -= (outer * along).sum(axis=1, keepdims=True) * along  # across the chord: none on a straight run
+    size = np.sqrt((outer ** 2).sum(axis=1))
     bend = (size > 1e-9 * extent) & (span > 0.0)
-    return v[bend], outer[bend] / size[bend, None], along[bend] / span[bend, None]
+    return v[bend], outer[bend] / size[bend, None], along[bend], walked[1:-1][bend] / walked[-1]
