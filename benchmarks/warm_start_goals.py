@@ -73,10 +73,10 @@ BSPLINE6 = {"family": "bspline", "control_points": 6}
 BEZIER3 = {"family": "bezier"}
 PAPER_CASES = ("paper/rectangle", "paper/circle", "paper/triangle", "paper/curve-two-lines", "paper/two-curves",
                "paper/combination-1", "paper/combination-2")
-#: The seed each generated scene is drawn from (one scene per kind): 1, except the field's, 4, the first of
-#: seeds 1-7 whose shortest path is more than 2% longer than the straight segment (in the others the
-#: obstacles leave an almost straight way through: bound / distance 1.003-1.007).
-SCENE_SEEDS = {"field": 4, "corridor": 1, "gaps": 1}
+#: The seeds the generated scenes are drawn from, two scenes per kind: 1 and 2, except the fields': 4 and 8,
+#: the two of seeds 1-15 whose shortest paths are the most winding (bound / distance 1.029 and 1.018; in the
+#: others the obstacles leave an almost straight way through, 1.000-1.017, and most are below 1.008).
+SCENE_SEEDS = {"field": (4, 8), "corridor": (1, 2), "gaps": (1, 2)}
 #: An optimizer table for configs that are only built, never run.
 _PROBE = {"name": "gwo", "population": 4, "iterations": 1}
 #: How many obstacles the field draws at most before it gives up.
@@ -257,21 +257,23 @@ class Case:
                                       "optimizer": optimizers})
 
 
-def _generated() -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
-    """The generated scenes measured: field, corridor, gaps."""
-    return (field_scene(SCENE_SEEDS["field"]), corridor_scene(SCENE_SEEDS["corridor"]),
-            gaps_scene(SCENE_SEEDS["gaps"]))
+def _generated() -> dict[str, list[dict[str, Any]]]:
+    """The generated scenes measured, per kind (field, corridor, gaps): one per seed of :data:`SCENE_SEEDS`."""
+    make = {"field": field_scene, "corridor": corridor_scene, "gaps": gaps_scene}
+    return {kind: [make[kind](seed) for seed in seeds] for kind, seeds in SCENE_SEEDS.items()}
 
 
 def cases() -> list[Case]:
-    """Every case: demo/slalom, the paper's seven, the generated scenes (cheapest first)."""
-    field, corridor, gaps = _generated()
+    """Every case: demo/slalom, the paper's seven, the generated scenes (corridors, gaps, fields), and the
+    first field with the cubic Bezier."""
+    scenes = _generated()
+    first_field = scenes["field"][0]
     return [Case("demo/slalom", {"name": "demo/slalom"}, BSPLINE6),
             *(Case(name, {"name": name}, BEZIER3) for name in PAPER_CASES),
-            Case(corridor["name"], corridor, BSPLINE6),
-            Case(gaps["name"], gaps, BSPLINE6, clearance=0.2),
-            Case(field["name"], field, BSPLINE6),
-            Case(field["name"] + " (bezier)", field, BEZIER3)]
+            *(Case(t["name"], t, BSPLINE6) for t in scenes["corridor"]),
+            *(Case(t["name"], t, BSPLINE6, clearance=0.2) for t in scenes["gaps"]),
+            *(Case(t["name"], t, BSPLINE6) for t in scenes["field"]),
+            Case(first_field["name"] + " (bezier)", first_field, BEZIER3)]
 
 
 #: The cases left out unless ``--cases`` names them, for time: at 100 seeds each costs 20-30 minutes here
@@ -591,7 +593,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(_tables(_from_raw(args.tables_from)))
         return
     if args.scenes:
-        print("\n".join(_toml(t) for t in _generated()))
+        print("\n".join(_toml(t) for tables in _generated().values() for t in tables))
         return
     seeds, reference_seeds = (3, 1) if args.quick else (args.seeds, args.reference_seeds)
     chosen = _select(args.cases)

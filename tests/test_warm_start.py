@@ -73,12 +73,12 @@ def test_no_starts_means_uniform_and_a_small_share_keeps_the_first_starts() -> N
 
 
 @pytest.mark.parametrize("optimizer", ["ga", "gwo", "hybrid", "de", "random"])
-def test_every_optimizer_starts_from_the_fits(optimizer, monkeypatch) -> None:
+def test_every_optimizer_draws_around_the_warm_starts(optimizer, monkeypatch) -> None:
     config = curveplan.load_config({"scenario": {"name": "demo/circles"}, "path": {"samples": 101},
                                     "optimizer": {"name": optimizer, "population": 20, "iterations": 2,
                                                   "init": "shortest-path", "seed": 1}})
     problem = curveplan.build_problem(config)
-    fits = problem.shortest_path_starts
+    starts = problem.shortest_path_starts
     first = []
     evaluate = Search.evaluate
 
@@ -90,9 +90,9 @@ def test_every_optimizer_starts_from_the_fits(optimizer, monkeypatch) -> None:
     monkeypatch.setattr(Search, "evaluate", recording)
     run_optimizer(problem, config.optimizers[0])
     span = problem.upper - problem.lower
-    # the GA evaluates its 10-bit codes: within half a code step of each fit that has a row (init_share 0.5 of
-    # 20 rows: the first ten fits, the shortest classes at the largest margin first)
-    used = fits[: min(len(fits), 10)]
+    # the GA evaluates its 10-bit codes: within half a code step of each start that has a row (init_share 0.5 of
+    # 20 rows: the first ten starts, the collision-free ones first, shortest first)
+    used = starts[: min(len(starts), 10)]
     assert len(used) == 10
     gap = np.abs(first[0][:, None, :] - used[None]).max(axis=2).min(axis=0)
     assert np.all(gap <= span.max() / (2**10 - 1))

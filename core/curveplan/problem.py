@@ -422,10 +422,19 @@ class RouteProblem:
 
     @functools.cached_property
     def shortest_path_starts(self) -> np.ndarray:
-        """What ``[optimizer] init = "shortest-path"`` draws around, computed once per problem: the family's
-        fits (M, k) of the shortest polylines of up to :data:`HOMOTOPY_CLASSES` distinct homotopy classes
+        """What ``[optimizer] init = "shortest-path"`` draws around (M, k), computed once per problem: two
+        starts for each shortest polyline of up to :data:`HOMOTOPY_CLASSES` distinct homotopy classes
         (:func:`~curveplan.shortest_path.shortest_paths`), for the required clearance plus each of
-        :data:`START_MARGINS` of the extent, then for the clearance alone; each set shortest first.
+        :data:`START_MARGINS` of the extent, then for the clearance alone: the family's fit of the polyline
+        (:meth:`~curveplan.PathFamily.fit`, the curve closest to it) and its wrap
+        (:func:`~curveplan.wrap.wrap`, the shortest curve that passes the polyline's bends on their outer
+        side). Ordered collision-free first, shortest first; a start equal to an earlier one (the wrap of a
+        polyline without bends) is left out.
+
+        The wraps are there because the closest curve is not the shortest one of its class where the family
+        cannot follow the polyline: round the tip of paper/curve-two-lines the cubic fits of the shortest
+        class overshoot the goal, 25% above the bound, and every optimizer ended in the other class 6.2%
+        above it; from the wraps they end 4.2% above it (docs/warm-start.md).
 
         The margins are there because a fitted curve cuts the corners its polyline bends at: the fits of the
         polylines that hug the obstacles collide at their corners, and under the death penalty a colliding
@@ -433,7 +442,7 @@ class RouteProblem:
         fit clear closes the narrow passages the shortest classes run through (a single 2% margin left GWO's
         routes among demo/circles 20% above the bound; margins of 1%, 0.5% and 0.25% bring them within
         0.5%: docs/warm-start.md). The fits without a margin keep the way through passages too narrow for
-        any of them. A fit that still violates a constraint is moved out of the obstacles
+        any of them. A start that still violates a constraint is moved out of the obstacles
         (:meth:`_repaired`, at most :data:`REPAIR_EVALUATIONS` evaluations each, not counted in any run's
         budget: like the shortest paths and the fits they are paid once per problem, in its warm-start
         time)."""
@@ -443,7 +452,7 @@ class RouteProblem:
         fits = [self.family.fit(p.polyline) for p in paths]
         found = [self._repaired(x) for p, fit in zip(paths, fits) for x in (fit, wrap(self.family, p.polyline, fit))]
         starts = np.array(found).reshape(len(found), self.n_var)
-        starts = starts[np.sort(np.unique(starts, axis=0, return_index=True)[1])]  # a wrap with no bend is its fit
+        starts = starts[np.sort(np.unique(starts, axis=0, return_index=True)[1])]
         ev = self.evaluate(starts)
         return starts[np.lexsort((ev.length, ~ev.feasible))]
 

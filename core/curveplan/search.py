@@ -125,9 +125,10 @@ class Search:
         given :attr:`starts` (M, k), ``S = round(start_share * P)`` (at least 1) rows around them and the
         other P - S uniform.
 
-        The S rows go to the starts in turn (row r to start r mod M, so the shortest classes come first when
-        S < M); the first time each start comes, it is taken as it is, later ones add a Gaussian step of
-        standard deviation :data:`START_SPREAD` times each variable's range, clipped to the bounds.
+        The S rows go to the starts in turn (row r to start r mod M, so the first starts are the ones kept
+        when S < M: the warm start's are ordered best first); the first time each start comes, it is taken
+        as it is, later ones add a Gaussian step of standard deviation :data:`START_SPREAD` times each
+        variable's range, clipped to the bounds.
 
         Every optimizer draws its initial population here, so that how it is drawn is decided in one place.
         """
