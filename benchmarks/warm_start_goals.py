@@ -25,15 +25,17 @@ generated scenes being the dearest):
     OPENBLAS_NUM_THREADS=1 nice -n 19 python benchmarks/warm_start_goals.py \\
         --raw docs/warm-start-goals-runs.jsonl > docs/warm-start-goals-output.md
 
-The figures in docs/warm-start.md were made, to fit in about 90 minutes, by that command stopped during
-gen/corridor-1 (its raw file holds demo/slalom and the paper's five cases), and beside it
+The figures in docs/warm-start.md were made in parts, to fit in the time: the first measurement by that
+command stopped during gen/corridor-1 (its raw file holds demo/slalom and the paper's five cases), and beside it
 
     ... warm_start_goals.py --cases gen/field-4 --optimizers gwo,de --raw docs/warm-start-goals-runs-field-gwo-de.jsonl
     ... warm_start_goals.py --cases gen/gaps-1 --raw docs/warm-start-goals-runs-gaps.jsonl
     ... warm_start_goals.py --cases gen/corridor-1 --optimizers gwo --raw docs/warm-start-goals-runs-corridor-gwo.jsonl
 
-then ``warm_start_goals.py --tables-from`` the four files (in that order: runs, field, gaps, corridor) for the
-tables.
+then every shortest-path cell again after each change of the warm start (``--inits shortest-path --cases
+...``, in two or three processes), the random cells not run before, and the second generated scenes
+(``--inits random --seeds 20``); docs/warm-start.md, "Files", lists the raw files and what each holds, and
+``warm_start_goals.py --tables-from`` them in that order gives the tables.
 
 ``--quick`` (3 seeds, 1 reference seed) checks the script in a few minutes; ``--cases demo/slalom,paper/c``
 picks cases by name (a name or its prefix); ``--list`` prints the case names.
