@@ -12,7 +12,7 @@ from scipy.optimize import minimize_scalar
 import curveplan
 from curveplan.problem import START_MARGINS, _classes
 from curveplan.run import run_optimizer
-from curveplan.wrap import wrap
+from curveplan.wrap import WRAP_BENDS, _bends, wrap
 from curveplan_builtins.paths.bezier import Bezier
 
 SCENE = curveplan.Scenario("t", (-5.0, 5.0, -5.0, 5.0), (0.0, 0.0), (2.0, 0.0))
@@ -85,3 +85,21 @@ def test_the_wrap_finds_curve_two_lines_best_basin() -> None:
         result, _ = run_optimizer(problem, spec)
         assert problem.evaluate(result.x, verify=True).verified[0]
         assert 1.0 / result.fun < 1.045 * bound
+
+
+def test_of_many_bends_the_sharpest_are_kept() -> None:
+    """A zigzag of 300 bends of growing height: the WRAP_BENDS sharpest (farthest from the line through their
+    neighbours, by the cross product) are constrained, in order, and the wrap stays in the bounds."""
+    xs = np.linspace(0.0, 2.0, 302)
+    heights = np.linspace(0.001, 0.3, 302) * np.where(np.arange(302) % 2, 1.0, -1.0)
+    heights[[0, -1]] = 0.0
+    line = np.column_stack([xs, heights])
+    chord, off = line[2:] - line[:-2], line[1:-1] - line[:-2]
+    distance = np.abs(chord[:, 0] * off[:, 1] - chord[:, 1] * off[:, 0]) / np.hypot(*chord.T)
+    v, _, _, shares = _bends(line, SCENE.extent)
+    assert len(v) == WRAP_BENDS
+    np.testing.assert_array_equal(v, line[1:-1][np.sort(np.argsort(-distance)[:WRAP_BENDS])])
+    assert np.all(np.diff(shares) > 0)
+    family = _cubic()
+    x = wrap(family, line, family.fit(line))
+    assert np.all((x >= family.lower) & (x <= family.upper))

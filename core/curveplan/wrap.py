@@ -18,10 +18,16 @@ import numpy as np
 if TYPE_CHECKING:
     from .interfaces import PathFamily
 
-__all__ = ["wrap", "WRAP_ITERATIONS"]
+__all__ = ["wrap", "WRAP_ITERATIONS", "WRAP_BENDS"]
 
 #: The most iterations of SLSQP in :func:`wrap`.
 WRAP_ITERATIONS = 200
+
+#: The most bends :func:`wrap` constrains (the sharpest, those farthest off their chords): SLSQP's matrices
+#: grow with the square of the bends and its steps with the cube, so a polyline round thousands of small
+#: obstacles would otherwise cost minutes and gigabytes (3,000 vertices of a zigzag, capped: 1.8 s, 34 MB). The
+#: shortest paths of the scenes in docs/warm-start.md have at most 135 (paper/two-curves).
+WRAP_BENDS = 256
 
 
 def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
@@ -46,6 +52,7 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
 
     The constraints hold at the bends only, so between them the curve may still touch an obstacle; the caller
     checks it (and repairs it, :meth:`RouteProblem._repaired`). Returns *x0* when the polyline has no bend.
+    Of more than :data:`WRAP_BENDS` bends the sharpest are kept.
     """
     from scipy.optimize import minimize
 
@@ -123,4 +130,8 @@ def _bends(line: np.ndarray, extent: float) -> tuple[np.ndarray, np.ndarray, np.
     outer -= (outer * along).sum(axis=1, keepdims=True) * along  # across the chord: none on a straight run
     size = np.sqrt((outer ** 2).sum(axis=1))
     bend = (size > 1e-9 * extent) & (span > 0.0)
+    if np.count_nonzero(bend) > WRAP_BENDS:
+        sharpest = np.argsort(np.where(bend, -size, np.inf), kind="stable")[:WRAP_BENDS]
+        bend = np.zeros_like(bend)
+        bend[sharpest] = True
     return v[bend], outer[bend] / size[bend, None], along[bend], walked[1:-1][bend] / walked[-1]
