@@ -210,9 +210,7 @@ class PathFamily(_Plugin, abc.ABC):
                 # residuals (d n,) as x0, y0, x1, y1, ...: each depends on x, by forward differences (one
                 # population of m shifted copies of x); rows d i ... d i + d - 1 on u_i alone, by dC/du
                 unpack(z)
-                h = 1e-7 * np.maximum(1.0, np.abs(x[free]))
-                shifted = np.repeat(x[None], m, axis=0)
-                shifted[np.arange(m), np.flatnonzero(free)] += h
+                shifted, h = _shifted_copies(x, free)
                 by_x = ((self._points(shifted, u) - self._points(x[None], u)) / h[:, None, None]).reshape(m, -1).T
                 by_u = np.zeros((n, d, n - 2))
                 by_u[np.arange(1, n - 1), :, np.arange(n - 2)] = self._derivative(x[None], u, 1)[0][inner]
@@ -341,6 +339,15 @@ class PathFamily(_Plugin, abc.ABC):
 
 #: How many points of a polyline :meth:`PathFamily.fit` fits the curve to.
 FIT_POINTS = 101
+
+
+def _shifted_copies(x: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Forward-difference copies of *x* (k,): one row per free variable (m of them), that variable shifted by
+    its step h = 1e-7 max(1, |x_i|); the rows (m, k) and the steps (m,)."""
+    h = 1e-7 * np.maximum(1.0, np.abs(x[free]))
+    copies = np.repeat(x[None], len(h), axis=0)
+    copies[np.arange(len(h)), np.flatnonzero(free)] += h
+    return copies, h
 
 
 def _arc_length_points(polyline: Any, shares: np.ndarray, dim: int = 2) -> np.ndarray:

@@ -11,12 +11,11 @@ side, which is where the polyline's homotopy class passes it.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from .interfaces import PathFamily
+from .interfaces import PathFamily, _shifted_copies
 
 __all__ = ["wrap", "WRAP_ITERATIONS", "WRAP_BENDS"]
 
@@ -70,18 +69,12 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
         x[free] = z[:k]
         return x, z[k:]
 
-    def shifted(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        h = 1e-7 * np.maximum(1.0, np.abs(x[free]))
-        copies = np.repeat(x[None], k, axis=0)
-        copies[np.arange(k), np.flatnonzero(free)] += h
-        return copies, h
-
     def length(z: np.ndarray) -> float:
         return float(family.length(unpack(z)[0])[0])
 
     def length_jacobian(z: np.ndarray) -> np.ndarray:
         x, _ = unpack(z)
-        copies, h = shifted(x)
+        copies, h = _shifted_copies(x, free)
         return np.concatenate([(family.length(copies) - family.length(x)[0]) / h, np.zeros(j)])
 
     def offsets(z: np.ndarray) -> np.ndarray:
@@ -90,7 +83,7 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
 
     def offsets_jacobian(z: np.ndarray, direction: np.ndarray) -> np.ndarray:
         x, u = unpack(z)
-        copies, h = shifted(x)
+        copies, h = _shifted_copies(x, free)
         by_x = ((family.points(copies, u) - family.points(x, u)) * direction).sum(axis=-1) / h[:, None]  # (k, J)
         by_u = np.zeros((j, j))
         by_u[rows, rows] = (family.derivative(x, u)[0] * direction).sum(axis=-1)
