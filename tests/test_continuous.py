@@ -130,3 +130,55 @@ def test_every_route_the_continuous_test_accepts_is_verified(family, unit, clear
     assume(ev.feasible.any())  # the property needs feasible routes to say something
     assert ev.verified[ev.feasible].all()
     assert ev.samples_feasible[ev.feasible].all()
+
+
+def test_the_paper_scenes_are_tested_by_chords_of_several_samples():
+    """The stride is 2 or 3 at the paper's scenes (docs/checkers.md), so the differential tests above
+    exercise chords that span several samples."""
+    for name in ("demo/five-obstacles", "paper/triangle", "paper/combination-1"):
+        problem = curveplan.build_problem({"scenario": {"name": name}, "optimizer": {"name": "ga"}})
+        ends = problem._chord_ends
+        assert problem.chord_stride in (2, 3), name
+        assert ends[0] == 0 and ends[-1] == problem.family.samples - 1 and np.diff(ends).max() == problem.chord_stride
+
+
+def test_a_route_is_judged_alone_as_within_any_population():
+    """The stride is the problem's, not the population's: each route's rows are the same alone, and routes
+    whose chords need refinement do not change their neighbours'."""
+    problem = curveplan.build_problem({"scenario": {"name": "demo/five-obstacles"},
+                                       "objective": {"max_curvature": 2.0}, "optimizer": {"name": "ga"}})
+    rng = np.random.default_rng(4)
+    X = rng.uniform(problem.lower, problem.upper, (40, problem.n_var))
+    X[:5] = rng.uniform(-40.0, 50.0, (5, problem.n_var))  # wild curves, whose chords are refined
+    h = problem.chord_stride / (problem.family.samples - 1)
+    assert (h * h / 8.0 * problem.family._acceleration_bound(X[:5]) > problem.chord_budget).all()
+    together = problem.violations(X)
+    assert together.shape[1:] == (7, len(problem._chord_ends) - 1)  # five obstacles, bounds, curvature
+    for i in range(len(X)):
+        assert np.array_equal(problem.violations(X[i:i + 1])[0], together[i]), i
+
+
+def test_the_curvature_row_holds_where_any_sample_of_the_chord_bends_too_sharply():
+    problem = curveplan.build_problem({"scenario": {"name": "demo/five-obstacles"},
+                                       "objective": {"max_curvature": 1.0}, "optimizer": {"name": "ga"}})
+    X = np.random.default_rng(5).uniform(problem.lower, problem.upper, (30, problem.n_var))
+    bent = problem.family.curvature(X) > 1.0  # (P, n) per sample
+    ends = problem._chord_ends
+    expected = np.array([[bent[p, ends[j]:ends[j + 1] + 1].any() for j in range(len(ends) - 1)]
+                         for p in range(len(X))])
+    assert problem.chord_stride > 1 and expected.any() and not expected.all()
+    assert np.array_equal(problem.violations(X)[:, -1], expected)
+
+
+def test_a_degree_one_spline_is_tested_by_chords_that_end_at_its_knots():
+    """Straight pieces have no |P''|, so the stride is the largest; the chords still end at the kinks. A
+    route whose kink lies just inside the circle is infeasible; every feasible route is verified."""
+    problem = _problem({"family": "bspline", "degree": 1, "control_points": 2, "samples": 700})
+    assert problem.chord_stride == 8  # problem.MAX_STRIDE
+    assert {0, 233, 466, 699} <= set(problem._chord_ends.tolist())  # the knots: t = 0, 1/3, 2/3, 1
+    assert np.diff(problem._chord_ends).max() <= 8
+    kink = [5.0, 4.001, 8.0, 3.0]  # the first kink 0.001 inside the circle of radius 1 about (5, 5)
+    assert not problem.evaluate(kink).feasible[0] and problem.evaluate([5.0, 3.99, 8.0, 3.0]).feasible[0]
+    X = np.random.default_rng(6).uniform(problem.lower, problem.upper, (200, problem.n_var))
+    ev = problem.assess(X)
+    assert ev.feasible.any() and not ev.feasible.all() and ev.verified[ev.feasible].all()

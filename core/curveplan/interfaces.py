@@ -336,6 +336,12 @@ class PathFamily(_Plugin, abc.ABC):
         refuses the family then."""
         return None
 
+    def _chord_breaks(self) -> np.ndarray:
+        """Indices of the samples at which the curve may have a kink (|P''| unbounded there, as at a degree-1
+        B-spline's knots): the continuous test's chords, which may join samples several steps apart
+        (:attr:`~curveplan.RouteProblem.chord_stride`), end at each of them. None by default."""
+        return np.empty(0, dtype=np.int64)
+
 
 #: How many points of a polyline :meth:`PathFamily.fit` fits the curve to.
 FIT_POINTS = 101
@@ -539,12 +545,13 @@ class Optimizer(_Plugin, abc.ABC):
 class ConstraintHandler(_Plugin, abc.ABC):
     """Turns route lengths and constraint violations into the fitness an optimizer maximizes.
 
-    *violated* is a bool array (P, c, N): True where sample or piece j of route p violates constraint i. With
-    the continuous test (the default) j is a piece, the curve between samples j and j + 1 (N = n - 1), and the
-    rows are the m obstacles in the scenario's order (the piece comes within the required clearance of
-    obstacle i), then the bounds (the piece leaves them), then a curvature limit if any (at either end of the
-    piece). With the samples test (the paper's) j is a sample (N = n) and the rows are the m obstacles (the
-    sample is inside obstacle i, or closer to it than the clearance), then a curvature limit if any.
+    *violated* is a bool array (P, c, N): True where sample or chord j of route p violates constraint i. With
+    the continuous test (the default) j is a chord, the curve between two of the samples that are
+    :attr:`~curveplan.RouteProblem.chord_stride` apart (N about (n - 1) / stride), and the rows are the m
+    obstacles in the scenario's order (the curve there comes within the required clearance of obstacle i),
+    then the bounds (it leaves them), then a curvature limit if any (at a sample of the chord's). With the
+    samples test (the paper's) j is a sample (N = n) and the rows are the m obstacles (the sample is inside
+    obstacle i, or closer to it than the clearance), then a curvature limit if any.
 
     The contract every handler keeps: every feasible route (no violation) has a higher fitness than every
     infeasible one, and among feasible routes a shorter one has a higher fitness.

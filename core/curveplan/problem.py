@@ -35,6 +35,13 @@ TESTS = ("continuous", "samples")
 #: about 10^6 times the scene's extent at 700 samples).
 MAX_REFINEMENT = 1024
 
+#: The most sample steps one chord of the continuous test spans (:attr:`RouteProblem.chord_stride`).
+MAX_STRIDE = 8
+
+#: How many routes of the decision box :attr:`RouteProblem.chord_stride` draws (with its own fixed seed) to
+#: choose the stride, and the share of them whose chords must stay within the chord budget at it.
+STRIDE_ROUTES, STRIDE_SHARE = 256, 0.9
+
 #: The most points of a verification polyline: a curve that needs more to stay within the verification
 #: tolerance (a wild curve whose |P''| bound is huge) is not verified, conservatively, instead of being
 #: sampled until memory runs out.
@@ -219,26 +226,57 @@ class RouteProblem:
         refining a piece, so that 2 delta + m <= tau / 2."""
         return (self.test_tolerance / 2.0 - self.margin) / 2.0
 
+    @functools.cached_property
+    def chord_stride(self) -> int:
+        """k: the continuous test's chords join every k-th sample (and the family's kinks,
+        ``PathFamily._chord_breaks``), so a chord spans at most k pieces; computed once per problem.
+
+        Each chord strays from its curve by at most (k h)^2 / 8 M (see :meth:`violations`), so k is a trade: a
+        longer chord costs the routes whose bound M is large a refinement, more chords cost every route. k is
+        the largest stride (at most :data:`MAX_STRIDE`) at which the chords of :data:`STRIDE_SHARE` of
+        :data:`STRIDE_ROUTES` routes drawn uniformly from the decision box (a generator of its own, seed 0, so
+        the same problem has the same k) need no refinement; 1 when the box is unbounded. The verdicts are
+        the test's whatever k is (conservative and tight within tau); k changes what a verdict costs, and how
+        finely the violated share of a route is counted (per chord of k pieces). At the paper's scenes k is
+        2 or 3, and an evaluation costs 0.6x what it costs at k = 1 (docs/performance.md)."""
+        family = self.family
+        if not (np.isfinite(self.lower).all() and np.isfinite(self.upper).all()):
+            return 1
+        X = np.random.default_rng(0).uniform(self.lower, self.upper, (STRIDE_ROUTES, self.n_var))
+        bound = float(np.quantile(family._acceleration_bound(X), STRIDE_SHARE))
+        if not bound > 0.0:
+            return MAX_STRIDE if bound == 0.0 else 1
+        steps = (family.samples - 1) * np.sqrt(8.0 * self.chord_budget / bound)  # delta = budget at this step
+        return int(np.clip(np.floor(steps), 1, MAX_STRIDE))
+
+    @functools.cached_property
+    def _chord_ends(self) -> np.ndarray:
+        """The samples the continuous test's chords join: every :attr:`chord_stride`-th, the last one and the
+        family's kinks."""
+        n = self.family.samples
+        return np.union1d(np.r_[np.arange(0, n - 1, self.chord_stride), n - 1], self.family._chord_breaks())
+
     def violations(self, params: object, test: str | None = None) -> np.ndarray:
         """Constraint violations (P, c, N) of decision variables (P, k) by *test* (default: the configured one).
 
         **samples**: N = n samples; rows: the m obstacles (sample j closer than or at the clearance to
         obstacle i, i.e. inside it for clearance 0), then the curvature limit if any.
 
-        **continuous**: N = n - 1 pieces, piece j the curve between samples j and j + 1; rows: the m
-        obstacles, the bounds (a wall), then the curvature limit if any (at either end of the piece, a
-        per-sample test). With h the parameter step, M_p the family's bound of |P''| over [0, 1]
-        (``_acceleration_bound``) and delta_p = h^2 / 8 M_p, every curve point of a piece lies within delta_p of
-        its chord (the error of linear interpolation). A chord is tested with radius
+        **continuous**: N chords, chord j the curve between samples s_j and s_(j+1), the samples joined being
+        every k-th (k = :attr:`chord_stride`), the last one and the family's kinks; rows: the m obstacles, the
+        bounds (a wall), then the curvature limit if any (at any sample from s_j to s_(j+1), a per-sample
+        test). With h the longest chord's parameter step (k / (n - 1)), M_p the family's bound of |P''| over
+        [0, 1] (``_acceleration_bound``) and delta_p = h^2 / 8 M_p, every curve point between a chord's ends
+        lies within delta_p of the chord (the error of linear interpolation). A chord is tested with radius
         r_p = c + delta_p + m (c the clearance, m :attr:`margin`) by the model's
         :meth:`~curveplan.CollisionModel.pieces_violate`; against the bounds its box grown by delta_p + m must
-        lie inside them. A route whose delta_p exceeds :attr:`chord_budget` has its flagged pieces refined:
-        each cut into R (a power of two) sub-chords with delta_p / R^2 <= delta_max, and a piece violates only
-        if its chord and one of its sub-chords do. The inequalities, with d the distance from an obstacle
+        lie inside them. A route whose delta_p exceeds :attr:`chord_budget` has its flagged chords refined:
+        each cut into R (a power of two) sub-chords with delta_p / R^2 <= delta_max, and a chord violates only
+        if it and one of its sub-chords do. The inequalities, with d the distance from an obstacle
         (the model's, exact or a lower bound of the true one) and s the backend's slack (``pieces_violate``
         may say True up to s beyond the radius):
 
-        - conservative: a piece passes only if d(chord) > c + delta + m, so every curve point keeps
+        - conservative: a chord passes only if d(chord) > c + delta + m, so every curve point keeps
           d > c + m > c; and a curve point is within delta of the chord box, so it stays inside the bounds.
         - tight: a route whose true clearance D exceeds c + tau and that keeps more than tau from the bounds
           passes: each chord keeps D - delta, and D - delta > c + delta + m + s because
@@ -250,29 +288,34 @@ class RouteProblem:
         """
         X = as_population(params, self.n_var, "violations")
         test = test or self.test
-        points = self.family.points(X)
         if test == "samples":
-            violated = self.model.within(points, self.clearance)
+            violated = self.model.within(self.family.points(X), self.clearance)
         else:
-            violated = self._continuous(X, points)
+            violated = self._continuous(X)
         if self.max_curvature is not None:
             bent = self.family.curvature(X) > self.max_curvature
             if test != "samples":
-                bent = bent[:, :-1] | bent[:, 1:]
+                bent = np.logical_or.reduceat(bent[:, :-1] | bent[:, 1:], self._chord_ends[:-1], axis=1)
             violated = np.concatenate([violated, bent[:, None, :]], axis=1)
         return violated
 
-    def _continuous(self, X: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """The continuous test's obstacle and bounds rows (P, m + 1, n - 1) (see :meth:`violations`)."""
+    def _continuous(self, X: np.ndarray) -> np.ndarray:
+        """The continuous test's obstacle and bounds rows (P, m + 1, N chords) (see :meth:`violations`)."""
         family = self.family
-        h = 1.0 / (family.samples - 1)
+        ends = self._chord_ends
+        h = self.chord_stride / (family.samples - 1)
         bound = family._acceleration_bound(X)
         delta = h * h / 8.0 * bound
-        violated = self._pieces(points[:, :-1], points[:, 1:], delta)
+        points = family.points(X)
+        if len(ends) < family.samples:
+            points = points[:, ends]
+        violated = self._pieces(points, delta)
         need = h * np.sqrt(bound / (8.0 * self.chord_budget))
+        if not (need > 1.0).any():
+            return violated
         refine = np.where(need > 1.0, np.exp2(np.ceil(np.log2(np.maximum(need, 1.0)))), 1.0)
         refine = np.minimum(refine, MAX_REFINEMENT).astype(int)
-        flagged = violated.any(axis=1) & (refine > 1)[:, None]  # (P, n - 1): pieces the base pass cannot decide
+        flagged = violated.any(axis=1) & (refine > 1)[:, None]  # (P, N): chords the base pass cannot decide
         for r in np.unique(refine[flagged.any(axis=1)]):
             routes, pieces = np.nonzero(flagged & (refine == r)[:, None])
             if routes.size:
@@ -281,9 +324,9 @@ class RouteProblem:
 
     def _refined(self, X: np.ndarray, routes: np.ndarray, pieces: np.ndarray, r: int,
                  delta: np.ndarray) -> np.ndarray:
-        """Rows (K, m + 1) of K pieces (route, piece index) cut into r sub-chords each, with sub-chord
-        deviation *delta* (K,): True where any sub-chord of the piece violates the row."""
-        t = self.family.t
+        """Rows (K, m + 1) of K chords (route, chord index) cut into r sub-chords each, with sub-chord
+        deviation *delta* (K,): True where any sub-chord of the chord violates the row."""
+        t = self.family.t[self._chord_ends]
         out = np.empty((routes.size, self.model.n_obstacles + 1), dtype=bool)
         s = np.arange(r + 1) / r
         # the pieces' sub-chords are computed for every route of a chunk at every piece of the chunk (one call
@@ -298,21 +341,22 @@ class RouteProblem:
             fine = self.family.points(X[chunk_routes], grid.ravel()).reshape(len(chunk_routes), len(chunk_pieces),
                                                                               r + 1, -1)
             sub = fine[local, slot]  # (K, r + 1, 2): each piece as one row of r sub-chords
-            out[keep] = self._pieces(sub[:, :-1], sub[:, 1:], delta[keep]).any(axis=2)
+            out[keep] = self._pieces(sub, delta[keep]).any(axis=2)
         return out
 
-    def _pieces(self, a: np.ndarray, b: np.ndarray, delta: np.ndarray) -> np.ndarray:
-        """Rows (P, m + 1, N) for chords a -> b (P, N, d) whose curve strays by at most *delta* (P,): the
-        obstacles grown by c + delta + m, then the bounds shrunk by delta + m."""
+    def _pieces(self, points: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """Rows (P, m + 1, N) for the chords joining consecutive *points* (P, N + 1, d) of curves that stray
+        from them by at most *delta* (P,): the obstacles grown by c + delta + m, then the bounds shrunk by
+        delta + m."""
+        a, b = points[:, :-1], points[:, 1:]
         grow = (delta + self.margin)[:, None]
         low, high = self.scenario.lower, self.scenario.upper
         hit = self.model.pieces_violate(a, b, self.clearance + delta + self.margin)
         out = np.zeros((a.shape[0], hit.shape[1] + 1, a.shape[1]), dtype=bool)
         out[:, :-1] = hit
-        # the wall, per piece only for the routes whose box (of all their pieces) grown by delta + m leaves the
-        # bounds: for the others no piece's box can (the same comparisons, on the smallest and largest ends)
-        lo, hi = np.minimum(a.min(axis=1), b.min(axis=1)), np.maximum(a.max(axis=1), b.max(axis=1))
-        near = np.flatnonzero(((lo - grow < low) | (hi + grow > high)).any(axis=1))
+        # the wall, per chord only for the routes whose box (of all their points) grown by delta + m leaves the
+        # bounds: for the others no chord's box can
+        near = np.flatnonzero(((points.min(axis=1) - grow < low) | (points.max(axis=1) + grow > high)).any(axis=1))
         if near.size:
             a, b, grow = a[near], b[near], grow[near]
             lo, hi = np.minimum(a, b), np.maximum(a, b)

@@ -138,6 +138,12 @@ class BSplinePath(PathFamily):
         return (f"a degree-1 B-spline has kinks at its knots, which its {self.samples} samples miss; the continuous "
                 f"test needs samples - 1 to be a multiple of {spans} (e.g. {fit})")
 
+    def _chord_breaks(self) -> np.ndarray:
+        if self.options.degree >= 2:
+            return super()._chord_breaks()
+        spans = self.options.control_points + 1
+        return np.arange(spans + 1) * ((self.samples - 1) // spans)  # the knots' samples (see _chord_issue)
+
     def polyline(self, params: Any, tolerance: float) -> np.ndarray:
         """As :meth:`PathFamily.polyline`; for degree 1 the equally spaced t include every knot, so the
         polyline is the curve itself."""
