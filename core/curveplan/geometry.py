@@ -12,8 +12,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
-__all__ = ["point_segment_distance2", "segment_segment_distance2", "segment_ring_distance", "point_ring_distance",
-           "in_angle", "crossing_step", "segments_cross"]
+__all__ = ["near_segment", "point_segment_distance2", "segment_segment_distance2", "segment_ring_distance",
+           "point_ring_distance", "in_angle", "crossing_step", "segments_cross"]
 
 
 def in_angle(x: np.ndarray, y: np.ndarray, apex: np.ndarray, first: np.ndarray, second: np.ndarray) -> np.ndarray:
@@ -65,6 +65,19 @@ def _nearest_point_distance2(points: tuple[tuple[np.ndarray, np.ndarray], ...], 
         best = d2 if best is None else np.minimum(best, d2)
     assert best is not None
     return best
+
+
+def near_segment(px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+                 reach2: np.ndarray) -> np.ndarray:
+    """Whether points (px, py) lie within sqrt(*reach2*) of the segments from (ax, ay) along (dx, dy); all
+    broadcast. Exact, with no division: the distance is the nearer end's where the point's projection falls
+    outside the segment (so testing both ends is exact there, the other end being farther), and the distance
+    to the line, |cross| / |d|, where it falls inside (compared as cross^2 <= reach2 |d|^2)."""
+    ux, uy = px - ax, py - ay
+    wx, wy = ux - dx, uy - dy
+    t, len2, cross = ux * dx + uy * dy, dx * dx + dy * dy, ux * dy - uy * dx
+    return ((ux * ux + uy * uy <= reach2) | (wx * wx + wy * wy <= reach2)
+            | ((t > 0.0) & (t < len2) & (cross * cross <= reach2 * len2)))
 
 
 def segments_cross(ax: np.ndarray, ay: np.ndarray, dx: np.ndarray, dy: np.ndarray, px: np.ndarray,

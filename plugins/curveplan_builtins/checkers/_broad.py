@@ -144,46 +144,28 @@ class BoxGrid:
         return np.concatenate(piece), box
 
 
-class FewPieces:
-    """Segments a -> b (P, N, 2 each) with a radius (P,) against at most :data:`BRUTE_MAX` obstacle boxes, one
-    obstacle at a time: the continuous test's broad phase without pair lists to sort or deduplicate.
-
-    The segments' boxes are computed once, per coordinate plane; :meth:`candidates` compares them with one
-    obstacle's box grown by the largest radius (added to the box, not to every segment) and gives the flat
-    indices ``p * N + j`` of the segments whose box meets it, in order, each once; :meth:`take` gathers those
-    segments' coordinates and radii. Exact: a segment within the radius of an obstacle has its box within
-    the radius of the obstacle's box.
-    """
-
-    def __init__(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> None:
-        self.shape = a.shape[:2]
-        self.same = a is b
-        ax, ay = a[..., 0], a[..., 1]
-        if self.same:
-            self.lox = self.hix = ax
-            self.loy = self.hiy = ay
-        else:
-            bx, by = b[..., 0], b[..., 1]
-            self.lox, self.hix = np.minimum(ax, bx), np.maximum(ax, bx)
-            self.loy, self.hiy = np.minimum(ay, by), np.maximum(ay, by)
-        self.a, self.b = a, b
-        self.radius = np.asarray(radius, dtype=float).reshape(-1)
-
-    def candidates(self, lo: np.ndarray, hi: np.ndarray, grow: float) -> np.ndarray:
-        """Flat indices of the segments whose box grown by *grow* (one number: the largest radius, so the
-        comparisons are with numbers, not per-route arrays) meets the box ``lo``-``hi`` (2,) each."""
-        meets = self.lox <= hi[0] + grow
-        meets &= self.hix >= lo[0] - grow
-        meets &= self.loy <= hi[1] + grow
-        meets &= self.hiy >= lo[1] - grow
-        return meets.ravel().nonzero()[0]
-
-    def take(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(ax, ay, bx, by, radius)`` of the segments with flat indices *k*, gathered by (route, piece)
-        from the (P, N, 2) arrays as they are (flattening them would copy each strided plane whole)."""
-        p, j = np.divmod(k, self.shape[1])
-        a, b = self.a, self.b
-        return a[p, j, 0], a[p, j, 1], b[p, j, 0], b[p, j, 1], self.radius[p]
+def few_pairs(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The continuous test's broad phase for at most :data:`BRUTE_MAX` obstacles: every segment a -> b
+    (P, N, 2 each; *b* may be *a*, points) whose box meets an obstacle's box ``lo``-``hi`` (m, 2 each, grown by
+    the caller), as ``(obstacle, flat, route, piece, bounds)`` (flat = route * N + piece), grouped by
+    obstacle: obstacle i's pairs are ``bounds[i]:bounds[i + 1]``. One (m, P, N) comparison for all
+    obstacles, no pair lists to sort (the obstacle-major layout gives them in order). Exact: a segment within a
+    distance of an obstacle has its box within it of the obstacle's box."""
+    ax, ay = a[..., 0], a[..., 1]
+    lo, hi = lo[:, None, None], hi[:, None, None]
+    if a is b:
+        meet = (ax >= lo[..., 0]) & (ax <= hi[..., 0]) & (ay >= lo[..., 1]) & (ay <= hi[..., 1])
+    else:
+        bx, by = b[..., 0], b[..., 1]
+        meet = np.maximum(ax, bx) >= lo[..., 0]
+        meet &= np.minimum(ax, bx) <= hi[..., 0]
+        meet &= np.maximum(ay, by) >= lo[..., 1]
+        meet &= np.minimum(ay, by) <= hi[..., 1]
+    flat = meet.ravel().nonzero()[0]  # (a flat nonzero costs a quarter of a 3-D one)
+    obstacle, flat = np.divmod(flat, a.shape[0] * a.shape[1])
+    route, piece = np.divmod(flat, a.shape[1])
+    return obstacle, flat, route, piece, np.searchsorted(obstacle, np.arange(len(lo) + 1))
 
 
 def run_boxes(lo: np.ndarray, hi: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:

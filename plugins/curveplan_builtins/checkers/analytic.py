@@ -59,13 +59,15 @@ from curveplan import Checker, Circle, CollisionModel, Obstacle, Polygon, Rectan
 from curveplan.geometry import (
     crossing_step,
     in_angle,
+    near_segment,
     point_segment_distance2,
     segment_ring_distance,
     segment_segment_distance2,
     segments_cross,
 )
 
-from ._broad import BRUTE_MAX, BoxGrid, FewPieces, GridModel, Outlines, obstacle_boxes, scatter
+from ._broad import BRUTE_MAX, BoxGrid, GridModel, Outlines, few_pairs, obstacle_boxes, scatter
+from ._convex import MAX_DECOMPOSED, ConvexParts, convex_parts, is_convex
 from ._fields import FieldModel
 
 Test = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -152,29 +154,16 @@ def _ring_distance_for_clearance(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray,
     return segment_ring_distance(ax, ay, bx, by, ring, inside_a)
 
 
-def _near_segment(px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.ndarray, dx: np.ndarray, dy: np.ndarray,
-                  reach2: np.ndarray) -> np.ndarray:
-    """Whether points (px, py) lie within sqrt(*reach2*) of the segments from (ax, ay) along (dx, dy); all
-    broadcast. Exact, with no division: the distance is the nearer end's where the point's projection falls
-    outside the segment (so testing both ends is exact there, the other end being farther), and the distance
-    to the line, |cross| / |d|, where it falls inside (compared as cross^2 <= reach2 |d|^2)."""
-    ux, uy = px - ax, py - ay
-    wx, wy = ux - dx, uy - dy
-    t, len2, cross = ux * dx + uy * dy, dx * dx + dy * dy, ux * dy - uy * dx
-    return ((ux * ux + uy * uy <= reach2) | (wx * wx + wy * wy <= reach2)
-            | ((t > 0.0) & (t < len2) & (cross * cross <= reach2 * len2)))
-
-
 def _segments_near(ax: np.ndarray, ay: np.ndarray, dx: np.ndarray, dy: np.ndarray, px: np.ndarray, py: np.ndarray,
                    ex: np.ndarray, ey: np.ndarray, reach2: np.ndarray) -> np.ndarray:
     """Whether the segments from (ax, ay) along (dx, dy) and from (px, py) along (ex, ey) come within
     sqrt(*reach2*) of each other; all broadcast. As :func:`~curveplan.geometry.segment_segment_distance2`:
     they cross or touch (orientations), or, as for any two disjoint segments, an end of one is within reach
-    of the other (:func:`_near_segment`)."""
+    of the other (:func:`~curveplan.geometry.near_segment`)."""
     qx, qy, bx, by = px + ex, py + ey, ax + dx, ay + dy
     return (segments_cross(ax, ay, dx, dy, px, py, ex, ey)
-            | _near_segment(ax, ay, px, py, ex, ey, reach2) | _near_segment(bx, by, px, py, ex, ey, reach2)
-            | _near_segment(px, py, ax, ay, dx, dy, reach2) | _near_segment(qx, qy, ax, ay, dx, dy, reach2))
+            | near_segment(ax, ay, px, py, ex, ey, reach2) | near_segment(bx, by, px, py, ex, ey, reach2)
+            | near_segment(px, py, ax, ay, dx, dy, reach2) | near_segment(qx, qy, ax, ay, dx, dy, reach2))
 
 
 class AnalyticModel(GridModel):
@@ -216,6 +205,23 @@ class AnalyticModel(GridModel):
         self._ring_size = np.array([0 if ring is None else len(ring) for ring in out.rings], dtype=np.int64)
         self._short_rings = np.flatnonzero((self._ring_size > 0) & (self._ring_size <= _CULL_VERTICES))
         self._long_rings = np.flatnonzero(self._ring_size > _CULL_VERTICES)
+        #: per rectangle or polygon cut into convex parts (at most _CULL_VERTICES vertices if convex,
+        #: _convex.MAX_DECOMPOSED if not): its parts' half-planes; all parts in one ConvexParts too, with each
+        #: obstacle's first part and each part's obstacle
+        self._parts: dict[int, ConvexParts] = {}
+        pieces: list[np.ndarray] = []
+        self._part_base = np.zeros(m, dtype=np.int64)
+        owner: list[int] = []
+        for i in np.flatnonzero(np.isin(self._kind, (_BOX, _TRIANGLE, _POLYGON))).tolist():
+            ring = cast(np.ndarray, out.rings[i])
+            if len(ring) > MAX_DECOMPOSED and not is_convex(ring):
+                continue
+            cut = convex_parts(ring)
+            self._parts[i], self._part_base[i] = ConvexParts(cut), len(pieces)
+            pieces += cut
+            owner += [i] * len(cut)
+        self._all_parts = ConvexParts(pieces) if pieces else cast(ConvexParts, None)  # None: no parts to ask
+        self._part_owner = np.array(owner, dtype=np.int64)
         self._ring_boxes = np.array([(r[:, 0].min(), r[:, 0].max(), r[:, 1].min(), r[:, 1].max())
                                      for r in (cast(np.ndarray, out.rings[i]) for i in self._short_rings)
                                      ]).reshape(-1, 4)
@@ -400,38 +406,88 @@ class AnalyticModel(GridModel):
 
 
     def _few_pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
-        """:meth:`pieces_violate` for at most :data:`._broad.BRUTE_MAX` obstacles, one obstacle at a time
-        (:class:`._broad.FewPieces`): the segments whose box grown by the radius meets the obstacle's box, then
+        """:meth:`pieces_violate` for at most :data:`._broad.BRUTE_MAX` obstacles: the segments whose box
+        grown by the radius meets an obstacle's box, for every obstacle in one comparison, then per obstacle
 
         - a disc: the closed form, centre-to-segment distance <= R + radius;
-        - any other kind: True where an end of the segment is inside (the point test; the end is on the
-          segment, so the distance is 0); of the others (both ends outside, so a segment near the boundary
-          or cutting across a corner), the exact segment-to-edge distances against the ring's edges,
-          <= radius + slack. A segment with both ends outside that meets the region crosses its boundary,
-          so the edges decide it."""
+        - a rectangle or polygon cut into convex parts (:mod:`._convex`): the signed distances of both ends
+          from every part's edge lines. An end inside a part (no positive distance) violates, the end being on
+          the segment; an edge line with both ends beyond the radius on its outer side clears the segment of
+          that part (every point between has a distance beyond the radius). Only the (segment, part) pairs
+          neither decides, segments passing a part's corner or grazing an edge, get the exact
+          segment-to-edge distances, all obstacles' in one batch at the end;
+        - any other kind: True where an end of the segment is inside (the point test); of the others, the
+          exact segment-to-edge distances against the ring's edges, <= radius + slack."""
         P, N = a.shape[:2]
-        out = np.zeros((self.n_obstacles, P, N), dtype=bool)
+        same = a is b
         outlines = self._outlines
-        few = FewPieces(a, b, radius)
-        largest = float(radius.max(initial=0.0))
-        for i in range(self.n_obstacles):
-            slack = outlines.slack[i]
-            k = few.candidates(self._grid.lo[i], self._grid.hi[i], largest + slack)
-            if k.size == 0:
-                continue
-            ax, ay, bx, by, r = few.take(k)
+        grow = (float(radius.max(initial=0.0)) + outlines.slack)[:, None]
+        _, flat, p, j, bounds = few_pairs(a, b, self._grid.lo - grow, self._grid.hi + grow)
+        kx, ky, r = a[p, j, 0], a[p, j, 1], radius[p]
+        lx, ly = (kx, ky) if same else (b[p, j, 0], b[p, j, 1])
+        out = np.zeros((self.n_obstacles, P * N), dtype=bool)
+        rest: list[tuple[np.ndarray, np.ndarray]] = []  # (candidate, part) pairs for the exact batch
+        for i in np.flatnonzero(bounds[1:] > bounds[:-1]).tolist():
+            s = slice(bounds[i], bounds[i + 1])
+            sx, sy, ex, ey, sr = kx[s], ky[s], lx[s], ly[s], r[s]
             if self._kind[i] == _DISC:
                 (cx, cy), reach = outlines.centre[i], outlines.radius[i]
-                hit = _near_segment(cx, cy, ax, ay, bx - ax, by - ay, (r + reach) ** 2)
-                out[i].reshape(-1)[k[hit]] = True
-                continue
-            inside = self._ends_inside(i, ax, ay, bx, by, a is b)
-            out[i].reshape(-1)[k[inside]] = True
-            rest = (~inside).nonzero()[0]
-            if rest.size:
-                near = self._near_ring(i, ax[rest], ay[rest], bx[rest], by[rest], r[rest] + slack)
-                out[i].reshape(-1)[k[rest[near]]] = True
-        return out.transpose(1, 0, 2)
+                out[i, flat[s][near_segment(cx, cy, sx, sy, ex - sx, ey - sy, (sr + reach) ** 2)]] = True
+            elif i in self._parts:
+                hit, part, k = self._part_sides(self._parts[i], sx, sy, ex, ey, sr, same)
+                out[i, flat[s][hit]] = True
+                if k.size:
+                    rest.append((k + bounds[i], part + self._part_base[i]))
+            else:
+                slack = outlines.slack[i]
+                inside = self._ends_inside(i, sx, sy, ex, ey, same)
+                out[i, flat[s][inside]] = True
+                left = (~inside).nonzero()[0]
+                if left.size:
+                    near = self._near_ring(i, sx[left], sy[left], ex[left], ey[left], sr[left] + slack)
+                    out[i, flat[s][left[near]]] = True
+        if rest:
+            k, part = (np.concatenate(v) for v in zip(*rest))
+            near = self._near_parts(part, kx[k], ky[k], lx[k], ly[k], r[k])
+            out[self._part_owner[part[near]], flat[k[near]]] = True
+        return out.reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
+
+    @staticmethod
+    def _part_sides(parts: ConvexParts, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray,
+                    reach: np.ndarray, same: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the edge lines of an obstacle's convex parts decide of segments a -> b (K,) with *reach*:
+        ``(violates (K,), part, segment)``, the last two the (part, segment) pairs left undecided, for the
+        exact test. Clearing needs a distance beyond the reach by a rounding margin (conservative)."""
+        first = parts.first[:-1]
+        sa = parts.nx[:, None] * ax + parts.ny[:, None] * ay - parts.c[:, None]  # (edges, K), > 0 outside
+        sb = sa if same else parts.nx[:, None] * bx + parts.ny[:, None] * by - parts.c[:, None]
+        # (any() of a 2-D array is an array; numpy's stubs also allow a scalar)
+        hit = cast(np.ndarray, np.logical_and.reduceat(sa <= 0.0, first, axis=0).any(axis=0))
+        if not same:
+            hit |= np.logical_and.reduceat(sb <= 0.0, first, axis=0).any(axis=0)
+        margin = reach * (1.0 + 1e-9) + 1e-12 * parts.scale
+        beyond = sa > margin
+        if not same:
+            beyond &= sb > margin
+        part, segment = (~np.logical_or.reduceat(beyond, first, axis=0) & ~hit).nonzero()
+        return hit, part, segment
+
+    def _near_parts(self, part: np.ndarray, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray,
+                    reach: np.ndarray) -> np.ndarray:
+        """Whether each segment a -> b (K,) comes within *reach* (K,) of its convex part ``part`` (K,,
+        indices into :attr:`_all_parts`): the exact segment-to-edge distances, one row per (segment, edge of
+        its part). The segments' ends are outside their parts, so a segment that meets a part crosses an
+        edge (distance 0)."""
+        parts = self._all_parts
+        count = parts.count[part]
+        first = np.cumsum(count) - count
+        row = np.repeat(np.arange(part.size), count)
+        edge = np.arange(row.size) - first[row] + parts.first[part][row]
+        sx, sy = ax[row], ay[row]
+        d2 = segment_segment_distance2(sx, sy, bx[row] - sx, by[row] - sy, parts.start[edge, 0],
+                                       parts.start[edge, 1], parts.vec[edge, 0], parts.vec[edge, 1])
+        grow = reach * (1.0 + 1e-9) + 1e-12 * parts.scale
+        return np.minimum.reduceat(d2, first) <= grow * grow
 
     def _ends_inside(self, i: int, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray,
                      same: bool) -> np.ndarray:

@@ -34,9 +34,10 @@ import numpy as np
 
 import curveplan
 from curveplan import Checker, Circle, Obstacle, Polygon, Rectangle, Scenario
+from curveplan.geometry import near_segment
 from curveplan.options import ToleranceOptions
 
-from ._broad import BoxGrid, GridModel, obstacle_boxes, scatter
+from ._broad import BRUTE_MAX, BoxGrid, GridModel, few_pairs, obstacle_boxes, scatter
 
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
@@ -117,24 +118,46 @@ class ShapelyModel(GridModel):
         return np.maximum(d, 0.0).reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
 
     def pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
-        """Boxes of the segments grown by the radius against the obstacles' boxes (the grid, runs of segments
-        first); the candidate pairs then in one ``shapely.dwithin`` call, the segments built by one
-        ``shapely.linestrings`` call. Exact for rectangles, circles and polygons; for other kinds True up to
-        the tolerance beyond the radius."""
+        """Boxes of the segments grown by the radius against the obstacles' boxes (at most
+        :data:`._broad.BRUTE_MAX` obstacles: all at once, :func:`._broad.few_pairs`; more: the grid, runs of
+        segments first). Of the candidate pairs, a disc's in closed form
+        (:func:`~curveplan.geometry.near_segment`); the others' segments violate where an end lies in the
+        obstacle (one ``shapely.intersects_xy`` call), and the rest, segments with both ends outside, are
+        built by one ``shapely.linestrings`` call and asked one ``shapely.dwithin``. Exact for rectangles,
+        circles and polygons; for other kinds True up to the tolerance beyond the radius."""
         import shapely
 
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        same = a is b
+        a = np.asarray(a, dtype=float)
+        b = a if same else np.asarray(b, dtype=float)
         P, N = a.shape[:2]
-        radius = np.broadcast_to(np.asarray(radius, dtype=float).reshape(P, 1), (P, N))
-        grow = radius[..., None]
-        seg, obstacle = self._grid.run_pairs(np.minimum(a, b) - grow, np.maximum(a, b) + grow)
-        # the candidate segments, each once, in order (a mark per segment: no sorting or hashing)
-        mark = np.zeros(P * N, dtype=bool)
-        mark[seg] = True
-        near = np.flatnonzero(mark)
-        index = (np.cumsum(mark) - 1)[seg]
-        lines = self._segments(a.reshape(-1, 2)[near], b.reshape(-1, 2)[near])
-        hit = shapely.dwithin(self._geoms[obstacle], lines[index], radius.reshape(-1)[seg] + self._reach[obstacle])
+        radius = np.asarray(radius, dtype=float).reshape(P)
+        if self.n_obstacles <= BRUTE_MAX:
+            largest = float(radius.max(initial=0.0))
+            obstacle, seg, p, j, _ = few_pairs(a, b, self._grid.lo - largest, self._grid.hi + largest)
+        else:
+            grow = np.broadcast_to(radius[:, None, None], (P, N, 1))
+            seg, obstacle = self._grid.run_pairs(np.minimum(a, b) - grow, np.maximum(a, b) + grow)
+            p, j = np.divmod(seg, N)
+        ax, ay, r = a[p, j, 0], a[p, j, 1], radius[p]
+        bx, by = (ax, ay) if same else (b[p, j, 0], b[p, j, 1])
+        hit = np.empty(obstacle.size, dtype=bool)
+        disc = self._disc[obstacle]
+        k, o = disc.nonzero()[0], obstacle[disc]
+        c = self._centre[o]
+        hit[k] = near_segment(c[:, 0], c[:, 1], ax[k], ay[k], bx[k] - ax[k], by[k] - ay[k],
+                              (r[k] + self._radius[o]) ** 2)
+        k = (~disc).nonzero()[0]
+        geoms = self._geoms[obstacle[k]]
+        inside = shapely.intersects_xy(geoms, ax[k], ay[k])
+        if not same:
+            inside |= shapely.intersects_xy(geoms, bx[k], by[k])
+        hit[k] = inside
+        k = k[~inside]
+        if k.size:
+            start, end = np.stack([ax[k], ay[k]], axis=1), np.stack([bx[k], by[k]], axis=1)
+            hit[k] = shapely.dwithin(self._geoms[obstacle[k]], self._segments(start, end),
+                                     r[k] + self._reach[obstacle[k]])
         return scatter((P, self.n_obstacles, N), seg[hit], obstacle[hit])
 
 
