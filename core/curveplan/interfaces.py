@@ -439,6 +439,18 @@ class CollisionModel(abc.ABC):
         radius = np.asarray(radius, dtype=float).reshape(-1, 1, 1)
         return self.distance(a, b) <= radius
 
+    def pieces_violate_pairs(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray
+                             ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`pieces_violate` as pairs ``(piece, obstacle)`` of its True entries, piece the flat index
+        p * N + j, in any order (a pair may repeat). The continuous test asks for this form: among many
+        obstacles its (P, m + 1, N) rows are then one sparse array, not a copy of a dense one (at 1,000
+        obstacles the copy and its page faults cost about a third of an evaluation). The default takes the
+        True entries of :meth:`pieces_violate`; a model that finds the pairs first overrides this one and
+        scatters them for :meth:`pieces_violate` (the built-in 2-D models do)."""
+        hit = self.pieces_violate(a, b, radius)
+        p, i, j = np.nonzero(hit)
+        return p * hit.shape[2] + j, i
+
     def within(self, points: np.ndarray, margin: float) -> np.ndarray:
         """Like :meth:`inside`, for the obstacles grown by *margin* >= 0: True where a point (P, n, d) lies
         closer than or at *margin* to obstacle i, shape (P, m, n)."""

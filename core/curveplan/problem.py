@@ -349,11 +349,13 @@ class RouteProblem:
         from them by at most *delta* (P,): the obstacles grown by c + delta + m, then the bounds shrunk by
         delta + m."""
         a, b = points[:, :-1], points[:, 1:]
+        P, N = a.shape[:2]
         grow = (delta + self.margin)[:, None]
         low, high = self.scenario.lower, self.scenario.upper
-        hit = self.model.pieces_violate(a, b, self.clearance + delta + self.margin)
-        out = np.zeros((a.shape[0], hit.shape[1] + 1, a.shape[1]), dtype=bool)
-        out[:, :-1] = hit
+        piece, obstacle = self.model.pieces_violate_pairs(a, b, self.clearance + delta + self.margin)
+        rows = self.model.n_obstacles + 1
+        out = np.zeros((P, rows, N), dtype=bool)  # written where the pairs say: sparse among many obstacles
+        out.reshape(-1)[(piece // N * rows + obstacle) * N + piece % N] = True
         # the wall, per chord only for the routes whose box (of all their points) grown by delta + m leaves the
         # bounds: for the others no chord's box can
         near = np.flatnonzero(((points.min(axis=1) - grow < low) | (points.max(axis=1) + grow > high)).any(axis=1))

@@ -28,8 +28,10 @@ from curveplan.geometry import point_ring_distance, point_segment_distance2, seg
 _MAX_CELLS = 1024
 #: Up to this many stored boxes, :meth:`BoxGrid.pairs` compares every query with every box.
 BRUTE_MAX = 16
-#: Consecutive curve pieces (samples or chords) per run box in :meth:`BoxGrid.run_pairs`.
-RUN = 16
+#: Consecutive samples per run box in :meth:`BoxGrid.run_pairs`, and consecutive chords: the continuous
+#: test's chords span a few samples each (``RouteProblem.chord_stride``, 2-3 at the paper's scenes), so four
+#: of them cover about what 16 samples do (measured at 100 and 1,000 obstacles: docs/performance.md).
+RUN, CHORD_RUN = 16, 4
 
 
 class BoxGrid:
@@ -117,17 +119,17 @@ class BoxGrid:
             keep &= (cell == -1) | (cell == cx * self.shape[1] + cy)
         return query[keep], box[keep]
 
-    def run_pairs(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def run_pairs(self, lo: np.ndarray, hi: np.ndarray, size: int = RUN) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`pairs` for boxes of curve pieces ``lo``-``hi`` shaped (P, n, 2): flat piece indices
-        ``p * n + j`` and stored boxes. Runs of :data:`RUN` consecutive pieces are tested first by their
+        ``p * n + j`` and stored boxes. Runs of *size* consecutive pieces are tested first by their
         common box (:func:`run_boxes`); only the pieces of runs that meet a stored box are tested one by one
         (most runs meet none). Exact: a run's box contains its pieces' boxes."""
         if self.n == 0 or lo.size == 0:
             return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
         if self.n <= BRUTE_MAX:
             return self._few_pairs(lo, hi)
-        run, box = self.pairs(*run_boxes(lo, hi, RUN))
-        piece, box = run_members(run, box, lo.shape[1], RUN)
+        run, box = self.pairs(*run_boxes(lo, hi, size))
+        piece, box = run_members(run, box, lo.shape[1], size)
         lo, hi = lo.reshape(-1, 2), hi.reshape(-1, 2)
         meet = np.all((lo[piece] <= self.hi[box]) & (hi[piece] >= self.lo[box]), axis=1)
         return piece[meet], box[meet]
@@ -260,6 +262,15 @@ class GridModel(CollisionModel):
     def _contains_one(self, i: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """:meth:`_contains` for points that all meet obstacle *i*'s box; a subclass may answer faster."""
         return self._contains(x, y, np.full(x.shape, i))
+
+    def pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
+        P, N = np.shape(a)[:2]
+        return scatter((P, self.n_obstacles, N), *self.pieces_violate_pairs(a, b, radius))
+
+    def pieces_violate_pairs(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray
+                             ) -> tuple[np.ndarray, np.ndarray]:
+        """The subclasses find the pairs behind the broad phase; :meth:`pieces_violate` scatters them."""
+        raise NotImplementedError
 
     def within(self, points: np.ndarray, margin: float) -> np.ndarray:
         if margin == 0.0:

@@ -66,7 +66,7 @@ from curveplan.geometry import (
     segments_cross,
 )
 
-from ._broad import BRUTE_MAX, BoxGrid, GridModel, Outlines, few_pairs, obstacle_boxes, scatter
+from ._broad import BRUTE_MAX, CHORD_RUN, RUN, BoxGrid, GridModel, Outlines, few_pairs, obstacle_boxes
 from ._convex import MAX_DECOMPOSED, ConvexParts, convex_parts, is_convex
 from ._fields import FieldModel
 
@@ -376,7 +376,8 @@ class AnalyticModel(GridModel):
         row = np.repeat(np.arange(ring.size), count)
         return row, np.arange(row.size) - first[row] + self._outlines.first[ring][row], first
 
-    def pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    def pieces_violate_pairs(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray
+                             ) -> tuple[np.ndarray, np.ndarray]:
         """The continuous test behind the grid broad phase: boxes of the segments, grown by the radius,
         against the obstacles' boxes (runs of segments first, :meth:`._broad.BoxGrid.run_pairs`). Of the
         candidates, a segment violates an obstacle where its start is inside it (the point test), or where it
@@ -392,7 +393,8 @@ class AnalyticModel(GridModel):
             return self._few_pieces_violate(a, b, np.asarray(radius, dtype=float).reshape(P))
         radius = np.broadcast_to(np.asarray(radius, dtype=float).reshape(P, 1), (P, N))
         grow = (radius + self._outlines.slack.max(initial=0.0))[..., None]
-        seg, obstacle = self._grid.run_pairs(np.minimum(a, b) - grow, np.maximum(a, b) + grow)
+        seg, obstacle = self._grid.run_pairs(np.minimum(a, b) - grow, np.maximum(a, b) + grow,
+                                                 RUN if same else CHORD_RUN)
         a, b, radius = a.reshape(-1, 2), b.reshape(-1, 2), radius.reshape(-1)
         # the segment's start inside the obstacle (then it may lie wholly inside, touching no edge)
         start = a[seg]
@@ -402,11 +404,12 @@ class AnalyticModel(GridModel):
         # near a disc or an edge: the candidate segments against the elements
         near = np.unique(seg)
         k, owner = self._outlines.violations(a[near], b[near], radius[near])
-        return scatter((P, m, N), np.concatenate([seg[boxed], near[k]]), np.concatenate([obstacle[boxed], owner]))
+        return np.concatenate([seg[boxed], near[k]]), np.concatenate([obstacle[boxed], owner])
 
 
-    def _few_pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
-        """:meth:`pieces_violate` for at most :data:`._broad.BRUTE_MAX` obstacles: the segments whose box
+    def _few_pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray
+                            ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`pieces_violate_pairs` for at most :data:`._broad.BRUTE_MAX` obstacles: the segments whose box
         grown by the radius meets an obstacle's box, for every obstacle in one comparison, then per obstacle
 
         - a disc: the closed form, centre-to-segment distance <= R + radius;
@@ -425,32 +428,35 @@ class AnalyticModel(GridModel):
         _, flat, p, j, bounds = few_pairs(a, b, self._grid.lo - grow, self._grid.hi + grow)
         kx, ky, r = a[p, j, 0], a[p, j, 1], radius[p]
         lx, ly = (kx, ky) if same else (b[p, j, 0], b[p, j, 1])
-        out = np.zeros((self.n_obstacles, P * N), dtype=bool)
+        found: list[tuple[np.ndarray, int | np.ndarray]] = []  # (pieces, obstacle) that violate
         rest: list[tuple[np.ndarray, np.ndarray]] = []  # (candidate, part) pairs for the exact batch
         for i in np.flatnonzero(bounds[1:] > bounds[:-1]).tolist():
             s = slice(bounds[i], bounds[i + 1])
             sx, sy, ex, ey, sr = kx[s], ky[s], lx[s], ly[s], r[s]
             if self._kind[i] == _DISC:
                 (cx, cy), reach = outlines.centre[i], outlines.radius[i]
-                out[i, flat[s][near_segment(cx, cy, sx, sy, ex - sx, ey - sy, (sr + reach) ** 2)]] = True
+                found.append((flat[s][near_segment(cx, cy, sx, sy, ex - sx, ey - sy, (sr + reach) ** 2)], i))
             elif i in self._parts:
                 hit, part, k = self._part_sides(self._parts[i], sx, sy, ex, ey, sr, same)
-                out[i, flat[s][hit]] = True
+                found.append((flat[s][hit], i))
                 if k.size:
                     rest.append((k + bounds[i], part + self._part_base[i]))
             else:
                 slack = outlines.slack[i]
                 inside = self._ends_inside(i, sx, sy, ex, ey, same)
-                out[i, flat[s][inside]] = True
+                found.append((flat[s][inside], i))
                 left = (~inside).nonzero()[0]
                 if left.size:
                     near = self._near_ring(i, sx[left], sy[left], ex[left], ey[left], sr[left] + slack)
-                    out[i, flat[s][left[near]]] = True
+                    found.append((flat[s][left[near]], i))
         if rest:
             k, part = (np.concatenate(v) for v in zip(*rest))
             near = self._near_parts(part, kx[k], ky[k], lx[k], ly[k], r[k])
-            out[self._part_owner[part[near]], flat[k[near]]] = True
-        return out.reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
+            found.append((flat[k[near]], self._part_owner[part[near]]))
+        if not found:
+            return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
+        pieces = [piece for piece, _ in found]
+        return np.concatenate(pieces), np.concatenate([np.broadcast_to(i, piece.shape) for piece, i in found])
 
     @staticmethod
     def _part_sides(parts: ConvexParts, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray,

@@ -37,7 +37,7 @@ from curveplan import Checker, Circle, Obstacle, Polygon, Rectangle, Scenario
 from curveplan.geometry import near_segment
 from curveplan.options import ToleranceOptions
 
-from ._broad import BRUTE_MAX, BoxGrid, GridModel, few_pairs, obstacle_boxes, scatter
+from ._broad import BRUTE_MAX, CHORD_RUN, RUN, BoxGrid, GridModel, few_pairs, obstacle_boxes
 
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
@@ -117,7 +117,8 @@ class ShapelyModel(GridModel):
         d = shapely.distance(self._geoms[:, None], segs[None, :]) - self._reach[:, None]
         return np.maximum(d, 0.0).reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
 
-    def pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    def pieces_violate_pairs(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray
+                             ) -> tuple[np.ndarray, np.ndarray]:
         """Boxes of the segments grown by the radius against the obstacles' boxes (at most
         :data:`._broad.BRUTE_MAX` obstacles: all at once, :func:`._broad.few_pairs`; more: the grid, runs of
         segments first). Of the candidate pairs, a disc's in closed form
@@ -137,7 +138,8 @@ class ShapelyModel(GridModel):
             obstacle, seg, p, j, _ = few_pairs(a, b, self._grid.lo - largest, self._grid.hi + largest)
         else:
             grow = np.broadcast_to(radius[:, None, None], (P, N, 1))
-            seg, obstacle = self._grid.run_pairs(np.minimum(a, b) - grow, np.maximum(a, b) + grow)
+            seg, obstacle = self._grid.run_pairs(np.minimum(a, b) - grow, np.maximum(a, b) + grow,
+                                                 RUN if same else CHORD_RUN)
             p, j = np.divmod(seg, N)
         ax, ay, r = a[p, j, 0], a[p, j, 1], radius[p]
         bx, by = (ax, ay) if same else (b[p, j, 0], b[p, j, 1])
@@ -158,7 +160,7 @@ class ShapelyModel(GridModel):
             start, end = np.stack([ax[k], ay[k]], axis=1), np.stack([bx[k], by[k]], axis=1)
             hit[k] = shapely.dwithin(self._geoms[obstacle[k]], self._segments(start, end),
                                      r[k] + self._reach[obstacle[k]])
-        return scatter((P, self.n_obstacles, N), seg[hit], obstacle[hit])
+        return seg[hit], obstacle[hit]
 
 
 class ShapelyChecker(Checker):
