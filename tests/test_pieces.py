@@ -10,7 +10,7 @@ import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from test_checkers import BACKENDS, config, obstacle, scenarios
+from test_checkers import BACKENDS, config, obstacle, reference_geometry, scenarios
 
 import curveplan
 from curveplan_builtins.checkers._broad import BoxGrid
@@ -65,6 +65,55 @@ def test_pieces_violate_matches_shapely(obstacles, a, data):
     b = a + step * data.draw(st.sampled_from([0.0, 0.05, 1.0]))  # zero-length, chord-like and long segments
     radius = data.draw(hnp.arrays(np.float64, (P,), elements=st.sampled_from([0.0, 1e-3, 0.05, 0.7])))
     check(obstacles, a, b, radius)
+
+
+def _boundary_points(obstacles: list[dict]) -> np.ndarray:
+    """Points near the obstacles' vertices, edge midpoints and box corners, 3e-9 and 1e-8 off them: where a
+    raster's or a grid's cell is decided by rounding (their margins are 1e-9 of the scene's size)."""
+    pts = []
+    for ob in obstacles:
+        if ob["kind"] == "circle":
+            (cx, cy), r = ob["center"], ob["radius"]
+            angle = np.linspace(0.0, 2.0 * np.pi, 9)[:-1]
+            pts += [[cx - r, cy - r], [cx + r, cy + r], [cx - r, cy + r], [cx + r, cy - r]]
+            pts += np.column_stack([cx + r * np.cos(angle), cy + r * np.sin(angle)]).tolist()
+            continue
+        geom = reference_geometry(ob)
+        xmin, ymin, xmax, ymax = geom.bounds
+        ring = np.asarray(geom.exterior.coords)[:-1]
+        pts += [[xmin, ymin], [xmax, ymax], [xmin, ymax], [xmax, ymin]]
+        pts += ring.tolist() + ((ring + np.roll(ring, -1, axis=0)) / 2.0).tolist()
+    pts = np.asarray(pts)
+    return np.concatenate([pts + offset for offset in ([3e-9, 3e-9], [-3e-9, 3e-9], [1e-8, -1e-8], [-1e-8, -1e-8])])
+
+
+def _boundary_distance(ob: dict, pts: np.ndarray) -> np.ndarray:
+    if ob["kind"] == "circle":
+        return np.abs(np.hypot(pts[:, 0] - ob["center"][0], pts[:, 1] - ob["center"][1]) - ob["radius"])
+    return shapely.distance(reference_geometry(ob).boundary, shapely.points(pts))
+
+
+#: 17-30 obstacles: more than _broad.BRUTE_MAX, so the point test goes through the raster and the pieces
+#: through the grid, where the few obstacles above do not
+many = st.lists(obstacle, min_size=17, max_size=30)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(many, st.data())
+def test_among_many_obstacles_the_point_test_and_the_pieces_match_shapely(obstacles, data):
+    rng = np.random.default_rng(data.draw(st.integers(0, 1000)))
+    pts = np.concatenate([rng.uniform(-1.0, 11.0, (4000, 2)), _boundary_points(obstacles)])
+    exact = np.stack([shapely.intersects_xy(reference_geometry(ob), pts[:, 0], pts[:, 1])
+                      if ob["kind"] != "circle" else
+                      np.hypot(pts[:, 0] - ob["center"][0], pts[:, 1] - ob["center"][1]) <= ob["radius"]
+                      for ob in obstacles])
+    # the paper's tests and shapely's predicate may differ by rounding on a boundary, nowhere else
+    sure = np.stack([_boundary_distance(ob, pts) > 1e-9 for ob in obstacles])
+    for be in ("analytic", "shapely"):
+        got = curveplan.build_problem(config(obstacles, be)).model.inside(pts[None])[0]
+        assert np.array_equal(got[sure], exact[sure]), f"{be}: {np.count_nonzero(got[sure] != exact[sure])} differ"
+    a = rng.uniform(-1.0, 11.0, (3, 200, 2))
+    check(obstacles, a, a + rng.normal(0.0, 0.05, a.shape), np.array([0.0, 1e-3, 0.3]))
 
 
 @SETTINGS

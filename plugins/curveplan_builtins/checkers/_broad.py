@@ -204,6 +204,121 @@ def scatter(shape: tuple[int, int, int], query: np.ndarray, obstacle: np.ndarray
     return out.reshape(P, m, n)
 
 
+#: The occupancy raster's cell is the median obstacle box extent over this, with at most _MAX_RASTER cells.
+RASTER_DIVISIONS = 16
+_MAX_RASTER = 1 << 20
+
+#: Which obstacles a raster cell may hold: none, or several (their boxes meet the cell); a cell that lies
+#: inside one obstacle and meets no other box holds that obstacle's index (>= 0) instead.
+_FREE, _MIXED = -1, -2
+
+
+class Raster:
+    """The point test's broad phase among many obstacles: a fine uniform grid over the obstacles' boxes whose
+    cells are classified once, so that most points are decided by one lookup.
+
+    Each (cell, obstacle) pair of a cell and an obstacle whose box meets it is classified by the backend's
+    ``sides``: the cell lies wholly inside the obstacle (1), wholly outside it (-1), or either cannot be told
+    (0: it holds a piece of the boundary). A cell is then *free* when every obstacle is outside it (its
+    points are outside every obstacle), *inside* obstacle i when i holds it and every other obstacle is
+    outside it, and *mixed* otherwise, with the obstacles not outside it listed (CSR arrays); only the points
+    of mixed cells, along the obstacles' boundaries, get the exact test. Cells are grown by a rounding margin
+    for the classification (a point that rounding puts in a neighbouring cell lies in the grown cell), and
+    the grid has a ring of free cells around it into which points beyond it are clipped. Exact: the answers
+    are the exact test's.
+
+    The cell size is the median box extent / :data:`RASTER_DIVISIONS` (at most :data:`_MAX_RASTER` cells):
+    at 100 obstacles some 5% of the points of random routes fall in mixed cells. Written by hand: shapely
+    and fcl test points one geometry at a time, and a raster of the scene is what lets numpy decide a point
+    by one gather.
+
+    :param sides: ``sides(lo, hi, obstacle)``: for closed boxes lo-hi (K, 2 each), 1 where the box lies
+        inside obstacle ``obstacle[k]`` (K,), -1 where it lies outside, 0 where it may meet the boundary or the
+        backend cannot tell (the cell is then mixed, which is exact too).
+    """
+
+    def __init__(self, grid: BoxGrid, sides: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]) -> None:
+        lo, hi = grid.lo, grid.hi
+        self.eps = eps = 1e-9 * (1.0 + float(max(np.abs(lo).max(), np.abs(hi).max())))
+        self.origin = lo.min(axis=0) - eps
+        span = hi.max(axis=0) + eps - self.origin
+        extent = float(np.median((hi - lo).max(axis=1)))
+        h = max(extent / RASTER_DIVISIONS, float(np.sqrt(span[0] * span[1] / _MAX_RASTER)), eps)
+        self.h = h
+        self.shape = np.maximum(np.ceil(span / h).astype(np.int64), 1)
+        nx, ny = self.shape + 2  # with the ring of free cells
+        first = np.floor((lo - eps - self.origin) / h).astype(np.int64) + 1
+        last = np.floor((hi + eps - self.origin) / h).astype(np.int64) + 1
+        first, last = np.clip(first, 1, self.shape), np.clip(last, 1, self.shape)
+        wy = last[:, 1] - first[:, 1] + 1
+        count = (last[:, 0] - first[:, 0] + 1) * wy
+        box = np.repeat(np.arange(len(lo)), count)
+        k = np.arange(len(box)) - np.repeat(np.cumsum(count) - count, count)
+        cx, cy = first[box, 0] + k // wy[box], first[box, 1] + k % wy[box]
+        cell = cx * ny + cy
+        corner = self.origin + (np.column_stack([cx, cy]) - 1) * h
+        side = sides(corner - eps, corner + h + eps, box)
+        keep = side >= 0  # the pairs whose obstacle is not outside the cell
+        cell, box, side = cell[keep], box[keep], side[keep]
+        held = np.bincount(cell, minlength=nx * ny)
+        self.status = np.where(held > 0, _MIXED, _FREE)
+        alone = (side == 1) & (held[cell] == 1)
+        self.status[cell[alone]] = box[alone]
+        listed = self.status[cell] == _MIXED
+        order = np.argsort(cell[listed], kind="stable")
+        self.items = box[listed][order]
+        self.start = np.searchsorted(cell[listed][order], np.arange(nx * ny + 1))
+        self._ny = ny
+
+    def classify(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """For points (K,): ``(points inside one obstacle, that obstacle, point, obstacle)``, the last two the
+        (point, obstacle) pairs of the mixed cells, for the exact test."""
+        ix = np.clip(np.floor((x - self.origin[0]) / self.h), -1, self.shape[0]).astype(np.int64) + 1
+        iy = np.clip(np.floor((y - self.origin[1]) / self.h), -1, self.shape[1]).astype(np.int64) + 1
+        cell = ix * self._ny + iy
+        status = self.status[cell]
+        full = (status >= 0).nonzero()[0]
+        mixed = (status == _MIXED).nonzero()[0]
+        first, stop = self.start[cell[mixed]], self.start[cell[mixed] + 1]
+        count = stop - first
+        point = np.repeat(mixed, count)
+        offset = np.arange(len(point)) - np.repeat(np.cumsum(count) - count, count)
+        return full, status[full], point, self.items[np.repeat(first, count) + offset]
+
+
+def disc_sides(centre: np.ndarray, radius: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """:class:`Raster`'s sides of closed boxes lo-hi (K, 2 each) and discs (centres (K, 2), radii (K,)):
+    inside where the box's farthest corner from the centre is (a disc is convex), outside where its nearest
+    point is farther than the radius."""
+    far = np.maximum(np.abs(lo - centre), np.abs(hi - centre))
+    near = np.maximum(np.maximum(lo - centre, centre - hi), 0.0)
+    r2 = radius * radius
+    return np.where((far * far).sum(axis=1) <= r2, 1, np.where((near * near).sum(axis=1) > r2, -1, 0))
+
+
+def ring_sides(start: np.ndarray, vec: np.ndarray, first: np.ndarray, count: np.ndarray, lo: np.ndarray,
+               hi: np.ndarray, corner_inside: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """:class:`Raster`'s sides of closed boxes lo-hi (K, 2 each) and closed regions bounded by rings of
+    edges ``start[e] -> start[e] + vec[e]``, box k's ring being edges ``first[k]`` to ``first[k] + count[k]``:
+    0 where an edge meets the box, else the side of its lower-left corner (``corner_inside``, the point test
+    of the K corners): a box that meets no edge lies wholly on one side of the boundary. An edge meets the
+    box where their boxes overlap and the box's corners are not all strictly on one side of the edge's line
+    (the separating axes of a segment and a box)."""
+    row = np.repeat(np.arange(len(lo)), count)
+    edge = np.arange(row.size) - np.repeat(np.cumsum(count) - count, count) + first[row]
+    p, v, blo, bhi = start[edge], vec[edge], lo[row], hi[row]
+    q = p + v
+    overlap = np.all((np.minimum(p, q) <= bhi) & (np.maximum(p, q) >= blo), axis=1)
+    # the cross products of the edge with its start-to-corner vectors, at the four corners
+    cx = np.stack([blo[:, 0], bhi[:, 0]], axis=1)[:, [0, 1, 0, 1]] - p[:, :1]
+    cy = np.stack([blo[:, 1], bhi[:, 1]], axis=1)[:, [0, 0, 1, 1]] - p[:, 1:]
+    cross = v[:, :1] * cy - v[:, 1:] * cx
+    meets = overlap & ~((cross > 0.0).all(axis=1) | (cross < 0.0).all(axis=1))
+    touched = np.zeros(len(lo), dtype=bool)
+    touched[row[meets]] = True
+    return np.where(touched, 0, np.where(corner_inside(lo), 1, -1))
+
+
 def obstacle_boxes(obstacles: tuple[Obstacle, ...]) -> np.ndarray:
     """``(xmin, xmax, ymin, ymax)`` of each obstacle, shape (m, 4)."""
     return np.array([ob.bbox() for ob in obstacles], dtype=float).reshape(-1, 4)
@@ -224,18 +339,34 @@ class GridModel(CollisionModel):
         only pairs whose point lies in the obstacle's box are asked."""
         raise NotImplementedError
 
+    def _sides(self, lo: np.ndarray, hi: np.ndarray, obstacle: np.ndarray) -> np.ndarray:
+        """:class:`Raster`'s classification of closed boxes lo-hi (K, 2 each) against obstacles ``obstacle``
+        (K,): 1 inside, -1 outside, 0 where the box may meet the boundary; 0 throughout unless a subclass
+        can tell."""
+        return np.zeros(len(obstacle), dtype=np.int64)
+
+    @functools.cached_property
+    def _raster(self) -> Raster:
+        """The point test's raster of the obstacles, built at the first point test among many of them."""
+        return Raster(self._grid, self._sides)
+
     def inside_pairs(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(flat point index, obstacle)`` of every point (P, n, 2) inside an obstacle."""
-        query, obstacle = self._grid.run_pairs(points, points)
+        """``(flat point index, obstacle)`` of every point (P, n, 2) inside an obstacle: the raster's inside
+        cells, and the exact test on the pairs of its mixed cells whose point lies in the obstacle's box."""
         flat = points.reshape(-1, 2)
-        hit = self._contains(flat[query, 0], flat[query, 1], obstacle)
-        return query[hit], obstacle[hit]
+        x, y = flat[:, 0], flat[:, 1]
+        full, owner, query, obstacle = self._raster.classify(x, y)
+        px, py = x[query], y[query]
+        lo, hi = self._grid.lo[obstacle], self._grid.hi[obstacle]
+        boxed = ((px >= lo[:, 0]) & (px <= hi[:, 0]) & (py >= lo[:, 1]) & (py <= hi[:, 1])).nonzero()[0]
+        hit = boxed[self._contains(px[boxed], py[boxed], obstacle[boxed])]
+        return np.concatenate([full, query[hit]]), np.concatenate([owner, obstacle[hit]])
 
     def inside(self, points: np.ndarray) -> np.ndarray:
         """For at most :data:`BRUTE_MAX` obstacles, one obstacle at a time: its box over the coordinate planes,
         then its test on the points inside the box, written straight into the answer (the paper's "checking
         area"; pair lists cost more than they save there: 0.33 against 0.2 ms at the paper's setting). For
-        more, the grid's pairs."""
+        more, the raster (:meth:`inside_pairs`)."""
         points = np.asarray(points, dtype=float)
         P, n = points.shape[:2]
         if self.n_obstacles > BRUTE_MAX:

@@ -66,7 +66,18 @@ from curveplan.geometry import (
     segments_cross,
 )
 
-from ._broad import BRUTE_MAX, CHORD_RUN, RUN, BoxGrid, GridModel, Outlines, few_pairs, obstacle_boxes
+from ._broad import (
+    BRUTE_MAX,
+    CHORD_RUN,
+    RUN,
+    BoxGrid,
+    GridModel,
+    Outlines,
+    disc_sides,
+    few_pairs,
+    obstacle_boxes,
+    ring_sides,
+)
 from ._convex import MAX_DECOMPOSED, ConvexParts, convex_parts, is_convex
 from ._fields import FieldModel
 
@@ -251,6 +262,29 @@ class AnalyticModel(GridModel):
             if sel.size:
                 hit[sel] = test(x[sel], y[sel])
         return hit
+
+    def _sides(self, lo: np.ndarray, hi: np.ndarray, obstacle: np.ndarray) -> np.ndarray:
+        """Boxes against discs in closed form, against rectangles and polygons by their edges
+        (:func:`._broad.ring_sides`, the point test on a corner); other kinds: 0 (their rings are outlines, not
+        the boundary)."""
+        out = np.zeros(len(obstacle), dtype=np.int64)
+        kind = self._kind[obstacle]
+        k = (kind == _DISC).nonzero()[0]
+        o = obstacle[k]
+        out[k] = disc_sides(self._outlines.centre[o], self._outlines.radius[o], lo[k], hi[k])
+        k = np.isin(kind, (_BOX, _TRIANGLE, _POLYGON)).nonzero()[0]
+        o = obstacle[k]
+
+        def corner_inside(corner: np.ndarray) -> np.ndarray:
+            box_lo, box_hi = self._grid.lo[o], self._grid.hi[o]
+            inside = np.all((corner >= box_lo) & (corner <= box_hi), axis=1)
+            j = inside.nonzero()[0]
+            inside[j] = self._contains(corner[j, 0], corner[j, 1], o[j])
+            return inside
+
+        out[k] = ring_sides(self._outlines.start, self._outlines.vec, self._outlines.first[o], self._ring_size[o],
+                            lo[k], hi[k], corner_inside)
+        return out
 
     def _contains_one(self, i: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Whether points (x, y) (K,) are inside obstacle *i* (boundary included): :meth:`_contains` for one

@@ -37,7 +37,7 @@ from curveplan import Checker, Circle, Obstacle, Polygon, Rectangle, Scenario
 from curveplan.geometry import near_segment
 from curveplan.options import ToleranceOptions
 
-from ._broad import BRUTE_MAX, CHORD_RUN, RUN, BoxGrid, GridModel, few_pairs, obstacle_boxes
+from ._broad import BRUTE_MAX, CHORD_RUN, RUN, BoxGrid, GridModel, disc_sides, few_pairs, obstacle_boxes
 
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
@@ -93,6 +93,20 @@ class ShapelyModel(GridModel):
         hit[disc] = (x[disc] - c[:, 0]) ** 2 + (y[disc] - c[:, 1]) ** 2 <= self._radius[o] ** 2
         hit[~disc] = shapely.intersects_xy(self._geoms[obstacle[~disc]], x[~disc], y[~disc])
         return hit
+
+    def _sides(self, lo: np.ndarray, hi: np.ndarray, obstacle: np.ndarray) -> np.ndarray:
+        """Boxes against discs in closed form, else ``shapely.covers`` (inside) and ``shapely.disjoint``
+        (outside) of the boxes and the prepared geometries (the ones ``_contains`` asks)."""
+        import shapely
+
+        out = np.empty(len(obstacle), dtype=np.int64)
+        disc = self._disc[obstacle]
+        o = obstacle[disc]
+        out[disc] = disc_sides(self._centre[o], self._radius[o], lo[disc], hi[disc])
+        k = (~disc).nonzero()[0]
+        geoms, boxes = self._geoms[obstacle[k]], shapely.box(lo[k, 0], lo[k, 1], hi[k, 0], hi[k, 1])
+        out[k] = np.where(shapely.covers(geoms, boxes), 1, np.where(shapely.disjoint(geoms, boxes), -1, 0))
+        return out
 
     def _segments(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Segments a -> b (K, 2 each) as shapely geometries in one call; points where a == b (GEOS measures
