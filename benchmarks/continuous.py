@@ -5,6 +5,11 @@ One evaluation of a population (``RouteProblem.evaluate``, the objective an opti
 demo/five-obstacles: five obstacles of mixed kinds) and at 1, 10, 100 and 1,000 obstacles (the random mix of
 benchmarks/checkers.py in a 10 x 10 box). The goal: continuous at most 2x samples at the paper's settings.
 
+Random routes (uniform control points in [0, 10]^4) cross obstacles and the bounds at random; the populations
+an optimizer evaluates graze them. So at the paper's settings the script also times the populations that GA
+and GWO runs at the paper's budget (population 20, 25 iterations, seeds 0-2) evaluate, every fourth one:
+the sum over them of the best of the repeats, per test.
+
 Run:  python benchmarks/continuous.py [--repeat 5]   (the output goes into docs/performance.md)
 """
 
@@ -46,6 +51,26 @@ def pair(scenario: dict, checker: str, X: np.ndarray, repeat: int) -> tuple[floa
     return out[0], out[1]
 
 
+def run_populations() -> list[np.ndarray]:
+    """Every fourth population that GA and GWO runs at the paper's budget on demo/five-obstacles evaluate
+    (seeds 0-2, the continuous test), recorded through ``RouteProblem.objective``."""
+    populations: list[np.ndarray] = []
+    objective = curveplan.RouteProblem.objective
+
+    def recording(self: curveplan.RouteProblem, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        populations.append(np.array(X))
+        return objective(self, X)
+
+    curveplan.RouteProblem.objective = recording  # type: ignore[method-assign]
+    try:
+        for name in ("ga", "gwo"):
+            for seed in range(3):
+                curveplan.run({"scenario": {"name": "demo/five-obstacles"}, "optimizer": {"name": name, "seed": seed}})
+    finally:
+        curveplan.RouteProblem.objective = objective  # type: ignore[method-assign]
+    return populations[::4]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
@@ -60,6 +85,12 @@ def main() -> None:
     for checker in CHECKERS:
         s, c = pair(paper, checker, X, args.repeat)
         print(f"| demo/five-obstacles (paper settings) | {checker} | 20 | {s:.4f} | {c:.4f} | {c / s:.1f} |",
+              flush=True)
+    populations = run_populations()
+    for checker in CHECKERS:
+        times = np.array([pair(paper, checker, X, args.repeat) for X in populations]).sum(axis=0)
+        print(f"| demo/five-obstacles, {len(populations)} populations of GA and GWO runs | {checker} | 20 | "
+              f"{times[0] / len(populations):.4f} | {times[1] / len(populations):.4f} | {times[1] / times[0]:.1f} |",
               flush=True)
     for m in (1, 10, 100, 1000):
         scenario = {"bounds": [-1, 11, -1, 11], "start": [0, 0], "goal": [10, 10], "obstacles": mix(m, rng)}

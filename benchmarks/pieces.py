@@ -5,10 +5,12 @@ Run ``python benchmarks/pieces.py`` (add ``--default`` to time the base class's 
 compares every segment's exact distance to every obstacle: the figures before the broad phase). It prints
 markdown tables (kept in docs/checkers.md and docs/performance.md). Not a test.
 
-Scenes are benchmarks/checkers.py's random ``mix`` in a 10 x 10 box; routes are random cubic Beziers of 700
-samples at populations 20 and 2,000. "points/s" counts samples tested by ``inside``; "segments/s" counts the
-699 chords per route tested by ``pieces_violate`` with radius 1e-3. A cell is "-" where a run was skipped
-(the reason is printed below the table).
+Scenes are benchmarks/checkers.py's random ``mix`` in a 10 x 10 box (bounds 1 beyond it); routes are random
+cubic Beziers of 700 samples at populations 20 and 2,000. "points/s" counts samples tested by ``inside``;
+"segments/s" counts the 699 chords per route tested by ``pieces_violate`` with radius 1e-3 (the primitive
+alone: the continuous test itself joins every ``chord_stride``-th sample, see benchmarks/continuous.py).
+"first inside" is the first point test of a population of 20, with what it builds on first use (the raster
+among more than 16 obstacles). A cell is "-" where a run was skipped (the reason is printed below the table).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ DEFAULT_LIMIT = 2e8
 
 
 def config(obstacles: list[dict], backend: str) -> dict:
-    return {"scenario": {"bounds": [0, 10, 0, 10], "start": [0, 0], "goal": [10, 10], "obstacles": obstacles},
+    return {"scenario": {"bounds": [-1, 11, -1, 11], "start": [0, 0], "goal": [10, 10], "obstacles": obstacles},
             "checker": {"backend": backend}, "optimizer": {"name": "ga"}}
 
 
@@ -40,9 +42,9 @@ def scaling(default: bool) -> None:
     rng = np.random.default_rng(1)
     X = rng.uniform(0.0, 10.0, (2000, 4))
     skipped: list[str] = []
-    print("| obstacles | backend | compile (ms) | inside points/s, P = 20 | P = 2,000 "
+    print("| obstacles | backend | compile (ms) | first inside, P = 20 (ms) | inside points/s, P = 20 | P = 2,000 "
           "| pieces_violate segments/s, P = 20 | P = 2,000 |")
-    print("|---:|---|---:|---:|---:|---:|---:|")
+    print("|---:|---|---:|---:|---:|---:|---:|---:|")
     for m in (1, 10, 100, 1000):
         obstacles = mix(m, rng)
         for be in BACKENDS:
@@ -52,6 +54,9 @@ def scaling(default: bool) -> None:
             model = pr.model
             pieces = (lambda a, b, r: CollisionModel.pieces_violate(model, a, b, r)) if default \
                 else model.pieces_violate
+            t = time.perf_counter()
+            model.inside(pr.family.points(X[:20]))  # builds what the point test builds on first use
+            first_s = time.perf_counter() - t
             inside, cont = [], []
             for P in (20, 2000):
                 pts = pr.family.points(X[:P])
@@ -65,7 +70,8 @@ def scaling(default: bool) -> None:
                     continue
                 cont.append(P * a.shape[1] / timed(lambda: pieces(a, b, r), 1 if slow else 3))
             cells = [f"{v:,.0f}" if math.isfinite(v) else "-" for v in inside + cont]
-            print(f"| {m} | {be} | {compile_s * 1e3:.1f} | " + " | ".join(cells) + " |", flush=True)
+            print(f"| {m} | {be} | {compile_s * 1e3:.1f} | {first_s * 1e3:.1f} | " + " | ".join(cells) + " |",
+                  flush=True)
     for line in skipped:
         print(f"\nskipped: {line}")
 

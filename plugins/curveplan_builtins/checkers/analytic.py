@@ -460,8 +460,12 @@ class AnalyticModel(GridModel):
         outlines = self._outlines
         grow = (float(radius.max(initial=0.0)) + outlines.slack)[:, None]
         _, flat, p, j, bounds = few_pairs(a, b, self._grid.lo - grow, self._grid.hi + grow)
-        kx, ky, r = a[p, j, 0], a[p, j, 1], radius[p]
-        lx, ly = (kx, ky) if same else (b[p, j, 0], b[p, j, 1])
+        r = radius[p]
+        # the candidates' ends as rows (ends, K): both ends of a segment, or the point
+        ends_x = a[p, j, 0][None] if same else np.stack([a[p, j, 0], b[p, j, 0]])
+        ends_y = a[p, j, 1][None] if same else np.stack([a[p, j, 1], b[p, j, 1]])
+        kx, ky, lx, ly = ends_x[0], ends_y[0], ends_x[-1], ends_y[-1]
+        margin = r * (1.0 + 1e-9) + 1e-12 * (self._all_parts.scale if self._parts else 0.0)
         found: list[tuple[np.ndarray, int | np.ndarray]] = []  # (pieces, obstacle) that violate
         rest: list[tuple[np.ndarray, np.ndarray]] = []  # (candidate, part) pairs for the exact batch
         for i in np.flatnonzero(bounds[1:] > bounds[:-1]).tolist():
@@ -471,7 +475,7 @@ class AnalyticModel(GridModel):
                 (cx, cy), reach = outlines.centre[i], outlines.radius[i]
                 found.append((flat[s][near_segment(cx, cy, sx, sy, ex - sx, ey - sy, (sr + reach) ** 2)], i))
             elif i in self._parts:
-                hit, part, k = self._part_sides(self._parts[i], sx, sy, ex, ey, sr, same)
+                hit, part, k = self._part_sides(self._parts[i], ends_x[:, s], ends_y[:, s], margin[s])
                 found.append((flat[s][hit], i))
                 if k.size:
                     rest.append((k + bounds[i], part + self._part_base[i]))
@@ -493,22 +497,17 @@ class AnalyticModel(GridModel):
         return np.concatenate(pieces), np.concatenate([np.broadcast_to(i, piece.shape) for piece, i in found])
 
     @staticmethod
-    def _part_sides(parts: ConvexParts, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray,
-                    reach: np.ndarray, same: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """What the edge lines of an obstacle's convex parts decide of segments a -> b (K,) with *reach*:
-        ``(violates (K,), part, segment)``, the last two the (part, segment) pairs left undecided, for the
-        exact test. Clearing needs a distance beyond the reach by a rounding margin (conservative)."""
+    def _part_sides(parts: ConvexParts, x: np.ndarray, y: np.ndarray, margin: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the edge lines of an obstacle's convex parts decide of K segments with ends (x, y) (ends, K)
+        and reach *margin* (K,, grown for rounding: conservative): ``(violates (K,), part, segment)``, the
+        last two the (part, segment) pairs left undecided, for the exact test."""
         first = parts.first[:-1]
-        sa = parts.nx[:, None] * ax + parts.ny[:, None] * ay - parts.c[:, None]  # (edges, K), > 0 outside
-        sb = sa if same else parts.nx[:, None] * bx + parts.ny[:, None] * by - parts.c[:, None]
-        # (any() of a 2-D array is an array; numpy's stubs also allow a scalar)
-        hit = cast(np.ndarray, np.logical_and.reduceat(sa <= 0.0, first, axis=0).any(axis=0))
-        if not same:
-            hit |= np.logical_and.reduceat(sb <= 0.0, first, axis=0).any(axis=0)
-        margin = reach * (1.0 + 1e-9) + 1e-12 * parts.scale
-        beyond = sa > margin
-        if not same:
-            beyond &= sb > margin
+        # (edges, ends, K): each end's signed distance from each edge line, > 0 outside
+        side = parts.nx[:, None, None] * x + parts.ny[:, None, None] * y - parts.c[:, None, None]
+        # (any() over axes of a 3-D array is an array; numpy's stubs also allow a scalar)
+        hit = cast(np.ndarray, np.logical_and.reduceat(side <= 0.0, first, axis=0).any(axis=(0, 1)))
+        beyond = (side > margin).all(axis=1)  # (edges, K): both ends beyond the reach outside the line
         part, segment = (~np.logical_or.reduceat(beyond, first, axis=0) & ~hit).nonzero()
         return hit, part, segment
 
