@@ -62,13 +62,13 @@ def scaling(default: bool) -> None:
                 pts = pr.family.points(X[:P])
                 a, b, r = pts[:, :-1], pts[:, 1:], np.full(P, RADIUS)
                 slow = P == 2000 and (be == "fcl" or m == 1000)
-                inside.append(P * pts.shape[1] / timed(lambda: model.inside(pts), 1 if slow else 3))
+                inside.append(P * pts.shape[1] / timed(lambda: model.inside(pts), 1 if slow else 10))
                 if default and P * m * a.shape[1] > DEFAULT_LIMIT:
                     cont.append(math.nan)
                     skipped.append(f"{be}, {m} obstacles, P = {P}: the default's (P, m, N) float array "
                                    f"({P * m * a.shape[1] * 8 / 2**30:.1f} GiB) and its time")
                     continue
-                cont.append(P * a.shape[1] / timed(lambda: pieces(a, b, r), 1 if slow else 3))
+                cont.append(P * a.shape[1] / timed(lambda: pieces(a, b, r), 1 if slow else 10))
             cells = [f"{v:,.0f}" if math.isfinite(v) else "-" for v in inside + cont]
             print(f"| {m} | {be} | {compile_s * 1e3:.1f} | {first_s * 1e3:.1f} | " + " | ".join(cells) + " |",
                   flush=True)

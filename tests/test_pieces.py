@@ -109,8 +109,12 @@ def test_among_many_obstacles_the_point_test_and_the_pieces_match_shapely(obstac
                       for ob in obstacles])
     # the paper's tests and shapely's predicate may differ by rounding on a boundary, nowhere else
     sure = np.stack([_boundary_distance(ob, pts) > 1e-9 for ob in obstacles])
+    few = slice(4000, None)  # the boundary points alone: fewer than RASTER_MIN_POINTS, tested on the grid's pairs
     for be in ("analytic", "shapely"):
-        got = curveplan.build_problem(config(obstacles, be)).model.inside(pts[None])[0]
+        model = curveplan.build_problem(config(obstacles, be)).model
+        got_few = model.inside(pts[None, few])[0]
+        got = model.inside(pts[None])[0]  # through the raster
+        assert np.array_equal(got_few, got[:, few]), be
         assert np.array_equal(got[sure], exact[sure]), f"{be}: {np.count_nonzero(got[sure] != exact[sure])} differ"
     a = rng.uniform(-1.0, 11.0, (3, 200, 2))
     check(obstacles, a, a + rng.normal(0.0, 0.05, a.shape), np.array([0.0, 1e-3, 0.3]))

@@ -208,6 +208,11 @@ def scatter(shape: tuple[int, int, int], query: np.ndarray, obstacle: np.ndarray
 RASTER_DIVISIONS = 16
 _MAX_RASTER = 1 << 20
 
+#: Point tests of fewer points than this, before the raster exists, take the grid's pairs instead of building
+#: it (a scenario's start and goal are tested when the problem is built: the raster would add its build time,
+#: 25-40 ms at 100 obstacles and 0.4 s at 1,000, to every problem's fixed cost).
+RASTER_MIN_POINTS = 4096
+
 #: Which obstacles a raster cell may hold: none, or several (their boxes meet the cell); a cell that lies
 #: inside one obstacle and meets no other box holds that obstacle's index (>= 0) instead.
 _FREE, _MIXED = -1, -2
@@ -352,10 +357,15 @@ class GridModel(CollisionModel):
 
     def inside_pairs(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(flat point index, obstacle)`` of every point (P, n, 2) inside an obstacle: the raster's inside
-        cells, and the exact test on the pairs of its mixed cells whose point lies in the obstacle's box."""
+        cells, and the exact test on the pairs of its mixed cells whose point lies in the obstacle's box
+        (for fewer than :data:`RASTER_MIN_POINTS` points before the raster is built: on the grid's pairs)."""
         flat = points.reshape(-1, 2)
         x, y = flat[:, 0], flat[:, 1]
-        full, owner, query, obstacle = self._raster.classify(x, y)
+        if "_raster" in self.__dict__ or len(flat) >= RASTER_MIN_POINTS:
+            full, owner, query, obstacle = self._raster.classify(x, y)
+        else:
+            full = owner = np.empty(0, dtype=np.int64)
+            query, obstacle = self._grid.pairs(flat, flat)
         px, py = x[query], y[query]
         lo, hi = self._grid.lo[obstacle], self._grid.hi[obstacle]
         boxed = ((px >= lo[:, 0]) & (px <= hi[:, 0]) & (py >= lo[:, 1]) & (py <= hi[:, 1])).nonzero()[0]
