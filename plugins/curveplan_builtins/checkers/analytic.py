@@ -462,39 +462,45 @@ class AnalyticModel(GridModel):
         _, flat, p, j, bounds = few_pairs(a, b, self._grid.lo - grow, self._grid.hi + grow)
         r = radius[p]
         # the candidates' ends as rows (ends, K): both ends of a segment, or the point
-        ends_x = a[p, j, 0][None] if same else np.stack([a[p, j, 0], b[p, j, 0]])
-        ends_y = a[p, j, 1][None] if same else np.stack([a[p, j, 1], b[p, j, 1]])
+        ends = a[p, j][None] if same else np.stack([a[p, j], b[p, j]])
+        ends_x, ends_y = ends[..., 0], ends[..., 1]
         kx, ky, lx, ly = ends_x[0], ends_y[0], ends_x[-1], ends_y[-1]
         margin = r * (1.0 + 1e-9) + 1e-12 * (self._all_parts.scale if self._parts else 0.0)
-        found: list[tuple[np.ndarray, int | np.ndarray]] = []  # (pieces, obstacle) that violate
+        found: list[np.ndarray] = []  # the pieces that violate obstacle owner[k] (the k-th entry)
+        owner: list[int] = []
         rest: list[tuple[np.ndarray, np.ndarray]] = []  # (candidate, part) pairs for the exact batch
         for i in np.flatnonzero(bounds[1:] > bounds[:-1]).tolist():
             s = slice(bounds[i], bounds[i + 1])
             sx, sy, ex, ey, sr = kx[s], ky[s], lx[s], ly[s], r[s]
             if self._kind[i] == _DISC:
                 (cx, cy), reach = outlines.centre[i], outlines.radius[i]
-                found.append((flat[s][near_segment(cx, cy, sx, sy, ex - sx, ey - sy, (sr + reach) ** 2)], i))
+                found.append(flat[s][near_segment(cx, cy, sx, sy, ex - sx, ey - sy, (sr + reach) ** 2)])
+                owner.append(i)
             elif i in self._parts:
                 hit, part, k = self._part_sides(self._parts[i], ends_x[:, s], ends_y[:, s], margin[s])
-                found.append((flat[s][hit], i))
+                found.append(flat[s][hit])
+                owner.append(i)
                 if k.size:
                     rest.append((k + bounds[i], part + self._part_base[i]))
             else:
                 slack = outlines.slack[i]
                 inside = self._ends_inside(i, sx, sy, ex, ey, same)
-                found.append((flat[s][inside], i))
+                found.append(flat[s][inside])
+                owner.append(i)
                 left = (~inside).nonzero()[0]
                 if left.size:
                     near = self._near_ring(i, sx[left], sy[left], ex[left], ey[left], sr[left] + slack)
-                    found.append((flat[s][left[near]], i))
+                    found.append(flat[s][left[near]])
+                    owner.append(i)
+        obstacle = [np.repeat(np.array(owner, dtype=np.int64), [len(f) for f in found])]
         if rest:
             k, part = (np.concatenate(v) for v in zip(*rest))
             near = self._near_parts(part, kx[k], ky[k], lx[k], ly[k], r[k])
-            found.append((flat[k[near]], self._part_owner[part[near]]))
+            found.append(flat[k[near]])
+            obstacle.append(self._part_owner[part[near]])
         if not found:
             return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
-        pieces = [piece for piece, _ in found]
-        return np.concatenate(pieces), np.concatenate([np.broadcast_to(i, piece.shape) for piece, i in found])
+        return np.concatenate(found), np.concatenate(obstacle)
 
     @staticmethod
     def _part_sides(parts: ConvexParts, x: np.ndarray, y: np.ndarray, margin: np.ndarray
