@@ -126,24 +126,11 @@ class BoxGrid:
         (most runs meet none). Exact: a run's box contains its pieces' boxes."""
         if self.n == 0 or lo.size == 0:
             return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
-        if self.n <= BRUTE_MAX:
-            return self._few_pairs(lo, hi)
         run, box = self.pairs(*run_boxes(lo, hi, size))
         piece, box = run_members(run, box, lo.shape[1], size)
         lo, hi = lo.reshape(-1, 2), hi.reshape(-1, 2)
         meet = np.all((lo[piece] <= self.hi[box]) & (hi[piece] >= self.lo[box]), axis=1)
         return piece[meet], box[meet]
-
-
-    def _few_pairs(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`run_pairs` for at most :data:`BRUTE_MAX` stored boxes: each box against every piece, one
-        vectorized comparison per box over the coordinate planes (the families' points are plane-contiguous,
-        so this reads them as they lie). At the paper's five obstacles this is about 4x faster than runs."""
-        lx, ly, hx, hy = lo[..., 0].ravel(), lo[..., 1].ravel(), hi[..., 0].ravel(), hi[..., 1].ravel()
-        piece = [np.flatnonzero((lx <= bhx) & (hx >= blx) & (ly <= bhy) & (hy >= bly))
-                 for (blx, bly), (bhx, bhy) in zip(self.lo, self.hi)]
-        box = np.repeat(np.arange(self.n), [len(p) for p in piece])
-        return np.concatenate(piece), box
 
 
 def few_pairs(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray
