@@ -98,6 +98,40 @@ class Leaky(curveplan.Checker):
         return Model()
 
 
+def _answering_as(inner, **methods):
+    """A collision model that answers as *inner* but for *methods*."""
+    attrs = {"n_obstacles": inner.n_obstacles, "inside": lambda self, points: inner.inside(points),
+             "distance": lambda self, a, b: inner.distance(a, b),
+             "pieces_violate": lambda self, a, b, radius: inner.pieces_violate(a, b, radius), **methods}
+    return type("Model", (curveplan.CollisionModel,), attrs)()
+
+
+class ShortReach(curveplan.Checker):
+    name = "short-reach"
+    description = "pieces_violate with half the radius"
+    kinds = ("rectangle", "circle", "polygon")
+
+    def _compile(self, scenario):
+        inner = PLUGINS.checkers.get("analytic")().compile(scenario)
+        return _answering_as(inner, pieces_violate=lambda self, a, b, radius: inner.pieces_violate(
+            a, b, np.asarray(radius) / 2))
+
+
+class Forgetful(curveplan.Checker):
+    name = "forgetful"
+    description = "pieces_violate_pairs drops every second pair"
+    kinds = ("rectangle", "circle", "polygon")
+
+    def _compile(self, scenario):
+        inner = PLUGINS.checkers.get("analytic")().compile(scenario)
+
+        def pairs(self, a, b, radius):
+            piece, obstacle = inner.pieces_violate_pairs(a, b, radius)
+            return piece[::2], obstacle[::2]
+
+        return _answering_as(inner, pieces_violate_pairs=pairs)
+
+
 Bezier = PLUGINS.path_families.get("bezier")
 
 
@@ -127,6 +161,8 @@ def _help(parser):
     (check_optimizer, NoBest, r"its result has no best point \(x is None\)"),
     (check_constraint, Lenient, "an infeasible route ranks at or above a feasible one"),
     (check_checker, Leaky, "inside disagrees with shapely for obstacle 1 \\(circle\\)"),
+    (check_checker, ShortReach, "pieces_violate must be True wherever distance <= radius"),
+    (check_checker, Forgetful, "pieces_violate_pairs must name exactly the True entries of pieces_violate"),
     (check_path_family, LooseBound, r"_acceleration_bound .* is below \|P''\| = .* sampled on route 0"),
     (check_path_family, BentSecond, "the second derivative disagrees with central differences"),
     (check_command, curveplan.Command("hello", "say hello", _help, print), "add_arguments fails on a fresh parser"),

@@ -205,8 +205,9 @@ def _check_acceleration_bound(who: str, family: PathFamily, X: np.ndarray, strai
 def check_checker(cls: type[Checker], scenario: Scenario = CONTRACT_SCENARIO, points: int = 20000,
                   tolerance: float = 1e-3) -> None:
     """inside (P, m, n) agrees with shapely's exact answer on random points farther than *tolerance* from any
-    boundary; distance (P, m, N) is 0 inside, never larger than shapely's distance and close to it; points
-    on a rectangle's edge count as inside (obstacles are closed).
+    boundary; distance (P, m, N) is 0 inside, never larger than shapely's distance and close to it;
+    pieces_violate is True wherever distance <= radius, and pieces_violate_pairs names exactly its True
+    entries; points on a rectangle's edge count as inside (obstacles are closed).
 
     A checker of 3-D scenarios (``3 in cls.dims``) is also checked (only, if it takes no 2-D scenarios)
     against a 3-D contract scenario (a rotated box, a ball, a cylinder, an L-shaped prism), with the solids'
@@ -251,6 +252,17 @@ def check_checker(cls: type[Checker], scenario: Scenario = CONTRACT_SCENARIO, po
                   "(verification relies on it)")
         if np.any(dist[0, i] < true_distance - 10 * tolerance):
             _fail(who, f"distance to obstacle {i} is far below the true distance")
+    radius = np.full(1, 0.05)
+    hit = model.pieces_violate(a, b, radius)
+    if hit.shape != (1, m, 500) or hit.dtype != bool:
+        _fail(who, f"pieces_violate of (1, 500) segments must be a bool array (1, {m}, 500)")
+    if np.any((dist <= radius[0]) & ~hit):
+        _fail(who, "pieces_violate must be True wherever distance <= radius (verification relies on it)")
+    piece, obstacle = model.pieces_violate_pairs(a, b, radius)
+    named = np.zeros_like(hit)
+    named[0, obstacle, piece] = True  # P = 1: the flat piece index is the piece
+    if not np.array_equal(named, hit):
+        _fail(who, "pieces_violate_pairs must name exactly the True entries of pieces_violate")
     rect = next((i for i, ob in enumerate(scenario.obstacles) if isinstance(ob, Rectangle)), None)
     if rect is not None:
         ob = scenario.obstacles[rect]
