@@ -78,58 +78,47 @@ class Lenient(curveplan.ConstraintHandler):
         return 1.0 / length - 0.01 * violated.mean(axis=(1, 2))
 
 
-class Leaky(curveplan.Checker):
-    name = "leaky"
-    description = "ignores circles"
-    kinds = ("rectangle", "circle", "polygon")
+def _broken(name: str, description: str, changes):
+    """A checker whose model answers as the analytic checker's but for the methods ``changes(inner,
+    scenario)`` gives (a dict of them)."""
 
     def _compile(self, scenario):
         inner = PLUGINS.checkers.get("analytic")().compile(scenario)
-        circles = [i for i, ob in enumerate(scenario.obstacles) if ob.name == "circle"]
+        attrs = {"n_obstacles": inner.n_obstacles, "inside": lambda self, points: inner.inside(points),
+                 "distance": lambda self, a, b: inner.distance(a, b),
+                 "pieces_violate": lambda self, a, b, radius: inner.pieces_violate(a, b, radius),
+                 **changes(inner, scenario)}
+        return type("Model", (curveplan.CollisionModel,), attrs)()
 
-        class Model(curveplan.CollisionModel):
-            n_obstacles = inner.n_obstacles
-
-            def inside(self, points):
-                out = inner.inside(points)
-                out[:, circles] = False
-                return out
-
-        return Model()
+    return type(name.title().replace("-", ""), (curveplan.Checker,), {
+        "name": name, "description": description, "kinds": ("rectangle", "circle", "polygon"),
+        "_compile": _compile})
 
 
-def _answering_as(inner, **methods):
-    """A collision model that answers as *inner* but for *methods*."""
-    attrs = {"n_obstacles": inner.n_obstacles, "inside": lambda self, points: inner.inside(points),
-             "distance": lambda self, a, b: inner.distance(a, b),
-             "pieces_violate": lambda self, a, b, radius: inner.pieces_violate(a, b, radius), **methods}
-    return type("Model", (curveplan.CollisionModel,), attrs)()
+def _without_circles(inner, scenario):
+    circles = [i for i, ob in enumerate(scenario.obstacles) if ob.name == "circle"]
+
+    def inside(self, points):
+        out = inner.inside(points)
+        out[:, circles] = False
+        return out
+
+    return {"inside": inside, "distance": curveplan.CollisionModel.distance,
+            "pieces_violate": curveplan.CollisionModel.pieces_violate}
 
 
-class ShortReach(curveplan.Checker):
-    name = "short-reach"
-    description = "pieces_violate with half the radius"
-    kinds = ("rectangle", "circle", "polygon")
+def _every_second_pair(inner, scenario):
+    def pairs(self, a, b, radius):
+        piece, obstacle = inner.pieces_violate_pairs(a, b, radius)
+        return piece[::2], obstacle[::2]
 
-    def _compile(self, scenario):
-        inner = PLUGINS.checkers.get("analytic")().compile(scenario)
-        return _answering_as(inner, pieces_violate=lambda self, a, b, radius: inner.pieces_violate(
-            a, b, np.asarray(radius) / 2))
+    return {"pieces_violate_pairs": pairs}
 
 
-class Forgetful(curveplan.Checker):
-    name = "forgetful"
-    description = "pieces_violate_pairs drops every second pair"
-    kinds = ("rectangle", "circle", "polygon")
-
-    def _compile(self, scenario):
-        inner = PLUGINS.checkers.get("analytic")().compile(scenario)
-
-        def pairs(self, a, b, radius):
-            piece, obstacle = inner.pieces_violate_pairs(a, b, radius)
-            return piece[::2], obstacle[::2]
-
-        return _answering_as(inner, pieces_violate_pairs=pairs)
+Leaky = _broken("leaky", "ignores circles", _without_circles)
+ShortReach = _broken("short-reach", "pieces_violate with half the radius", lambda inner, scenario: {
+    "pieces_violate": lambda self, a, b, radius: inner.pieces_violate(a, b, np.asarray(radius) / 2)})
+Forgetful = _broken("forgetful", "pieces_violate_pairs drops every second pair", _every_second_pair)
 
 
 Bezier = PLUGINS.path_families.get("bezier")
