@@ -34,6 +34,13 @@ BRUTE_MAX = 16
 RUN, CHORD_RUN = 16, 4
 
 
+def ragged(first: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Runs of consecutive indices, run k being ``first[k]`` to ``first[k] + count[k] - 1``, laid end to end:
+    ``(run, index)`` of every element (how the broad phases expand CSR lists and edge ranges in numpy)."""
+    run = np.repeat(np.arange(len(count)), count)
+    return run, np.arange(run.size) - (np.cumsum(count) - count)[run] + first[run]
+
+
 class BoxGrid:
     """Stored closed boxes (E, 4) as ``(xmin, xmax, ymin, ymax)`` rows, in a uniform grid.
 
@@ -72,9 +79,7 @@ class BoxGrid:
                 ) -> tuple[np.ndarray, np.ndarray]:
         """(row, cell) for every cell of every row's cell range [x0, x1] x [y0, y1]."""
         wy = y1 - y0 + 1
-        count = (x1 - x0 + 1) * wy
-        row = np.repeat(np.arange(len(x0)), count)
-        k = np.arange(len(row)) - np.repeat(np.cumsum(count) - count, count)
+        row, k = ragged(np.zeros(len(x0), dtype=np.int64), (x1 - x0 + 1) * wy)
         return row, (x0[row] + k // wy[row]) * self.shape[1] + y0[row] + k % wy[row]
 
     def pairs(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -104,8 +109,8 @@ class BoxGrid:
         first, stop = self.start[cell], self.start[cell + 1]
         full = np.flatnonzero(stop > first)
         query, cell, first, count = query[full], cell[full], first[full], stop[full] - first[full]
-        row = np.repeat(np.arange(len(query)), count)
-        box = self.items[np.arange(len(row)) - np.repeat(np.cumsum(count) - count, count) + first[row]]
+        row, item = ragged(first, count)
+        box = self.items[item]
         query, cell = query[row], cell[row]
         if np.any(wide):
             many = live[np.flatnonzero(wide)]
@@ -231,7 +236,7 @@ class Raster:
 
     def __init__(self, grid: BoxGrid, sides: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]) -> None:
         lo, hi = grid.lo, grid.hi
-        self.eps = eps = 1e-9 * (1.0 + float(max(np.abs(lo).max(), np.abs(hi).max())))
+        eps = 1e-9 * (1.0 + float(max(np.abs(lo).max(), np.abs(hi).max())))
         self.origin = lo.min(axis=0) - eps
         span = hi.max(axis=0) + eps - self.origin
         extent = float(np.median((hi - lo).max(axis=1)))
@@ -244,8 +249,7 @@ class Raster:
         first, last = np.clip(first, 1, self.shape), np.clip(last, 1, self.shape)
         wy = last[:, 1] - first[:, 1] + 1
         count = (last[:, 0] - first[:, 0] + 1) * wy
-        box = np.repeat(np.arange(len(lo)), count)
-        k = np.arange(len(box)) - np.repeat(np.cumsum(count) - count, count)
+        box, k = ragged(np.zeros(len(lo), dtype=np.int64), count)
         cx, cy = first[box, 0] + k // wy[box], first[box, 1] + k % wy[box]
         cell = cx * ny + cy
         corner = self.origin + (np.column_stack([cx, cy]) - 1) * h
@@ -271,11 +275,9 @@ class Raster:
         status = self.status[cell]
         full = (status >= 0).nonzero()[0]
         mixed = (status == _MIXED).nonzero()[0]
-        first, stop = self.start[cell[mixed]], self.start[cell[mixed] + 1]
-        count = stop - first
-        point = np.repeat(mixed, count)
-        offset = np.arange(len(point)) - np.repeat(np.cumsum(count) - count, count)
-        return full, status[full], point, self.items[np.repeat(first, count) + offset]
+        first = self.start[cell[mixed]]
+        row, item = ragged(first, self.start[cell[mixed] + 1] - first)
+        return full, status[full], mixed[row], self.items[item]
 
 
 def disc_sides(centre: np.ndarray, radius: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -296,8 +298,7 @@ def ring_sides(start: np.ndarray, vec: np.ndarray, first: np.ndarray, count: np.
     of the K corners): a box that meets no edge lies wholly on one side of the boundary. An edge meets the
     box where their boxes overlap and the box's corners are not all strictly on one side of the edge's line
     (the separating axes of a segment and a box)."""
-    row = np.repeat(np.arange(len(lo)), count)
-    edge = np.arange(row.size) - np.repeat(np.cumsum(count) - count, count) + first[row]
+    row, edge = ragged(first, count)
     p, v, blo, bhi = start[edge], vec[edge], lo[row], hi[row]
     q = p + v
     overlap = np.all((np.minimum(p, q) <= bhi) & (np.maximum(p, q) >= blo), axis=1)

@@ -76,6 +76,7 @@ from ._broad import (
     disc_sides,
     few_pairs,
     obstacle_boxes,
+    ragged,
     ring_sides,
 )
 from ._convex import MAX_DECOMPOSED, ConvexParts, convex_parts, is_convex
@@ -175,6 +176,19 @@ def _segments_near(ax: np.ndarray, ay: np.ndarray, dx: np.ndarray, dy: np.ndarra
     return (segments_cross(ax, ay, dx, dy, px, py, ex, ey)
             | near_segment(ax, ay, px, py, ex, ey, reach2) | near_segment(bx, by, px, py, ex, ey, reach2)
             | near_segment(px, py, ax, ay, dx, dy, reach2) | near_segment(qx, qy, ax, ay, dx, dy, reach2))
+
+
+def _nearest_edge_distance2(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray, start: np.ndarray,
+                            vec: np.ndarray, first: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Squared distance (K,) from each segment a -> b (K,) to the nearest of its edges, segment k's edges being
+    ``start[e] -> start[e] + vec[e]`` for e from ``first[k]`` to ``first[k] + count[k] - 1`` (count >= 1): one
+    row per (segment, edge), the exact :func:`~curveplan.geometry.segment_segment_distance2`, the smallest per
+    segment."""
+    row, edge = ragged(first, count)
+    sx, sy = ax[row], ay[row]
+    d2 = segment_segment_distance2(sx, sy, bx[row] - sx, by[row] - sy, start[edge, 0], start[edge, 1], vec[edge, 0],
+                                   vec[edge, 1])
+    return np.minimum.reduceat(d2, np.cumsum(count) - count)
 
 
 class AnalyticModel(GridModel):
@@ -392,12 +406,9 @@ class AnalyticModel(GridModel):
         out = np.empty(route.size)
         for c in range(0, route.size, _PAIRS):
             part = slice(c, c + _PAIRS)
-            row, edge, first = self._ring_rows(ring[part])
-            sa, sb = a[route[part], segment[part]][row], b[route[part], segment[part]][row]
-            p, v = outlines.start[edge], outlines.vec[edge]
-            d2 = segment_segment_distance2(sa[:, 0], sa[:, 1], sb[:, 0] - sa[:, 0], sb[:, 1] - sa[:, 1], p[:, 0],
-                                           p[:, 1], v[:, 0], v[:, 1])
-            d = np.sqrt(np.minimum.reduceat(d2, first))
+            sa, sb = a[route[part], segment[part]], b[route[part], segment[part]]
+            d = np.sqrt(_nearest_edge_distance2(sa[:, 0], sa[:, 1], sb[:, 0], sb[:, 1], outlines.start, outlines.vec,
+                                                outlines.first[ring[part]], self._ring_size[ring[part]]))
             ins = inside_a[route[part], ring[part], segment[part]]
             out[part] = np.maximum(np.where(ins, 0.0, d) - outlines.slack[ring[part]], 0.0)
         return out
@@ -406,9 +417,8 @@ class AnalyticModel(GridModel):
         """For K pairs with ring obstacles *ring* (K,): one row per (pair, edge of its ring), as ``(pair of
         each row, flat element index of its edge in Outlines, first row of each pair)``."""
         count = self._ring_size[ring]
-        first = np.cumsum(count) - count
-        row = np.repeat(np.arange(ring.size), count)
-        return row, np.arange(row.size) - first[row] + self._outlines.first[ring][row], first
+        row, edge = ragged(self._outlines.first[ring], count)
+        return row, edge, np.cumsum(count) - count
 
     def pieces_violate_pairs(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray
                              ) -> tuple[np.ndarray, np.ndarray]:
@@ -524,15 +534,9 @@ class AnalyticModel(GridModel):
         its part). The segments' ends are outside their parts, so a segment that meets a part crosses an
         edge (distance 0)."""
         parts = self._all_parts
-        count = parts.count[part]
-        first = np.cumsum(count) - count
-        row = np.repeat(np.arange(part.size), count)
-        edge = np.arange(row.size) - first[row] + parts.first[part][row]
-        sx, sy = ax[row], ay[row]
-        d2 = segment_segment_distance2(sx, sy, bx[row] - sx, by[row] - sy, parts.start[edge, 0],
-                                       parts.start[edge, 1], parts.vec[edge, 0], parts.vec[edge, 1])
+        d2 = _nearest_edge_distance2(ax, ay, bx, by, parts.start, parts.vec, parts.first[part], parts.count[part])
         grow = reach * (1.0 + 1e-9) + 1e-12 * parts.scale
-        return np.minimum.reduceat(d2, first) <= grow * grow
+        return d2 <= grow * grow
 
     def _ends_inside(self, i: int, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray,
                      same: bool) -> np.ndarray:
