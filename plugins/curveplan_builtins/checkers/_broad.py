@@ -266,12 +266,11 @@ class Raster:
         self.start = np.searchsorted(cell[listed][order], np.arange(nx * ny + 1))
         self._ny = ny
 
-    def classify(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """For points (K,): ``(points inside one obstacle, that obstacle, point, obstacle)``, the last two the
+    def classify(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """For points (K, 2): ``(points inside one obstacle, that obstacle, point, obstacle)``, the last two the
         (point, obstacle) pairs of the mixed cells, for the exact test."""
-        ix = np.clip(np.floor((x - self.origin[0]) / self.h), -1, self.shape[0]).astype(np.int64) + 1
-        iy = np.clip(np.floor((y - self.origin[1]) / self.h), -1, self.shape[1]).astype(np.int64) + 1
-        cell = ix * self._ny + iy
+        index = np.clip(np.floor((points - self.origin) / self.h), -1, self.shape).astype(np.int64)
+        cell = index[:, 0] * self._ny + index[:, 1] + (self._ny + 1)  # one more cell each way: the free ring
         status = self.status[cell]
         full = (status >= 0).nonzero()[0]
         mixed = (status == _MIXED).nonzero()[0]
@@ -350,7 +349,7 @@ class GridModel(CollisionModel):
         flat = points.reshape(-1, 2)
         x, y = flat[:, 0], flat[:, 1]
         if "_raster" in self.__dict__ or len(flat) >= RASTER_MIN_POINTS:
-            full, owner, query, obstacle = self._raster.classify(x, y)
+            full, owner, query, obstacle = self._raster.classify(flat)
         else:
             full = owner = np.empty(0, dtype=np.int64)
             query, obstacle = self._grid.pairs(flat, flat)
