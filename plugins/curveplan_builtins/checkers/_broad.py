@@ -353,11 +353,17 @@ class GridModel(CollisionModel):
         else:
             full = owner = np.empty(0, dtype=np.int64)
             query, obstacle = self._grid.pairs(flat, flat)
-        px, py = x[query], y[query]
-        lo, hi = self._grid.lo[obstacle], self._grid.hi[obstacle]
-        boxed = ((px >= lo[:, 0]) & (px <= hi[:, 0]) & (py >= lo[:, 1]) & (py <= hi[:, 1])).nonzero()[0]
-        hit = boxed[self._contains(px[boxed], py[boxed], obstacle[boxed])]
+        hit = self._inside_boxed(x[query], y[query], obstacle)
         return np.concatenate([full, query[hit]]), np.concatenate([owner, obstacle[hit]])
+
+    def _inside_boxed(self, x: np.ndarray, y: np.ndarray, obstacle: np.ndarray) -> np.ndarray:
+        """:meth:`_contains` for any pairs (K,): False where the point is outside the obstacle's box, the
+        obstacle's test where it is inside."""
+        lo, hi = self._grid.lo[obstacle], self._grid.hi[obstacle]
+        inside = (x >= lo[:, 0]) & (x <= hi[:, 0]) & (y >= lo[:, 1]) & (y <= hi[:, 1])
+        boxed = inside.nonzero()[0]
+        inside[boxed] = self._contains(x[boxed], y[boxed], obstacle[boxed])
+        return inside
 
     def inside(self, points: np.ndarray) -> np.ndarray:
         """For at most :data:`BRUTE_MAX` obstacles, one obstacle at a time: its box over the coordinate planes,

@@ -232,11 +232,10 @@ class AnalyticModel(GridModel):
         self._long_rings = np.flatnonzero(self._ring_size > _CULL_VERTICES)
         #: per rectangle or polygon cut into convex parts (at most _CULL_VERTICES vertices if convex,
         #: _convex.MAX_DECOMPOSED if not): its parts' half-planes; all parts in one ConvexParts too, with each
-        #: obstacle's first part and each part's obstacle
+        #: obstacle's first part
         self._parts: dict[int, ConvexParts] = {}
         pieces: list[np.ndarray] = []
         self._part_base = np.zeros(m, dtype=np.int64)
-        owner: list[int] = []
         for i in np.flatnonzero(np.isin(self._kind, (_BOX, _TRIANGLE, _POLYGON))).tolist():
             ring = cast(np.ndarray, out.rings[i])
             if len(ring) > MAX_DECOMPOSED and not is_convex(ring):
@@ -244,9 +243,7 @@ class AnalyticModel(GridModel):
             cut = convex_parts(ring)
             self._parts[i], self._part_base[i] = ConvexParts(cut), len(pieces)
             pieces += cut
-            owner += [i] * len(cut)
         self._all_parts = ConvexParts(pieces) if pieces else cast(ConvexParts, None)  # None: no parts to ask
-        self._part_owner = np.array(owner, dtype=np.int64)
         self._ring_boxes = np.array([(r[:, 0].min(), r[:, 0].max(), r[:, 1].min(), r[:, 1].max())
                                      for r in (cast(np.ndarray, out.rings[i]) for i in self._short_rings)
                                      ]).reshape(-1, 4)
@@ -289,15 +286,8 @@ class AnalyticModel(GridModel):
         k = np.isin(kind, (_BOX, _TRIANGLE, _POLYGON)).nonzero()[0]
         o = obstacle[k]
 
-        def corner_inside(corner: np.ndarray) -> np.ndarray:
-            box_lo, box_hi = self._grid.lo[o], self._grid.hi[o]
-            inside = np.all((corner >= box_lo) & (corner <= box_hi), axis=1)
-            j = inside.nonzero()[0]
-            inside[j] = self._contains(corner[j, 0], corner[j, 1], o[j])
-            return inside
-
         out[k] = ring_sides(self._outlines.start, self._outlines.vec, self._outlines.first[o], self._ring_size[o],
-                            lo[k], hi[k], corner_inside)
+                            lo[k], hi[k], lambda corner: self._inside_boxed(corner[:, 0], corner[:, 1], o))
         return out
 
     def _contains_one(self, i: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -469,7 +459,7 @@ class AnalyticModel(GridModel):
         same = a is b
         outlines = self._outlines
         grow = (float(radius.max(initial=0.0)) + outlines.slack)[:, None]
-        _, flat, p, j, bounds = few_pairs(a, b, self._grid.lo - grow, self._grid.hi + grow)
+        obstacle, flat, p, j, bounds = few_pairs(a, b, self._grid.lo - grow, self._grid.hi + grow)
         r = radius[p]
         # the candidates' ends as rows (ends, K): both ends of a segment, or the point
         ends = a[p, j][None] if same else np.stack([a[p, j], b[p, j]])
@@ -502,15 +492,15 @@ class AnalyticModel(GridModel):
                     near = self._near_ring(i, sx[left], sy[left], ex[left], ey[left], sr[left] + slack)
                     found.append(flat[s][left[near]])
                     owner.append(i)
-        obstacle = [np.repeat(np.array(owner, dtype=np.int64), [len(f) for f in found])]
+        owners = [np.repeat(np.array(owner, dtype=np.int64), [len(f) for f in found])]
         if rest:
             k, part = (np.concatenate(v) for v in zip(*rest))
-            near = self._near_parts(part, kx[k], ky[k], lx[k], ly[k], r[k])
-            found.append(flat[k[near]])
-            obstacle.append(self._part_owner[part[near]])
+            near = k[self._near_parts(part, kx[k], ky[k], lx[k], ly[k], r[k])]
+            found.append(flat[near])
+            owners.append(obstacle[near])
         if not found:
             return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
-        return np.concatenate(found), np.concatenate(obstacle)
+        return np.concatenate(found), np.concatenate(owners)
 
     @staticmethod
     def _part_sides(parts: ConvexParts, x: np.ndarray, y: np.ndarray, margin: np.ndarray
