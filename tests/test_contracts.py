@@ -331,3 +331,54 @@ def test_contract_cases_cover_exactly_a_plugins_contributions() -> None:
         cases["optimizer:outside"].check()
     with pytest.raises(curveplan.DuplicatePluginError, match="optimizer 'random'"):
         contract_cases(_Contributions())  # a name the built-ins use
+
+
+@dataclasses.dataclass(frozen=True)
+class Ellipse(curveplan.Obstacle):
+    """An ellipse with required fields and no scenario using it (a third-party kind as a new user writes it)."""
+
+    name = "ellipse"
+    description = "ellipse: center = [x, y], semi-axes a, b"
+    center: tuple[float, ...]
+    a: float
+    b: float
+
+    def __post_init__(self) -> None:
+        curveplan.options.check_point(self.center, "center")
+        curveplan.options.check_positive(self.a, "a")
+        curveplan.options.check_positive(self.b, "b")
+
+    def outline(self, tolerance: float) -> np.ndarray:
+        # a chord of angle h deviates from a circle of radius r by about r h^2 / 8: at most the tolerance
+        step = np.sqrt(8.0 * tolerance / max(self.a, self.b))
+        angle = np.linspace(0.0, 2.0 * np.pi, max(16, int(np.ceil(2.0 * np.pi / step))), endpoint=False)
+        return np.column_stack([self.center[0] + self.a * np.cos(angle), self.center[1] + self.b * np.sin(angle)])
+
+    def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return ((x - self.center[0]) / self.a) ** 2 + ((y - self.center[1]) / self.b) ** 2 <= 1.0
+
+
+def test_a_kind_with_required_fields_passes_the_kit_without_a_scenario() -> None:
+    class EllipsePlugin:
+        @curveplan.hookimpl
+        def curveplan_register_obstacle_kinds(self):
+            return [Ellipse]
+
+    cases = contract_cases(EllipsePlugin())
+    assert [str(c) for c in cases] == ["obstacle-kind:ellipse"]
+    cases[0].check()
+    assert curveplan.testing.sample_fields(Ellipse) == {"center": (0.5, 0.5), "a": 0.25, "b": 0.25}
+
+
+def test_a_kind_the_kit_cannot_sample_names_its_fields() -> None:
+    @dataclasses.dataclass(frozen=True)
+    class FromFile(curveplan.Obstacle):
+        name = "from-file"
+        path: str
+
+        def __post_init__(self) -> None:
+            raise curveplan.ConfigError("path", "no such file")
+
+    with pytest.raises(AssertionError, match=r"obstacle kind 'from-file': the kit cannot build an example of its "
+                                             r"required fields \['path'\]"):
+        curveplan.testing.sample_fields(FromFile)

@@ -135,10 +135,112 @@ class _DuplicateGWO:
         return [self.GWO]
 
 
-def test_two_providers_of_one_name_are_an_error_naming_both() -> None:
+def test_two_providers_of_one_name_make_only_that_name_an_error_naming_both(caplog) -> None:
+    plugins = get_plugin_manager(autoload=False, extra=[_DuplicateGWO()])
+    assert [r.getMessage().startswith("optimizer 'gwo' is provided by both plugin ") for r in caplog.records] == [True]
+    assert "plugin 'gwo' (curveplan " in caplog.records[0].getMessage()
+    assert plugins.optimizers.get("ga").name == "ga"
     with pytest.raises(curveplan.DuplicatePluginError) as err:
-        get_plugin_manager(autoload=False, extra=[_DuplicateGWO()])
-    assert "optimizer 'gwo' is provided by both gwo and" in str(err.value)
+        plugins.optimizers.get("gwo")
+    assert "optimizer 'gwo' is provided by both" in str(err.value) and "plugin 'gwo' (curveplan " in str(err.value)
+    assert '[plugins] disable = ["gwo"]' in str(err.value)
+    assert [i.name for i in plugins.describe() if i.kind == "optimizer"].count("gwo") == 2
+
+
+_CLASHING = '''
+import curveplan
+
+
+class Wolf(curveplan.Optimizer):
+    name = "{name}"
+
+    def _optimize(self, search, rng):
+        search.evaluate(((search.lower + search.upper) / 2)[None])
+        search.end_iteration()
+
+
+@curveplan.hookimpl
+def curveplan_register_optimizers():
+    return [Wolf]
+'''
+
+
+def test_two_distributions_that_clash_break_only_configs_that_use_the_name(tmp_path, monkeypatch, capsys,
+                                                                          mixed) -> None:
+    from curveplan.cli import main
+
+    for module in ("acme_wolf", "zeta_wolf"):
+        (tmp_path / module).mkdir()
+        _install(tmp_path / module, monkeypatch, module, _CLASHING.format(name="wolf"))
+    try:
+        assert main(["plugins"]) == 0
+        out, err = capsys.readouterr()
+        assert out.count(" wolf ") == 2 and "acme-wolf" in out and "zeta-wolf" in out
+        warning = [line for line in err.splitlines() if "'wolf'" in line]
+        assert len(warning) == 1 and "acme-wolf 1.2" in warning[0] and "zeta-wolf 1.2" in warning[0]
+        config = tmp_path / "run.toml"
+        config.write_text(_toml(mixed, optimizer={"name": "wolf", "seed": 0}))
+        assert main(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()[-1]
+        assert str(config) in err and "optimizer 'wolf' is provided by both" in err
+        assert '[plugins] disable = ["acme_wolf"] or [plugins] disable = ["zeta_wolf"]' in err
+        config.write_text(_toml(mixed, optimizer={"name": "wolf", "seed": 0}, plugins={"disable": ["zeta_wolf"]}))
+        assert main(["run", str(config), "--out", str(tmp_path / "out2"), "--quiet"]) == 0
+        config.write_text(_toml(mixed, optimizer={"name": "ga", "seed": 0, "iterations": 2}))
+        assert main(["run", str(config), "--out", str(tmp_path / "out3"), "--quiet"]) == 0
+    finally:
+        sys.modules.pop("acme_wolf", None)
+        sys.modules.pop("zeta_wolf", None)
+
+
+def _toml(mixed: dict, **tables: dict) -> str:
+    """*mixed* with *tables* replaced, as TOML text (scenario inline)."""
+    import json
+
+    data = {**mixed, **tables}
+    lines = []
+    for table, values in data.items():
+        lines.append(f"[{table}]")
+        lines += [f"{key} = {json.dumps(value)}" for key, value in values.items() if not isinstance(value, list)
+                  or not value or not isinstance(value[0], dict)]
+        for key, value in values.items():
+            if isinstance(value, list) and value and isinstance(value[0], dict):
+                for item in value:
+                    lines.append(f"[[{table}.{key}]]")
+                    lines += [f"{k} = {json.dumps(v)}" for k, v in item.items()]
+    return "\n".join(lines) + "\n"
+
+
+_BROKEN_CONTRIBUTIONS = {
+    "invalid name": ("class Wolf(curveplan.Optimizer):\n    name = 'Big Wolf'\n", "[Wolf]", "invalid name 'Big Wolf'"),
+    "not a class": ("class Wolf(curveplan.Optimizer):\n    name = 'wolf'\n    def _optimize(self, search, rng):\n"
+                    "        pass\n", "[Wolf()]",
+                    "expected a list of classes deriving from curveplan.Optimizer"),
+    "unsupported option type": (
+        "import dataclasses\nclass Wolf(curveplan.Optimizer):\n    name = 'wolf'\n"
+        "    @dataclasses.dataclass(frozen=True)\n    class Options:\n        pack: dict = None\n",
+        "[Wolf]", "field 'pack' of Wolf.Options has type <class 'dict'>"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(_BROKEN_CONTRIBUTIONS))
+def test_a_broken_contribution_is_one_line_naming_the_distribution(case, tmp_path, monkeypatch, capsys,
+                                                                  mixed) -> None:
+    from curveplan.cli import main
+
+    body, items, what = _BROKEN_CONTRIBUTIONS[case]
+    code = f"import curveplan\n{body}\n@curveplan.hookimpl\ndef curveplan_register_optimizers():\n    return {items}\n"
+    _install(tmp_path, monkeypatch, "acme_broken", code)
+    try:
+        config = tmp_path / "run.toml"
+        config.write_text(_toml(mixed, optimizer={"name": "wolf", "seed": 0}))
+        assert main(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err[-1].startswith(f"curveplan: error: {config}: optimizer.name: unknown optimizer 'wolf'")
+        assert "plugin 'acme_broken' (acme-broken 1.2" in err[-1] and what in err[-1]
+        assert all("Traceback" not in line for line in err)
+    finally:
+        sys.modules.pop("acme_broken", None)
 
 
 def test_a_misspelled_hook_fails_at_startup() -> None:

@@ -66,14 +66,23 @@ class UnknownPluginError(CurveplanError, LookupError):
         )
 
 
-class DuplicatePluginError(CurveplanError):
-    """Two plugins provide the same name for one kind."""
+class DuplicatePluginError(CurveplanError, LookupError):
+    """Two plugins provide the same name for one kind: the name is ambiguous.
 
-    def __init__(self, kind: str, name: str, first: str, second: str) -> None:
+    :param first: the first provider as the message describes it, e.g. ``"plugin 'gwo' (curveplan 0.1.0)"``.
+    :param second: the second one.
+    :param plugins: the plugin names a user can disable to choose (default: none are suggested).
+    """
+
+    def __init__(self, kind: str, name: str, first: str, second: str, plugins: Iterable[str] = ()) -> None:
         self.kind, self.name, self.providers = kind, name, (first, second)
+        names = list(plugins)
+        self.plugins = tuple(names)
+        choose = (" or ".join(f"[plugins] disable = [{n!r}]".replace("'", '"') for n in names)
+                  if names else "[plugins] disable")
         super().__init__(
-            f"{kind} {name!r} is provided by both {first} and {second}; "
-            "disable one with [plugins] disable or CURVEPLAN_DISABLE_PLUGINS"
+            f"{kind} {name!r} is provided by both {first} and {second}; choose one by disabling the other "
+            f"with {choose} (or CURVEPLAN_DISABLE_PLUGINS)"
         )
 
 

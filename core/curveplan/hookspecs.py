@@ -8,8 +8,9 @@ below. It is found through the entry-point group ``curveplan``::
 
 The built-in plugins (``curveplan_builtins.*``) are registered by the very same call. All registration hooks
 have the same shape: they take no arguments and return a list of contributions, each carrying a ``name``;
-curveplan collects the lists of every plugin, keys each contribution by its name, and refuses two providers
-of one name. Hooks are called with keyword arguments only; an implementation may accept fewer arguments
+curveplan collects the lists of every plugin and keys each contribution by its name; a name two plugins
+provide is ambiguous (reported in one line; only a config that uses it fails, telling which plugin to
+disable). Hooks are called with keyword arguments only; an implementation may accept fewer arguments
 than its spec (specs grow by adding arguments, never by renaming them).
 """
 

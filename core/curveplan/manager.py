@@ -34,7 +34,8 @@ import pluggy
 
 from . import hookspecs
 from .hookspecs import PROJECT
-from .registry import Registry
+from .options import check_option_types
+from .registry import NAME_PATTERN, Registry
 
 __all__ = ["BUILTINS", "Plugins", "PluginInfo", "BrokenPlugin", "get_plugin_manager"]
 
@@ -122,7 +123,9 @@ class Plugins:
             registry: Registry[Any] = Registry(kind, plural, notes=notes)
             for plugin_name, items in contributions[attr]:
                 for item in items:
-                    registry.add(item, plugin_name)
+                    registry.add(item, plugin_name, self._label(plugin_name))
+            for clash in registry.clashes():
+                _log.warning("%s; configs that use it fail until then", clash)
             setattr(self, attr, registry)
 
     def _collect(self) -> dict[str, list[tuple[str, list[Any]]]]:
@@ -139,7 +142,7 @@ class Plugins:
                 others = [i.plugin for i in impls if i is not impl and not (i.hookwrapper or i.wrapper)]
                 try:
                     results = self.pm.subset_hook_caller(hook_name, others)()
-                    items = [item for result in results for item in _contributions(result)]
+                    items = [item for result in results for item in _contributions(result, attr)]
                 except Exception as err:  # a plugin's bug must not take the others down
                     failed[impl.plugin_name] = f"{hook_name}: {_one_line(err)}"
                     continue
@@ -160,8 +163,7 @@ class Plugins:
         out = []
         for attr in _KINDS:
             registry: Registry[Any] = getattr(self, attr)
-            for item in registry:
-                plugin = registry.provider(item.name)
+            for item, plugin in registry.entries():
                 source = self._source(plugin)
                 out.append(PluginInfo(registry.kind, item.name, getattr(item, "description", ""), plugin,
                                       source.distribution, source.version))
@@ -172,6 +174,12 @@ class Plugins:
         source = self._source(plugin_name)
         return source.distribution, source.version
 
+    def _label(self, plugin_name: str) -> str:
+        """The plugin as messages name it: ``plugin 'acme' (acme-curveplan 1.0)``."""
+        source = self._source(plugin_name)
+        where = " ".join(filter(None, (source.distribution, source.version)))
+        return f"plugin {plugin_name!r} {where if where.startswith('(') else f'({where})'}"
+
     def _source(self, plugin_name: str) -> _Source:
         source = self._sources.get(plugin_name)
         if source is not None:
@@ -181,15 +189,37 @@ class Plugins:
         return _Source("(not installed)", "", where)
 
 
-def _contributions(result: object) -> list[Any]:
-    """A registration hook's result as a list, or TypeError when it is not a list (or tuple) of
-    contributions, each with a ``name``."""
+def _contributions(result: object, attr: str) -> list[Any]:
+    """A registration hook's result as a list, or TypeError naming what is wrong with it: not a list (or
+    tuple); an item that is not of the kind's type (a class deriving from the kind's base, or an instance of
+    the kind's record); a name that does not match :data:`NAME_PATTERN`; an options field of a type a config
+    cannot give (:func:`curveplan.options.check_option_types`). Checked when the plugin loads, so that the
+    plugin is reported broken in one line instead of failing with a traceback where a config uses it."""
     if not isinstance(result, (list, tuple)):
         raise TypeError(f"expected a list of contributions, got {type(result).__name__}")
+    base, is_class = _bases()[attr]
     for item in result:
-        if not isinstance(getattr(item, "name", None), str):
-            raise TypeError(f"expected a list of contributions with a name each, got {item!r}")
+        if is_class and not (isinstance(item, type) and issubclass(item, base)):
+            raise TypeError(f"expected a list of classes deriving from curveplan.{base.__name__}, got {item!r}")
+        if not is_class and not isinstance(item, base):
+            raise TypeError(f"expected a list of curveplan.{base.__name__} records, got {item!r}")
+        name = getattr(item, "name", None)
+        if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+            raise TypeError(f"{item!r} has an invalid name {name!r}: it must match {NAME_PATTERN.pattern}")
+        if is_class:
+            check_option_types(item if attr == "obstacle_kinds" else item.Options)
     return list(result)
+
+
+def _bases() -> dict[str, tuple[type, bool]]:
+    """The type of each kind's contributions, and whether they are classes (True) or records (False)."""
+    from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
+    from .obstacles import Obstacle
+    from .scenario import ScenarioEntry
+
+    return {"obstacle_kinds": (Obstacle, True), "path_families": (PathFamily, True), "checkers": (Checker, True),
+            "optimizers": (Optimizer, True), "constraints": (ConstraintHandler, True),
+            "scenarios": (ScenarioEntry, False), "commands": (Command, False)}
 
 
 def _one_line(err: BaseException) -> str:
@@ -250,7 +280,8 @@ def get_plugin_manager(*, autoload: bool | None = None, extra: Iterable[object] 
     :param blocked: plugin names not to register, added to ``CURVEPLAN_DISABLE_PLUGINS``.
     :raises pluggy.PluginValidationError: a plugin of *extra* implements a hook that does not exist or with
         arguments its spec does not have.
-    :raises DuplicatePluginError: two plugins provide one name of one kind.
+    Two plugins that provide one name of one kind are reported in one warning line each; the name is then
+    ambiguous (:meth:`Registry.get` raises :class:`DuplicatePluginError`) and everything else works.
     """
     pm = pluggy.PluginManager(PROJECT)
     pm.add_hookspecs(hookspecs)

@@ -23,8 +23,8 @@ from typing import Any, Literal
 
 from .errors import ConfigError
 
-__all__ = ["NoOptions", "ToleranceOptions", "parse_options", "check_value", "option_fields", "in_range",
-           "check_point", "check_positive", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
+__all__ = ["NoOptions", "ToleranceOptions", "parse_options", "check_value", "option_fields", "check_option_types",
+           "in_range", "check_point", "check_positive", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
 
 #: The largest magnitude of a number in a config: coordinates, radii and their squares and products stay
 #: finite and keep about four significant digits after the differences a route's geometry takes.
@@ -76,6 +76,38 @@ def option_fields(options_cls: type) -> dict[str, tuple[Any, Any]]:
             default = f.default_factory()
         out[f.name] = (hints[f.name], default)
     return out
+
+
+def check_option_types(options_cls: type) -> None:
+    """Raise TypeError naming the first field of the dataclass *options_cls* whose type a config cannot give.
+
+    A config (TOML or a Python dict) gives booleans, integers, numbers, strings and arrays of them; a field
+    may be one of those, a ``Literal`` of them, a union or ``X | None`` of them, or ``tuple[X, ...]`` of them.
+    The plugin manager calls this when a plugin registers a class, so that a plugin declaring, say, a
+    ``dict[str, int]`` field is reported as broken when it loads, not with a traceback when a config uses it.
+    """
+    if not dataclasses.is_dataclass(options_cls):
+        raise TypeError(f"{options_cls.__qualname__} is not a dataclass")
+    try:
+        fields = option_fields(options_cls)
+    except Exception as err:  # an annotation that does not resolve, say
+        raise TypeError(f"the fields of {options_cls.__qualname__} cannot be read: {err}") from None
+    for key, (tp, _) in fields.items():
+        if not _supported(tp):
+            raise TypeError(f"field {key!r} of {options_cls.__qualname__} has type {tp!r}, which a config cannot "
+                            "give (supported: bool, int, float, str, Literal, unions and tuple[X, ...] of them)")
+
+
+def _supported(tp: Any) -> bool:
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        return all(_supported(a) for a in typing.get_args(tp))
+    if origin is Literal:
+        return all(isinstance(a, (bool, int, float, str)) for a in typing.get_args(tp))
+    if origin is tuple:
+        args = typing.get_args(tp)
+        return len(args) >= 1 and all(_supported(a) for a in args if a is not Ellipsis)
+    return tp in (bool, int, float, str, type(None))
 
 
 def _describe(tp: Any) -> str:

@@ -36,7 +36,7 @@ from .scenario import Scenario, ScenarioEntry
 from .search import Budget, Search
 
 __all__ = ["CONTRACT_SCENARIO", "check_path_family", "check_checker", "check_optimizer", "check_constraint",
-           "check_obstacle_kind", "check_scenario", "check_command", "ContractCase", "contract_cases"]
+           "check_obstacle_kind", "sample_fields", "check_scenario", "check_command", "ContractCase", "contract_cases"]
 
 #: The scenario the checks use unless given another: one obstacle of each basic kind.
 CONTRACT_SCENARIO = Scenario(
@@ -594,10 +594,18 @@ def contract_cases(plugin: object | None = None) -> list[ContractCase]:
     Path families, checkers, optimizers and constraint handlers are checked with the defaults of their
     ``check_*`` function; an obstacle kind with the fields of each obstacle of that kind in the registered
     scenarios (with its defaults when none uses it); a scenario against the registered obstacle kinds.
-    Registering *plugin* already checks its hooks and refuses a name the built-ins use.
+    Registering *plugin* checks its hooks and its contributions (a plugin reported broken fails here with
+    that report), and a name the built-ins use too fails with :class:`~curveplan.DuplicatePluginError`.
     """
     plugins = get_plugin_manager(autoload=False, extra=() if plugin is None else (plugin,))
-    own = None if plugin is None else plugins.pm.get_name(plugin)
+    own = None if plugin is None else plugins.pm.get_canonical_name(plugin)
+    for broken in plugins.broken:
+        if broken.plugin == own:
+            raise AssertionError(str(broken))
+    clashes = [clash for attr in _KIND_ATTRS for clash in getattr(plugins, attr).clashes()
+               if own is None or own in clash.plugins]
+    if clashes:
+        raise clashes[0]
     checks: dict[str, Callable[[Any], object]] = {
         "obstacle_kinds": lambda cls: _check_kind_examples(cls, plugins),
         "path_families": check_path_family,
@@ -607,6 +615,7 @@ def contract_cases(plugin: object | None = None) -> list[ContractCase]:
         "scenarios": lambda entry: check_scenario(entry, plugins),
         "commands": check_command,
     }
+    assert tuple(checks) == _KIND_ATTRS
     cases = []
     for attr, check in checks.items():
         registry = getattr(plugins, attr)
@@ -616,12 +625,68 @@ def contract_cases(plugin: object | None = None) -> list[ContractCase]:
     return cases
 
 
+#: The registries contract_cases checks, in its order.
+_KIND_ATTRS = ("obstacle_kinds", "path_families", "checkers", "optimizers", "constraints", "scenarios", "commands")
+
+
 def _check_kind_examples(cls: type[Obstacle], plugins: Plugins) -> None:
     examples = [{k: _resolved(cls, k, v, entry.base) for k, v in ob.items() if k != "kind"}
                 for entry in plugins.scenarios for ob in entry.table.get("obstacles", ())
                 if isinstance(ob, dict) and ob.get("kind") == cls.name]
-    for fields in examples or [{}]:
+    for fields in examples or [sample_fields(cls)]:
         check_obstacle_kind(cls, **fields)
+
+
+#: Candidate values the kit tries for a required field of an obstacle kind, by its type, in the unit square
+#: (or cube) the kit's scenario spans: small positive numbers, points, intervals, a triangle.
+_SAMPLES: dict[str, tuple[Any, ...]] = {
+    "float": (0.25, 0.1, 1.0),
+    "int": (3, 1),
+    "bool": (False, True),
+    "str": ("a",),
+    "floats": ("point", (0.25, 0.75), (0.25, 0.25, 0.75, 0.75)),
+    "points": (((0.25, 0.25), (0.75, 0.25), (0.5, 0.75)),),
+}
+
+
+def sample_fields(cls: type[Obstacle]) -> dict[str, Any]:
+    """Config-like fields that build an obstacle of kind *cls*, for its contract check when no registered
+    scenario uses the kind: its defaults, and for each required field the first of a few candidates of the
+    field's type (small numbers, a point, an interval, a triangle: :data:`_SAMPLES`) with which the kind
+    builds, field by field in declaration order. A kind whose fields none of them fit (a file name, say) is
+    checked with ``check_obstacle_kind(cls, **fields)`` by its author.
+
+    :raises AssertionError: no combination of candidates builds the kind; the message says which fields.
+    """
+    import itertools
+    import typing
+
+    from .options import option_fields
+
+    required = [(key, tp) for key, (tp, default) in option_fields(cls).items() if default is dataclasses.MISSING]
+    point = (0.5,) * cls.dim
+    choices = []
+    for _, tp in required:
+        args = [a for a in typing.get_args(tp) if a is not type(None) and a is not Ellipsis]
+        if typing.get_origin(tp) is tuple and args and typing.get_origin(args[0]) is tuple:
+            kind = "points"
+        elif typing.get_origin(tp) is tuple:
+            kind = "floats" if args and args[0] in (float, int) else "str"
+        elif typing.get_origin(tp) is typing.Literal:
+            choices.append(typing.get_args(tp))
+            continue
+        else:
+            kind = getattr(tp, "__name__", "str")
+        choices.append(tuple(point if v == "point" else v for v in _SAMPLES.get(kind, _SAMPLES["str"])))
+    for combination in itertools.islice(itertools.product(*choices), 4096):
+        fields = {key: value for (key, _), value in zip(required, combination)}
+        try:
+            parse_options(cls, fields, cls.name)
+        except (ConfigError, TypeError, ValueError):
+            continue
+        return fields
+    _fail(f"obstacle kind {cls.name!r}", f"the kit cannot build an example of its required fields "
+          f"{[k for k, _ in required]}; check it with check_obstacle_kind(cls, **fields) and fields of your own")
 
 
 def _resolved(cls: type[Obstacle], key: str, value: Any, base: str) -> Any:
