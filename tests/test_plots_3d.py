@@ -14,6 +14,8 @@ import curveplan
 from curveplan.cli import main
 from curveplan.plotting import draw_route, draw_scene, figure, routes_figure
 
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
 SMALL = """\
 [scenario]
 name = "test/small-3d"
@@ -188,3 +190,25 @@ def test_the_3d_examples_check() -> None:
     assert len(study.cells) == 8 and len(study.seeds) == 5
     mesh = curveplan.load_config(EXAMPLES / "mesh.toml")  # checked; running it needs fcl in 3-D
     assert mesh.scenario.obstacles[1].name == "mesh" and mesh.checker.name == "fcl"
+
+
+def test_the_top_views_labels_do_not_overlap() -> None:
+    """Two routes that run side by side (demo/city's GA and GWO) write their heights apart from each other
+    and from the obstacles' heights."""
+    plugins = curveplan.get_plugin_manager(autoload=False)
+    config = curveplan.load_config(ROOT / "examples" / "city.toml", plugins=plugins)
+    problem = curveplan.build_problem(config)
+    runs = curveplan.run(config).runs
+    fig = routes_figure(problem, runs)
+    _, (top,) = _views(fig)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()  # the canvas savefig uses
+    fig.draw_without_rendering()  # the final layout
+    boxes = [t.get_window_extent(renderer) for t in top.texts]
+    heights = [t for t in top.texts if t.get_gid() == "curveplan-route-height"]
+    assert len(heights) == 5 * len(runs)
+    overlapping = [(a.get_text(), b.get_text()) for i, a in enumerate(top.texts) for b in top.texts[i + 1:]
+                   if a.get_gid() == "curveplan-route-height"
+                   and a.get_window_extent(renderer).overlaps(b.get_window_extent(renderer))]
+    assert overlapping == [] and len(boxes) > len(heights)

@@ -295,11 +295,29 @@ def _route_top(ax: Axes, route: np.ndarray, control: np.ndarray | None, color: s
     if control is not None:
         ax.plot(control[:, 0], control[:, 1], color=color, lw=0.8, ls="--", marker="o", ms=3, alpha=0.6,
                 zorder=3)
-    for i in np.linspace(0, len(route) - 1, 7).round().astype(int)[1:-1]:
+    # The k-th route drawn on these axes writes its heights on the k-th side (left of its direction, then
+    # right, ...) and a twelfth of the route further along per route, so that two routes that run side by
+    # side do not write their heights over each other (matplotlib places annotations where asked to and has no
+    # layout for them; measuring them needs a full draw, which costs seconds with a mesh in the 3-D view).
+    k = sum(t.get_gid() == _HEIGHT_LABEL for t in ax.texts) // _HEIGHT_LABELS
+    shift = (k % 2) / (2 * (_HEIGHT_LABELS + 1))
+    fractions = (np.arange(1, _HEIGHT_LABELS + 1) / (_HEIGHT_LABELS + 1) + shift).clip(0, 1)
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    scale = np.maximum([abs(x1 - x0), abs(y1 - y0)], 1e-300)
+    for i in (fractions * (len(route) - 1)).round().astype(int):
+        ahead = route[min(i + 1, len(route) - 1), :2] - route[max(i - 1, 0), :2]
+        normal = np.array([-ahead[1], ahead[0]]) / scale
+        normal = normal / (np.linalg.norm(normal) or 1.0) * (1 if k % 2 == 0 else -1)
         ax.plot(route[i, 0], route[i, 1], color=color, marker="o", ms=3, zorder=3)
-        ax.annotate(f"{route[i, 2]:.3g}", _xy(route[i]), textcoords="offset points", xytext=(4, 4), fontsize=7,
-                    color=color, zorder=5,
+        ax.annotate(f"{route[i, 2]:.3g}", _xy(route[i]), textcoords="offset points", xytext=tuple(6 * normal),
+                    fontsize=7, color=color, zorder=5, gid=_HEIGHT_LABEL,
+                    ha="left" if normal[0] >= 0 else "right", va="bottom" if normal[1] >= 0 else "top",
                     bbox={"boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "0.6", "alpha": 0.8})
+
+
+#: The gid of the route-height labels of a top view, and how many a route has.
+_HEIGHT_LABEL = "curveplan-route-height"
+_HEIGHT_LABELS = 5
 
 
 def plot_convergence(runs: Sequence[RunResult], path: str | os.PathLike[str]) -> None:
