@@ -6,26 +6,31 @@ folder always holds one complete run: a failed write (a full disk, Ctrl-C while 
 previous run as it was, and of two runs into one folder the second either refuses (without ``--force``) or
 replaces the first whole, never mixing their files.
 
+Single files (a study's tables, rewritten as it goes) are written with :func:`write_atomic`: a temporary file
+beside the target, fsynced, then one rename. Tables go to CSV through :func:`csv_text`.
+
 JSON is strict everywhere (:func:`dumps`): a non-finite number (an infinite clearance where there are no
 obstacles, say) is written as ``null``, never as the ``NaN`` or ``Infinity`` Python's json module allows.
 """
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import errno
+import io
 import json
 import math
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["OutputFolder", "output_folder", "dumps", "finite"]
+__all__ = ["OutputFolder", "output_folder", "write_atomic", "csv_text", "dumps", "finite"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,6 +112,38 @@ def output_folder(path: str | os.PathLike[str], *, force: bool = False) -> Outpu
     except OSError as err:
         raise _unwritable(out, err) from None
     return OutputFolder(out, force)
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write *text* to *path* through a temporary file beside it and one rename (a reader sees the old file
+    or the new one, never a part)."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w", encoding="utf-8", newline="") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def csv_text(rows: Iterable[Mapping[str, Any]], columns: Sequence[str]) -> str:
+    """*rows* as CSV with a header of *columns* (a missing or None value is an empty cell, a bool is
+    ``true``/``false``, a non-finite float is empty, other floats are written by ``repr``: every digit)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([_cell(row.get(c)) for c in columns])
+    return buffer.getvalue()
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return "" if not math.isfinite(value) else repr(value)
+    return str(value)
 
 
 def dumps(value: Any, **kwargs: Any) -> str:
