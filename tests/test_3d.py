@@ -15,6 +15,7 @@ from scipy.interpolate import BSpline
 
 import curveplan
 from curveplan.cli import main
+from curveplan.run import TIME_FIELDS
 
 CITY = """
 [scenario]
@@ -346,7 +347,8 @@ def test_a_3d_run_is_reproducible_and_reaches_a_verified_route() -> None:
     first, second = curveplan.run(config), curveplan.run(_config(optimizer={"name": "gwo", "population": 20,
                                                                             "iterations": 25, "seed": 7}))
     a, b = first.runs[0].to_dict(), second.runs[0].to_dict()
-    a.pop("seconds", None), b.pop("seconds", None)
+    for key in TIME_FIELDS:
+        a.pop(key), b.pop(key)
     assert a == b
     assert a["feasible"] and a["verified"]
 

@@ -12,6 +12,7 @@ import pytest
 
 import curveplan
 from curveplan.cli import main
+from curveplan.run import TIME_FIELDS
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples" / "five-obstacles.toml"
@@ -19,7 +20,8 @@ EXAMPLE = ROOT / "examples" / "five-obstacles.toml"
 
 def _without_timings(data: dict) -> dict:
     for run in data["runs"]:
-        run.pop("seconds")
+        for key in TIME_FIELDS:
+            run.pop(key)
     return data
 
 
@@ -28,14 +30,17 @@ def test_run_example_end_to_end(tmp_path, capsys) -> None:
     out = capsys.readouterr().out
     assert "ga " in out and "gwo " in out and "feasible yes" in out
     data = json.loads((tmp_path / "result.json").read_text())
-    assert set(data) == {"schema_version", "config", "versions", "runs"} and data["schema_version"] == 1
+    assert set(data) == {"schema_version", "config", "versions", "runs"} and data["schema_version"] == 2
     assert [r["optimizer"] for r in data["runs"]] == [r["label"] for r in data["runs"]] == ["ga", "gwo"]
     for run in data["runs"]:
         assert {"scenario", "family", "optimizer", "params", "control_points", "length", "fitness", "feasible",
-                "evaluations", "seconds", "history", "seed", "first_feasible_iteration"} <= set(run)
+                "evaluations", "seed", "first_feasible_iteration", "first_feasible_evaluation", "iteration_history",
+                "evaluation_history", *TIME_FIELDS} <= set(run)
+        assert run["seconds"] == pytest.approx(sum(run[k] for k in TIME_FIELDS[1:]), rel=1e-9)
         assert run["feasible"] and run["fitness"] == pytest.approx(1 / run["length"])
         assert run["verified"] is True and run["clearance"] > 0 and run["best_verified"] is None
-        assert len(run["history"]) == 26 and run["evaluations"] <= 20 * 26
+        assert len(run["iteration_history"]) == 26 and run["evaluations"] <= 20 * 26
+        assert run["evaluation_history"][-1][0] == run["evaluations"]
         assert np.asarray(run["control_points"]).shape == (4, 2)
     assert data["versions"]["curveplan"] == curveplan.__version__
     for name in ("path.png", "convergence.png"):

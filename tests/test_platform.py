@@ -72,25 +72,29 @@ def test_run_builds_one_plugin_manager(monkeypatch, tmp_path) -> None:
     assert len(built) == 1
 
 
-def test_a_loaded_config_builds_its_problem_once(monkeypatch) -> None:
-    """run() and evaluate() on one loaded config reuse its problem, with the same results as a fresh build;
-    a config given as a dict is built anew each time."""
+def test_a_config_builds_its_problem_once(monkeypatch) -> None:
+    """run() and evaluate() on one config, loaded or given again as plain data, reuse its problem (cached by
+    the resolved config's JSON), with the same results as the first build; another process (an empty cache)
+    builds it anew."""
     config = curveplan.load_config({"scenario": {"name": "paper/triangle"}, "checker": {"test": "samples"},
                                     "optimizer": [{"name": "ga", "seed": 3}, {"name": "gwo", "seed": 3}]})
-    fresh = curveplan.run(config.resolved)
+    monkeypatch.setattr(run_module, "_PROBLEMS", {})
     built = []
     build = run_module.build_problem
     monkeypatch.setattr(run_module, "build_problem", lambda c: built.append(c) or build(c))
+    fresh = curveplan.run(config.resolved)
     first, second = curveplan.run(config), curveplan.run(config)
     ev = curveplan.evaluate(config, [1.3488, 0.9339, 3.5406, 0.8569])
-    assert len(built) == 1 and first.problem is second.problem
+    assert len(built) == 1 and first.problem is second.problem is fresh.problem
+
     def rows(report):
-        return [{k: v for k, v in row.items() if k != "seconds"} for row in report.to_dict()["runs"]]
+        return [{k: v for k, v in row.items() if k not in run_module.TIME_FIELDS} for row in report.to_dict()["runs"]]
 
     assert rows(first) == rows(second) == rows(fresh)
     assert ev.row(0) == fresh.problem.assess([1.3488, 0.9339, 3.5406, 0.8569]).row(0)
-    curveplan.run(config.resolved)
-    assert len(built) == 2
+    monkeypatch.setattr(run_module, "_PROBLEMS", {})
+    again = curveplan.run(config.resolved)
+    assert len(built) == 2 and rows(again) == rows(fresh)
 
 
 def test_versions_are_looked_up_once_per_process(monkeypatch) -> None:
@@ -157,7 +161,7 @@ def test_result_json_has_a_schema_version_and_every_default_used(mixed) -> None:
     mixed["checker"] = {"backend": "shapely"}
     report = curveplan.run(mixed)
     data = report.to_dict()
-    assert data["schema_version"] == 1 == run_module.SCHEMA_VERSION
+    assert data["schema_version"] == 2 == run_module.SCHEMA_VERSION
     extent = float(np.hypot(10.0, 10.0))  # the diagonal of MIXED's bounds
     assert data["config"]["checker"]["tolerance"] == pytest.approx(1e-4 * extent)
     assert data["config"]["objective"]["verification_tolerance"] == pytest.approx(1e-6 * extent)
@@ -165,7 +169,8 @@ def test_result_json_has_a_schema_version_and_every_default_used(mixed) -> None:
     [optimizer] = data["config"]["optimizer"]
     assert optimizer["evaluations"] == 10 * (5 + 1) and optimizer["label"] == "gwo"
     again = curveplan.run(data["config"]).to_dict()
-    assert again["runs"][0]["history"] == data["runs"][0]["history"] and again["config"] == data["config"]
+    assert again["runs"][0]["iteration_history"] == data["runs"][0]["iteration_history"]
+    assert again["config"] == data["config"]
 
 
 def test_versions_name_the_fcl_checkers_libraries_when_it_is_used(mixed) -> None:

@@ -15,6 +15,7 @@ import curveplan
 import curveplan.studies as studies
 from curveplan.cli import main
 from curveplan.errors import ConfigError
+from curveplan.run import TIME_FIELDS
 
 #: A small study: the mixed scenario, two variants x two optimizers x two seeds (8 runs, about a second).
 STUDY = """
@@ -59,7 +60,7 @@ def write(tmp_path: Path, text: str = STUDY, name: str = "study.toml") -> Path:
     return path
 
 
-def rows(path: Path, drop: tuple[str, ...] = ("seconds",)) -> list[dict[str, str]]:
+def rows(path: Path, drop: tuple[str, ...] = TIME_FIELDS) -> list[dict[str, str]]:
     with open(path, newline="") as fh:
         return [{k: v for k, v in row.items() if k not in drop} for row in csv.DictReader(fh)]
 
@@ -150,9 +151,11 @@ def test_a_run_equals_curveplan_run_of_its_config(tmp_path) -> None:
     for key in ("length", "fitness", "feasible", "verified", "ratio", "params", "evaluations", "samples_feasible",
                 "continuous_feasible"):
         assert record[key] == alone[key], key
-    assert record["fun"] == run.result.fun and record["iteration_history"] == alone["history"]
-    assert record["history"][-1][0] == record["evaluations"]
-    assert record["history"][-1][1] == pytest.approx(max(alone["history"]))
+    same = {k: v for k, v in alone.items() if k not in TIME_FIELDS}
+    assert {k: v for k, v in record.items() if k not in TIME_FIELDS} == {**same, "key": "k", "label": "bezier/gwo"}
+    assert record["fun"] == run.result.fun and record["iteration_history"] == list(run.result.history)
+    assert record["evaluation_history"][-1][0] == record["evaluations"]
+    assert record["evaluation_history"][-1][1] == pytest.approx(max(run.result.history))
 
 
 def test_study_writes_tables(tmp_path) -> None:
@@ -163,7 +166,7 @@ def test_study_writes_tables(tmp_path) -> None:
     table = rows(out / "runs.csv", drop=())
     assert list(table[0]) == list(studies.RUN_COLUMNS) and len(table) == 8
     lines = (out / "runs.jsonl").read_text().splitlines()
-    assert len(lines) == 8 and all(json.loads(line)["history"] for line in lines)
+    assert len(lines) == 8 and all(json.loads(line)["evaluation_history"] for line in lines)
     summary = rows(out / "summary.csv", drop=())
     assert [s["label"] for s in summary] == ["bezier/ga", "bezier/gwo", "bspline-5/ga", "bspline-5/gwo"]
     for s in summary:
@@ -266,8 +269,8 @@ def test_jobs_give_the_same_runs_as_serial(tmp_path) -> None:
     pooled = curveplan.study(path, tmp_path / "pooled", jobs=2, report=False)
     assert pooled.ran == 8
     assert rows(tmp_path / "pooled" / "runs.csv") == rows(tmp_path / "serial" / "runs.csv")
-    strip = [{k: v for k, v in r.items() if k != "seconds"} for r in serial.records]
-    assert [{k: v for k, v in r.items() if k != "seconds"} for r in pooled.records] == strip
+    strip = [{k: v for k, v in r.items() if k not in TIME_FIELDS} for r in serial.records]
+    assert [{k: v for k, v in r.items() if k not in TIME_FIELDS} for r in pooled.records] == strip
 
 
 def _interrupted_study(path, out, options: list[str], sig: int) -> tuple[int, str, int]:
@@ -348,7 +351,7 @@ def test_tests_csv_matches_scipy(tmp_path) -> None:
 def test_curves_follow_the_history() -> None:
     from curveplan.study_report import curves
 
-    run = {"history": [[10, 0.0, None], [20, 0.5, 1.3], [30, 0.6, 1.1]], "first_feasible_evaluation": 14}
+    run = {"evaluation_history": [[10, 0.0, None], [20, 0.5, 1.3], [30, 0.6, 1.1]], "first_feasible_evaluation": 14}
     ratio, feasible, _ = curves([run], np.array([5, 10, 14, 20, 29, 30]))
     assert ratio[0].tolist() == [np.inf, np.inf, np.inf, 1.3, 1.3, 1.1]
     assert feasible[0].tolist() == [False, False, True, True, True, True]

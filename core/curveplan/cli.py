@@ -196,11 +196,12 @@ def _run(args: argparse.Namespace) -> int:
     quiet = args.quiet or args.less > 0
     _log.debug("running %d optimizer(s) of %s", len(config.optimizers), config.source)
     report = run(config)
+    data = report.to_dict()
 
     def files(staging: Path) -> None:
         from .plotting import plot_convergence, plot_routes
 
-        (staging / "result.json").write_text(dumps(report.to_dict(), indent=2) + "\n", encoding="utf-8")
+        (staging / "result.json").write_text(dumps(data, indent=2) + "\n", encoding="utf-8")
         plot_routes(report.problem, report.runs, staging / "path.png")
         plot_convergence(report.runs, staging / "convergence.png")
 
@@ -211,8 +212,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"{_printable(config.scenario.name)}: lower bound {bound:.6g}, the {what} (the ratio's denominator)")
         print(f"  {config.path.name} path, {config.checker.name} checker, "
               f"{config.constraint.name} constraint")
-        for r in report.runs:
-            d = r.to_dict()
+        for r, d in zip(report.runs, data["runs"]):
             length = "-" if d["length"] is None else f"{d['length']:.6g}"
             found = d["first_feasible_iteration"]
             verified = {None: "n/a", True: "yes", False: "no"}[d["verified"]]
@@ -221,7 +221,8 @@ def _run(args: argparse.Namespace) -> int:
             print(f"  {label:<10} length {length:<10} ratio {ratio:<7} fitness {d['fitness']:<10.6g} "
                   f"feasible {'yes' if d['feasible'] else 'no':<3} verified {verified:<3} "
                   f"evaluations {d['evaluations']:<6} first feasible at iteration {'-' if found is None else found:<3} "
-                  f"{r.seconds:.4f} s  seed {r.seed}")
+                  f"{r.seconds:.4f} s (setup {r.setup_seconds:.4f}, search {r.search_seconds:.4f}, polish "
+                  f"{r.polish_seconds:.4f}, verify {r.verify_seconds:.4f})  seed {r.seed}")
             if r.tunnels:
                 print(f"  {label}: WARNING: the best route passed the check at its {config.samples} "
                       "samples but failed verification: between two samples it enters an obstacle (or its "

@@ -1,10 +1,26 @@
-"""Running a configuration: build the problem once, run each optimizer on it, collect the results."""
+"""Running a configuration: one function runs one optimizer on a config's problem and records it
+(:func:`run_one`); :func:`run` calls it for each configured optimizer, a study (:mod:`curveplan.studies`) for
+each cell and seed, so result.json's runs and a study's runs.jsonl are the same records
+(:meth:`RunResult.to_dict`).
+
+Each run's time is the whole run's (``seconds``), with its parts: ``setup_seconds`` (what this run paid to
+load its config, build its problem, the lower bound and the warm start; a problem this process built
+before, for an earlier optimizer or seed of the same config, is reused and not paid again),
+``search_seconds`` (the optimizer), ``polish_seconds`` (the local refinement) and ``verify_seconds`` (the
+best route's assessment and verification, its control points and, in samples mode, the search for a
+verified route). The BLAS libraries run single-threaded inside a run (``threadpoolctl``), so that a result
+does not depend on the environment's thread count (a history value differed in its 16th digit between
+thread counts) and a busy machine is not oversubscribed.
+"""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import importlib.metadata
+import json
+import math
 import os
 import platform
 import time
@@ -12,6 +28,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .config import Config, OptimizerSpec, load_config
 from .errors import ConfigError, InapplicableError
@@ -21,11 +38,17 @@ from .problem import RouteEvaluation, RouteProblem
 from .result import OptimizeResult
 from .search import Search
 
-__all__ = ["build_problem", "run", "run_optimizer", "evaluate", "RunResult", "Report", "SCHEMA_VERSION"]
+__all__ = ["build_problem", "problem_for", "loaded_config", "run", "run_one", "run_optimizer", "evaluate",
+           "versions", "RunResult", "Report", "SCHEMA_VERSION", "TIME_FIELDS"]
 
 #: The version of result.json's layout (its top-level ``schema_version``); raised when a key changes meaning
-#: or goes away, not when one is added.
-SCHEMA_VERSION = 1
+#: or goes away, not when one is added. 2: ``history`` became ``iteration_history`` (and
+#: ``evaluation_history`` was added), the records a study writes.
+SCHEMA_VERSION = 2
+
+#: A run record's time fields (result.json, runs.jsonl, runs.csv): what differs between two runs of the same
+#: config and seed.
+TIME_FIELDS = ("seconds", "setup_seconds", "search_seconds", "polish_seconds", "verify_seconds")
 
 #: The distributions whose versions every result records.
 _BASE_DEPENDENCIES = ("curveplan", "numpy", "scipy", "shapely", "pluggy", "matplotlib")
@@ -37,28 +60,47 @@ def _as_config(config: ConfigLike) -> Config:
     return config if isinstance(config, Config) else load_config(config)
 
 
-#: Problems built for :class:`Config` objects, with the versions a report names, by identity (a Config holds
-#: dicts, so it has no hash), the config kept alive beside them so that its id is not reused; the most recent
-#: few.
-_PROBLEMS: dict[int, tuple[Config, RouteProblem, dict[str, str]]] = {}
-_MAX_PROBLEMS = 8
+#: Problems built in this process, by :func:`_problem_key`, with the config they were built for; the most
+#: recent few (a worker of a study builds each cell's problem once: FCL and shapely objects are never
+#: pickled, they are rebuilt from plain data).
+_PROBLEMS: dict[str, tuple[Config, RouteProblem]] = {}
+_MAX_PROBLEMS = 64
 
 
-def _loaded(config: Config) -> tuple[RouteProblem, dict[str, str]]:
-    """:func:`build_problem` and :func:`versions` once per loaded config: a Config is frozen and a RouteProblem
-    is not changed by evaluating, running or verifying on it (studies share one per cell the same way), so
-    repeated ``run(config)`` and ``evaluate(config, ...)`` calls on one loaded config reuse them (about 0.5 ms
-    and 0.3 ms per call at the paper's scenes; a config given as a path or a dict is loaded and built anew
-    each time)."""
-    key = id(config)
+def _problem_key(resolved: Mapping[str, Any]) -> str:
+    """The JSON of a resolved config with every optimizer's seed set to 0: the seed does not change the
+    problem (the optimizers' populations do: :func:`build_problem` checks their sizes)."""
+    plain = {**resolved, "optimizer": [{**o, "seed": 0} for o in resolved["optimizer"]]}
+    return json.dumps(finite(plain), sort_keys=True)
+
+
+def _plugin_classes(config: Config) -> tuple[type[Any], ...]:
+    return (config.path.cls, config.checker.cls, config.constraint.cls, *map(type, config.scenario.obstacles))
+
+
+def problem_for(config: Config) -> RouteProblem:
+    """*config*'s problem, built once per process: by the JSON of the resolved config (seeds aside), so a
+    config loaded again from the same file or from a study's plain data reuses it, and with the same plugin
+    classes (a test's plugin of the same name is another problem). A RouteProblem is not changed by
+    evaluating, running or verifying on it (about 0.5 ms per build at the paper's scenes, seconds with a
+    mesh or a warm start: the shortest paths and the warm start are cached on the problem)."""
+    key = _problem_key(config.resolved)
     hit = _PROBLEMS.get(key)
-    if hit is not None and hit[0] is config:
-        return hit[1], hit[2]
-    problem, found = build_problem(config), versions(config)
+    if hit is not None and _plugin_classes(hit[0]) == _plugin_classes(config):
+        return hit[1]
+    problem = build_problem(config)
+    _PROBLEMS.pop(key, None)
     if len(_PROBLEMS) >= _MAX_PROBLEMS:
         _PROBLEMS.pop(next(iter(_PROBLEMS)))
-    _PROBLEMS[key] = (config, problem, found)
-    return problem, found
+    _PROBLEMS[key] = (config, problem)
+    return problem
+
+
+def loaded_config(resolved: Mapping[str, Any]) -> Config:
+    """The :class:`Config` of a resolved config given as plain data (what a study sends to its workers): the
+    one :func:`problem_for` cached for it, else loaded anew."""
+    hit = _PROBLEMS.get(_problem_key(resolved))
+    return hit[0] if hit is not None else load_config(copy.deepcopy(dict(resolved)))
 
 
 def build_problem(config: ConfigLike) -> RouteProblem:
@@ -139,12 +181,24 @@ class RunResult:
         test, both tests' verdicts, per obstacle, verified, clearance); verified and clearance are None when
         the family or checker cannot verify.
     :ivar control_points: the best route's control polygon (m, 2), or None.
-    :ivar seconds: solver time (building the problem, verification and plotting excluded).
+    :ivar seconds: the whole run's time: the sum of the four parts below (module docstring).
     :ivar verified_x: in samples mode, when the best route passed the sampled check but failed verification,
         the best route among those the optimizer evaluated that passes verification (k,), or None if there is
         none. Not computed in continuous mode, where every feasible route is verified.
     :ivar verified_evaluation: that route's evaluation.
-    :ivar label: the run's name in summaries, plots and JSON (``[[optimizer]] label``; default the optimizer).
+    :ivar label: the run's name in summaries, plots and JSON (``[[optimizer]] label``, a study's cell label;
+        default the optimizer).
+    :ivar evaluation_history: ``(evaluations, best fitness, best ratio)`` after every batch of evaluations
+        where either improved, and after the last one (the ratio None before a feasible route or without a
+        bound).
+    :ivar first_feasible_evaluation: the evaluation (counted from 1) that first found a feasible route, or
+        None.
+    :ivar setup_seconds: the rest: what this run paid to load its config, build its problem, the lower bound
+        and the warm start (nothing for what an earlier run in this process built), and to set up its search.
+    :ivar search_seconds: the optimizer's time.
+    :ivar polish_seconds: the local refinement's (``[optimizer] polish``).
+    :ivar verify_seconds: assessing and verifying the best route, its control points and the samples mode's
+        search for a verified route.
     """
 
     scenario: str
@@ -160,6 +214,12 @@ class RunResult:
     verified_x: np.ndarray | None = None
     verified_evaluation: RouteEvaluation | None = None
     label: str = ""
+    evaluation_history: tuple[tuple[int, float, float | None], ...] = ()
+    first_feasible_evaluation: int | None = None
+    setup_seconds: float = 0.0
+    search_seconds: float = 0.0
+    polish_seconds: float = 0.0
+    verify_seconds: float = 0.0
 
     @property
     def display_label(self) -> str:
@@ -171,8 +231,7 @@ class RunResult:
         """True when the best route passed the configured test but failed verification: with the samples test,
         it crosses an obstacle between two samples, comes closer than the required clearance there or leaves
         the bounds (with the continuous test this never happens)."""
-        ev = self.evaluation
-        return ev is not None and ev.verified is not None and bool(ev.feasible[0]) and not bool(ev.verified[0])
+        return _tunnels(self.evaluation)
 
     def verified_route(self) -> dict[str, Any] | None:
         """The run's best route that passes verification, as plain data: its :meth:`to_dict` row when the
@@ -181,16 +240,16 @@ class RunResult:
         return row if row["verified"] else row["best_verified"]
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain data: one entry of result.json's ``runs``."""
+        """Plain data: one entry of result.json's ``runs``, and (with the study's ``key``) one line of a
+        study's runs.jsonl. ``fitness`` is the best route's, assessed afresh; ``fun`` the optimizer's own view
+        of it (equal but for the last digit); ``iteration_history`` its best fitness after the initial
+        population and after each iteration."""
         res, ev = self.result, self.evaluation
         row = ev.row(0) if ev is not None else {"length": None, "fitness": res.fun, "feasible": False,
                                                  "per_obstacle": None}
-        row.setdefault("samples_feasible", None)
-        row.setdefault("continuous_feasible", None)
-        row.setdefault("verified", None)
-        row.setdefault("clearance", None)
-        row.setdefault("lower_bound", None)
-        row.setdefault("ratio", None)
+        for key in ("test", "samples_feasible", "continuous_feasible", "verified", "clearance", "lower_bound",
+                    "ratio"):
+            row.setdefault(key, None)
         fallback = None
         if self.verified_x is not None and self.verified_evaluation is not None:
             fallback = {"params": self.verified_x.tolist(), **self.verified_evaluation.row(0)}
@@ -200,11 +259,19 @@ class RunResult:
             "params": None if res.x is None else res.x.tolist(),
             "control_points": None if self.control_points is None else self.control_points.tolist(),
             **row,
-            "evaluations": res.nfev, "iterations": res.nit, "seconds": self.seconds,
+            "evaluations": res.nfev, "iterations": res.nit, "fun": res.fun,
             "first_feasible_iteration": res.first_feasible_iteration,
-            "message": res.message, "history": list(res.history),
+            "first_feasible_evaluation": self.first_feasible_evaluation,
+            "message": res.message, "iteration_history": list(res.history),
+            "evaluation_history": [list(step) for step in self.evaluation_history],
             "best_verified": fallback,
+            "seconds": self.seconds, "setup_seconds": self.setup_seconds, "search_seconds": self.search_seconds,
+            "polish_seconds": self.polish_seconds, "verify_seconds": self.verify_seconds,
         }
+
+
+def _tunnels(ev: RouteEvaluation | None) -> bool:
+    return ev is not None and ev.verified is not None and bool(ev.feasible[0]) and not bool(ev.verified[0])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -228,19 +295,20 @@ class Report:
 
 def run_optimizer(problem: RouteProblem, spec: OptimizerSpec,
                   callback: Callable[[OptimizeResult], Any] | None = None) -> tuple[OptimizeResult, float]:
-    """Run one optimizer on *problem* with its budget and a Generator made from its seed.
+    """Only the search of one optimizer on *problem* (its budget, polishing and a Generator made from its
+    seed), without assessing or recording it (:func:`run_one` does both).
 
-    :returns: the result and the solver time in seconds.
+    :returns: the result and the time of the search and polish in seconds.
     """
-    _, result, seconds = _search(problem, spec, callback)
-    return result, seconds
+    _, result, search_seconds, polish_seconds = _search(problem, spec, callback)
+    return result, search_seconds + polish_seconds
 
 
 def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[OptimizeResult], Any] | None,
             objective: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
-            ) -> tuple[Search, OptimizeResult, float]:
-    """One optimizer run on *problem*; *objective* (default ``problem.objective``) lets a caller watch every
-    evaluation (a study records the best route by evaluations through it)."""
+            ) -> tuple[Search, OptimizeResult, float, float]:
+    """One optimizer run on *problem*, then its polish; *objective* (default ``problem.objective``) lets a
+    caller watch every evaluation. Returns the search, its result and the seconds of each part."""
     budget = spec.budget
     if spec.polish:  # the optimizer gets the allowance less what polishing keeps back
         budget = dataclasses.replace(budget, max_evaluations=budget.evaluations - reserve(budget, problem.n_var))
@@ -249,11 +317,53 @@ def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[Opti
                     start_share=spec.init_share)
     start = time.perf_counter()
     result = spec.build().optimize(search, np.random.default_rng(spec.seed))
+    searched = time.perf_counter()
     if spec.polish and result.success:
         search.budget = spec.budget
         polish(search, result.x)
         result = search.result(1 if search.remaining <= 0 else result.status)
-    return search, result, time.perf_counter() - start
+    return search, result, searched - start, time.perf_counter() - searched
+
+
+class _Tracker:
+    """The problem's objective, watched: the evaluation at which a feasible route first appeared, and the
+    best fitness and best feasible ratio after each batch where either improved."""
+
+    def __init__(self, problem: RouteProblem) -> None:
+        self.problem = problem
+        bound = problem.lower_bound
+        self.bound = bound if 0.0 < bound < math.inf else None
+        self.nfev = 0
+        self.first_feasible: int | None = None
+        self.best_fitness = -math.inf
+        self.best_length = math.inf
+        self.history: list[tuple[int, float, float | None]] = []
+
+    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ev = self.problem.evaluate(X)
+        improved = False
+        if ev.feasible.any():
+            if self.first_feasible is None:
+                self.first_feasible = self.nfev + int(np.argmax(ev.feasible)) + 1
+            shortest = float(ev.length[ev.feasible].min())
+            if shortest < self.best_length:
+                self.best_length, improved = shortest, True
+        if ev.fitness.size and float(ev.fitness.max()) > self.best_fitness:
+            self.best_fitness, improved = float(ev.fitness.max()), True
+        self.nfev += X.shape[0]
+        if improved or not self.history:
+            self.history.append((self.nfev, self.best_fitness, self._ratio()))
+        return ev.fitness, ev.feasible
+
+    def _ratio(self) -> float | None:
+        if self.bound is None or self.best_length == math.inf:
+            return None
+        return self.best_length / self.bound
+
+    def close(self) -> tuple[tuple[int, float, float | None], ...]:
+        if self.history and self.history[-1][0] != self.nfev:
+            self.history.append((self.nfev, self.best_fitness, self._ratio()))
+        return tuple(self.history)
 
 
 def _best_verified(problem: RouteProblem, search: Search, failed: np.ndarray, batch: int = 32) -> np.ndarray | None:
@@ -275,43 +385,70 @@ def _best_verified(problem: RouteProblem, search: Search, failed: np.ndarray, ba
     return None
 
 
-def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None = None) -> Report:
-    """Run every configured optimizer on the configured problem.
+def run_one(config: Config, spec: OptimizerSpec | None = None, *,
+            callback: Callable[[OptimizeResult], Any] | None = None, setup_seconds: float = 0.0) -> RunResult:
+    """Run one optimizer on *config*'s problem and record it: the search (with polishing), the best route
+    assessed and verified, its control points and, in samples mode when that route fails verification, the
+    best verified route the search saw; timed in parts (module docstring), BLAS single-threaded.
 
-    :param config: a :class:`Config`, a TOML file's path or the same content as a dict.
-    :param callback: called after each iteration of each optimizer with an intermediate
-        :class:`OptimizeResult`; raising ``StopIteration`` ends that optimizer's run.
+    :param spec: one of ``config.optimizers`` or one made from it (another seed or label); default the first.
+    :param callback: called after each iteration with an intermediate :class:`OptimizeResult`; raising
+        ``StopIteration`` ends the run.
+    :param setup_seconds: time the caller already spent on this run (loading its config), counted in its
+        setup.
     """
-    loaded = isinstance(config, Config)  # a loaded config's problem is built once (_loaded)
-    config = _as_config(config)
-    problem, found = _loaded(config) if loaded else (build_problem(config), versions(config))
-    runs = []
-    for spec in config.optimizers:
-        search, result, seconds = _search(problem, spec, callback)
+    spec = config.optimizers[0] if spec is None else spec
+    start = time.perf_counter()
+    with threadpool_limits(1):  # the BLAS libraries loaded so far
+        problem = problem_for(config)
+        tracker = _Tracker(problem)  # the lower bound, computed once per problem
+        if spec.init == "shortest-path":
+            problem.shortest_path_starts  # noqa: B018 - the warm start, computed once per problem, is setup
+    with threadpool_limits(1):  # and the ones the setup loaded (scipy's, for the warm start's fits)
+        search, result, search_seconds, polish_seconds = _search(problem, spec, callback, tracker)
+        verify_start = time.perf_counter()
         evaluation = control = fallback = fallback_ev = None
         if result.x is not None:
             evaluation = problem.assess(result.x)
             cps = problem.family.control_points(result.x)
             control = None if cps is None else cps[0]
-        run_result = RunResult(scenario=config.scenario.name, family=config.path.name, checker=config.checker.name,
-                               constraint=config.constraint.name, optimizer=spec.name, label=spec.label,
-                               seed=spec.seed,
-                               result=result, evaluation=evaluation, control_points=control, seconds=seconds)
-        if run_result.tunnels and problem.test == "samples":
-            assert result.x is not None  # it tunnels: the best route exists and was evaluated
-            fallback = _best_verified(problem, search, result.x)
-            if fallback is not None:
-                fallback_ev = problem.evaluate(fallback, verify=True)
-            run_result = dataclasses.replace(run_result, verified_x=fallback, verified_evaluation=fallback_ev)
-        runs.append(run_result)
-    return Report(config=config.resolved, versions=dict(found), runs=tuple(runs), problem=problem)
+            if problem.test == "samples" and _tunnels(evaluation):
+                fallback = _best_verified(problem, search, result.x)
+                if fallback is not None:
+                    fallback_ev = problem.evaluate(fallback, verify=True)
+        verify_seconds = time.perf_counter() - verify_start
+    seconds = time.perf_counter() - start + setup_seconds
+    return RunResult(scenario=config.scenario.name, family=config.path.name, checker=config.checker.name,
+                     constraint=config.constraint.name, optimizer=spec.name, label=spec.label, seed=spec.seed,
+                     result=result, evaluation=evaluation, control_points=control,
+                     seconds=seconds, verified_x=fallback,
+                     verified_evaluation=fallback_ev, evaluation_history=tracker.close(),
+                     first_feasible_evaluation=tracker.first_feasible,
+                     setup_seconds=seconds - search_seconds - polish_seconds - verify_seconds,
+                     search_seconds=search_seconds, polish_seconds=polish_seconds, verify_seconds=verify_seconds)
+
+
+def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None = None) -> Report:
+    """Run every configured optimizer on the configured problem (:func:`run_one` each).
+
+    :param config: a :class:`Config`, a TOML file's path or the same content as a dict.
+    :param callback: called after each iteration of each optimizer with an intermediate
+        :class:`OptimizeResult`; raising ``StopIteration`` ends that optimizer's run.
+    """
+    start = time.perf_counter()
+    config = _as_config(config)
+    loading = time.perf_counter() - start  # paid by the first run
+    runs = tuple(run_one(config, spec, callback=callback, setup_seconds=loading if i == 0 else 0.0)
+                 for i, spec in enumerate(config.optimizers))
+    return Report(config=config.resolved, versions=versions(config), runs=runs, problem=problem_for(config))
 
 
 def evaluate(config: ConfigLike, params: Any) -> RouteEvaluation:
     """Evaluate and verify given decision variables (k,) or (P, k) on the configured problem; arrays over P
     (P = 1 for a single vector). ``verified`` and ``clearance`` are None when the family or checker cannot
     verify routes."""
-    return (_loaded(config)[0] if isinstance(config, Config) else build_problem(config)).assess(params)
+    with threadpool_limits(1):
+        return problem_for(_as_config(config)).assess(params)
 
 
 def versions(config: Config) -> dict[str, str]:

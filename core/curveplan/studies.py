@@ -39,7 +39,7 @@ from .options import check_value
 from .output import dumps, finite
 from .problem import RouteProblem
 from .result import OptimizeResult
-from .run import run_optimizer
+from .run import TIME_FIELDS, loaded_config, problem_for, run_one, run_optimizer
 
 __all__ = ["run_seeds", "SeedSummary", "summarize", "Study", "Cell", "StudyResult", "load_study", "study",
            "add_parallel_arguments", "execute", "success", "summary_rows", "wilson", "RUN_COLUMNS", "SUMMARY_COLUMNS"]
@@ -113,7 +113,11 @@ MAX_RUNS = 1_000_000
 #: runs.csv's columns, in order.
 RUN_COLUMNS = ("scenario", "label", "family", "checker", "test", "constraint", "optimizer", "seed", "feasible",
                "verified", "length", "fitness", "lower_bound", "ratio", "clearance", "evaluations",
-               "first_feasible_evaluation", "seconds")
+               "first_feasible_evaluation", *TIME_FIELDS)
+
+#: The fields every record of runs.jsonl has (a record without them, written by an older curveplan, is
+#: rerun).
+RECORD_FIELDS = frozenset({"key", *RUN_COLUMNS, "evaluation_history", "iteration_history", "fun"})
 
 #: summary.csv's columns, in order.
 SUMMARY_COLUMNS = ("scenario", "label", "runs", "successes", "success_rate", "success_low", "success_high",
@@ -151,7 +155,7 @@ class Cell:
 
     def problem(self) -> RouteProblem:
         """The cell's problem, built once per process (the one :func:`load_study` checked)."""
-        return _problem(self.config)[1]
+        return problem_for(loaded_config(self.config))
 
     def key(self, seed: int) -> str:
         """The run's identity: a hash of the cell's label and the run's resolved config (seed included). A
@@ -212,8 +216,6 @@ def load_study(study: str | os.PathLike[str] | Mapping[str, Any], *, plugins: Pl
 
 
 def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> Study:
-    from .run import build_problem
-
     if "study" not in data:
         raise ConfigError("study", "missing required table: a study file is a run config plus a [study] table "
                           "(docs/studies.md)")
@@ -284,7 +286,7 @@ def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> S
                         raise ConfigError("plugins.disable", f"{err} (in {where})") from None
                 try:
                     loaded = load_config(config, plugins=plugins or managers[manager_key])
-                    _cache_problem(loaded, build_problem(loaded))
+                    problem_for(loaded)
                 except ConfigError as err:
                     raise ConfigError(err.key, f"{err.message} (in {where})") from None
                 resolved = copy.deepcopy(loaded.resolved)
@@ -405,108 +407,16 @@ def _show(value: Any) -> str:
 # Running one run: in this process or in a worker, from the plain resolved config only.
 # --------------------------------------------------------------------------------------------------------------
 
-#: Problems built in this process, by the JSON of the cell's resolved config (a worker builds each cell's
-#: problem once: FCL and shapely objects are never pickled, they are rebuilt from plain data).
-_PROBLEMS: dict[str, tuple[Config, RouteProblem]] = {}
-_MAX_PROBLEMS = 64
-
-
-def _cell_text(resolved: Mapping[str, Any]) -> str:
-    config = copy.deepcopy(dict(resolved))
-    config["optimizer"] = [{**config["optimizer"][0], "seed": 0}]
-    return json.dumps(finite(config), sort_keys=True)
-
-
-def _cache_problem(config: Config, problem: RouteProblem) -> None:
-    if len(_PROBLEMS) >= _MAX_PROBLEMS:
-        _PROBLEMS.pop(next(iter(_PROBLEMS)))
-    _PROBLEMS[_cell_text(config.resolved)] = (config, problem)
-
-
-def _problem(resolved: Mapping[str, Any]) -> tuple[Config, RouteProblem]:
-    from .run import build_problem
-
-    text = _cell_text(resolved)
-    if text not in _PROBLEMS:
-        config = load_config(json.loads(text))
-        _cache_problem(config, build_problem(config))
-    return _PROBLEMS[text]
-
-
-class _Tracker:
-    """The problem's objective, watched: the evaluation at which a feasible route first appeared, and the
-    best fitness and best feasible ratio after each batch where either improved."""
-
-    def __init__(self, problem: RouteProblem) -> None:
-        self.problem = problem
-        bound = problem.lower_bound
-        self.bound = bound if 0.0 < bound < math.inf else None
-        self.nfev = 0
-        self.first_feasible: int | None = None
-        self.best_fitness = -math.inf
-        self.best_length = math.inf
-        self.history: list[list[Any]] = []
-
-    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        ev = self.problem.evaluate(X)
-        improved = False
-        if ev.feasible.any():
-            if self.first_feasible is None:
-                self.first_feasible = self.nfev + int(np.argmax(ev.feasible)) + 1
-            shortest = float(ev.length[ev.feasible].min())
-            if shortest < self.best_length:
-                self.best_length, improved = shortest, True
-        if ev.fitness.size and float(ev.fitness.max()) > self.best_fitness:
-            self.best_fitness, improved = float(ev.fitness.max()), True
-        self.nfev += X.shape[0]
-        if improved or not self.history:
-            self.history.append([self.nfev, self.best_fitness, self._ratio()])
-        return ev.fitness, ev.feasible
-
-    def _ratio(self) -> float | None:
-        if self.bound is None or self.best_length == math.inf:
-            return None
-        return self.best_length / self.bound
-
-    def close(self) -> list[list[Any]]:
-        if self.history and self.history[-1][0] != self.nfev:
-            self.history.append([self.nfev, self.best_fitness, self._ratio()])
-        return self.history
-
 
 def execute(task: Mapping[str, Any]) -> dict[str, Any]:
     """Carry out one run of a study: *task* holds plain data only (``key``, ``label``, ``config``, the resolved
     run config, ``seed``), so it can be sent to another process or machine. Returns the run's record (one
-    line of runs.jsonl)."""
-    from .run import _search
-
-    config, problem = _problem(task["config"])
-    spec = dataclasses.replace(config.optimizers[0], seed=int(task["seed"]))
-    tracker = _Tracker(problem)
-    _, result, seconds = _search(problem, spec, None, tracker)
-    row: dict[str, Any] = {}
-    control = None
-    if result.x is not None:
-        row = problem.assess(result.x).row(0)
-        cps = problem.family.control_points(result.x)
-        control = None if cps is None else cps[0].tolist()
-    bound = problem.lower_bound
-    record = {
-        "key": task["key"], "scenario": config.scenario.name, "label": task["label"], "family": config.path.name,
-        "checker": config.checker.name, "test": config.test, "constraint": config.constraint.name,
-        "optimizer": spec.name, "seed": spec.seed, "feasible": bool(row.get("feasible", False)),
-        "samples_feasible": row.get("samples_feasible"), "continuous_feasible": row.get("continuous_feasible"),
-        "verified": row.get("verified"), "length": row.get("length"), "fitness": row.get("fitness", result.fun),
-        "lower_bound": row.get("lower_bound", bound), "ratio": row.get("ratio"), "clearance": row.get("clearance"),
-        "evaluations": result.nfev, "first_feasible_evaluation": tracker.first_feasible, "seconds": seconds,
-        "iterations": result.nit, "message": result.message,
-        "params": None if result.x is None else result.x.tolist(), "control_points": control,
-        "history": tracker.close(),
-        # the optimizer's own view: its best fitness (``fitness`` is the best route's, assessed afresh, which can
-        # differ in the last digit) and the best fitness after the initial population and after each iteration
-        "fun": result.fun, "iteration_history": list(result.history),
-    }
-    return finite(record)
+    line of runs.jsonl): :meth:`RunResult.to_dict` with the run's ``key``."""
+    start = time.perf_counter()
+    config = loaded_config(task["config"])
+    spec = dataclasses.replace(config.optimizers[0], seed=int(task["seed"]), label=task["label"])
+    result = run_one(config, spec, setup_seconds=time.perf_counter() - start)
+    return finite({"key": task["key"], **result.to_dict()})
 
 
 def success(record: Mapping[str, Any]) -> bool:
@@ -698,10 +608,11 @@ def study(study: str | os.PathLike[str] | Mapping[str, Any] | Study, out: str | 
     try:
         plan = [(cell, seed, cell.key(seed)) for cell, seed in checked.runs()]
         keys = {key for _, _, key in plan}
-        done = {k: v for k, v in found.items() if k in keys}
+        done = {k: v for k, v in found.items() if k in keys and RECORD_FIELDS <= v.keys()}
         discarded = len(found) - len(done)
         if discarded:
-            _log.warning("%d finished run(s) in %s belong to a changed config; they are rerun, not reused",
+            _log.warning("%d finished run(s) in %s belong to a changed config (or an older curveplan's records); "
+                         "they are rerun, not reused",
                          discarded, folder)
         todo = [{"key": key, "label": cell.label, "config": cell.run_config(seed), "seed": seed}
                 for cell, seed, key in plan if key not in done]

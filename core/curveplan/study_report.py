@@ -154,7 +154,7 @@ def curves(runs: Sequence[Mapping[str, Any]], grid: np.ndarray) -> tuple[np.ndar
     ratio = np.full((len(runs), grid.size), np.inf)
     feasible = np.zeros((len(runs), grid.size), dtype=bool)
     for i, r in enumerate(runs):
-        for nfev, _, value in r["history"]:
+        for nfev, _, value in r["evaluation_history"]:
             if value is not None:
                 ratio[i, grid >= nfev] = np.minimum(ratio[i, grid >= nfev], value)
         first = r["first_feasible_evaluation"]
@@ -304,7 +304,7 @@ def write_ioh(result: Any, folder: Path) -> list[Path]:
             blocks, summaries = [], []
             for r in runs:
                 rows = ['"function evaluation" "current f(x)" "best-so-far f(x)" "current af(x)+b" "best af(x)+b"']
-                for nfev, fitness, _ in r["history"]:
+                for nfev, fitness, _ in r["evaluation_history"]:
                     if fitness is not None:
                         rows.append(f"{nfev} {fitness:+.10e} {fitness:+.10e} {fitness:+.10e} {fitness:+.10e}")
                 blocks.append("\n".join(rows))
