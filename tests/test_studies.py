@@ -16,6 +16,7 @@ import curveplan.studies as studies
 from curveplan.cli import main
 from curveplan.errors import ConfigError
 from curveplan.run import TIME_FIELDS
+from curveplan.studies import runner
 
 #: A small study: the mixed scenario, two variants x two optimizers x two seeds (8 runs, about a second).
 STUDY = """
@@ -198,13 +199,13 @@ def test_interrupted_study_resumes_with_only_the_missing_runs(tmp_path, monkeypa
         calls.append(task["key"])
         return real(task)
 
-    monkeypatch.setattr(studies, "execute", interrupted)
+    monkeypatch.setattr(runner, "execute", interrupted)
     with pytest.raises(KeyboardInterrupt):
         curveplan.study(path, out, report=False)
     assert len((out / "runs.jsonl").read_text().splitlines()) == 3
     with open(out / "runs.jsonl", "a") as fh:  # a line cut short by a crash
         fh.write('{"key": "abc", "scen')
-    monkeypatch.setattr(studies, "execute", lambda task: (calls.append(task["key"]), real(task))[1])
+    monkeypatch.setattr(runner, "execute", lambda task: (calls.append(task["key"]), real(task))[1])
     resumed = curveplan.study(path, out, report=False)
     assert resumed.ran == 5 and len(set(calls)) == 8
     assert rows(out / "runs.csv") == rows(tmp_path / "full" / "runs.csv")
@@ -308,7 +309,7 @@ def test_sigterm_then_rerun_does_only_the_missing_runs(tmp_path) -> None:
 
 
 def test_holm_and_vargha_delaney() -> None:
-    from curveplan.study_report import holm, vargha_delaney
+    from curveplan.studies.stats import holm, vargha_delaney
 
     assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
     assert holm([0.5, float("nan")]) == pytest.approx([1.0, 1.0])
@@ -319,7 +320,7 @@ def test_holm_and_vargha_delaney() -> None:
 def test_tests_csv_matches_scipy(tmp_path) -> None:
     from scipy import stats
 
-    from curveplan.study_report import scores
+    from curveplan.studies.stats import scores
 
     text = STUDY.replace("seeds = 2", "seeds = 6")
     out = tmp_path / "out"
@@ -349,7 +350,7 @@ def test_tests_csv_matches_scipy(tmp_path) -> None:
 
 
 def test_curves_follow_the_history() -> None:
-    from curveplan.study_report import curves
+    from curveplan.studies.report import curves
 
     run = {"evaluation_history": [[10, 0.0, None], [20, 0.5, 1.3], [30, 0.6, 1.1]], "first_feasible_evaluation": 14}
     ratio, feasible, _ = curves([run], np.array([5, 10, 14, 20, 29, 30]))

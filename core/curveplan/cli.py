@@ -29,7 +29,7 @@ from .manager import get_plugin_manager
 from .options import MAX_MAGNITUDE
 from .output import dumps, output_folder
 from .run import build_problem, run
-from .studies import add_parallel_arguments
+from .studies import add_parallel_arguments, load_study, study
 
 __all__ = ["main"]
 
@@ -238,8 +238,6 @@ def _run(args: argparse.Namespace) -> int:
 def _study(args: argparse.Namespace) -> int:
     import signal
 
-    from .studies import load_study, study
-
     checked = load_study(args.config)
     out = Path(args.out) if args.out else Path("results") / Path(args.config).stem
     quiet = args.quiet or args.less > 0
@@ -256,7 +254,8 @@ def _study(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, previous)
     if not quiet:
         print(f"{_printable(checked.source)}: {len(checked.cells)} cells x {len(checked.seeds)} seeds = {runs} runs; "
-              f"{result.ran} run now ({result.seconds:.1f} s), {runs - result.ran} found finished")
+              f"{result.ran} run now, {runs - result.ran} found finished; {result.seconds:.1f} s wall time "
+              f"(loading {checked.seconds:.1f} s), the runs' own time {result.run_seconds:.1f} s")
         width = max((len(c.scenario) for c in checked.cells), default=0)
         for row in result.summary():
             ratio = "-" if row["ratio_median"] is None else f"{row['ratio_median']:.4f}"

@@ -1,16 +1,5 @@
-"""A study's statistics and report: tests.csv, ranks.csv, report.md and its figures.
-
-Comparisons rest on one score per run, the ratio length / lower_bound of its best route (lower is better);
-a run without a successful route (see :func:`curveplan.studies.success`) scores worse than every successful
-run of its scenario (the worst successful ratio there plus one, or 2 when none succeeded). Per scenario, every
-pair of cells is compared: by the Wilcoxon signed-rank test paired by seed when both ran the same seeds,
-otherwise by the Mann-Whitney U test; p-values are Holm-corrected within the scenario, and the Vargha-Delaney
-A gives the effect size (the probability that a run of the first cell scores better than one of the second,
-ties counted half). Across scenarios a Friedman test compares the cells by their median scores, with the
-cells' average ranks (rank 1 best); with a single scenario the seeds are the blocks.
-
-scipy.stats and matplotlib are imported only here, when a report is written.
-"""
+"""A study's report: report.md with its figures, tests.csv and ranks.csv (the statistics of
+:mod:`curveplan.studies.stats`) and an IOHprofiler export."""
 
 from __future__ import annotations
 
@@ -22,130 +11,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TEST_COLUMNS", "RANK_COLUMNS", "scores", "pairwise_tests", "friedman", "holm", "vargha_delaney",
-           "write_report", "write_ioh", "curves"]
+from ..output import csv_text, write_atomic
+from .result import StudyResult
+from .stats import RANK_COLUMNS, TEST_COLUMNS, friedman, groups, pairwise_tests, success
 
-#: tests.csv's columns.
-TEST_COLUMNS = ("scenario", "a", "b", "test", "n_a", "n_b", "statistic", "p", "p_holm", "a12", "median_a",
-                "median_b")
-
-#: ranks.csv's columns.
-RANK_COLUMNS = ("label", "average_rank", "blocks", "blocked_by")
-
-
-def _groups(records: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, list[Mapping[str, Any]]]]:
-    """scenario -> label -> records, in the study's order."""
-    out: dict[str, dict[str, list[Mapping[str, Any]]]] = {}
-    for r in records:
-        out.setdefault(r["scenario"], {}).setdefault(r["label"], []).append(r)
-    return out
-
-
-def scores(records: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, dict[int, float]]]:
-    """scenario -> label -> seed -> score (the ratio; failed runs worse than every successful one)."""
-    from .studies import success
-
-    out: dict[str, dict[str, dict[int, float]]] = {}
-    for scenario, cells in _groups(records).items():
-        finite = [r["ratio"] for runs in cells.values() for r in runs if success(r) and r["ratio"] is not None]
-        penalty = (max(finite) + 1.0) if finite else 2.0
-        out[scenario] = {label: {int(r["seed"]): (float(r["ratio"]) if success(r) and r["ratio"] is not None
-                                                  else penalty) for r in runs}
-                         for label, runs in cells.items()}
-    return out
-
-
-def vargha_delaney(a: Sequence[float], b: Sequence[float]) -> float:
-    """A12 for lower-is-better scores: P(a < b) + P(a = b) / 2 over all pairs."""
-    x, y = np.asarray(a, dtype=float)[:, None], np.asarray(b, dtype=float)[None, :]
-    return float((np.sum(x < y) + 0.5 * np.sum(x == y)) / (x.size * y.size))
-
-
-def holm(p: Sequence[float]) -> list[float]:
-    """Holm-Bonferroni adjusted p-values (NaN counts as 1)."""
-    values = np.array([1.0 if (v is None or math.isnan(v)) else v for v in p], dtype=float)
-    m = values.size
-    order = np.argsort(values, kind="stable")
-    adjusted = np.empty(m)
-    running = 0.0
-    for rank, i in enumerate(order):
-        running = max(running, min(1.0, (m - rank) * values[i]))
-        adjusted[i] = running
-    return adjusted.tolist()
-
-
-def _compare(a: Mapping[int, float], b: Mapping[int, float]) -> tuple[str, float, float]:
-    from scipy import stats
-
-    if set(a) == set(b) and len(a) > 1:
-        seeds = sorted(a)
-        x, y = np.array([a[s] for s in seeds]), np.array([b[s] for s in seeds])
-        if np.all(x == y):
-            return "wilcoxon", 0.0, 1.0
-        res = stats.wilcoxon(x, y)
-        return "wilcoxon", float(res.statistic), float(res.pvalue)
-    x, y = np.array(list(a.values())), np.array(list(b.values()))
-    if np.all(x == x[0]) and np.all(y == x[0]):
-        return "mannwhitneyu", float(x.size * y.size / 2), 1.0
-    u = stats.mannwhitneyu(x, y, alternative="two-sided")
-    return "mannwhitneyu", float(u.statistic), float(u.pvalue)
-
-
-def pairwise_tests(records: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """tests.csv's pairwise rows: per scenario every pair of cells, Holm-corrected within the scenario."""
-    rows: list[dict[str, Any]] = []
-    for scenario, cells in scores(records).items():
-        labels = list(cells)
-        block: list[dict[str, Any]] = []
-        for i, a in enumerate(labels):
-            for b in labels[i + 1:]:
-                test, statistic, p = _compare(cells[a], cells[b])
-                block.append({"scenario": scenario, "a": a, "b": b, "test": test, "n_a": len(cells[a]),
-                              "n_b": len(cells[b]), "statistic": statistic, "p": p,
-                              "a12": vargha_delaney(list(cells[a].values()), list(cells[b].values())),
-                              "median_a": float(np.median(list(cells[a].values()))),
-                              "median_b": float(np.median(list(cells[b].values())))})
-        for row, adjusted in zip(block, holm([r["p"] for r in block])):
-            row["p_holm"] = adjusted
-        rows.extend(block)
-    return rows
-
-
-def friedman(records: Sequence[Mapping[str, Any]]) -> tuple[dict[str, Any] | None, list[dict[str, Any]]]:
-    """The Friedman test over the cells and their average ranks (rank 1: lowest score). Blocks are the
-    scenarios (each cell's median score) when there are two or more that share every cell label, else the
-    seeds of the single scenario. The test needs three cells and two blocks (None otherwise)."""
-    from scipy import stats
-
-    table = scores(records)
-    labels = list(dict.fromkeys(label for cells in table.values() for label in cells))
-    shared = [s for s, cells in table.items() if all(label in cells for label in labels)]
-    if len(shared) >= 2:
-        blocked_by = "scenarios"
-        matrix = np.array([[np.median(list(table[s][label].values())) for label in labels] for s in shared])
-    else:
-        blocked_by = "seeds"
-        cells = table[next(iter(table))]
-        seeds = sorted(set.intersection(*(set(cells[label]) for label in labels))) if labels else []
-        matrix = np.array([[cells[label][seed] for label in labels] for seed in seeds]).reshape(len(seeds),
-                                                                                               len(labels))
-    if matrix.shape[0] == 0:
-        return None, []
-    ranks = np.apply_along_axis(stats.rankdata, 1, matrix)
-    average = ranks.mean(axis=0)
-    rank_rows = [{"label": label, "average_rank": float(r), "blocks": matrix.shape[0], "blocked_by": blocked_by}
-                 for label, r in zip(labels, average)]
-    test = None
-    if len(labels) >= 3 and matrix.shape[0] >= 2:
-        if np.all(matrix == matrix[:, :1]):
-            statistic, p = 0.0, 1.0
-        else:
-            res = stats.friedmanchisquare(*matrix.T)
-            statistic, p = float(res.statistic), float(res.pvalue)
-        test = {"scenario": "(all)" if blocked_by == "scenarios" else next(iter(table)), "a": "", "b": "",
-                "test": f"friedman (blocks: {blocked_by})", "n_a": matrix.shape[0], "n_b": len(labels),
-                "statistic": statistic, "p": p, "p_holm": p, "a12": None, "median_a": None, "median_b": None}
-    return test, rank_rows
+__all__ = ["write_report", "write_ioh", "curves"]
 
 
 def curves(runs: Sequence[Mapping[str, Any]], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -167,13 +37,12 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "-", text).strip("-") or "scenario"
 
 
-def _figures(result: Any, folder: Path) -> dict[str, list[str]]:
-    from .plotting import figure
-    from .studies import success
+def _figures(result: StudyResult, folder: Path) -> dict[str, list[str]]:
+    from ..plotting import figure  # here: matplotlib costs about a second to import
 
     out: dict[str, list[str]] = {}
     target = result.study.ratio_target
-    for scenario, cells in _groups(result.records).items():
+    for scenario, cells in groups(result.records).items():
         slug, names = _slug(scenario), []
         labels = list(cells)
         # box plots of the ratio of the successful runs
@@ -230,7 +99,7 @@ def _fmt(value: Any, digits: int = 4) -> str:
     return str(value)
 
 
-def _markdown(result: Any, tests: Sequence[Mapping[str, Any]], ranks: Sequence[Mapping[str, Any]],
+def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Sequence[Mapping[str, Any]],
               figures: Mapping[str, Sequence[str]]) -> str:
     study = result.study
     lines = [f"# Study {Path(study.source).name}", "",
@@ -239,6 +108,9 @@ def _markdown(result: Any, tests: Sequence[Mapping[str, Any]], ranks: Sequence[M
              "the shortest collision-free polyline (in 3-D the straight start-goal distance; lower is better, 1 is "
              "the bound). Files: runs.csv, runs.jsonl, "
              "summary.csv, tests.csv, ranks.csv, study.json.", "",
+             f"Time: {result.seconds:.1f} s wall time for {result.ran} runs now ({len(result.records) - result.ran} "
+             f"found finished), {study.seconds:.1f} s of it loading the study; the runs' own time sums to "
+             f"{result.run_seconds:.1f} s (each run's setup, search, polish and verify seconds are in runs.csv).", "",
              "## Summary", "",
              "| scenario | cell | runs | success (95% Wilson) | ratio median (IQR) | best ratio | length median "
              "| first feasible evaluation (median) | seconds (median) |",
@@ -281,19 +153,17 @@ def _markdown(result: Any, tests: Sequence[Mapping[str, Any]], ranks: Sequence[M
     return "\n".join(lines) + "\n"
 
 
-def write_ioh(result: Any, folder: Path) -> list[Path]:
+def write_ioh(result: StudyResult, folder: Path) -> list[Path]:
     """Export the runs in the IOHprofiler format (IOHanalyzer reads it): per cell (the algorithm) a folder
     ``ioh/<label>/`` with, per scenario (the function, numbered in the study's order), a meta-data file
     ``IOHprofiler_f<i>_<scenario>.info`` and the raw data ``data_f<i>_<scenario>/IOHprofiler_f<i>_DIM<k>.dat``
     (k: the number of decision variables). Each run (one per seed, instance 1) is a block headed by
     ``"function evaluation" ...`` whose rows are the evaluations at which the best fitness (maximized: 1/length
     for a collision-free route) improved, and the last evaluation."""
-    from .studies import write_atomic
-
     root = folder / "ioh"
     written: list[Path] = []
-    functions = {scenario: i + 1 for i, scenario in enumerate(_groups(result.records))}
-    for scenario, cells in _groups(result.records).items():
+    functions = {scenario: i + 1 for i, scenario in enumerate(groups(result.records))}
+    for scenario, cells in groups(result.records).items():
         fid, name = functions[scenario], _slug(scenario)
         for label, runs in cells.items():
             algorithm = root / _slug(label)
@@ -319,17 +189,15 @@ def write_ioh(result: Any, folder: Path) -> list[Path]:
     return written
 
 
-def write_report(result: Any) -> None:
+def write_report(result: StudyResult) -> None:
     """Write tests.csv, ranks.csv, report.md, the figures and the IOHprofiler export into the study's folder."""
-    from .studies import _csv, write_atomic
-
     folder = Path(result.folder)
     tests = pairwise_tests(result.records)
     overall, ranks = friedman(result.records)
     if overall is not None:
         tests.append(overall)
-    write_atomic(folder / "tests.csv", _csv(tests, TEST_COLUMNS))
-    write_atomic(folder / "ranks.csv", _csv(ranks, RANK_COLUMNS))
+    write_atomic(folder / "tests.csv", csv_text(tests, TEST_COLUMNS))
+    write_atomic(folder / "ranks.csv", csv_text(ranks, RANK_COLUMNS))
     figures = _figures(result, folder)
     write_ioh(result, folder)
     write_atomic(folder / "report.md", _markdown(result, tests, ranks, figures))
