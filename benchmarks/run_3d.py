@@ -45,7 +45,7 @@ def paper_budget(optimizer: str, test: str, repeat: int) -> tuple[float, float, 
         report = curveplan.run(curveplan.load_config(config(optimizer, test, seed)))
         walls.append(time.perf_counter() - start)
         run = report.runs[0]
-        solver.append(run.seconds)
+        solver.append(run.search_seconds + run.polish_seconds)
         verified += bool(run.to_dict()["verified"]) and bool(run.result.success)
     return statistics.median(walls), statistics.median(solver), verified
 

@@ -64,7 +64,7 @@ def run_calls(config: curveplan.Config, repeat: int) -> tuple[float, float]:
         t = time.perf_counter()
         report = curveplan.run(config)
         totals.append(time.perf_counter() - t)
-        solvers.append(sum(r.seconds for r in report.runs))
+        solvers.append(sum(r.search_seconds + r.polish_seconds for r in report.runs))
     return statistics.median(totals), statistics.median(solvers)
 
 

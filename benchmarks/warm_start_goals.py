@@ -12,9 +12,10 @@ case where no run at all, 1x or 10x, finds one is reported as such and left out)
 
 Time to ratio 1.05, 1.01 and 1.005: the run's best fitness after every iteration (the engine's callback; under
 the graded constraint a fitness > 0 is 1 / length of a feasible, hence verified, route) with the wall time at
-that callback, measured from the solver's start (``RunResult.seconds`` less the time after the last
-callback). Shortest-path init adds the warm start's one-off cost per problem (the shortest paths of several
-homotopy classes and margins, and their fits; ``RouteProblem.shortest_path_starts``), timed once per case.
+that callback, measured from the solver's start (``RunResult.search_seconds + polish_seconds`` less the time
+after the last callback). Shortest-path init adds the warm start's one-off cost per problem (the shortest
+paths of several homotopy classes and margins, and their fits; ``RouteProblem.shortest_path_starts``), timed
+once per case.
 
 Scenes generated from a seed (``field``, ``corridor``, ``gaps``): see :func:`field_scene`,
 :func:`corridor_scene`, :func:`gaps_scene`; ``--scenes`` prints them as TOML scenario tables.
@@ -339,9 +340,10 @@ def run_cell(case: Case, optimizer: str, init: str, seeds: Sequence[int], iterat
         row = run.to_dict()
         route = run.verified_route()
         bound = row["lower_bound"]
+        solver = run.search_seconds + run.polish_seconds
         records.append(RunRecord(optimizer, init, run.seed, iterations,
-                                 None if route is None else route["length"] / bound, run.seconds,
-                                 _reached(steps, run.seconds, bound, extra)))
+                                 None if route is None else route["length"] / bound, solver,
+                                 _reached(steps, solver, bound, extra)))
     return records
 
 

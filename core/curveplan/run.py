@@ -318,10 +318,11 @@ def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[Opti
     start = time.perf_counter()
     result = spec.build().optimize(search, np.random.default_rng(spec.seed))
     searched = time.perf_counter()
-    if spec.polish and result.success:
-        search.budget = spec.budget
-        polish(search, result.x)
-        result = search.result(1 if search.remaining <= 0 else result.status)
+    if not (spec.polish and result.success):
+        return search, result, searched - start, 0.0
+    search.budget = spec.budget
+    polish(search, result.x)
+    result = search.result(1 if search.remaining <= 0 else result.status)
     return search, result, searched - start, time.perf_counter() - searched
 
 
