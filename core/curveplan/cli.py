@@ -18,6 +18,7 @@ import errno
 import logging
 import os
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -29,7 +30,7 @@ from .manager import get_plugin_manager
 from .options import MAX_MAGNITUDE
 from .output import dumps, output_folder
 from .run import build_problem, run
-from .studies import add_parallel_arguments
+from .studies import add_parallel_arguments, load_study, study
 
 __all__ = ["main"]
 
@@ -190,29 +191,33 @@ def _configure_logging(verbosity: int) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
     config = load_config(args.config, seed=args.seed)
+    loaded = time.perf_counter()
     folder = output_folder(args.out if args.out else Path("results") / Path(args.config).stem, force=args.force)
     out = folder.path
     quiet = args.quiet or args.less > 0
     _log.debug("running %d optimizer(s) of %s", len(config.optimizers), config.source)
     report = run(config)
+    ran = time.perf_counter()
+    data = report.to_dict()
 
     def files(staging: Path) -> None:
         from .plotting import plot_convergence, plot_routes
 
-        (staging / "result.json").write_text(dumps(report.to_dict(), indent=2) + "\n", encoding="utf-8")
+        (staging / "result.json").write_text(dumps(data, indent=2) + "\n", encoding="utf-8")
         plot_routes(report.problem, report.runs, staging / "path.png")
         plot_convergence(report.runs, staging / "convergence.png")
 
     folder.write(files)
+    end = time.perf_counter()
     if not quiet:
         bound = report.problem.lower_bound
         what = "shortest collision-free polyline" if config.scenario.dim == 2 else "straight start-goal distance"
         print(f"{_printable(config.scenario.name)}: lower bound {bound:.6g}, the {what} (the ratio's denominator)")
         print(f"  {config.path.name} path, {config.checker.name} checker, "
               f"{config.constraint.name} constraint")
-        for r in report.runs:
-            d = r.to_dict()
+        for r, d in zip(report.runs, data["runs"]):
             length = "-" if d["length"] is None else f"{d['length']:.6g}"
             found = d["first_feasible_iteration"]
             verified = {None: "n/a", True: "yes", False: "no"}[d["verified"]]
@@ -221,7 +226,8 @@ def _run(args: argparse.Namespace) -> int:
             print(f"  {label:<10} length {length:<10} ratio {ratio:<7} fitness {d['fitness']:<10.6g} "
                   f"feasible {'yes' if d['feasible'] else 'no':<3} verified {verified:<3} "
                   f"evaluations {d['evaluations']:<6} first feasible at iteration {'-' if found is None else found:<3} "
-                  f"{r.seconds:.4f} s  seed {r.seed}")
+                  f"{r.seconds:.4f} s (setup {r.setup_seconds:.4f}, search {r.search_seconds:.4f}, polish "
+                  f"{r.polish_seconds:.4f}, verify {r.verify_seconds:.4f})  seed {r.seed}")
             if r.tunnels:
                 print(f"  {label}: WARNING: the best route passed the check at its {config.samples} "
                       "samples but failed verification: between two samples it enters an obstacle (or its "
@@ -231,13 +237,13 @@ def _run(args: argparse.Namespace) -> int:
                       f"{fallback['fitness']:.6g}, params {fallback['params']}" if fallback else
                       f"  {label}: none of the routes it evaluated passes verification.")
         print(_printable(f"wrote {out / 'result.json'}, {out / 'path.png'}, {out / 'convergence.png'}"))
+        print(f"{end - start:.2f} s in all: loading the config {loaded - start:.2f} s, the runs {ran - loaded:.2f} s, "
+              f"writing the files and figures {end - ran:.2f} s")
     return 0
 
 
 def _study(args: argparse.Namespace) -> int:
     import signal
-
-    from .studies import load_study, study
 
     checked = load_study(args.config)
     out = Path(args.out) if args.out else Path("results") / Path(args.config).stem
@@ -255,7 +261,8 @@ def _study(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, previous)
     if not quiet:
         print(f"{_printable(checked.source)}: {len(checked.cells)} cells x {len(checked.seeds)} seeds = {runs} runs; "
-              f"{result.ran} run now ({result.seconds:.1f} s), {runs - result.ran} found finished")
+              f"{result.ran} run now, {runs - result.ran} found finished; {result.seconds:.1f} s wall time "
+              f"(loading {checked.seconds:.1f} s), the runs' own time {result.run_seconds:.1f} s")
         width = max((len(c.scenario) for c in checked.cells), default=0)
         for row in result.summary():
             ratio = "-" if row["ratio_median"] is None else f"{row['ratio_median']:.4f}"
