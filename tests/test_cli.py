@@ -225,7 +225,7 @@ BAD = {
     "no iterations": (GOOD.replace("iterations = 3", "iterations = 0"),
                       "optimizer.iterations: expected an integer in [1, 1000000]"),
     "bad option": (GOOD.replace('name = "gwo"', 'name = "ga"\nmutation_rate = 2'),
-                   "optimizer.mutation_rate: expected a value in [0.0, 1.0], got 2.0"),
+                   "optimizer.mutation_rate: expected a number in [0, 1], got 2.0"),
     "bad literal": (GOOD.replace('name = "gwo"', 'name = "ga"\ncrossover = "three"'),
                     "optimizer.crossover: expected one of 'single', 'two', got 'three'"),
     "missing table": (GOOD.split("[optimizer]")[0], "optimizer: missing required table"),

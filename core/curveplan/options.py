@@ -21,10 +21,12 @@ import typing
 from collections.abc import Mapping
 from typing import Any, Literal
 
+import numpy as np
+
 from .errors import ConfigError
 
-__all__ = ["NoOptions", "ToleranceOptions", "parse_options", "check_value", "option_fields", "in_range",
-           "check_point", "check_positive", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
+__all__ = ["NoOptions", "ToleranceOptions", "parse_options", "check_value", "option_fields", "require_range",
+           "in_range", "check_point", "check_positive", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
 
 #: The largest magnitude of a number in a config: coordinates, radii and their squares and products stay
 #: finite and keep about four significant digits after the differences a route's geometry takes.
@@ -93,7 +95,15 @@ def _describe(tp: Any) -> str:
 
 
 def check_value(value: Any, tp: Any, key: str) -> Any:
-    """Return *value* converted to the declared type *tp*, or raise ConfigError naming *key*."""
+    """Return *value* converted to the declared type *tp*, or raise ConfigError naming *key*.
+
+    A numpy scalar counts as the Python number (or bool, or str) it holds and a numpy array as the list of
+    its items, so that a config built in Python may hold them.
+    """
+    if isinstance(value, np.generic):
+        value = value.item()
+    elif isinstance(value, np.ndarray):
+        value = value.tolist()
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         args = typing.get_args(tp)
@@ -144,17 +154,32 @@ def _short(value: Any) -> str:
     return text if len(text) <= 40 else f"{text[:20]}...{text[-8:]} ({len(text)} characters)"
 
 
-def in_range(value: float | None, key: str, low: float | None = None, high: float | None = None,
-             *, low_open: bool = False) -> None:
-    """Raise ConfigError naming *key* unless ``low <= value <= high`` (``low < value`` with *low_open*)."""
+def require_range(value: float | None, key: str, low: float | None = None, high: float | None = None, *,
+                  low_open: bool = False, high_open: bool = False, what: str | None = None) -> None:
+    """Raise ConfigError naming *key* unless *value* lies between *low* and *high* (closed ends unless
+    *low_open* / *high_open*; a missing end is unbounded); None passes.
+
+    The message names the value as *what*, by default "an integer" for an ``int`` and "a number" otherwise:
+    ``expected an integer in [1, 52], got 0``, ``expected a number > 0, got 0.0``.
+    """
     if value is None:
         return
     too_low = low is not None and (value <= low if low_open else value < low)
-    too_high = high is not None and value > high
-    if too_low or too_high:
-        lo = "(" if low_open else "["
-        span = f"{lo}{'-inf' if low is None else low}, {'inf' if high is None else high}]"
-        raise ConfigError(key, f"expected a value in {span}, got {value!r}")
+    too_high = high is not None and (value >= high if high_open else value > high)
+    if not (too_low or too_high):
+        return
+    if low is not None and high is not None:
+        span = f"in {'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+    elif low is not None:
+        span = f"{'>' if low_open else '>='} {low}"
+    else:
+        span = f"{'<' if high_open else '<='} {high}"
+    noun = what or ("an integer" if isinstance(value, int) and not isinstance(value, bool) else "a number")
+    raise ConfigError(key, f"expected {noun} {span}, got {_short(value)}")
+
+
+#: The former name of :func:`require_range` (plugins written against it keep working).
+in_range = require_range
 
 
 def check_point(values: tuple[float, ...], key: str, dim: int = 2) -> tuple[float, ...]:

@@ -23,7 +23,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConstraintHandler
-from curveplan.options import in_range
+from curveplan.options import require_range
 
 
 class Graded(ConstraintHandler):
@@ -39,7 +39,7 @@ class Graded(ConstraintHandler):
         constraint_weight: float = 1.0
 
         def __post_init__(self) -> None:
-            in_range(self.constraint_weight, "constraint_weight", 0.0)
+            require_range(self.constraint_weight, "constraint_weight", 0)
 
     def _fitness(self, length: np.ndarray, violated: np.ndarray) -> np.ndarray:
         sample_share = violated.any(axis=1).mean(axis=1)

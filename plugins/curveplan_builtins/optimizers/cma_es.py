@@ -34,7 +34,8 @@ from typing import Any, Literal
 import numpy as np
 
 import curveplan
-from curveplan import ConfigError, Optimizer, Search
+from curveplan import Optimizer, Search
+from curveplan.options import require_range
 
 
 class CMAES(Optimizer):
@@ -57,10 +58,8 @@ class CMAES(Optimizer):
         restarts: int = 0
 
         def __post_init__(self) -> None:
-            if not 0.0 < self.sigma <= 1.0:
-                raise ConfigError("sigma", f"expected a fraction of the range in (0, 1], got {self.sigma!r}")
-            if self.restarts < 0:
-                raise ConfigError("restarts", f"expected an integer >= 0, got {self.restarts!r}")
+            require_range(self.sigma, "sigma", 0, 1, low_open=True, what="a fraction of the range")
+            require_range(self.restarts, "restarts", 0)
 
     def _optimize(self, search: Search, rng: np.random.Generator) -> None:
         import cma  # here: the cma package costs about 0.1 s to import

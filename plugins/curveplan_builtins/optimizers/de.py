@@ -26,7 +26,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, Optimizer, Search
-from curveplan.options import in_range
+from curveplan.options import require_range
 
 Strategy = Literal["best1bin", "rand1bin", "currenttobest1bin", "randtobest1bin", "best2bin", "rand2bin",
                    "best1exp", "rand1exp"]
@@ -55,11 +55,10 @@ class DifferentialEvolution(Optimizer):
             if len(mutation) not in (1, 2):
                 raise ConfigError("mutation", f"expected one value F or two [min, max], got {list(mutation)}")
             for i, value in enumerate(mutation):
-                if not 0.0 <= value < 2.0:
-                    raise ConfigError(f"mutation[{i}]", f"expected a value in [0, 2), got {value!r}")
+                require_range(value, f"mutation[{i}]", 0, 2, high_open=True)
             if len(mutation) == 2 and mutation[0] > mutation[1]:
                 raise ConfigError("mutation", f"expected [min, max] with min <= max, got {list(mutation)}")
-            in_range(self.recombination, "recombination", 0.0, 1.0)
+            require_range(self.recombination, "recombination", 0, 1)
 
     def _optimize(self, search: Search, rng: np.random.Generator) -> None:
         from scipy.optimize import differential_evolution  # here: scipy.optimize costs 0.1 s to import

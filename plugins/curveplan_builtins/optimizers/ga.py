@@ -27,7 +27,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, Optimizer, Search
-from curveplan.options import in_range
+from curveplan.options import require_range
 
 
 def decode(bits: np.ndarray, lower: np.ndarray, upper: np.ndarray, n_bits: int) -> np.ndarray:
@@ -68,11 +68,10 @@ class GeneticAlgorithm(Optimizer):
         elitism: int = 1
 
         def __post_init__(self) -> None:
-            if not 1 <= self.bits <= 52:
-                raise ConfigError("bits", f"expected an integer in [1, 52], got {self.bits}")
-            in_range(self.selection_rate, "selection_rate", 0.0, 1.0, low_open=True)
-            in_range(self.mutation_rate, "mutation_rate", 0.0, 1.0)
-            in_range(self.elitism, "elitism", 0)
+            require_range(self.bits, "bits", 1, 52)
+            require_range(self.selection_rate, "selection_rate", 0, 1, low_open=True)
+            require_range(self.mutation_rate, "mutation_rate", 0, 1)
+            require_range(self.elitism, "elitism", 0)
 
     @staticmethod
     def check_budget(options: Options, budget: curveplan.Budget) -> None:

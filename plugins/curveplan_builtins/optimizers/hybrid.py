@@ -50,8 +50,8 @@ import dataclasses
 import numpy as np
 
 import curveplan
-from curveplan import ConfigError, Optimizer, Search
-from curveplan.options import in_range
+from curveplan import Optimizer, Search
+from curveplan.options import require_range
 from curveplan_builtins.optimizers.gwo import leader_moves, rank_leaders
 
 
@@ -88,11 +88,10 @@ class Hybrid(Optimizer):
         blend: float = 0.25
 
         def __post_init__(self) -> None:
-            if self.patience < 0:
-                raise ConfigError("patience", f"expected an integer >= 0, got {self.patience}")
-            in_range(self.selection_rate, "selection_rate", 0.0, 1.0, low_open=True)
-            in_range(self.mutation_rate, "mutation_rate", 0.0, 1.0)
-            in_range(self.blend, "blend", 0.0)
+            require_range(self.patience, "patience", 0)
+            require_range(self.selection_rate, "selection_rate", 0, 1, low_open=True)
+            require_range(self.mutation_rate, "mutation_rate", 0, 1)
+            require_range(self.blend, "blend", 0)
 
     def _optimize(self, search: Search, rng: np.random.Generator) -> None:
         opt = self.options

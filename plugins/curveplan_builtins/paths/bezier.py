@@ -15,7 +15,8 @@ from math import comb, factorial
 import numpy as np
 
 import curveplan
-from curveplan import ConfigError, PathFamily
+from curveplan import PathFamily
+from curveplan.options import require_range
 
 
 @lru_cache(maxsize=32)
@@ -45,8 +46,7 @@ class Bezier(PathFamily):
         degree: int = 3
 
         def __post_init__(self) -> None:
-            if not 2 <= self.degree <= 100:
-                raise ConfigError("degree", f"expected an integer in [2, 100], got {self.degree}")
+            require_range(self.degree, "degree", 2, 100)
 
     def _variables(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         free, box, d = self.options.degree - 1, self.scenario.search_box, self.scenario.dim

@@ -28,6 +28,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, PathFamily
+from curveplan.options import require_range
 
 
 def clamped_knots(n_control: int, degree: int) -> np.ndarray:
@@ -68,10 +69,8 @@ class BSplinePath(PathFamily):
         degree: int = 3
 
         def __post_init__(self) -> None:
-            if not 1 <= self.degree <= 25:
-                raise ConfigError("degree", f"expected an integer in [1, 25], got {self.degree}")
-            if self.control_points > 1000:
-                raise ConfigError("control_points", f"expected at most 1000, got {self.control_points}")
+            require_range(self.degree, "degree", 1, 25)
+            require_range(self.control_points, "control_points", high=1000)
             need = max(1, self.degree - 1)
             if self.control_points < need:
                 raise ConfigError("control_points", f"a degree-{self.degree} B-spline needs at least {need} free "
