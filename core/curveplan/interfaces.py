@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from .options import NoOptions
+from .options import NoOptions, require_dims
 from .result import OptimizeResult
 from .search import Budget, Search, SearchStopped
 
@@ -85,11 +85,7 @@ class PathFamily(_Plugin, abc.ABC):
         cls.has_acceleration_bound = cls._acceleration_bound is not PathFamily._acceleration_bound
 
     def __init__(self, scenario: Scenario, options: Any = None, samples: int = 700) -> None:
-        if scenario.dim not in self.dims:
-            from .errors import InapplicableError
-
-            raise InapplicableError(f"path family {self.name!r} handles {' and '.join(f'{d}-D' for d in self.dims)} "
-                                    f"scenarios only; this one is {scenario.dim}-D")
+        require_dims("path family", self.name, self.dims, scenario.dim)
         super().__init__(options)
         self.scenario = scenario
         self.samples = int(samples)
@@ -490,9 +486,7 @@ class Checker(_Plugin, abc.ABC):
         """The collision model of *scenario*'s obstacles."""
         from .errors import InapplicableError
 
-        if scenario.dim not in self.dims:
-            raise InapplicableError(f"checker {self.name!r} handles {' and '.join(f'{d}-D' for d in self.dims)} "
-                                    f"scenarios only; this one is {scenario.dim}-D")
+        require_dims("checker", self.name, self.dims, scenario.dim)
         for i, ob in enumerate(scenario.obstacles):
             if ob.name in self.kinds or self._takes(ob):
                 continue

@@ -23,10 +23,13 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import ConfigError, InapplicableError
 
-__all__ = ["NoOptions", "ToleranceOptions", "parse_options", "check_value", "option_fields", "require_range",
-           "in_range", "check_point", "check_positive", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
+T = typing.TypeVar("T")
+
+__all__ = ["NoOptions", "ToleranceOptions", "parse_options", "split_options", "check_value", "option_fields",
+           "require_range", "in_range", "require_dims", "check_point", "check_positive", "check_interval",
+           "MAX_MAGNITUDE", "MAX_INTEGER"]
 
 #: The largest magnitude of a number in a config: coordinates, radii and their squares and products stay
 #: finite and keep about four significant digits after the differences a route's geometry takes.
@@ -202,6 +205,25 @@ def check_interval(values: tuple[float, ...], key: str) -> tuple[float, float]:
     if len(values) != 2 or not values[0] < values[1]:
         raise ConfigError(key, f"expected [low, high] with low < high, got {list(values)}")
     return float(values[0]), float(values[1])
+
+
+def split_options(options_cls: type[T], table: Mapping[str, Any], prefix: str = "") -> tuple[T, dict[str, Any]]:
+    """Split a config table into an instance of *options_cls* built from its fields' keys (checked as
+    :func:`parse_options` checks them) and the other keys, left for the plugin the table selects.
+
+    :raises ConfigError: for a missing required key, a wrong type or a check in ``__post_init__``.
+    """
+    fields = option_fields(options_cls)
+    own = {k: v for k, v in table.items() if k in fields}
+    return parse_options(options_cls, own, prefix), {k: v for k, v in table.items() if k not in fields}
+
+
+def require_dims(what: str, name: str, dims: tuple[int, ...], dim: int) -> None:
+    """Raise InapplicableError unless a plugin handling scenarios of the dimensions *dims* (a path family's
+    or a checker's ``dims``) takes a *dim*-D scenario; *what* and *name* name the plugin."""
+    if dim not in dims:
+        raise InapplicableError(f"{what} {name!r} handles {' and '.join(f'{d}-D' for d in dims)} scenarios "
+                                f"only; this one is {dim}-D")
 
 
 def parse_options(options_cls: type, table: Mapping[str, Any], prefix: str = "",

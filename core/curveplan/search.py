@@ -30,13 +30,13 @@ START_SPREAD = 0.02
 class Budget:
     """How much an optimizer may spend.
 
-    :param population: individuals per iteration (P).
-    :param iterations: iterations after the initial population.
+    :param population: individuals per iteration (P); the paper's 20 by default (also ``[optimizer]``'s).
+    :param iterations: iterations after the initial population; the paper's 25 by default.
     :param max_evaluations: total objective evaluations allowed; ``population * (iterations + 1)`` if None.
     """
 
-    population: int
-    iterations: int
+    population: int = 20
+    iterations: int = 25
     max_evaluations: int | None = None
 
     @property
