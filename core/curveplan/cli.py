@@ -41,7 +41,7 @@ EXIT_BROKEN_PIPE = 141
 EXIT_INTERRUPTED = 130
 
 #: The commands curveplan itself provides; any other command comes from a plugin.
-_CORE_COMMANDS = ("run", "evaluate", "plugins", "study")
+_CORE_COMMANDS = ("run", "evaluate", "plugins", "study", "schema")
 
 _log = logging.getLogger("curveplan")
 
@@ -77,6 +77,10 @@ def _parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
     p = sub.add_parser("plugins", help="list every registered plugin contribution")
     p.add_argument("--json", action="store_true", help="print JSON")
 
+    p = sub.add_parser("schema", help="print the JSON Schema of a run config (or of a study file) with the "
+                       "installed plugins' keys")
+    p.add_argument("--study", action="store_true", help="the schema of a study file instead")
+
     for command in commands:
         p = sub.add_parser(command.name, help=command.description)
         command.add_arguments(p)
@@ -97,7 +101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             commands = [] if command in _CORE_COMMANDS else list(get_plugin_manager().commands)
             args = _parser(commands).parse_args(argv)
-            handlers = {"run": _run, "evaluate": _evaluate, "plugins": _plugins, "study": _study,
+            handlers = {"run": _run, "evaluate": _evaluate, "plugins": _plugins, "study": _study, "schema": _schema,
                         **{c.name: c.run for c in commands}}
             status = handlers[args.command](args)
         except CurveplanError as err:  # a bad config, an unknown name, two plugins providing one name
@@ -291,6 +295,13 @@ def _plugins(args: argparse.Namespace) -> int:
         print(f"{i.kind:<19} {i.name:<22} {i.distribution} {i.version:<8} {i.plugin}")
     for b in plugins.broken:
         print(f"{'broken plugin':<19} {b.plugin:<22} {b.distribution} {b.version:<8} {b.entry_point}: {b.error}")
+    return 0
+
+
+def _schema(args: argparse.Namespace) -> int:
+    from .schema import config_schema, study_schema
+
+    print(dumps(study_schema() if args.study else config_schema(), indent=2))
     return 0
 
 
