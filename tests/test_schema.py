@@ -86,6 +86,11 @@ def _set(data: dict[str, Any], dotted: str, value: Any) -> dict[str, Any]:
 @pytest.mark.parametrize(("key", "value", "message"), [
     ("path.family", "nurbs", "path.family: unknown path family 'nurbs'"),
     ("path.samples", "many", "path.samples: expected an integer, got 'many'"),
+    ("path.samples", 2, "path.samples: expected an integer in [3, 100000], got 2"),  # the ranges too
+    ("optimizer[0].iterations", 0, "optimizer[0].iterations: expected an integer in [1, 1000000], got 0"),
+    ("optimizer[0].init_share", 0.0, "optimizer[0].init_share: expected a number in (0, 1], got 0.0"),
+    ("objective.clearance", -0.5, "objective.clearance: expected a number >= 0, got -0.5"),
+    ("objective.max_curvature", 0.0, "objective.max_curvature: expected a number > 0, got 0.0"),
     ("path.control_points", 5, "path.control_points: unknown key"),  # a B-spline's key under bezier
     ("checker.test", "sometimes", "checker.test: expected one of 'continuous', 'samples'"),
     ("objective.constraint", 3, "objective.constraint: expected a string"),
@@ -104,6 +109,19 @@ def test_the_schema_refuses_what_the_loader_refuses(validators, key, value, mess
         curveplan.load_config(data)
     assert message in str(caught.value)
     assert errors(validators["config"], data)
+
+
+def test_the_ranges_ends_are_the_loaders(validators) -> None:
+    """The schema's bounds come from the same declaration (options.ranged) the loader checks."""
+    for key, value in (("path.samples", 3), ("path.samples", 100_000), ("optimizer[0].init_share", 1.0),
+                       ("objective.max_curvature", 1e-9), ("optimizer[0].seed", 0)):
+        data = _set(FIVE, key, value)
+        curveplan.load_config(data)
+        assert errors(validators["config"], data) == [], key
+    samples = config_schema()["properties"]["path"]["properties"]["samples"]
+    assert (samples["minimum"], samples["maximum"]) == (3, 100_000)
+    init_share = config_schema()["$defs"]["optimizer"]["properties"]["init_share"]
+    assert (init_share["exclusiveMinimum"], init_share["maximum"]) == (0, 1) and "minimum" not in init_share
 
 
 def test_an_inline_scenario_is_checked_by_kind(validators) -> None:

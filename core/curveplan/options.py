@@ -28,8 +28,8 @@ from .errors import ConfigError, InapplicableError
 T = typing.TypeVar("T")
 
 __all__ = ["NoOptions", "ToleranceOptions", "parse_options", "split_options", "check_value", "option_fields",
-           "require_range", "in_range", "require_dims", "check_point", "check_positive", "check_interval",
-           "MAX_MAGNITUDE", "MAX_INTEGER"]
+           "require_range", "in_range", "Range", "ranged", "check_ranges", "require_dims", "check_point",
+           "check_positive", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
 
 #: The largest magnitude of a number in a config: coordinates, radii and their squares and products stay
 #: finite and keep about four significant digits after the differences a route's geometry takes.
@@ -183,6 +183,34 @@ def require_range(value: float | None, key: str, low: float | None = None, high:
 
 #: The former name of :func:`require_range` (plugins written against it keep working).
 in_range = require_range
+
+
+@dataclasses.dataclass(frozen=True)
+class Range:
+    """The interval a numeric field must lie in, as :func:`require_range` takes it (declared by
+    :func:`ranged`; ``curveplan schema`` shows it as the key's minimum and maximum)."""
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    what: str | None = None
+
+
+def ranged(default: Any, low: float | None = None, high: float | None = None, *, low_open: bool = False,
+           high_open: bool = False, what: str | None = None) -> Any:
+    """A dataclass field with *default* and a :class:`Range`: ``samples: int = ranged(700, 3, 100_000)``;
+    ``__post_init__`` checks it with :func:`check_ranges`."""
+    return dataclasses.field(default=default, metadata={"range": Range(low, high, low_open, high_open, what)})
+
+
+def check_ranges(options: Any) -> None:
+    """:func:`require_range` on every field of the dataclass instance *options* declared by :func:`ranged`."""
+    for f in dataclasses.fields(options):
+        span = f.metadata.get("range")
+        if span is not None:
+            require_range(getattr(options, f.name), f.name, span.low, span.high, low_open=span.low_open,
+                          high_open=span.high_open, what=span.what)
 
 
 def check_point(values: tuple[float, ...], key: str, dim: int = 2) -> tuple[float, ...]:

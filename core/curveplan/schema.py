@@ -85,6 +85,7 @@ def options_schema(cls: type) -> dict[str, Any]:
     docs = _field_docs(cls)
     properties: dict[str, Any] = {}
     required = []
+    fields = {f.name: f for f in dataclasses.fields(cls)}
     for name, (tp, default) in option_fields(cls).items():
         prop = _type_schema(tp)
         if default is dataclasses.MISSING:
@@ -93,7 +94,7 @@ def options_schema(cls: type) -> dict[str, Any]:
             prop["default"] = list(default) if isinstance(default, tuple) else default
         if name in docs:
             prop["description"] = docs[name]
-        properties[name] = prop
+        properties[name] = {**prop, **_range(fields[name])}
     out: dict[str, Any] = {"type": "object", "properties": properties}
     if required:
         out["required"] = required
@@ -153,6 +154,17 @@ def _scenario(plugins: Plugins) -> dict[str, Any]:
         "additionalProperties": False,
     })
     return schema
+
+
+def _range(field: dataclasses.Field[Any]) -> dict[str, Any]:
+    """The JSON Schema bounds of a field declared with :func:`~curveplan.options.ranged` ({} for others)."""
+    span = field.metadata.get("range")
+    out: dict[str, Any] = {}
+    if span is not None and span.low is not None:
+        out["exclusiveMinimum" if span.low_open else "minimum"] = span.low
+    if span is not None and span.high is not None:
+        out["exclusiveMaximum" if span.high_open else "maximum"] = span.high
+    return out
 
 
 def _type_schema(tp: Any) -> dict[str, Any]:

@@ -1,8 +1,9 @@
 """The core tables of a config file, declared as plugin ``Options`` are: one frozen dataclass per table.
 
-Each field is one key: its type, its default and the ``#:`` comment above it are all the loader
-(:func:`curveplan.load_config`), ``curveplan schema`` and docs/config.md know of it, and ``__post_init__``
-checks its range through :func:`~curveplan.options.require_range`. A table that selects a plugin
+Each field is one key: its type, its default (with its range, by :func:`~curveplan.options.ranged`) and the
+``#:`` comment above it are all the loader (:func:`curveplan.load_config`) and ``curveplan schema`` know of it;
+``__post_init__`` checks the ranges (:func:`~curveplan.options.check_ranges`, which calls
+:func:`~curveplan.options.require_range`) and what depends on two keys. A table that selects a plugin
 (``[path] family``, ``[checker] backend``, ``[objective] constraint``, ``[[optimizer]] name``) takes its own
 fields and leaves the rest of its keys to the plugin's ``Options`` (:func:`~curveplan.options.split_options`).
 A new core key is one field here.
@@ -18,7 +19,7 @@ from collections.abc import Mapping
 from typing import Any, Literal
 
 from .errors import ConfigError
-from .options import check_value, require_range
+from .options import check_ranges, check_value, ranged, require_range
 from .search import Budget
 
 __all__ = ["PathTable", "CheckerTable", "ObjectiveTable", "OptimizerTable", "PluginsTable", "StudyTable",
@@ -52,10 +53,10 @@ class PathTable:
     #: the path family (``curveplan plugins`` lists them).
     family: str = "bezier"
     #: the number n of curve points checked and used for the length by Simpson's rule (the paper: 700).
-    samples: int = 700
+    samples: int = ranged(700, 3, MAX_SAMPLES)
 
     def __post_init__(self) -> None:
-        require_range(self.samples, "samples", 3, MAX_SAMPLES)
+        check_ranges(self)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,16 +77,15 @@ class ObjectiveTable:
     #: the constraint handler, which turns length and violations into the fitness.
     constraint: str = "death"
     #: the distance a route keeps from every obstacle (0: it may touch them).
-    clearance: float = 0.0
+    clearance: float = ranged(0.0, 0)
     #: the largest curvature a route may have (none if unset).
-    max_curvature: float | None = None
+    max_curvature: float | None = ranged(None, 0, low_open=True)
     #: the tolerance of the independent verification of the reported route, below a twelfth of the
     #: checker's tolerance (default: a hundredth of it).
     verification_tolerance: float | None = None
 
     def __post_init__(self) -> None:
-        require_range(self.clearance, "clearance", 0)
-        require_range(self.max_curvature, "max_curvature", 0, low_open=True)
+        check_ranges(self)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -97,11 +97,11 @@ class OptimizerTable:
     #: the name of its run in summaries, plots and JSON (default: the optimizer's name).
     label: str | None = None
     #: individuals per iteration (P); at least the optimizer's minimum.
-    population: int = Budget.population
+    population: int = ranged(Budget.population, high=MAX_POPULATION)
     #: iterations after the initial population.
-    iterations: int = Budget.iterations
+    iterations: int = ranged(Budget.iterations, 1, MAX_ITERATIONS)
     #: the seed of the run's random numbers (default: a fresh one, recorded in the results).
-    seed: int | None = None
+    seed: int | None = ranged(None, 0)
     #: the evaluation allowance (default: population x (iterations + 1)).
     evaluations: int | None = None
     #: whether the best route is refined by Nelder-Mead at the end (default: when init is "shortest-path").
@@ -109,18 +109,15 @@ class OptimizerTable:
     #: how the initial population is drawn: uniformly, or partly around the shortest paths' fits.
     init: Init = "random"
     #: the share of the initial population drawn around the shortest paths' fits (init = "shortest-path").
-    init_share: float = 0.5
+    init_share: float = ranged(0.5, 0, 1, low_open=True)
 
     def __post_init__(self) -> None:
         if self.label is not None and not self.label.strip():
             raise ConfigError("label", "expected a non-empty label")
-        require_range(self.population, "population", high=MAX_POPULATION)
-        require_range(self.iterations, "iterations", 1, MAX_ITERATIONS)
-        require_range(self.seed, "seed", 0)
+        check_ranges(self)
         if self.evaluations is not None and self.evaluations < self.population:
             raise ConfigError("evaluations", "expected at least one population's worth of evaluations, got "
                               f"{self.evaluations}")
-        require_range(self.init_share, "init_share", 0, 1, low_open=True)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,12 +144,12 @@ class StudyTable:
     #: [[study.scenarios]]: the scenario tables the cells run on, instead of the file's [scenario].
     scenarios: tuple[dict[str, Any], ...] = ()
     #: the ratio the fixed-target ECDF counts as reached.
-    ratio_target: float = 1.1
+    ratio_target: float = ranged(1.1, 1)
 
     def __post_init__(self) -> None:
-        if isinstance(self.seeds, int):
+        if isinstance(self.seeds, int):  # a list of seeds is checked by parse_study
             require_range(self.seeds, "seeds", 1, MAX_SEEDS, what="a number of seeds")
-        require_range(self.ratio_target, "ratio_target", 1)
+        check_ranges(self)
         count, seeds = self.cell_count, len(self.seed_values)
         if count > MAX_CELLS or count * seeds > MAX_RUNS:
             raise ConfigError("", f"{count} cells x {seeds} seeds; at most {MAX_CELLS} cells and {MAX_RUNS} runs")
