@@ -21,10 +21,15 @@ import typing
 from collections.abc import Mapping
 from typing import Any, Literal
 
-from .errors import ConfigError
+import numpy as np
 
-__all__ = ["NoOptions", "ToleranceOptions", "parse_options", "check_value", "option_fields", "check_option_types",
-           "in_range", "check_point", "check_positive", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
+from .errors import ConfigError, InapplicableError
+
+T = typing.TypeVar("T")
+
+__all__ = ["NoOptions", "ToleranceOptions", "parse_options", "split_options", "check_value", "option_fields",
+           "check_option_types", "require_range", "in_range", "Range", "ranged", "check_ranges", "require_dims",
+           "check_point", "check_positive", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
 
 #: The largest magnitude of a number in a config: coordinates, radii and their squares and products stay
 #: finite and keep about four significant digits after the differences a route's geometry takes.
@@ -125,7 +130,15 @@ def _describe(tp: Any) -> str:
 
 
 def check_value(value: Any, tp: Any, key: str) -> Any:
-    """Return *value* converted to the declared type *tp*, or raise ConfigError naming *key*."""
+    """Return *value* converted to the declared type *tp*, or raise ConfigError naming *key*.
+
+    A numpy scalar counts as the Python number (or bool, or str) it holds and a numpy array as the list of
+    its items, so that a config built in Python may hold them.
+    """
+    if isinstance(value, np.generic):
+        value = value.item()
+    elif isinstance(value, np.ndarray):
+        value = value.tolist()
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         args = typing.get_args(tp)
@@ -176,17 +189,60 @@ def _short(value: Any) -> str:
     return text if len(text) <= 40 else f"{text[:20]}...{text[-8:]} ({len(text)} characters)"
 
 
-def in_range(value: float | None, key: str, low: float | None = None, high: float | None = None,
-             *, low_open: bool = False) -> None:
-    """Raise ConfigError naming *key* unless ``low <= value <= high`` (``low < value`` with *low_open*)."""
+def require_range(value: float | None, key: str, low: float | None = None, high: float | None = None, *,
+                  low_open: bool = False, high_open: bool = False, what: str | None = None) -> None:
+    """Raise ConfigError naming *key* unless *value* lies between *low* and *high* (closed ends unless
+    *low_open* / *high_open*; a missing end is unbounded); None passes.
+
+    The message names the value as *what*, by default "an integer" for an ``int`` and "a number" otherwise:
+    ``expected an integer in [1, 52], got 0``, ``expected a number > 0, got 0.0``.
+    """
     if value is None:
         return
     too_low = low is not None and (value <= low if low_open else value < low)
-    too_high = high is not None and value > high
-    if too_low or too_high:
-        lo = "(" if low_open else "["
-        span = f"{lo}{'-inf' if low is None else low}, {'inf' if high is None else high}]"
-        raise ConfigError(key, f"expected a value in {span}, got {value!r}")
+    too_high = high is not None and (value >= high if high_open else value > high)
+    if not (too_low or too_high):
+        return
+    if low is not None and high is not None:
+        span = f"in {'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+    elif low is not None:
+        span = f"{'>' if low_open else '>='} {low}"
+    else:
+        span = f"{'<' if high_open else '<='} {high}"
+    noun = what or ("an integer" if isinstance(value, int) and not isinstance(value, bool) else "a number")
+    raise ConfigError(key, f"expected {noun} {span}, got {_short(value)}")
+
+
+#: The former name of :func:`require_range` (plugins written against it keep working).
+in_range = require_range
+
+
+@dataclasses.dataclass(frozen=True)
+class Range:
+    """The interval a numeric field must lie in, as :func:`require_range` takes it (declared by
+    :func:`ranged`; ``curveplan schema`` shows it as the key's minimum and maximum)."""
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    what: str | None = None
+
+
+def ranged(default: Any, low: float | None = None, high: float | None = None, *, low_open: bool = False,
+           high_open: bool = False, what: str | None = None) -> Any:
+    """A dataclass field with *default* and a :class:`Range`: ``samples: int = ranged(700, 3, 100_000)``;
+    ``__post_init__`` checks it with :func:`check_ranges`."""
+    return dataclasses.field(default=default, metadata={"range": Range(low, high, low_open, high_open, what)})
+
+
+def check_ranges(options: Any) -> None:
+    """:func:`require_range` on every field of the dataclass instance *options* declared by :func:`ranged`."""
+    for f in dataclasses.fields(options):
+        span = f.metadata.get("range")
+        if span is not None:
+            require_range(getattr(options, f.name), f.name, span.low, span.high, low_open=span.low_open,
+                          high_open=span.high_open, what=span.what)
 
 
 def check_point(values: tuple[float, ...], key: str, dim: int = 2) -> tuple[float, ...]:
@@ -209,6 +265,25 @@ def check_interval(values: tuple[float, ...], key: str) -> tuple[float, float]:
     if len(values) != 2 or not values[0] < values[1]:
         raise ConfigError(key, f"expected [low, high] with low < high, got {list(values)}")
     return float(values[0]), float(values[1])
+
+
+def split_options(options_cls: type[T], table: Mapping[str, Any], prefix: str = "") -> tuple[T, dict[str, Any]]:
+    """Split a config table into an instance of *options_cls* built from its fields' keys (checked as
+    :func:`parse_options` checks them) and the other keys, left for the plugin the table selects.
+
+    :raises ConfigError: for a missing required key, a wrong type or a check in ``__post_init__``.
+    """
+    fields = option_fields(options_cls)
+    own = {k: v for k, v in table.items() if k in fields}
+    return parse_options(options_cls, own, prefix), {k: v for k, v in table.items() if k not in fields}
+
+
+def require_dims(what: str, name: str, dims: tuple[int, ...], dim: int) -> None:
+    """Raise InapplicableError unless a plugin handling scenarios of the dimensions *dims* (a path family's
+    or a checker's ``dims``) takes a *dim*-D scenario; *what* and *name* name the plugin."""
+    if dim not in dims:
+        raise InapplicableError(f"{what} {name!r} handles {' and '.join(f'{d}-D' for d in dims)} scenarios "
+                                f"only; this one is {dim}-D")
 
 
 def parse_options(options_cls: type, table: Mapping[str, Any], prefix: str = "",
