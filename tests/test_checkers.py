@@ -7,18 +7,17 @@ import dataclasses
 import math
 from typing import ClassVar
 
+import fcl  # noqa: F401 - required: a broken install fails here, it is not skipped
 import numpy as np
 import pytest
 import shapely
+import trimesh  # noqa: F401 - required: a broken install fails here, it is not skipped
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import curveplan
 from curveplan import Checker, InapplicableError, Obstacle, Scenario
-
-pytest.importorskip("fcl")
-pytest.importorskip("trimesh")
 
 BACKENDS = ("analytic", "shapely", "fcl")
 SETTINGS = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -330,7 +329,6 @@ def test_distances_to_curved_kinds_stay_within_half_the_tolerance(backend):
 def test_fcl_convex_pieces_of_an_invalid_ring_keep_its_polygonal_parts():
     """A ring whose repair (shapely.make_valid) leaves a polygon and a collapsed spike: the spike holds
     nothing and is dropped; the square is convex and stays one piece of the same area."""
-    pytest.importorskip("fcl")
     from curveplan_builtins.checkers.fcl_checker import _convex_pieces
 
     spiked = np.array([[0, 0], [2, 0], [2, 2], [0, 2], [0, 1], [-1, 1], [0, 1]], dtype=float)

@@ -3,15 +3,14 @@ points away from surfaces, distances, and the continuous test's verdicts on rand
 
 from __future__ import annotations
 
+import fcl  # noqa: F401 - required: a broken install fails here, it is not skipped
 import numpy as np
 import pytest
+import trimesh  # noqa: F401 - required: a broken install fails here, it is not skipped
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from curveplan.run import build_problem
-
-pytest.importorskip("fcl")
-pytest.importorskip("trimesh")
 
 TORUS = "torus.stl"
 BOUNDS = [0.0, 20.0, 0.0, 20.0, 0.0, 20.0]

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import copy
+import io
 import json
 import pathlib
 import subprocess
@@ -18,16 +21,50 @@ EXAMPLE = ROOT / "examples" / "five-obstacles.toml"
 
 
 def _without_timings(data: dict) -> dict:
+    """A copy of a result.json's data without the runs' wall times (the fixtures' data is shared)."""
+    data = copy.deepcopy(data)
     for run in data["runs"]:
         run.pop("seconds")
     return data
 
 
-def test_run_example_end_to_end(tmp_path, capsys) -> None:
-    assert main(["run", str(EXAMPLE), "--out", str(tmp_path)]) == 0
-    out = capsys.readouterr().out
+def _cli(argv: list[str]) -> tuple[int, str, str]:
+    """``curveplan`` with *argv* in this process: its exit status, standard output and standard error."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        status = main(argv)
+    return status, out.getvalue(), err.getvalue()
+
+
+# The full five-obstacles example (GA and GWO, 20 x 25, 700 samples, the continuous test, two PNGs) costs a few
+# seconds a run: each run below is made once per module and shared by the tests that read it.
+
+
+@pytest.fixture(scope="module")
+def example_run(tmp_path_factory) -> tuple[int, str, str, pathlib.Path]:
+    """``curveplan run examples/five-obstacles.toml --out FOLDER``: status, stdout, stderr and the folder."""
+    folder = tmp_path_factory.mktemp("example")
+    return (*_cli(["run", str(EXAMPLE), "--out", str(folder)]), folder)
+
+
+@pytest.fixture(scope="module")
+def quiet_seed7_run(tmp_path_factory) -> tuple[int, str, str, pathlib.Path]:
+    """The same with ``--quiet --seed 7``."""
+    folder = tmp_path_factory.mktemp("quiet")
+    return (*_cli(["run", str(EXAMPLE), "--out", str(folder), "--quiet", "--seed", "7"]), folder)
+
+
+@pytest.fixture(scope="module")
+def example_report() -> curveplan.Report:
+    """``curveplan.run(EXAMPLE)``: the Python API's report of the example."""
+    return curveplan.run(EXAMPLE)
+
+
+def test_run_example_end_to_end(example_run) -> None:
+    status, out, _, folder = example_run
+    assert status == 0
     assert "ga " in out and "gwo " in out and "feasible yes" in out
-    data = json.loads((tmp_path / "result.json").read_text())
+    data = json.loads((folder / "result.json").read_text())
     assert set(data) == {"schema_version", "config", "versions", "runs"} and data["schema_version"] == 1
     assert [r["optimizer"] for r in data["runs"]] == [r["label"] for r in data["runs"]] == ["ga", "gwo"]
     for run in data["runs"]:
@@ -39,21 +76,21 @@ def test_run_example_end_to_end(tmp_path, capsys) -> None:
         assert np.asarray(run["control_points"]).shape == (4, 2)
     assert data["versions"]["curveplan"] == curveplan.__version__
     for name in ("path.png", "convergence.png"):
-        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert (folder / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_same_config_and_seed_give_the_same_result_json(tmp_path) -> None:
-    for sub in ("a", "b"):
-        assert main(["run", str(EXAMPLE), "--out", str(tmp_path / sub), "--quiet", "--seed", "7"]) == 0
-    a, b = (_without_timings(json.loads((tmp_path / s / "result.json").read_text())) for s in ("a", "b"))
+def test_same_config_and_seed_give_the_same_result_json(quiet_seed7_run, tmp_path) -> None:
+    assert quiet_seed7_run[0] == 0
+    assert main(["run", str(EXAMPLE), "--out", str(tmp_path), "--quiet", "--seed", "7"]) == 0
+    a, b = (_without_timings(json.loads((folder / "result.json").read_text()))
+            for folder in (quiet_seed7_run[3], tmp_path))
     assert a == b
     assert all(r["seed"] == 7 for r in a["runs"])
 
 
-def test_the_resolved_config_reproduces_the_run(tmp_path) -> None:
-    first = curveplan.run(EXAMPLE)
-    again = curveplan.run(first.config)
-    assert _without_timings(first.to_dict()) == _without_timings(again.to_dict())
+def test_the_resolved_config_reproduces_the_run(example_report) -> None:
+    again = curveplan.run(example_report.config)
+    assert _without_timings(example_report.to_dict()) == _without_timings(again.to_dict())
 
 
 def test_a_missing_seed_is_drawn_and_recorded(mixed) -> None:
@@ -65,15 +102,15 @@ def test_a_missing_seed_is_drawn_and_recorded(mixed) -> None:
     assert curveplan.run(mixed).runs[0].result.history == report.runs[0].result.history
 
 
-def test_result_to_dict_is_what_result_json_holds(tmp_path) -> None:
-    main(["run", str(EXAMPLE), "--out", str(tmp_path), "--quiet"])
-    written = _without_timings(json.loads((tmp_path / "result.json").read_text()))
-    assert written == _without_timings(json.loads(json.dumps(curveplan.run(EXAMPLE).to_dict())))
+def test_result_to_dict_is_what_result_json_holds(example_run, example_report) -> None:
+    assert example_run[0] == 0
+    written = _without_timings(json.loads((example_run[3] / "result.json").read_text()))
+    assert written == _without_timings(json.loads(json.dumps(example_report.to_dict())))
 
 
-def test_quiet_is_silent(tmp_path, capsys) -> None:
-    assert main(["run", str(EXAMPLE), "--out", str(tmp_path), "--quiet"]) == 0
-    assert capsys.readouterr() == ("", "")
+def test_quiet_is_silent(quiet_seed7_run) -> None:
+    status, out, err, _ = quiet_seed7_run
+    assert (status, out, err) == (0, "", "")
 
 
 def test_evaluate_prints_the_fitness_of_given_params(capsys) -> None:

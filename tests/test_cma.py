@@ -5,6 +5,7 @@ check_optimizer in test_contracts.py.)"""
 
 from __future__ import annotations
 
+import cma  # noqa: F401 - required: a broken install fails here, it is not skipped
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -14,8 +15,6 @@ import curveplan
 from curveplan import ConfigError
 from curveplan.search import Search
 from curveplan.testing import check_optimizer
-
-pytest.importorskip("cma")
 
 PLUGINS = curveplan.get_plugin_manager(autoload=False)
 CMA = PLUGINS.optimizers.get("cma")

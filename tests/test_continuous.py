@@ -8,6 +8,7 @@ import importlib.util
 import pathlib
 import sys
 
+import fcl  # noqa: F401 - required: a broken install fails here, it is not skipped
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -15,8 +16,6 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import curveplan
-
-pytest.importorskip("fcl")
 
 _spec = importlib.util.spec_from_file_location(
     "continuous_differential", pathlib.Path(__file__).parents[1] / "benchmarks" / "continuous_differential.py")

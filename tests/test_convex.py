@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from curveplan_builtins.checkers._convex import ConvexParts, convex_parts, is_convex
@@ -49,8 +49,7 @@ def _check_parts(ring: np.ndarray) -> list[np.ndarray]:
 @SETTINGS
 @given(star_polygons())
 def test_convex_parts_make_up_the_polygon(ring):
-    if not shapely.Polygon(ring).is_valid:
-        return  # a star with vertices on one ray can touch itself; not a simple polygon
+    assume(shapely.Polygon(ring).is_valid)  # a star with vertices on one ray can touch itself; not simple
     _check_parts(ring)
 
 
@@ -67,8 +66,7 @@ def test_an_l_shape_is_two_parts_and_a_convex_ring_one():
 @SETTINGS
 @given(star_polygons(), st.lists(st.tuples(st.floats(2.0, 8.0), st.floats(2.0, 8.0)), min_size=1, max_size=20))
 def test_half_planes_are_signed_distances_from_the_edge_lines(ring, points):
-    if not shapely.Polygon(ring).is_valid:
-        return
+    assume(shapely.Polygon(ring).is_valid)
     parts = convex_parts(ring)
     half = ConvexParts(parts)
     xy = np.asarray(points)

@@ -167,7 +167,21 @@ def test_evaluate_with_huge_params_and_without_obstacles_prints_strict_json(tmp_
 def test_report_to_dict_is_strict_json() -> None:
     report = curveplan.run(tomllib.loads(SMALL.replace('name = "demo/five-obstacles"',
                                                        'bounds = [0, 10, 0, 10]\nstart = [1, 1]\ngoal = [9, 9]')))
-    json.dumps(report.to_dict(), allow_nan=False)
+    data = report.to_dict()
+    assert _strict_json(data), "a NaN, an infinity or a non-JSON type in the report"
+    assert json.loads(json.dumps(data, allow_nan=False)) == data  # and it round-trips unchanged
+
+
+def _strict_json(value: Any) -> bool:
+    """Whether *value* is made only of JSON's types (str-keyed dicts, lists, strings, booleans, None and
+    finite numbers)."""
+    if isinstance(value, dict):
+        return all(isinstance(k, str) and _strict_json(v) for k, v in value.items())
+    if isinstance(value, list):
+        return all(_strict_json(v) for v in value)
+    if isinstance(value, float):
+        return math.isfinite(value)
+    return value is None or isinstance(value, (str, bool, int))
 
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
@@ -176,7 +190,7 @@ def test_nan_decision_variables_are_never_feasible() -> None:
     X = np.array([[np.nan, 1.0, 2.0, 3.0], [1.0, np.inf, 2.0, 3.0], [0.8, 1.3, 5.8, 3.8]])
     ev = problem.evaluate(X)
     assert not ev.feasible[0] and not ev.feasible[1]
-    assert np.all(np.isfinite(ev.fitness[:2])) or np.all(ev.fitness[:2] < ev.fitness[2])
+    assert np.all(ev.fitness[:2] == -np.inf) and np.isfinite(ev.fitness[2])  # below every route
 
 
 # -- output folders -------------------------------------------------------------------------------------------
@@ -309,9 +323,7 @@ def mutated_configs(draw) -> dict[str, Any]:
     return config
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(mutated_configs())
-def test_mutated_configs_give_a_result_or_a_curveplan_error(config) -> None:
+def _result_or_curveplan_error(config: dict[str, Any]) -> None:
     with time_limit(60):
         try:
             report = curveplan.run(config)
@@ -323,6 +335,23 @@ def test_mutated_configs_give_a_result_or_a_curveplan_error(config) -> None:
     for row in data["runs"]:
         if row["feasible"]:
             assert all(math.isfinite(v) for v in row["params"])
+
+
+#: Each example is a whole run (warm starts, 3-D scenes with fcl): 20 by default, 200 under ``-m slow``.
+MUTATIONS = settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@MUTATIONS
+@given(mutated_configs())
+def test_mutated_configs_give_a_result_or_a_curveplan_error(config) -> None:
+    _result_or_curveplan_error(config)
+
+
+@pytest.mark.slow
+@settings(MUTATIONS, max_examples=200)
+@given(mutated_configs())
+def test_many_mutated_configs_give_a_result_or_a_curveplan_error(config) -> None:
+    _result_or_curveplan_error(config)
 
 
 TOKENS = st.sampled_from(["x", "1", "2.5", "1e308", "pi", "e", "+", "-", "*", "/", "**", "(", ")", "sin(",

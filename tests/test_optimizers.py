@@ -1,4 +1,5 @@
-"""GA and GWO: Eq. 11 decoding, convergence on smooth functions, reproducibility, budget accounting."""
+"""GA and GWO: Eq. 11 decoding, convergence on smooth functions, exact budget accounting (reproducibility and
+bounds of every optimizer: test_optimizers_extra.py)."""
 
 from __future__ import annotations
 
@@ -82,29 +83,7 @@ def test_gwo_finds_the_optimum() -> None:
     assert res.fun > -1e-4
 
 
-@pytest.mark.parametrize("optimizer", [GeneticAlgorithm(), GreyWolf()], ids=["ga", "gwo"])
-def test_seeded_runs_are_reproducible(optimizer: curveplan.Optimizer) -> None:
-    a, b = solve(optimizer, 20, 25, seed=11), solve(optimizer, 20, 25, seed=11)
-    c = solve(optimizer, 20, 25, seed=12)
-    np.testing.assert_array_equal(a.x, b.x)
-    assert a.history == b.history and a.nfev == b.nfev
-    assert not np.array_equal(a.x, c.x)
-
-
-@pytest.mark.parametrize("optimizer", [GeneticAlgorithm(), GreyWolf()], ids=["ga", "gwo"])
-def test_every_evaluation_is_inside_the_bounds_and_counted(optimizer: curveplan.Optimizer) -> None:
-    seen = []
-
-    def recording(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        seen.append(X.copy())
-        return sphere(X)
-
-    res = solve(optimizer, 20, 25, seed=5, objective=recording)
-    X = np.concatenate(seen)
-    assert np.all(X >= LOWER) and np.all(X <= UPPER)
-    assert res.nfev == len(X) <= 20 * 26
-    assert res.nit == 25 and len(res.history) == 26
-    assert list(res.history) == sorted(res.history)  # best-so-far never decreases
+# Reproducibility, bounds and the budget of every optimizer, ga and gwo among them: test_optimizers_extra.py
 
 
 def test_gwo_spends_exactly_the_budget() -> None:

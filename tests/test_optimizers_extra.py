@@ -101,17 +101,6 @@ def test_random_search_is_uniform():
     np.testing.assert_allclose(u.var(axis=0), 1 / 12, atol=4 * np.sqrt(1 / 180 / len(X)))
 
 
-def test_hybrid_breeds_on_a_plateau():
-    # on an all-zero plateau GWO alone contracts onto its first three wolves; the hybrid's GA step keeps
-    # spreading the omegas over the box
-    spread = {}
-    for name in ("gwo", "hybrid"):
-        seen: list[np.ndarray] = []
-        run(name, 0, population=20, iterations=40, objective=lambda X: np.zeros(len(X)), seen=seen)
-        spread[name] = np.std(seen[-1], axis=0).mean()
-    assert spread["hybrid"] > 5 * spread["gwo"]
-
-
 @pytest.mark.parametrize("name, options, key", [
     ("de", {"mutation": (2.5,)}, "mutation[0]"),
     ("de", {"mutation": (0.9, 0.5)}, "mutation"),

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from test_checkers import BACKENDS, config, obstacle, reference_geometry, scenarios
@@ -128,14 +128,12 @@ def test_pieces_inside_an_obstacle_violate_it(ob, data):
             else shapely.Polygon(ob["vertices"]) if ob["kind"] == "polygon"
             else shapely.Point(ob["center"]).buffer(ob["radius"], quad_segs=256))
     core = poly.buffer(-0.01)
-    if core.is_empty:
-        return
+    assume(not core.is_empty)
     t = data.draw(hnp.arrays(np.float64, (2, 30), elements=st.floats(0.0, 1.0)))
     xmin, ymin, xmax, ymax = core.bounds
     pts = np.column_stack([xmin + t[0] * (xmax - xmin), ymin + t[1] * (ymax - ymin)])
     pts = pts[shapely.contains_xy(core, pts[:, 0], pts[:, 1])]
-    if len(pts) < 2:
-        return
+    assume(len(pts) >= 2)
     a, b = pts[None, :-1], pts[None, 1:]
     inside = shapely.contains(core, shapely.linestrings(np.stack([a[0], b[0]], axis=1)))
     for be in BACKENDS:
