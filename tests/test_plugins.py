@@ -81,32 +81,144 @@ def test_builtins_are_listed_once() -> None:
     assert with_hooks == set(curveplan_builtins.PLUGINS)
 
 
-def _private_imports(tree: ast.AST) -> list[str]:
-    """Names imported from curveplan or curveplan_builtins modules that the module does not export (its
-    ``__all__``), and imports of private modules."""
-    found = []
+#: The plugin API: the only curveplan modules a plugin may import from, and of each only its ``__all__``.
+PLUGIN_API = ("curveplan", "curveplan.plugin", "curveplan.testing")
+
+#: The plugins the API rule reads: (source root, top-level package). The built-ins could be a third party's.
+PLUGIN_SOURCES = (("plugins", "curveplan_builtins"), ("examples/acme-plugin/src", "acme_curveplan"))
+
+#: Violations the rule knows of, each left to a change outside this branch's files, with where it is tracked.
+#: The test fails when one of them is gone too, so that this list cannot outlive the violation.
+PENDING = {
+    # review-2 section 4 step 4: _convex_pieces and _import_fcl move to a checkers/_fcl_common.py
+    "curveplan_builtins.checkers._fcl3d": ["curveplan_builtins.checkers.fcl_checker._convex_pieces",
+                                           "curveplan_builtins.checkers.fcl_checker._import_fcl"],
+}
+
+
+def _public(module: str) -> set[str]:
+    return set(getattr(importlib.import_module(module), "__all__", ()))
+
+
+def _private_imports(tree: ast.AST, module: str, is_package: bool = False) -> list[str]:
+    """What the plugin module *module* (a package's ``__init__`` when *is_package*) imports beyond the plugin
+    API. The rule:
+
+    - from curveplan, only the modules of :data:`PLUGIN_API`, and of each only the names in its ``__all__``
+      (``import curveplan.run`` and ``curveplan.options.in_range`` are violations as much as
+      ``from curveplan.options import in_range``);
+    - from its own distribution (``curveplan_builtins`` for a built-in), relative or absolute:
+
+      - never a name with a leading underscore, even from a sibling: such a name is private to its module;
+      - from its own package (its sibling modules, the package's ``__init__``), any other name, and the
+        package's private modules (``checkers/_broad.py`` is shared by the checkers beside it);
+      - from another package (``..solids`` from ``checkers/``), only names in the module's ``__all__``, and
+        never from a private module (a ``_name`` module is its own package's helper).
+    """
+    package = module if is_package else module.rpartition(".")[0]
+    root = module.split(".")[0]
+    found: list[str] = []
+
+    def check(target: str, names: list[str]) -> None:
+        if target.split(".")[0] == "curveplan":
+            if target not in PLUGIN_API:
+                found.append(target)
+            else:
+                found.extend(f"{target}.{n}" for n in names if n not in _public(target))
+            return
+        if target.split(".")[0] != root:
+            return  # numpy, shapely, ...
+        found.extend(f"{target}.{n}" for n in names if n.startswith("_"))
+        if target == package or target.rpartition(".")[0] == package:
+            return  # its own package
+        if any(part.startswith("_") for part in target.split(".")):
+            found.append(target)
+        else:
+            found.extend(f"{target}.{n}" for n in names if not n.startswith("_") and n not in _public(target))
+
     for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and node.module.split(".")[0] in (
-                "curveplan", "curveplan_builtins"):
-            module = importlib.import_module(node.module)
-            public = set(getattr(module, "__all__", ()))
-            found += [f"{node.module}.{a.name}" for a in node.names if a.name not in public]
-        elif isinstance(node, ast.Import):
-            found += [a.name for a in node.names if a.name.startswith("curveplan") and "._" in a.name]
-    return found
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                check(a.name, [])
+        elif isinstance(node, ast.ImportFrom):
+            base = package if node.level <= 1 else package.rsplit(".", node.level - 1)[0]
+            target = (base + "." + node.module if node.module else base) if node.level else node.module or ""
+            names = [a.name for a in node.names]
+            if node.level and not node.module:  # from . import sibling: the siblings are what is imported
+                for name in names:
+                    check(f"{target}.{name}", [])
+            else:
+                check(target, names)
+        elif isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "curveplan":
+            if node.attr not in _public("curveplan") and f"curveplan.{node.attr}" not in PLUGIN_API:
+                found.append(f"curveplan.{node.attr}")
+        elif (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Attribute)
+              and isinstance(node.value.value, ast.Name) and node.value.value.id == "curveplan"
+              and f"curveplan.{node.value.attr}" in PLUGIN_API[1:] and node.attr not in _public(
+                  f"curveplan.{node.value.attr}")):
+            found.append(f"curveplan.{node.value.attr}.{node.attr}")
+    return sorted(found)
 
 
-def test_builtins_use_only_the_public_api() -> None:
-    """Every name a built-in imports from curveplan, or from another built-in, is in that module's
-    ``__all__``: the built-ins could be a third party's plugin."""
-    for path in _python_files("plugins"):
-        assert _private_imports(ast.parse(path.read_text())) == [], path
+def _plugin_modules() -> list[tuple[pathlib.Path, str, bool]]:
+    """Every module of the built-ins and of the example plugin: (path, module name, is a package)."""
+    out = []
+    for folder, package in PLUGIN_SOURCES:
+        for path in sorted((ROOT / folder / package).rglob("*.py")):
+            parts = path.relative_to(ROOT / folder).with_suffix("").parts
+            is_package = parts[-1] == "__init__"
+            out.append((path, ".".join(parts[:-1] if is_package else parts), is_package))
+    return out
 
 
-def test_the_public_api_rule_catches_private_imports() -> None:
-    tree = ast.parse("from curveplan.options import _plain\nfrom curveplan import hookimpl, _secret\n"
-                     "from curveplan_builtins.optimizers.gwo import rank_leaders\nimport curveplan._x\n")
-    assert _private_imports(tree) == ["curveplan.options._plain", "curveplan._secret", "curveplan._x"]
+def test_plugins_use_only_the_plugin_api() -> None:
+    """Every name a built-in (or the example plugin) imports from curveplan is in the plugin API, and every
+    name it imports from another of its modules is allowed by :func:`_private_imports`'s rule: the built-ins
+    could be a third party's plugin, and a plugin module can change what it does not export."""
+    modules = _plugin_modules()
+    assert len(modules) > 30 and any(m.startswith("acme_curveplan") for _, m, _ in modules)
+    found = {m: v for path, m, pkg in modules if (v := _private_imports(ast.parse(path.read_text()), m, pkg))}
+    assert found == PENDING
+
+
+def test_the_plugin_api_rule_catches_private_imports() -> None:
+    def rule(source: str, module: str = "curveplan_builtins.checkers.analytic", is_package: bool = False):
+        return _private_imports(ast.parse(textwrap.dedent(source)), module, is_package)
+
+    # curveplan: only its face, curveplan.plugin and curveplan.testing, and of those only __all__
+    assert rule("""
+        import curveplan
+        import curveplan.plugin
+        from curveplan import Checker, hookimpl
+        from curveplan.plugin import ToleranceOptions, in_range, near_segment
+        from curveplan.testing import check_checker
+        x = curveplan.hookimpl, curveplan.plugin.dumps, curveplan.ConfigError
+        """) == []
+    assert rule("""
+        import curveplan._x
+        import curveplan.run
+        from curveplan.options import in_range
+        from curveplan import hookimpl, _secret
+        from curveplan.plugin import parse_options
+        x = curveplan.options.in_range, curveplan.geometry, curveplan.plugin.finite
+        """) == ["curveplan._secret", "curveplan._x", "curveplan.geometry", "curveplan.options", "curveplan.options",
+                 "curveplan.plugin.finite", "curveplan.plugin.parse_options", "curveplan.run"]
+    # its own package: siblings and the package's private modules, but no private names
+    assert rule("from ._broad import BoxGrid\nfrom . import _convex, fcl_checker\n"
+                "from curveplan_builtins.checkers.fcl_checker import FclModel\n") == []
+    assert rule("from .fcl_checker import _convex_pieces, FclChecker\nfrom ._broad import _helper\n",
+                "curveplan_builtins.checkers._fcl3d") == ["curveplan_builtins.checkers._broad._helper",
+                                                          "curveplan_builtins.checkers.fcl_checker._convex_pieces"]
+    # another package: only its __all__, never its private modules
+    assert rule("from ..solids import Box, Sphere\nfrom curveplan_builtins.optimizers.gwo import rank_leaders\n") == []
+    assert rule("from ..optimizers.ga import decode\nfrom ..checkers._broad import BoxGrid\n"
+                "from .checkers import _convex\nimport curveplan_builtins.checkers._fields\n",
+                "curveplan_builtins.paper") == [
+        "curveplan_builtins.checkers._broad", "curveplan_builtins.checkers._convex",
+        "curveplan_builtins.checkers._fields", "curveplan_builtins.optimizers.ga.decode"]
+    # a package's __init__ is in its own package; the example plugin's siblings alike
+    assert rule("from ._broad import BoxGrid\n", "curveplan_builtins.checkers", is_package=True) == []
+    assert rule("from .ellipse import Ellipse\n", "acme_curveplan.conic") == []
 
 
 # ------------------------------------------------------------------------------------------------------------

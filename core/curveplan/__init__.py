@@ -1,13 +1,13 @@
 """curveplan: collision-free routes as parametric curves searched by meta-heuristics.
 
 The public API: load a configuration, run it, evaluate given decision variables; the plugin contracts and the
-``hookimpl`` marker for plugin authors.
+``hookimpl`` marker for plugin authors. What a plugin may import is :mod:`curveplan.plugin` (these names and
+the helpers plugins use) and :mod:`curveplan.testing` (the contract checks); everything else is internal.
 """
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
+from ._version import __version__
 from .config import Config, load_config
 from .errors import ConfigError, CurveplanError, DuplicatePluginError, InapplicableError, UnknownPluginError
 from .hookspecs import hookimpl
@@ -21,11 +21,6 @@ from .scenario import Scenario, ScenarioEntry
 from .search import Budget, Search
 from .shortest_path import ShortestPath, shortest_path
 from .studies import Study, StudyResult, load_study, study
-
-try:
-    __version__ = version("curveplan")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree that was never installed
-    __version__ = "0+unknown"
 
 __all__ = [
     "__version__",

@@ -28,13 +28,19 @@ import logging
 import os
 import sys
 from collections.abc import Iterable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pluggy
 
 from . import hookspecs
+from ._version import __version__
 from .hookspecs import PROJECT
 from .registry import Registry
+
+if TYPE_CHECKING:
+    from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
+    from .obstacles import Obstacle
+    from .scenario import ScenarioEntry
 
 __all__ = ["BUILTINS", "Plugins", "PluginInfo", "BrokenPlugin", "get_plugin_manager"]
 
@@ -103,13 +109,13 @@ class Plugins:
     :param broken: the plugins that already failed to load (registration is not undone for them).
     """
 
-    obstacle_kinds: Registry[Any]
-    path_families: Registry[Any]
-    checkers: Registry[Any]
-    optimizers: Registry[Any]
-    constraints: Registry[Any]
-    scenarios: Registry[Any]
-    commands: Registry[Any]
+    obstacle_kinds: Registry[type[Obstacle]]
+    path_families: Registry[type[PathFamily]]
+    checkers: Registry[type[Checker]]
+    optimizers: Registry[type[Optimizer]]
+    constraints: Registry[type[ConstraintHandler]]
+    scenarios: Registry[ScenarioEntry]
+    commands: Registry[Command]
 
     def __init__(self, pm: pluggy.PluginManager, sources: dict[str, _Source] | None = None,
                  broken: Iterable[BrokenPlugin] = ()) -> None:
@@ -198,8 +204,6 @@ def _one_line(err: BaseException) -> str:
 
 
 def _curveplan_source(module: str) -> _Source:
-    from . import __version__
-
     return _Source("curveplan", __version__, module)
 
 

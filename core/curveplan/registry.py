@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterator
-from typing import Generic, TypeVar
+from typing import Generic, Protocol, TypeVar
 
 from .errors import DuplicatePluginError, UnknownPluginError
 
@@ -13,7 +13,17 @@ __all__ = ["Registry", "NAME_PATTERN"]
 #: What a plugin contribution's ``name`` must look like (``paper/triangle`` style for scenarios).
 NAME_PATTERN = re.compile(r"[a-z0-9][a-z0-9_\-]*(/[a-z0-9][a-z0-9_\-]*)*")
 
-T = TypeVar("T")
+
+
+class Named(Protocol):
+    """What a registry holds: anything with a ``name`` (a contribution class's class attribute, or a record's
+    field), so that ``Registry[type[Optimizer]]`` gives mypy the class back from :meth:`Registry.get`."""
+
+    @property
+    def name(self) -> str: ...
+
+
+T = TypeVar("T", bound=Named)
 
 
 class Registry(Generic[T]):

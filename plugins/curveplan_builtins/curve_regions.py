@@ -31,9 +31,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, Obstacle
-from curveplan.expressions import Expression
-from curveplan.geometry import in_angle
-from curveplan.options import check_point
+from curveplan.plugin import Expression, check_point, in_angle
 
 __all__ = ["CurveTwoLines", "TwoCurves", "polygonize", "on_curve"]
 

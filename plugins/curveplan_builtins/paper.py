@@ -33,9 +33,7 @@ import numpy as np
 
 import curveplan
 from curveplan import Command
-from curveplan.output import dumps, output_folder
-from curveplan.plotting import draw_route, draw_scene, figure
-from curveplan.studies import add_parallel_arguments
+from curveplan.plugin import add_parallel_arguments, draw_route, draw_scene, dumps, figure, output_folder
 
 __all__ = ["PUBLISHED", "STUDY_FILES", "cases", "load_studies", "tables", "write_outputs"]
 

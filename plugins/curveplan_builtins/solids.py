@@ -22,7 +22,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, Obstacle, Solid
-from curveplan.options import check_point, check_positive
+from curveplan.plugin import check_point, check_positive
 
 if TYPE_CHECKING:
     import shapely

@@ -22,7 +22,7 @@ from collections.abc import Callable
 import numpy as np
 
 from curveplan import Circle, CollisionModel, Obstacle, Polygon, Rectangle
-from curveplan.geometry import point_ring_distance, point_segment_distance2, segment_segment_distance2
+from curveplan.plugin import point_ring_distance, point_segment_distance2, segment_segment_distance2
 
 #: At most this many grid cells along each axis.
 _MAX_CELLS = 1024
@@ -470,7 +470,7 @@ class Outlines:
         start is inside an obstacle; *ring_distance* replaces :func:`~curveplan.geometry.segment_ring_distance`
         (same signature) when given. A loop over obstacles: every (segment, obstacle) pair is measured, so
         the loop's overhead is small beside the work."""
-        from curveplan.geometry import segment_ring_distance
+        from curveplan.plugin import segment_ring_distance
 
         ring_distance = ring_distance or segment_ring_distance
         same = a is b or (a.shape == b.shape and np.array_equal(a, b))

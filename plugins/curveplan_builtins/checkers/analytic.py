@@ -56,7 +56,7 @@ import numpy as np
 
 import curveplan
 from curveplan import Checker, Circle, CollisionModel, Obstacle, Polygon, Rectangle, Scenario, Solid
-from curveplan.geometry import (
+from curveplan.plugin import (
     crossing_step,
     in_angle,
     near_segment,

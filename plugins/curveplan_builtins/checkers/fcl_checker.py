@@ -49,7 +49,7 @@ import numpy as np
 
 import curveplan
 from curveplan import Checker, Circle, CollisionModel, InapplicableError, Obstacle, Polygon, Rectangle, Scenario, Solid
-from curveplan.options import ToleranceOptions
+from curveplan.plugin import ToleranceOptions
 
 from ._broad import Outlines, obstacle_boxes, run_boxes, run_members
 

@@ -34,8 +34,7 @@ import numpy as np
 
 import curveplan
 from curveplan import Checker, Circle, Obstacle, Polygon, Rectangle, Scenario
-from curveplan.geometry import near_segment
-from curveplan.options import ToleranceOptions
+from curveplan.plugin import ToleranceOptions, near_segment
 
 from ._broad import BRUTE_MAX, CHORD_RUN, RUN, BoxGrid, GridModel, disc_sides, few_pairs, obstacle_boxes
 

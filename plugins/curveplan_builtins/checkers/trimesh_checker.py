@@ -32,7 +32,7 @@ import numpy as np
 
 import curveplan
 from curveplan import Checker, InapplicableError, Scenario, Solid
-from curveplan.options import ToleranceOptions
+from curveplan.plugin import ToleranceOptions
 
 from ._fields import FieldModel, MeshSurface
 

@@ -23,7 +23,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConstraintHandler
-from curveplan.options import in_range
+from curveplan.plugin import in_range
 
 
 class Graded(ConstraintHandler):

@@ -26,7 +26,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, Optimizer, Search
-from curveplan.options import in_range
+from curveplan.plugin import in_range
 
 Strategy = Literal["best1bin", "rand1bin", "currenttobest1bin", "randtobest1bin", "best2bin", "rand2bin",
                    "best1exp", "rand1exp"]

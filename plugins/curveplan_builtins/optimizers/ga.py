@@ -27,7 +27,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, Optimizer, Search
-from curveplan.options import in_range
+from curveplan.plugin import in_range
 
 
 def decode(bits: np.ndarray, lower: np.ndarray, upper: np.ndarray, n_bits: int) -> np.ndarray:

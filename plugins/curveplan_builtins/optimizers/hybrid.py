@@ -51,7 +51,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, Optimizer, Search
-from curveplan.options import in_range
+from curveplan.plugin import in_range
 from curveplan_builtins.optimizers.gwo import leader_moves, rank_leaders
 
 

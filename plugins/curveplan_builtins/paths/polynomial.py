@@ -26,7 +26,7 @@ import numpy as np
 
 import curveplan
 from curveplan import InapplicableError, PathFamily
-from curveplan.options import check_interval
+from curveplan.plugin import check_interval
 
 __all__ = ["Polynomial"]
 

@@ -16,7 +16,7 @@ from typing import ClassVar
 import numpy as np
 
 from curveplan import ConfigError, Solid
-from curveplan.options import check_point
+from curveplan.plugin import check_point
 
 
 @dataclasses.dataclass(frozen=True)

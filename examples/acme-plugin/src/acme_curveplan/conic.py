@@ -13,8 +13,7 @@ import numpy as np
 import shapely
 
 from curveplan import Checker, Circle, CollisionModel, Obstacle, Scenario
-from curveplan.geometry import point_segment_distance2
-from curveplan.options import ToleranceOptions
+from curveplan.plugin import ToleranceOptions, point_segment_distance2
 
 from .ellipse import Ellipse
 

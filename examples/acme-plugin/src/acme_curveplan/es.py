@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 
 from curveplan import ConfigError, Optimizer, Search
-from curveplan.options import in_range
+from curveplan.plugin import in_range
 
 
 class EvolutionStrategy(Optimizer):

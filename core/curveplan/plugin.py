@@ -1,0 +1,113 @@
+"""The plugin API: every name a curveplan plugin may import, in one place.
+
+A plugin (the built-ins in ``curveplan_builtins`` included) imports only from ``curveplan`` (the public API
+of :mod:`curveplan`), from this module and from :mod:`curveplan.testing` (the contract checks, for its
+tests); ``tests/test_plugins.py`` enforces it on the built-ins and on ``examples/acme-plugin``. The other
+modules of curveplan are internal: they may be split, merged or renamed without notice, and these names
+stay where they are (docs/writing_plugins.md, "The plugin API")::
+
+    import curveplan
+    from curveplan.plugin import ConfigError, Optimizer, Search, in_range
+
+Groups of names:
+
+- the marker and the contracts: :data:`hookimpl`, :class:`PathFamily`, :class:`Checker`,
+  :class:`CollisionModel`, :class:`Optimizer`, :class:`ConstraintHandler`, :class:`Command`;
+- records: the obstacles (:class:`Obstacle`, :class:`Solid`, :class:`Rectangle`, :class:`Circle`,
+  :class:`Polygon`), :class:`Scenario` and :class:`ScenarioEntry`, :class:`Search`, :class:`Budget`,
+  :class:`OptimizeResult`, :class:`RouteProblem`;
+- errors: :class:`CurveplanError`, :class:`ConfigError`, :class:`InapplicableError`;
+- options: :class:`NoOptions`, :class:`ToleranceOptions` and the checks of an ``Options.__post_init__``
+  (:func:`in_range`, :func:`check_point`, :func:`check_positive`, :func:`check_interval`);
+- :class:`Expression`, the safe expressions of curve obstacles;
+- the planar distance kernels of :mod:`curveplan.geometry` (on split coordinate arrays);
+- for commands: :func:`dumps` and :func:`output_folder` (strict JSON, an atomic output folder),
+  :func:`figure`, :func:`draw_scene` and :func:`draw_route` (matplotlib, imported when first drawn),
+  :func:`load_config`, :func:`run`, :func:`load_study`, :func:`study`, :class:`Study`, :class:`StudyResult`
+  and :func:`add_parallel_arguments` (the ``--jobs``/``--dask`` flags of a study-running command).
+"""
+
+from __future__ import annotations
+
+from .config import load_config
+from .errors import ConfigError, CurveplanError, InapplicableError
+from .expressions import Expression
+from .geometry import (
+    crossing_step,
+    in_angle,
+    near_segment,
+    point_ring_distance,
+    point_segment_distance2,
+    segment_ring_distance,
+    segment_segment_distance2,
+    segments_cross,
+)
+from .hookspecs import hookimpl
+from .interfaces import Checker, CollisionModel, Command, ConstraintHandler, Optimizer, PathFamily
+from .obstacles import Circle, Obstacle, Polygon, Rectangle, Solid
+from .options import NoOptions, ToleranceOptions, check_interval, check_point, check_positive, in_range
+from .output import dumps, output_folder
+from .plotting import draw_route, draw_scene, figure
+from .problem import RouteProblem
+from .result import OptimizeResult
+from .run import run
+from .scenario import Scenario, ScenarioEntry
+from .search import Budget, Search
+from .studies import Study, StudyResult, add_parallel_arguments, load_study, study
+
+__all__ = [
+    # the marker and the contracts
+    "hookimpl",
+    "PathFamily",
+    "Checker",
+    "CollisionModel",
+    "Optimizer",
+    "ConstraintHandler",
+    "Command",
+    # records
+    "Obstacle",
+    "Solid",
+    "Rectangle",
+    "Circle",
+    "Polygon",
+    "Scenario",
+    "ScenarioEntry",
+    "Search",
+    "Budget",
+    "OptimizeResult",
+    "RouteProblem",
+    # errors
+    "CurveplanError",
+    "ConfigError",
+    "InapplicableError",
+    # options
+    "NoOptions",
+    "ToleranceOptions",
+    "in_range",
+    "check_point",
+    "check_positive",
+    "check_interval",
+    # expressions and geometry
+    "Expression",
+    "near_segment",
+    "point_segment_distance2",
+    "segment_segment_distance2",
+    "segment_ring_distance",
+    "point_ring_distance",
+    "in_angle",
+    "crossing_step",
+    "segments_cross",
+    # for commands
+    "dumps",
+    "output_folder",
+    "figure",
+    "draw_scene",
+    "draw_route",
+    "load_config",
+    "run",
+    "load_study",
+    "study",
+    "Study",
+    "StudyResult",
+    "add_parallel_arguments",
+]
