@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import copy
 import os
+import pathlib
+import sys
 from typing import Any
 
 # One BLAS thread, set before numpy loads: results then do not depend on the thread count (a sum's last digit
@@ -72,3 +74,27 @@ def rejects(tmp_path, capsys):
         assert not (tmp_path / "out").exists()  # nothing ran
 
     return check
+
+
+@pytest.fixture
+def install_plugin(tmp_path, monkeypatch):
+    """``install_plugin(module, code) -> folder``: *code* as the module *module* of a distribution (its name
+    *module* with dashes, version 1.2) with an entry point in the ``curveplan`` group, in *folder*, which is
+    put on ``sys.path`` (a subprocess finds it through ``PYTHONPATH=folder``); entry-point autoload is on. The
+    module is forgotten afterwards."""
+    installed: list[str] = []
+
+    def install(module: str, code: str) -> pathlib.Path:
+        (tmp_path / f"{module}.py").write_text(code)
+        info = tmp_path / f"{module}-1.2.dist-info"
+        info.mkdir()
+        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {module.replace('_', '-')}\nVersion: 1.2\n")
+        (info / "entry_points.txt").write_text(f"[curveplan]\n{module} = {module}\n")
+        monkeypatch.syspath_prepend(str(tmp_path))
+        monkeypatch.delenv("CURVEPLAN_DISABLE_PLUGIN_AUTOLOAD", raising=False)
+        installed.append(module)
+        return tmp_path
+
+    yield install
+    for module in installed:
+        sys.modules.pop(module, None)

@@ -110,6 +110,8 @@ _cloud = np.random.default_rng(0).uniform(0.0, 10.0, (100_000, 2))
 CLOUD = _cloud[np.lexsort((_cloud[:, 0], np.floor(_cloud[:, 1] * 10.0)))]
 #: CLOUD as shapely points, built once.
 CLOUD_GEOMS = shapely.points(CLOUD)
+#: fcl answers for every FCL_STRIDE-th point of the cloud only (the other backends for all of them).
+FCL_STRIDE = 10
 
 
 @SETTINGS
@@ -127,9 +129,12 @@ def test_backends_agree_on_inside(obstacles):
         if ob["kind"] == "circle" else shapely.intersects_xy(reference_geometry(ob), keep[0, :, 0], keep[0, :, 1])
         for ob in obstacles])
     for be, pr in problems(obstacles).items():
-        got = pr.model.inside(keep)[0]
-        assert got.shape == expected.shape
-        assert np.array_equal(got, expected), f"{be}: {np.count_nonzero(got != expected)} points differ"
+        # fcl, the slowest by far (a collision query per convex piece and run of points), on every tenth point:
+        # 10,000 points per scene still meet every obstacle's inside, outside and boundary band
+        step = FCL_STRIDE if be == "fcl" else 1
+        got, want = pr.model.inside(keep[:, ::step])[0], expected[:, ::step]
+        assert got.shape == want.shape
+        assert np.array_equal(got, want), f"{be}: {np.count_nonzero(got != want)} points differ"
 
 
 @SETTINGS
@@ -319,9 +324,14 @@ def test_distances_to_curved_kinds_stay_within_half_the_tolerance(backend):
         rng = np.random.default_rng(5)
         lo, hi = scenario.lower, scenario.upper
         points = rng.uniform(lo, hi, (1, 4000, 2))
-        d, reference = model.distance(points, points), exact.distance(points, points)
+        reference = exact.distance(points, points)
         near = reference < 0.5  # where a polygon's chords matter
         assert near.sum() > 100
+        # the backend on the points near the obstacles and every tenth of the others (fcl's distance costs
+        # about 0.5 ms a point)
+        keep = near.any(axis=1)[0] | (np.arange(points.shape[1]) % 10 == 0)
+        points, reference = points[:, keep], reference[:, :, keep]
+        d = model.distance(points, points)
         assert np.all(d <= reference + 1e-9)
         assert np.all(reference - d <= tau / 2 + 4e-5 * scenario.extent), (name, float((reference - d).max()), tau)
 

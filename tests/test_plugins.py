@@ -304,22 +304,9 @@ def curveplan_register_optimizers():
 '''
 
 
-def _install(tmp_path: pathlib.Path, monkeypatch, module: str, code: str) -> None:
-    """Install *code* as module *module* of a distribution with an entry point in the curveplan group."""
-    (tmp_path / f"{module}.py").write_text(code)
-    info = tmp_path / f"{module}-1.2.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {module.replace('_', '-')}\nVersion: 1.2\n")
-    (info / "entry_points.txt").write_text(f"[curveplan]\n{module} = {module}\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.delenv("CURVEPLAN_DISABLE_PLUGIN_AUTOLOAD", raising=False)
-
-
 @pytest.fixture
-def third_party(tmp_path, monkeypatch) -> pathlib.Path:
-    _install(tmp_path, monkeypatch, "acme_centre", _THIRD_PARTY)
-    yield tmp_path
-    sys.modules.pop("acme_centre", None)
+def third_party(install_plugin) -> pathlib.Path:
+    return install_plugin("acme_centre", _THIRD_PARTY)
 
 
 def test_an_entry_point_plugin_is_found_listed_and_usable(third_party, mixed) -> None:
@@ -417,10 +404,10 @@ def curveplan_register_commands():
 '''
 
 
-def test_hook_curveplan_register_commands(tmp_path, monkeypatch, capsys) -> None:
+def test_hook_curveplan_register_commands(install_plugin, capsys) -> None:
     from curveplan.cli import main
 
-    _install(tmp_path, monkeypatch, "acme_hello", _COMMAND)
+    install_plugin("acme_hello", _COMMAND)
     try:
         assert main(["hello", "--who", "plugins"]) == 0
         assert capsys.readouterr().out == "hello plugins\n"
@@ -473,9 +460,9 @@ def curveplan_register_optimisers():
 
 
 @pytest.mark.parametrize("case", sorted(_BROKEN))
-def test_a_broken_plugin_is_reported_once_and_skipped(case, tmp_path, monkeypatch, caplog, mixed) -> None:
+def test_a_broken_plugin_is_reported_once_and_skipped(case, install_plugin, caplog, mixed) -> None:
     code, error = _BROKEN[case]
-    _install(tmp_path, monkeypatch, "acme_broken", code)
+    install_plugin("acme_broken", code)
     try:
         plugins = get_plugin_manager()
     finally:
@@ -493,14 +480,14 @@ def test_a_broken_plugin_is_reported_once_and_skipped(case, tmp_path, monkeypatc
     assert str(err.value).endswith(f"; note: {broken}")
 
 
-def test_a_raising_hook_drops_all_of_that_plugins_contributions(tmp_path, monkeypatch) -> None:
+def test_a_raising_hook_drops_all_of_that_plugins_contributions(install_plugin) -> None:
     code = _THIRD_PARTY + '''
 
 @curveplan.hookimpl
 def curveplan_register_constraints():
     raise ValueError("half-finished")
 '''
-    _install(tmp_path, monkeypatch, "acme_half", code)
+    install_plugin("acme_half", code)
     try:
         plugins = get_plugin_manager()
     finally:
@@ -518,8 +505,8 @@ def _console(tmp_path: pathlib.Path, *args: str) -> subprocess.CompletedProcess:
                           cwd=tmp_path)
 
 
-def test_the_console_script_keeps_working_beside_a_broken_plugin(tmp_path, monkeypatch) -> None:
-    _install(tmp_path, monkeypatch, "acme_broken", _BROKEN["import"][0])
+def test_the_console_script_keeps_working_beside_a_broken_plugin(tmp_path, install_plugin) -> None:
+    install_plugin("acme_broken", _BROKEN["import"][0])
     warning = ("curveplan: warning: plugin 'acme_broken' (acme-broken 1.2, entry point acme_broken) failed to "
                "load: ModuleNotFoundError: No module named 'acme_missing_dependency'; skipped\n")
 

@@ -290,18 +290,54 @@ def _interrupted_study(path, out, options: list[str], sig: int) -> tuple[int, st
     return process.returncode, err, jsonl.read_text().count("\n")
 
 
-def test_sigterm_then_rerun_does_only_the_missing_runs(tmp_path) -> None:
-    import signal
+#: A plugin for the interruption tests: optimizer ``gate``, the built-in GWO, except that in a process whose
+#: environment has STUDY_GATE_AFTER=N its (N+1)-th run first sends the process SIGTERM. The study is then
+#: interrupted with exactly N runs recorded, however fast or loaded the machine (no race with its end).
+_GATE = """
+import os
+import signal
 
-    text = STUDY.replace("seeds = 2", "seeds = 12").replace("iterations = 4", "iterations = 20")
+import curveplan
+from curveplan_builtins.optimizers.gwo import GreyWolf
+
+_runs = 0
+
+
+class Gate(GreyWolf):
+    name = "gate"
+
+    def _optimize(self, search, rng):
+        global _runs
+        _runs += 1
+        if _runs == int(os.environ.get("STUDY_GATE_AFTER", "-1")) + 1:
+            os.kill(os.getpid(), signal.SIGTERM)
+        super()._optimize(search, rng)
+
+
+@curveplan.hookimpl
+def curveplan_register_optimizers():
+    return [Gate]
+"""
+
+
+def test_sigterm_then_rerun_does_only_the_missing_runs(tmp_path, install_plugin) -> None:
+    import os
+    import subprocess
+    import sys
+
+    folder = install_plugin("study_gate", _GATE)
+    text = STUDY.replace("seeds = 2", "seeds = 6").replace('["ga", "gwo"]', '["gate"]')  # 12 runs, all gated
     path, out = write(tmp_path, text), tmp_path / "out"
-    status, err, finished = _interrupted_study(path, out, [], signal.SIGTERM)
-    assert status == 130 and "interrupted" in err
-    assert 2 <= finished < 48
+    env = {**os.environ, "STUDY_GATE_AFTER": "5",
+           "PYTHONPATH": os.pathsep.join([str(folder), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, "-m", "curveplan.cli", "study", str(path), "--out", str(out), "--quiet"],
+                          capture_output=True, text=True, env=env, timeout=300)  # a hang guard, not a measurement
+    assert done.returncode == 130 and done.stderr.strip().splitlines()[-1] == "curveplan: error: interrupted"
+    assert (out / "runs.jsonl").read_text().count("\n") == 5
     resumed = curveplan.study(path, out, report=False)
-    assert resumed.ran == 48 - finished and len(resumed.records) == 48
+    assert resumed.ran == 12 - 5 and len(resumed.records) == 12
     reference = curveplan.study(path, tmp_path / "reference", report=False)
-    assert rows(out / "runs.csv") == rows(tmp_path / "reference" / "runs.csv") and reference.ran == 48
+    assert rows(out / "runs.csv") == rows(tmp_path / "reference" / "runs.csv") and reference.ran == 12
 
 
 def test_holm_and_vargha_delaney() -> None:
@@ -354,7 +390,9 @@ def test_curves_follow_the_history() -> None:
     assert feasible[0].tolist() == [False, False, True, True, True, True]
 
 
+@pytest.mark.slow
 def test_dask_local_gives_the_same_runs_as_serial(tmp_path) -> None:
+    """About 10 s, most of it two local clusters' start (run with ``pytest -m slow``)."""
     pytest.importorskip("dask.distributed")
     path = write(tmp_path)
     curveplan.study(path, tmp_path / "serial", report=False)
@@ -405,15 +443,15 @@ def test_an_unusable_dask_address_exits_2_naming_it(tmp_path, address, expected)
     import os
     import subprocess
     import sys
-    import time
 
     pytest.importorskip("dask.distributed")
-    env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "1s"}  # Dask's default is 30 s
-    started = time.monotonic()
+    # Dask's default connect timeout is 30 s; the message names the 1 s given here, so the error comes from that
+    # timeout (the subprocess's own timeout is only a guard against a hang)
+    env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "1s"}
     done = subprocess.run([sys.executable, "-m", "curveplan.cli", "study", str(write(tmp_path)), "--out",
                            str(tmp_path / "out"), "--dask", address], capture_output=True, text=True, env=env,
-                          timeout=60)
-    assert done.returncode == 2 and time.monotonic() - started < 30
+                          timeout=300)
+    assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and done.stderr.startswith("curveplan: error: --dask: ")
     assert expected in done.stderr and done.stdout == ""
 
