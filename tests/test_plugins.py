@@ -9,6 +9,7 @@ import inspect
 import json
 import os
 import pathlib
+import re
 import subprocess
 import sys
 import textwrap
@@ -179,6 +180,17 @@ def test_plugins_use_only_the_plugin_api() -> None:
     assert len(modules) > 30 and any(m.startswith("acme_curveplan") for _, m, _ in modules)
     found = {m: v for path, m, pkg in modules if (v := _private_imports(ast.parse(path.read_text()), m, pkg))}
     assert found == PENDING
+
+
+def test_the_plugin_api_is_documented_name_for_name() -> None:
+    """docs/writing_plugins.md's table of ``curveplan.plugin`` lists exactly its ``__all__``."""
+    import curveplan.plugin
+
+    doc = (ROOT / "docs" / "writing_plugins.md").read_text()
+    table = doc.split("`curveplan.plugin` holds:", 1)[1].split("\n\n", 2)[1]
+    names = {n for row in table.splitlines()[2:] for n in re.findall(r"`(\w+)`", row.split("|")[2])}
+    assert names == set(curveplan.plugin.__all__)
+    assert len(curveplan.plugin.__all__) == len(set(curveplan.plugin.__all__))
 
 
 def test_the_plugin_api_rule_catches_private_imports() -> None:
