@@ -270,47 +270,36 @@ def test_jobs_give_the_same_runs_as_serial(tmp_path) -> None:
     assert [{k: v for k, v in r.items() if k != "seconds"} for r in pooled.records] == strip
 
 
-def _interrupted_study(path, out, options: list[str], sig: int) -> tuple[int, str, int]:
-    """Run ``curveplan study`` in a subprocess, send it *sig* once two runs are in runs.jsonl; return its exit
-    status, its stderr and how many runs were kept."""
-    import subprocess
-    import sys
-    import time
-
-    process = subprocess.Popen([sys.executable, "-m", "curveplan.cli", "study", str(path), "--out", str(out),
-                                *options, "--quiet"], stderr=subprocess.PIPE, text=True)
-    jsonl = out / "runs.jsonl"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and process.poll() is None:
-        if jsonl.exists() and jsonl.read_text().count("\n") >= 2:
-            break
-        time.sleep(0.01)
-    process.send_signal(sig)
-    _, err = process.communicate(timeout=60)
-    return process.returncode, err, jsonl.read_text().count("\n")
-
-
-#: A plugin for the interruption tests: optimizer ``gate``, the built-in GWO, except that in a process whose
-#: environment has STUDY_GATE_AFTER=N its (N+1)-th run first sends the process SIGTERM. The study is then
-#: interrupted with exactly N runs recorded, however fast or loaded the machine (no race with its end).
+#: A plugin for the interruption tests: optimizer ``gate``, the built-in GWO, except where the environment has
+#: STUDY_GATE="N,RECORDS,SIGNAL": a run that starts when the file RECORDS holds N lines (runs.jsonl: N runs
+#: recorded) first sends SIGNAL to the process STUDY_GATE_PID (default: its own), once per study (a marker
+#: file beside RECORDS). In its own process the signal stops it there and then (exactly N runs recorded); in
+#: a Dask worker the run then never ends, so the study cannot end before the signal (at most one more run,
+#: the other worker's, is recorded). No race with the study's end, however fast or loaded the machine.
 _GATE = """
 import os
-import signal
+import time
+from pathlib import Path
 
 import curveplan
 from curveplan_builtins.optimizers.gwo import GreyWolf
-
-_runs = 0
 
 
 class Gate(GreyWolf):
     name = "gate"
 
     def _optimize(self, search, rng):
-        global _runs
-        _runs += 1
-        if _runs == int(os.environ.get("STUDY_GATE_AFTER", "-1")) + 1:
-            os.kill(os.getpid(), signal.SIGTERM)
+        if os.environ.get("STUDY_GATE"):
+            after, records, sig = os.environ["STUDY_GATE"].split(",")
+            if Path(records).exists() and Path(records).read_text().count("\\n") >= int(after):
+                pid = int(os.environ.get("STUDY_GATE_PID", os.getpid()))
+                try:
+                    os.close(os.open(records + ".gate", os.O_CREAT | os.O_EXCL))
+                    os.kill(pid, int(sig))
+                except FileExistsError:
+                    pass
+                if pid != os.getpid():
+                    time.sleep(600)
         super()._optimize(search, rng)
 
 
@@ -319,21 +308,34 @@ def curveplan_register_optimizers():
     return [Gate]
 """
 
+#: The interruption tests' study: 2 variants x 6 seeds, every run through the gate.
+_GATED = STUDY.replace("seeds = 2", "seeds = 6").replace('["ga", "gwo"]', '["gate"]')
 
-def test_sigterm_then_rerun_does_only_the_missing_runs(tmp_path, install_plugin) -> None:
+
+def _interrupted_study(folder: Path, path: Path, out: Path, options: list[str], after: int, sig: int,
+                       ) -> tuple[int, str, int]:
+    """``curveplan study`` in a subprocess that finds the gate plugin in *folder*, signalled by the gate with
+    *sig* once *after* runs are recorded; its exit status, its stderr and how many runs it recorded."""
     import os
     import subprocess
     import sys
 
-    folder = install_plugin("study_gate", _GATE)
-    text = STUDY.replace("seeds = 2", "seeds = 6").replace('["ga", "gwo"]', '["gate"]')  # 12 runs, all gated
-    path, out = write(tmp_path, text), tmp_path / "out"
-    env = {**os.environ, "STUDY_GATE_AFTER": "5",
+    env = {**os.environ, "STUDY_GATE": f"{after},{out / 'runs.jsonl'},{int(sig)}",
            "PYTHONPATH": os.pathsep.join([str(folder), os.environ.get("PYTHONPATH", "")])}
-    done = subprocess.run([sys.executable, "-m", "curveplan.cli", "study", str(path), "--out", str(out), "--quiet"],
+    code = ("import os, sys; os.environ['STUDY_GATE_PID'] = str(os.getpid()); from curveplan.cli import main; "
+            "sys.exit(main(sys.argv[1:]))")
+    done = subprocess.run([sys.executable, "-c", code, "study", str(path), "--out", str(out), *options, "--quiet"],
                           capture_output=True, text=True, env=env, timeout=300)  # a hang guard, not a measurement
-    assert done.returncode == 130 and done.stderr.strip().splitlines()[-1] == "curveplan: error: interrupted"
-    assert (out / "runs.jsonl").read_text().count("\n") == 5
+    return done.returncode, done.stderr, (out / "runs.jsonl").read_text().count("\n")
+
+
+def test_sigterm_then_rerun_does_only_the_missing_runs(tmp_path, install_plugin) -> None:
+    import signal
+
+    path, out = write(tmp_path, _GATED), tmp_path / "out"
+    status, err, finished = _interrupted_study(install_plugin("study_gate", _GATE), path, out, [], 5, signal.SIGTERM)
+    assert status == 130 and err.strip().splitlines()[-1] == "curveplan: error: interrupted"
+    assert finished == 5
     resumed = curveplan.study(path, out, report=False)
     assert resumed.ran == 12 - 5 and len(resumed.records) == 12
     reference = curveplan.study(path, tmp_path / "reference", report=False)
@@ -457,15 +459,15 @@ def test_an_unusable_dask_address_exits_2_naming_it(tmp_path, address, expected)
 
 
 @pytest.mark.slow
-def test_sigint_on_dask_local_then_rerun_does_only_the_missing_runs(tmp_path) -> None:
+def test_sigint_on_dask_local_then_rerun_does_only_the_missing_runs(tmp_path, install_plugin) -> None:
     """About 8 s, most of it the local cluster's start (run with ``pytest -m slow``)."""
     import signal
 
     pytest.importorskip("dask.distributed")
-    text = STUDY.replace("seeds = 2", "seeds = 6").replace("iterations = 4", "iterations = 30")
-    path, out = write(tmp_path, text), tmp_path / "out"
-    status, err, finished = _interrupted_study(path, out, ["--dask", "local"], signal.SIGINT)
+    path, out = write(tmp_path, _GATED), tmp_path / "out"
+    status, err, finished = _interrupted_study(install_plugin("study_gate", _GATE), path, out, ["--dask", "local"],
+                                               4, signal.SIGINT)
     assert status == 130 and err.strip().splitlines()[-1] == "curveplan: error: interrupted"
-    assert 2 <= finished < 24
+    assert finished in (4, 5)  # the other worker's run may finish before the client stops
     resumed = curveplan.study(path, out, report=False)
-    assert resumed.ran == 24 - finished and len(resumed.records) == 24
+    assert resumed.ran == 12 - finished and len(resumed.records) == 12
