@@ -9,6 +9,7 @@ import inspect
 import json
 import os
 import pathlib
+import re
 import subprocess
 import sys
 import textwrap
@@ -81,32 +82,155 @@ def test_builtins_are_listed_once() -> None:
     assert with_hooks == set(curveplan_builtins.PLUGINS)
 
 
-def _private_imports(tree: ast.AST) -> list[str]:
-    """Names imported from curveplan or curveplan_builtins modules that the module does not export (its
-    ``__all__``), and imports of private modules."""
-    found = []
+#: The plugin API: the only curveplan modules a plugin may import from, and of each only its ``__all__``.
+PLUGIN_API = ("curveplan", "curveplan.plugin", "curveplan.testing")
+
+#: The plugins the API rule reads: (source root, top-level package). The built-ins could be a third party's.
+PLUGIN_SOURCES = (("plugins", "curveplan_builtins"), ("examples/acme-plugin/src", "acme_curveplan"))
+
+#: Violations the rule knows of, each left to a change outside this branch's files, with where it is tracked.
+#: The test fails when one of them is gone too, so that this list cannot outlive the violation.
+PENDING = {
+    # review-2 section 4 step 4: _convex_pieces and _import_fcl move to a checkers/_fcl_common.py
+    "curveplan_builtins.checkers._fcl3d": ["curveplan_builtins.checkers.fcl_checker._convex_pieces",
+                                           "curveplan_builtins.checkers.fcl_checker._import_fcl"],
+}
+
+
+def _public(module: str) -> set[str]:
+    return set(getattr(importlib.import_module(module), "__all__", ()))
+
+
+def _private_imports(tree: ast.AST, module: str, is_package: bool = False) -> list[str]:
+    """What the plugin module *module* (a package's ``__init__`` when *is_package*) imports beyond the plugin
+    API. The rule:
+
+    - from curveplan, only the modules of :data:`PLUGIN_API`, and of each only the names in its ``__all__``
+      (``import curveplan.run`` and ``curveplan.options.require_range`` are violations as much as
+      ``from curveplan.options import require_range``);
+    - from its own distribution (``curveplan_builtins`` for a built-in), relative or absolute:
+
+      - never a name with a leading underscore, even from a sibling: such a name is private to its module;
+      - from its own package (its sibling modules, the package's ``__init__``), any other name, and the
+        package's private modules (``checkers/_broad.py`` is shared by the checkers beside it);
+      - from another package (``..solids`` from ``checkers/``), only names in the module's ``__all__``, and
+        never from a private module (a ``_name`` module is its own package's helper).
+    """
+    package = module if is_package else module.rpartition(".")[0]
+    root = module.split(".")[0]
+    found: list[str] = []
+
+    def check(target: str, names: list[str]) -> None:
+        if target.split(".")[0] == "curveplan":
+            if target not in PLUGIN_API:
+                found.append(target)
+            else:
+                found.extend(f"{target}.{n}" for n in names if n not in _public(target))
+            return
+        if target.split(".")[0] != root:
+            return  # numpy, shapely, ...
+        found.extend(f"{target}.{n}" for n in names if n.startswith("_"))
+        if target == package or target.rpartition(".")[0] == package:
+            return  # its own package
+        if any(part.startswith("_") for part in target.split(".")):
+            found.append(target)
+        else:
+            found.extend(f"{target}.{n}" for n in names if not n.startswith("_") and n not in _public(target))
+
     for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and node.module.split(".")[0] in (
-                "curveplan", "curveplan_builtins"):
-            module = importlib.import_module(node.module)
-            public = set(getattr(module, "__all__", ()))
-            found += [f"{node.module}.{a.name}" for a in node.names if a.name not in public]
-        elif isinstance(node, ast.Import):
-            found += [a.name for a in node.names if a.name.startswith("curveplan") and "._" in a.name]
-    return found
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                check(a.name, [])
+        elif isinstance(node, ast.ImportFrom):
+            base = package if node.level <= 1 else package.rsplit(".", node.level - 1)[0]
+            target = (base + "." + node.module if node.module else base) if node.level else node.module or ""
+            names = [a.name for a in node.names]
+            if node.level and not node.module:  # from . import sibling: the siblings are what is imported
+                for name in names:
+                    check(f"{target}.{name}", [])
+            else:
+                check(target, names)
+        elif isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "curveplan":
+            if node.attr not in _public("curveplan") and f"curveplan.{node.attr}" not in PLUGIN_API:
+                found.append(f"curveplan.{node.attr}")
+        elif (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Attribute)
+              and isinstance(node.value.value, ast.Name) and node.value.value.id == "curveplan"
+              and f"curveplan.{node.value.attr}" in PLUGIN_API[1:] and node.attr not in _public(
+                  f"curveplan.{node.value.attr}")):
+            found.append(f"curveplan.{node.value.attr}.{node.attr}")
+    return sorted(found)
 
 
-def test_builtins_use_only_the_public_api() -> None:
-    """Every name a built-in imports from curveplan, or from another built-in, is in that module's
-    ``__all__``: the built-ins could be a third party's plugin."""
-    for path in _python_files("plugins"):
-        assert _private_imports(ast.parse(path.read_text())) == [], path
+def _plugin_modules() -> list[tuple[pathlib.Path, str, bool]]:
+    """Every module of the built-ins and of the example plugin: (path, module name, is a package)."""
+    out = []
+    for folder, package in PLUGIN_SOURCES:
+        for path in sorted((ROOT / folder / package).rglob("*.py")):
+            parts = path.relative_to(ROOT / folder).with_suffix("").parts
+            is_package = parts[-1] == "__init__"
+            out.append((path, ".".join(parts[:-1] if is_package else parts), is_package))
+    return out
 
 
-def test_the_public_api_rule_catches_private_imports() -> None:
-    tree = ast.parse("from curveplan.options import _plain\nfrom curveplan import hookimpl, _secret\n"
-                     "from curveplan_builtins.optimizers.gwo import rank_leaders\nimport curveplan._x\n")
-    assert _private_imports(tree) == ["curveplan.options._plain", "curveplan._secret", "curveplan._x"]
+def test_plugins_use_only_the_plugin_api() -> None:
+    """Every name a built-in (or the example plugin) imports from curveplan is in the plugin API, and every
+    name it imports from another of its modules is allowed by :func:`_private_imports`'s rule: the built-ins
+    could be a third party's plugin, and a plugin module can change what it does not export."""
+    modules = _plugin_modules()
+    assert len(modules) > 30 and any(m.startswith("acme_curveplan") for _, m, _ in modules)
+    found = {m: v for path, m, pkg in modules if (v := _private_imports(ast.parse(path.read_text()), m, pkg))}
+    assert found == PENDING
+
+
+def test_the_plugin_api_is_documented_name_for_name() -> None:
+    """docs/writing_plugins.md's table of ``curveplan.plugin`` lists exactly its ``__all__``."""
+    import curveplan.plugin
+
+    doc = (ROOT / "docs" / "writing_plugins.md").read_text()
+    table = doc.split("`curveplan.plugin` holds:", 1)[1].split("\n\n", 2)[1]
+    names = {n for row in table.splitlines()[2:] for n in re.findall(r"`(\w+)`", row.split("|")[2])}
+    assert names == set(curveplan.plugin.__all__)
+    assert len(curveplan.plugin.__all__) == len(set(curveplan.plugin.__all__))
+
+
+def test_the_plugin_api_rule_catches_private_imports() -> None:
+    def rule(source: str, module: str = "curveplan_builtins.checkers.analytic", is_package: bool = False):
+        return _private_imports(ast.parse(textwrap.dedent(source)), module, is_package)
+
+    # curveplan: only its face, curveplan.plugin and curveplan.testing, and of those only __all__
+    assert rule("""
+        import curveplan
+        import curveplan.plugin
+        from curveplan import Checker, hookimpl
+        from curveplan.plugin import ToleranceOptions, require_range, near_segment
+        from curveplan.testing import check_checker
+        x = curveplan.hookimpl, curveplan.plugin.dumps, curveplan.ConfigError
+        """) == []
+    assert rule("""
+        import curveplan._x
+        import curveplan.run
+        from curveplan.options import require_range
+        from curveplan import hookimpl, _secret
+        from curveplan.plugin import parse_options
+        x = curveplan.options.require_range, curveplan.geometry, curveplan.plugin.finite
+        """) == ["curveplan._secret", "curveplan._x", "curveplan.geometry", "curveplan.options", "curveplan.options",
+                 "curveplan.plugin.finite", "curveplan.plugin.parse_options", "curveplan.run"]
+    # its own package: siblings and the package's private modules, but no private names
+    assert rule("from ._broad import BoxGrid\nfrom . import _convex, fcl_checker\n"
+                "from curveplan_builtins.checkers.fcl_checker import FclModel\n") == []
+    assert rule("from .fcl_checker import _convex_pieces, FclChecker\nfrom ._broad import _helper\n",
+                "curveplan_builtins.checkers._fcl3d") == ["curveplan_builtins.checkers._broad._helper",
+                                                          "curveplan_builtins.checkers.fcl_checker._convex_pieces"]
+    # another package: only its __all__, never its private modules
+    assert rule("from ..solids import Box, Sphere\nfrom curveplan_builtins.optimizers.gwo import rank_leaders\n") == []
+    assert rule("from ..optimizers.ga import decode\nfrom ..checkers._broad import BoxGrid\n"
+                "from .checkers import _convex\nimport curveplan_builtins.checkers._fields\n",
+                "curveplan_builtins.paper") == [
+        "curveplan_builtins.checkers._broad", "curveplan_builtins.checkers._convex",
+        "curveplan_builtins.checkers._fields", "curveplan_builtins.optimizers.ga.decode"]
+    # a package's __init__ is in its own package; the example plugin's siblings alike
+    assert rule("from ._broad import BoxGrid\n", "curveplan_builtins.checkers", is_package=True) == []
+    assert rule("from .ellipse import Ellipse\n", "acme_curveplan.conic") == []
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -294,22 +418,9 @@ def curveplan_register_optimizers():
 '''
 
 
-def _install(tmp_path: pathlib.Path, monkeypatch, module: str, code: str) -> None:
-    """Install *code* as module *module* of a distribution with an entry point in the curveplan group."""
-    (tmp_path / f"{module}.py").write_text(code)
-    info = tmp_path / f"{module}-1.2.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {module.replace('_', '-')}\nVersion: 1.2\n")
-    (info / "entry_points.txt").write_text(f"[curveplan]\n{module} = {module}\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.delenv("CURVEPLAN_DISABLE_PLUGIN_AUTOLOAD", raising=False)
-
-
 @pytest.fixture
-def third_party(tmp_path, monkeypatch) -> pathlib.Path:
-    _install(tmp_path, monkeypatch, "acme_centre", _THIRD_PARTY)
-    yield tmp_path
-    sys.modules.pop("acme_centre", None)
+def third_party(install_plugin) -> pathlib.Path:
+    return install_plugin("acme_centre", _THIRD_PARTY)
 
 
 def test_an_entry_point_plugin_is_found_listed_and_usable(third_party, mixed) -> None:
@@ -407,10 +518,10 @@ def curveplan_register_commands():
 '''
 
 
-def test_hook_curveplan_register_commands(tmp_path, monkeypatch, capsys) -> None:
+def test_hook_curveplan_register_commands(install_plugin, capsys) -> None:
     from curveplan.cli import main
 
-    _install(tmp_path, monkeypatch, "acme_hello", _COMMAND)
+    install_plugin("acme_hello", _COMMAND)
     try:
         assert main(["hello", "--who", "plugins"]) == 0
         assert capsys.readouterr().out == "hello plugins\n"
@@ -463,9 +574,9 @@ def curveplan_register_optimisers():
 
 
 @pytest.mark.parametrize("case", sorted(_BROKEN))
-def test_a_broken_plugin_is_reported_once_and_skipped(case, tmp_path, monkeypatch, caplog, mixed) -> None:
+def test_a_broken_plugin_is_reported_once_and_skipped(case, install_plugin, caplog, mixed) -> None:
     code, error = _BROKEN[case]
-    _install(tmp_path, monkeypatch, "acme_broken", code)
+    install_plugin("acme_broken", code)
     try:
         plugins = get_plugin_manager()
     finally:
@@ -483,14 +594,14 @@ def test_a_broken_plugin_is_reported_once_and_skipped(case, tmp_path, monkeypatc
     assert str(err.value).endswith(f"; note: {broken}")
 
 
-def test_a_raising_hook_drops_all_of_that_plugins_contributions(tmp_path, monkeypatch) -> None:
+def test_a_raising_hook_drops_all_of_that_plugins_contributions(install_plugin) -> None:
     code = _THIRD_PARTY + '''
 
 @curveplan.hookimpl
 def curveplan_register_constraints():
     raise ValueError("half-finished")
 '''
-    _install(tmp_path, monkeypatch, "acme_half", code)
+    install_plugin("acme_half", code)
     try:
         plugins = get_plugin_manager()
     finally:
@@ -508,8 +619,8 @@ def _console(tmp_path: pathlib.Path, *args: str) -> subprocess.CompletedProcess:
                           cwd=tmp_path)
 
 
-def test_the_console_script_keeps_working_beside_a_broken_plugin(tmp_path, monkeypatch) -> None:
-    _install(tmp_path, monkeypatch, "acme_broken", _BROKEN["import"][0])
+def test_the_console_script_keeps_working_beside_a_broken_plugin(tmp_path, install_plugin) -> None:
+    install_plugin("acme_broken", _BROKEN["import"][0])
     warning = ("curveplan: warning: plugin 'acme_broken' (acme-broken 1.2, entry point acme_broken) failed to "
                "load: ModuleNotFoundError: No module named 'acme_missing_dependency'; skipped\n")
 

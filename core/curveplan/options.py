@@ -28,7 +28,7 @@ from .errors import ConfigError, InapplicableError
 T = typing.TypeVar("T")
 
 __all__ = ["NoOptions", "ToleranceOptions", "parse_options", "split_options", "check_value", "option_fields",
-           "check_option_types", "require_range", "in_range", "Range", "ranged", "check_ranges", "require_dims",
+           "check_option_types", "require_range", "Range", "ranged", "check_ranges", "require_dims",
            "check_point", "check_positive", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
 
 #: The largest magnitude of a number in a config: coordinates, radii and their squares and products stay
@@ -211,10 +211,6 @@ def require_range(value: float | None, key: str, low: float | None = None, high:
         span = f"{'<' if high_open else '<='} {high}"
     noun = what or ("an integer" if isinstance(value, int) and not isinstance(value, bool) else "a number")
     raise ConfigError(key, f"expected {noun} {span}, got {_short(value)}")
-
-
-#: The former name of :func:`require_range` (plugins written against it keep working).
-in_range = require_range
 
 
 @dataclasses.dataclass(frozen=True)

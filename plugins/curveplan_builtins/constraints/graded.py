@@ -23,7 +23,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConstraintHandler
-from curveplan.options import require_range
+from curveplan.plugin import require_range
 
 
 class Graded(ConstraintHandler):

@@ -35,7 +35,7 @@ import numpy as np
 
 import curveplan
 from curveplan import Optimizer, Search
-from curveplan.options import require_range
+from curveplan.plugin import require_range
 
 
 class CMAES(Optimizer):

@@ -51,7 +51,7 @@ import numpy as np
 
 import curveplan
 from curveplan import Optimizer, Search
-from curveplan.options import require_range
+from curveplan.plugin import require_range
 from curveplan_builtins.optimizers.gwo import leader_moves, rank_leaders
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 import curveplan
 from curveplan import PathFamily
-from curveplan.options import require_range
+from curveplan.plugin import require_range
 
 
 @lru_cache(maxsize=32)

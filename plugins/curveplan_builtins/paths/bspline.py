@@ -28,7 +28,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, PathFamily
-from curveplan.options import require_range
+from curveplan.plugin import require_range
 
 
 def clamped_knots(n_control: int, degree: int) -> np.ndarray:

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 
 from curveplan import ConfigError, Optimizer, Search
-from curveplan.options import in_range
+from curveplan.plugin import require_range
 
 
 class EvolutionStrategy(Optimizer):
@@ -27,7 +27,7 @@ class EvolutionStrategy(Optimizer):
         immigrants: float = 0.1
 
         def __post_init__(self) -> None:
-            in_range(self.step, "step", 0.0, 1.0, low_open=True)
+            require_range(self.step, "step", 0.0, 1.0, low_open=True)
             if not 0.0 <= self.immigrants < 1.0:
                 raise ConfigError("immigrants", f"expected a number in [0, 1), got {self.immigrants!r}")
 
