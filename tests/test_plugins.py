@@ -289,32 +289,27 @@ def curveplan_register_optimizers():
 '''
 
 
-def test_two_distributions_that_clash_break_only_configs_that_use_the_name(tmp_path, monkeypatch, capsys,
+def test_two_distributions_that_clash_break_only_configs_that_use_the_name(tmp_path, install_plugin, capsys,
                                                                           mixed) -> None:
     from curveplan.cli import main
 
     for module in ("acme_wolf", "zeta_wolf"):
-        (tmp_path / module).mkdir()
-        _install(tmp_path / module, monkeypatch, module, _CLASHING.format(name="wolf"))
-    try:
-        assert main(["plugins"]) == 0
-        out, err = capsys.readouterr()
-        assert out.count(" wolf ") == 2 and "acme-wolf" in out and "zeta-wolf" in out
-        warning = [line for line in err.splitlines() if "'wolf'" in line]
-        assert len(warning) == 1 and "acme-wolf 1.2" in warning[0] and "zeta-wolf 1.2" in warning[0]
-        config = tmp_path / "run.toml"
-        config.write_text(_toml(mixed, optimizer={"name": "wolf", "seed": 0}))
-        assert main(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"]) == 2
-        err = capsys.readouterr().err.strip().splitlines()[-1]
-        assert str(config) in err and "optimizer 'wolf' is provided by both" in err
-        assert '[plugins] disable = ["acme_wolf"] or [plugins] disable = ["zeta_wolf"]' in err
-        config.write_text(_toml(mixed, optimizer={"name": "wolf", "seed": 0}, plugins={"disable": ["zeta_wolf"]}))
-        assert main(["run", str(config), "--out", str(tmp_path / "out2"), "--quiet"]) == 0
-        config.write_text(_toml(mixed, optimizer={"name": "ga", "seed": 0, "iterations": 2}))
-        assert main(["run", str(config), "--out", str(tmp_path / "out3"), "--quiet"]) == 0
-    finally:
-        sys.modules.pop("acme_wolf", None)
-        sys.modules.pop("zeta_wolf", None)
+        install_plugin(module, _CLASHING.format(name="wolf"))
+    assert main(["plugins"]) == 0
+    out, err = capsys.readouterr()
+    assert out.count(" wolf ") == 2 and "acme-wolf" in out and "zeta-wolf" in out
+    warning = [line for line in err.splitlines() if "'wolf'" in line]
+    assert len(warning) == 1 and "acme-wolf 1.2" in warning[0] and "zeta-wolf 1.2" in warning[0]
+    config = tmp_path / "run.toml"
+    config.write_text(_toml(mixed, optimizer={"name": "wolf", "seed": 0}))
+    assert main(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert str(config) in err and "optimizer 'wolf' is provided by both" in err
+    assert '[plugins] disable = ["acme_wolf"] or [plugins] disable = ["zeta_wolf"]' in err
+    config.write_text(_toml(mixed, optimizer={"name": "wolf", "seed": 0}, plugins={"disable": ["zeta_wolf"]}))
+    assert main(["run", str(config), "--out", str(tmp_path / "out2"), "--quiet"]) == 0
+    config.write_text(_toml(mixed, optimizer={"name": "ga", "seed": 0, "iterations": 2}))
+    assert main(["run", str(config), "--out", str(tmp_path / "out3"), "--quiet"]) == 0
 
 
 def _toml(mixed: dict, **tables: dict) -> str:
@@ -348,23 +343,20 @@ _BROKEN_CONTRIBUTIONS = {
 
 
 @pytest.mark.parametrize("case", sorted(_BROKEN_CONTRIBUTIONS))
-def test_a_broken_contribution_is_one_line_naming_the_distribution(case, tmp_path, monkeypatch, capsys,
+def test_a_broken_contribution_is_one_line_naming_the_distribution(case, tmp_path, install_plugin, capsys,
                                                                   mixed) -> None:
     from curveplan.cli import main
 
     body, items, what = _BROKEN_CONTRIBUTIONS[case]
     code = f"import curveplan\n{body}\n@curveplan.hookimpl\ndef curveplan_register_optimizers():\n    return {items}\n"
-    _install(tmp_path, monkeypatch, "acme_broken", code)
-    try:
-        config = tmp_path / "run.toml"
-        config.write_text(_toml(mixed, optimizer={"name": "wolf", "seed": 0}))
-        assert main(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"]) == 2
-        err = capsys.readouterr().err.strip().splitlines()
-        assert err[-1].startswith(f"curveplan: error: {config}: optimizer.name: unknown optimizer 'wolf'")
-        assert "plugin 'acme_broken' (acme-broken 1.2" in err[-1] and what in err[-1]
-        assert all("Traceback" not in line for line in err)
-    finally:
-        sys.modules.pop("acme_broken", None)
+    install_plugin("acme_broken", code)
+    config = tmp_path / "run.toml"
+    config.write_text(_toml(mixed, optimizer={"name": "wolf", "seed": 0}))
+    assert main(["run", str(config), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith(f"curveplan: error: {config}: optimizer.name: unknown optimizer 'wolf'")
+    assert "plugin 'acme_broken' (acme-broken 1.2" in err[-1] and what in err[-1]
+    assert all("Traceback" not in line for line in err)
 
 
 def test_a_misspelled_hook_fails_at_startup() -> None:
