@@ -122,7 +122,7 @@ def load_config(config: str | os.PathLike[str] | Mapping[str, Any], *, seed: int
         source, data = "<dict>", dict(config)
     else:
         source = os.fspath(config)
-        data = _read_toml(source)
+        data = read_toml(source)
     if base is None and source != "<dict>":
         base = os.path.dirname(os.path.abspath(source))
     try:
@@ -140,7 +140,7 @@ MAX_CONFIG_BYTES = 1 << 20
 MAX_NESTING = 16
 
 
-def _read_toml(source: str) -> dict[str, Any]:
+def read_toml(source: str) -> dict[str, Any]:
     """The parsed TOML of the regular file *source*, of at most :data:`MAX_CONFIG_BYTES` and nested at most
     :data:`MAX_NESTING` deep; ConfigError otherwise. The file's kind is checked before it is opened, so a
     FIFO or a device is refused instead of read until memory runs out or forever."""

@@ -14,10 +14,10 @@ from .backends import SINGLE_THREADED, add_parallel_arguments
 from .execute import execute, run_seeds
 from .result import StudyResult
 from .runner import study
-from .spec import MAX_CELLS, MAX_RUNS, MAX_SEEDS, STUDY_KEYS, Cell, Study, load_study
+from .spec import Cell, Study, load_study
 from .stats import SUMMARY_COLUMNS, SeedSummary, success, summarize, summary_rows, wilson
 from .store import RECORD_FIELDS, RUN_COLUMNS
 
 __all__ = ["run_seeds", "SeedSummary", "summarize", "Study", "Cell", "StudyResult", "load_study", "study",
            "add_parallel_arguments", "execute", "success", "summary_rows", "wilson", "RUN_COLUMNS", "SUMMARY_COLUMNS",
-           "RECORD_FIELDS", "SINGLE_THREADED", "STUDY_KEYS", "MAX_SEEDS", "MAX_CELLS", "MAX_RUNS"]
+           "RECORD_FIELDS", "SINGLE_THREADED"]

@@ -13,23 +13,15 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
-from ..config import TABLES, Config, _read_toml, load_config
+from ..config import Config, load_config, read_toml
 from ..errors import ConfigError, CurveplanError
 from ..manager import Plugins, get_plugin_manager
-from ..options import check_value
 from ..output import finite
 from ..problem import RouteProblem
 from ..run import problem_for, versions
+from ..tables import parse_study
 
-__all__ = ["Study", "Cell", "load_study", "STUDY_KEYS", "MAX_SEEDS", "MAX_CELLS", "MAX_RUNS"]
-
-#: The keys of a study file's ``[study]`` table.
-STUDY_KEYS = ("seeds", "grid", "variants", "scenarios", "ratio_target")
-
-#: The most seeds, cells and runs a study may hold (each run is a line of runs.jsonl).
-MAX_SEEDS = 100_000
-MAX_CELLS = 10_000
-MAX_RUNS = 1_000_000
+__all__ = ["Study", "Cell", "load_study"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -116,7 +108,7 @@ def load_study(study: str | os.PathLike[str] | Mapping[str, Any], *, plugins: Pl
         source, data = source or "<dict>", copy.deepcopy(dict(study))
     else:
         source = os.fspath(study)
-        data = _read_toml(source)
+        data = read_toml(source)
     try:
         checked = _load_study(data, source, plugins)
     except ConfigError as err:
@@ -125,44 +117,10 @@ def load_study(study: str | os.PathLike[str] | Mapping[str, Any], *, plugins: Pl
 
 
 def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> Study:
-    if "study" not in data:
-        raise ConfigError("study", "missing required table: a study file is a run config plus a [study] table "
-                          "(docs/studies.md)")
-    table = data.pop("study")
-    if not isinstance(table, Mapping):
-        raise ConfigError("study", f"expected a table, got {table!r}")
-    for key in table:
-        if key not in STUDY_KEYS:
-            raise ConfigError(f"study.{key}", f"unknown key; valid keys here: {', '.join(STUDY_KEYS)}")
-    for key in data:
-        if key not in TABLES:
-            raise ConfigError(key, f"unknown table; valid tables: study, {', '.join(TABLES)}")
-    seeds = _seeds(table.get("seeds", 30))
-    ratio_target = check_value(table.get("ratio_target", 1.1), float, "study.ratio_target")
-    if not ratio_target >= 1.0:
-        raise ConfigError("study.ratio_target", f"expected a number >= 1, got {ratio_target}")
-
-    optimizer = data.get("optimizer")
-    if isinstance(optimizer, list):
-        if len(optimizer) != 1:
-            raise ConfigError("optimizer", "a study file has a single [optimizer] table; vary the optimizer with "
-                              "[study.grid] (\"optimizer.name\" = [...]) or [[study.variants]]")
-        data["optimizer"] = optimizer = optimizer[0]
-    if optimizer is None:
-        raise ConfigError("optimizer", "missing required table")
-    if not isinstance(optimizer, Mapping):
-        raise ConfigError("optimizer", f"expected a table, got {optimizer!r}")
-    if "seed" in optimizer:
-        raise ConfigError("optimizer.seed", "a study sets the seed of every run from [study] seeds; remove it")
-
-    grid = _grid(table.get("grid", {}))
-    variants = _variants(table.get("variants", []), grid)
-    scenarios = _scenarios(table, data)
+    study_table, base = parse_study(data)
+    grid, variants, scenarios, seeds = (study_table.grid, study_table.variants, study_table.scenarios,
+                                        study_table.seed_values)
     points = list(itertools.product(*grid.values())) if grid else [()]
-    n_cells = len(scenarios) * max(len(variants), 1) * len(points)
-    if n_cells > MAX_CELLS or n_cells * len(seeds) > MAX_RUNS:
-        raise ConfigError("study", f"{n_cells} cells x {len(seeds)} seeds; at most {MAX_CELLS} cells and "
-                          f"{MAX_RUNS} runs")
 
     managers: dict[tuple[str, ...], Plugins] = {}
     cells: list[Cell] = []
@@ -175,7 +133,7 @@ def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> S
                 for key, value in zip(grid, point):
                     overrides[key] = value
                     label_parts.append(_show(value))
-                config = copy.deepcopy(data)
+                config = copy.deepcopy(base)
                 config["scenario"] = copy.deepcopy(scenario)
                 label = "/".join(label_parts)
                 where = f"cell {label!r}" if label else "the study"
@@ -207,93 +165,8 @@ def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> S
                                       "a unique name and each variant a unique label")
                 seen[(name, label)] = s
                 cells.append(Cell(scenario=name, label=label, overrides=overrides, config=resolved, loaded=loaded))
-    return Study(source=source, seeds=seeds, cells=tuple(cells), table=copy.deepcopy(dict(table)),
-                 ratio_target=ratio_target)
-
-
-def _seeds(value: Any) -> tuple[int, ...]:
-    if isinstance(value, bool) or not isinstance(value, (int, list)):
-        raise ConfigError("study.seeds", f"expected a number of seeds or a list of seeds, got {value!r}")
-    if isinstance(value, int):
-        if not 1 <= value <= MAX_SEEDS:
-            raise ConfigError("study.seeds", f"expected a number of seeds in [1, {MAX_SEEDS}], got {value}")
-        return tuple(range(value))
-    if not value or len(value) > MAX_SEEDS:
-        raise ConfigError("study.seeds", f"expected a list of 1 to {MAX_SEEDS} seeds, got {len(value)}")
-    for i, seed in enumerate(value):
-        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
-            raise ConfigError(f"study.seeds[{i}]", f"expected an integer >= 0, got {seed!r}")
-    if len(set(value)) != len(value):
-        raise ConfigError("study.seeds", "a seed appears twice")
-    return tuple(value)
-
-
-def _check_dotted(key: Any, where: str) -> None:
-    if not isinstance(key, str) or "." not in key or any(not part for part in key.split(".")):
-        raise ConfigError(where, f"expected a dotted config key such as \"optimizer.name\", got {key!r}")
-    table = key.split(".")[0]
-    if table not in TABLES or table == "scenario":
-        tables = ", ".join(t for t in TABLES if t != "scenario")
-        raise ConfigError(where, f"{key!r}: the first part must name a table of the config ({tables}); vary "
-                          "scenarios with [[study.scenarios]]")
-    if key == "optimizer.seed":
-        raise ConfigError(where, "the seed of every run comes from [study] seeds")
-
-
-def _grid(value: Any) -> dict[str, list[Any]]:
-    if not isinstance(value, Mapping):
-        raise ConfigError("study.grid", f"expected a table of dotted keys and lists of values, got {value!r}")
-    grid: dict[str, list[Any]] = {}
-    for key, values in value.items():
-        where = f'study.grid."{key}"'
-        _check_dotted(key, where)
-        if not isinstance(values, list) or not values:
-            raise ConfigError(where, f"expected a non-empty list of values, got {values!r}")
-        grid[key] = list(values)
-    return grid
-
-
-def _variants(value: Any, grid: Mapping[str, Any]) -> list[dict[str, Any]]:
-    if not isinstance(value, list):
-        raise ConfigError("study.variants", "expected an array of tables [[study.variants]]")
-    out: list[dict[str, Any]] = []
-    labels: set[str] = set()
-    for i, variant in enumerate(value):
-        prefix = f"study.variants[{i}]"
-        if not isinstance(variant, Mapping):
-            raise ConfigError(prefix, f"expected a table, got {variant!r}")
-        label = variant.get("label")
-        if not isinstance(label, str) or not label.strip():
-            raise ConfigError(f"{prefix}.label", "missing: every variant needs a non-empty label")
-        if label in labels:
-            raise ConfigError(f"{prefix}.label", f"{label!r} labels two variants")
-        labels.add(label)
-        for key in variant:
-            if key == "label":
-                continue
-            if isinstance(variant[key], Mapping):
-                raise ConfigError(f'{prefix}.{key}', 'write overrides as quoted dotted keys: "path.family" = "bspline"')
-            _check_dotted(key, f'{prefix}."{key}"')
-            if key in grid:
-                raise ConfigError(f'{prefix}."{key}"', "is also a key of [study.grid]; set it in one place")
-        out.append(dict(variant))
-    return out
-
-
-def _scenarios(table: Mapping[str, Any], data: Mapping[str, Any]) -> list[Any]:
-    if "scenarios" not in table:
-        if "scenario" not in data:
-            raise ConfigError("scenario", "missing required table (or give [[study.scenarios]])")
-        return [data["scenario"]]
-    value = table["scenarios"]
-    if "scenario" in data:
-        raise ConfigError("study.scenarios", "the file has a [scenario] table too; give one or the other")
-    if not isinstance(value, list) or not value:
-        raise ConfigError("study.scenarios", "expected a non-empty array of tables [[study.scenarios]]")
-    for i, entry in enumerate(value):
-        if not isinstance(entry, Mapping):
-            raise ConfigError(f"study.scenarios[{i}]", f"expected a scenario table, got {entry!r}")
-    return list(value)
+    return Study(source=source, seeds=seeds, cells=tuple(cells), table=copy.deepcopy(dict(data["study"])),
+                 ratio_target=study_table.ratio_target)
 
 
 def _set(config: dict[str, Any], dotted: str, value: Any, where: str) -> None:
