@@ -3,7 +3,8 @@
 
 A study of paper/combination-2 (cubic Bezier, analytic checker, population 20, 25 iterations), GA and GWO x
 500 seeds each, run into a fresh folder serially and with two worker processes; the runs' own solver times
-are summed from runs.csv (``seconds``). Prints a markdown table (kept in docs/performance.md). Not a test.
+are summed from runs.csv (``search_seconds + polish_seconds``; ``seconds`` is the whole run's). Prints a
+markdown table (kept in docs/performance.md). Not a test.
 
 Run:  python benchmarks/study_parallel.py [--seeds 500]
 """
@@ -38,7 +39,7 @@ def measure(seeds: int, jobs: int) -> tuple[float, float, int]:
         wall = time.perf_counter() - start
         with open(out / "runs.csv", newline="") as fh:
             rows = list(csv.DictReader(fh))
-    return wall, sum(float(r["seconds"]) for r in rows), len(rows)
+    return wall, sum(float(r["search_seconds"]) + float(r["polish_seconds"]) for r in rows), len(rows)
 
 
 def main() -> None:

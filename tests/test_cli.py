@@ -29,6 +29,7 @@ def test_run_example_end_to_end(tmp_path, capsys) -> None:
     assert main(["run", str(EXAMPLE), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "ga " in out and "gwo " in out and "feasible yes" in out
+    assert out.count(", search ") == 2 and " s in all: loading the config " in out
     data = json.loads((tmp_path / "result.json").read_text())
     assert set(data) == {"schema_version", "config", "versions", "runs"} and data["schema_version"] == 2
     assert [r["optimizer"] for r in data["runs"]] == [r["label"] for r in data["runs"]] == ["ga", "gwo"]

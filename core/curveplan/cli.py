@@ -18,6 +18,7 @@ import errno
 import logging
 import os
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -190,12 +191,15 @@ def _configure_logging(verbosity: int) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
     config = load_config(args.config, seed=args.seed)
+    loaded = time.perf_counter()
     folder = output_folder(args.out if args.out else Path("results") / Path(args.config).stem, force=args.force)
     out = folder.path
     quiet = args.quiet or args.less > 0
     _log.debug("running %d optimizer(s) of %s", len(config.optimizers), config.source)
     report = run(config)
+    ran = time.perf_counter()
     data = report.to_dict()
 
     def files(staging: Path) -> None:
@@ -206,6 +210,7 @@ def _run(args: argparse.Namespace) -> int:
         plot_convergence(report.runs, staging / "convergence.png")
 
     folder.write(files)
+    end = time.perf_counter()
     if not quiet:
         bound = report.problem.lower_bound
         what = "shortest collision-free polyline" if config.scenario.dim == 2 else "straight start-goal distance"
@@ -232,6 +237,8 @@ def _run(args: argparse.Namespace) -> int:
                       f"{fallback['fitness']:.6g}, params {fallback['params']}" if fallback else
                       f"  {label}: none of the routes it evaluated passes verification.")
         print(_printable(f"wrote {out / 'result.json'}, {out / 'path.png'}, {out / 'convergence.png'}"))
+        print(f"{end - start:.2f} s in all: loading the config {loaded - start:.2f} s, the runs {ran - loaded:.2f} s, "
+              f"writing the files and figures {end - ran:.2f} s")
     return 0
 
 

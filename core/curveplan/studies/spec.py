@@ -19,7 +19,7 @@ from ..manager import Plugins, get_plugin_manager
 from ..options import check_value
 from ..output import finite
 from ..problem import RouteProblem
-from ..run import loaded_config, problem_for, versions
+from ..run import problem_for, versions
 
 __all__ = ["Study", "Cell", "load_study", "STUDY_KEYS", "MAX_SEEDS", "MAX_CELLS", "MAX_RUNS"]
 
@@ -62,7 +62,7 @@ class Cell:
 
     def problem(self) -> RouteProblem:
         """The cell's problem, built once per process (the one :func:`load_study` checked)."""
-        return problem_for(loaded_config(self.config))
+        return problem_for(self.loaded)
 
     def key(self, seed: int) -> str:
         """The run's identity: a hash of the cell's label and the run's resolved config (seed included). A
