@@ -66,7 +66,7 @@ def test_the_acme_example_validates_with_the_acme_plugin(monkeypatch) -> None:
         assert errors(jsonschema.Draft202012Validator(schema), bad)
     finally:
         for name in [n for n in sys.modules if n.startswith("acme_curveplan")]:
-            monkeypatch.delitem(sys.modules, name)
+            sys.modules.pop(name)  # as test_plugins does: the next import finds the installed package, if any
 
 
 def _set(data: dict[str, Any], dotted: str, value: Any) -> dict[str, Any]:
