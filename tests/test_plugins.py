@@ -441,7 +441,8 @@ def test_tracing_prints_every_hook_call(monkeypatch, capsys) -> None:
     err = capsys.readouterr().err
     for hook in HOOKS:
         assert f"{hook} [hook]" in err and f"finish {hook} -->" in err
-    assert err.count("curveplan_register_optimizers [hook]") == 6  # ga, gwo, hybrid, de, cma, random
+    # ga, gwo, hybrid, de, cma, random, ompl_planner
+    assert err.count("curveplan_register_optimizers [hook]") == 7
 
 
 def test_a_hookwrapper_sees_every_registration_call() -> None:
@@ -455,4 +456,4 @@ def test_a_hookwrapper_sees_every_registration_call() -> None:
             return result
 
     plugins = get_plugin_manager(autoload=False, extra=[Wrapper()])
-    assert len(seen) == 6 and "gwo" in plugins.optimizers  # one call per built-in optimizer module
+    assert len(seen) == 7 and "gwo" in plugins.optimizers  # one call per built-in optimizer module

@@ -24,6 +24,7 @@ PLUGINS = (
     "curveplan_builtins.optimizers.de",
     "curveplan_builtins.optimizers.cma_es",
     "curveplan_builtins.optimizers.random_search",
+    "curveplan_builtins.optimizers.ompl_planner",
     "curveplan_builtins.constraints.death",
     "curveplan_builtins.constraints.graded",
     "curveplan_builtins.paper",
