@@ -182,6 +182,15 @@ def test_a_path_through_a_wall_between_checked_states_is_reported_unverified() -
 
 
 @needs_ompl
+def test_the_shapely_validity_tests_plan_verified_routes_around_the_wall() -> None:
+    problem = _problem(WALL)
+    options = _options(simplify="max", resolution=0.5, motion_check="curveplan", validity="shapely")
+    for seed in (1, 2):
+        ev = problem.assess(_searched(problem, options, seed=seed).x)
+        assert ev.feasible[0] and ev.verified[0] and ev.clearance[0] > 0.0
+
+
+@needs_ompl
 def test_no_solution_in_time_is_no_route() -> None:
     closed = {**WALL, "obstacles": [{"kind": "rectangle", "x": [4.9, 5.1], "y": [0.0, 10.0]}]}
     result = _searched(_problem(closed), _options(time_limit=0.05))

@@ -12,6 +12,10 @@ bounds. How a motion between two states is checked is an option:
   the clearance plus the margin, as the continuous test tests a chord), so every edge the planner keeps passes
   the test a curveplan route passes.
 
+``validity = "shapely"`` (2-D) asks both questions of the obstacles' outlines in one prepared shapely geometry
+instead of the model: about a tenth of the cost per query, since the model's tests are made for whole
+populations and a planner asks one point or one segment at a time (see ``_Checks``).
+
 The found path is simplified (``simplify``: ``"none"``, ``"shortcut"``, OMPL's ``reduceVertices``, or
 ``"max"``, ``PathSimplifier.simplifyMax``), then becomes the decision variables of the polyline family, the
 degree-1 B-spline (``[path] family = "bspline"``, ``degree = 1``: its free control points are the polyline's
@@ -134,7 +138,7 @@ def plan(problem: RouteProblem, options: Any, seed: int, *,
             bounds.setHigh(j, float(high[j]))
         space.setBounds(bounds)
         si = ob.SpaceInformation(space)
-        checks = _Checks(problem, d)
+        checks = _Checks(problem, d, options.validity == "shapely")
         si.setStateValidityChecker(checks.state_valid)
         if options.resolution is not None:
             si.setStateValidityCheckingResolution(options.resolution)
@@ -185,14 +189,31 @@ def plan(problem: RouteProblem, options: Any, seed: int, *,
 class _Checks:
     """The problem's collision model as OMPL's validity tests: one state (a point) or one motion (a segment),
     each against every obstacle grown by the clearance plus the continuous test's margin, and the bounds
-    shrunk by the margin (what :meth:`~curveplan.RouteProblem.violations` asks of a chord of a polyline)."""
+    shrunk by the margin (what :meth:`~curveplan.RouteProblem.violations` asks of a chord of a polyline).
 
-    def __init__(self, problem: RouteProblem, d: int) -> None:
+    With *shapely*, the obstacles are instead their outlines at a quarter of the test's tolerance, as one
+    prepared shapely geometry, grown by that tolerance too (an outline's vertices lie on the boundary, so it can
+    lie inside a curved obstacle by that much): a query then costs a shapely call, a tenth of the model's on
+    one segment (the model's tests are made for populations); the route is verified by the model all the same.
+    """
+
+    def __init__(self, problem: RouteProblem, d: int, shapely_geometry: bool = False) -> None:
         self.model = problem.model
         self.d = d
         self.radius = np.array([problem.clearance + problem.margin])
         self.low = problem.scenario.lower + problem.margin
         self.high = problem.scenario.upper - problem.margin
+        self.union: Any = None
+        if shapely_geometry and problem.scenario.obstacles:
+            import shapely
+
+            if d != 2:
+                raise InapplicableError("optimizer 'ompl': validity = \"shapely\" is for 2-D scenarios")
+            tolerance = problem.test_tolerance / 4.0
+            self.union = shapely.union_all([shapely.Polygon(ob.outline(tolerance))
+                                            for ob in problem.scenario.obstacles])
+            shapely.prepare(self.union)
+            self.grown = float(self.radius[0]) + tolerance
 
     def _point(self, state: Any) -> np.ndarray:
         return np.array([state[j] for j in range(self.d)])
@@ -200,6 +221,11 @@ class _Checks:
     def _clear(self, a: np.ndarray, b: np.ndarray) -> bool:
         if self.model.n_obstacles == 0:
             return True
+        if self.union is not None:
+            import shapely
+
+            piece = shapely.Point(a) if np.array_equal(a, b) else shapely.LineString([a, b])
+            return not bool(shapely.dwithin(self.union, piece, self.grown))
         return not bool(self.model.pieces_violate(a[None, None], b[None, None], self.radius).any())
 
     def state_valid(self, state: Any) -> bool:
@@ -274,6 +300,9 @@ class OmplPlanner(Optimizer):
         simplify: Literal["none", "shortcut", "max"] = "max"
         #: how motions are checked: OMPL's discrete check (ompl) or the model's segment test (curveplan).
         motion_check: Literal["ompl", "curveplan"] = "ompl"
+        #: what the validity tests ask: the problem's collision model, or the obstacles' outlines in shapely
+        #: (2-D; a tenth of the cost per query, see _Checks).
+        validity: Literal["model", "shapely"] = "model"
         #: OMPL's state validity checking resolution, a share of the space's extent; None: OMPL's (0.01).
         resolution: float | None = None
         #: the planner's range (longest motion); None: the planner's default. Only for planners with one.
