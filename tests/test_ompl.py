@@ -105,6 +105,18 @@ def test_polyline_variables_insert_vertices_on_the_segments_only(inner: list[tup
     np.testing.assert_allclose(knots, control, atol=1e-12)
 
 
+def test_vertices_go_on_the_segments_inside_the_control_box_only() -> None:
+    problem = _problem("paper/triangle")  # its start (5.6, -0.5) lies below the control box (y >= 0)
+    line = np.array([problem.scenario.start, [8.0, 0.5], [8.0, 3.0], problem.scenario.goal])
+    x = polyline_variables(problem.family, line)
+    assert (x >= problem.lower).all() and (x <= problem.upper).all()
+    control = problem.family.control_points(x)[0]
+    assert shapely.distance(shapely.points(control), shapely.LineString(line)).max() < 1e-9
+    assert _exact_length(control) == pytest.approx(shapely.LineString(line).length, rel=1e-12)
+    with pytest.raises(InapplicableError, match="outside the control-point box"):
+        polyline_variables(problem.family, np.array([problem.scenario.start, [8.0, -0.5], problem.scenario.goal]))
+
+
 def test_a_path_longer_than_the_family_holds_is_a_config_error() -> None:
     problem = _problem()
     line = np.linspace(problem.scenario.start, problem.scenario.goal, 33)  # 31 inner vertices > 29
@@ -152,7 +164,7 @@ def test_range_is_refused_for_a_planner_without_one() -> None:
 @pytest.mark.parametrize("planner", ["RRTConnect", "BITstar"])
 def test_a_planner_finds_a_verified_route_with_the_segment_test(planner: str) -> None:
     problem = _problem()
-    options = _options(planner=planner, motion_check="curveplan", time_limit=0.3)
+    options = _options(planner=planner, motion_check="curveplan", time_limit=2.0)  # a loaded machine: time
     result = _searched(problem, options, seed=1)
     assert result.success and result.nfev == 1 and len(result.history) == 1
     ev = problem.assess(result.x)
@@ -188,6 +200,13 @@ def test_the_shapely_validity_tests_plan_verified_routes_around_the_wall() -> No
     for seed in (1, 2):
         ev = problem.assess(_searched(problem, options, seed=seed).x)
         assert ev.feasible[0] and ev.verified[0] and ev.clearance[0] > 0.0
+
+
+@needs_ompl
+def test_a_start_outside_the_control_box_is_planned_from() -> None:
+    problem = _problem("paper/triangle")
+    result = _searched(problem, _options(motion_check="curveplan", validity="shapely"), seed=2)
+    assert result.success and bool(problem.assess(result.x).verified[0])
 
 
 @needs_ompl

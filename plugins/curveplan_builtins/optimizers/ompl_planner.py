@@ -131,14 +131,17 @@ def plan(problem: RouteProblem, options: Any, seed: int, *,
         ou.setLogLevel(ou.LOG_WARN)  # OMPL informs about every improvement; keep its warnings
         space = ob.RealVectorStateSpace(d)
         bounds = ob.RealVectorBounds(d)
-        box = np.asarray(scenario.search_box, dtype=float)
-        low, high = np.maximum(box[0::2], scenario.lower), np.minimum(box[1::2], scenario.upper)
+        checks = _Checks(problem, d, options.validity == "shapely")
+        # the space: the world within the control-point box (where the route's inner vertices must lie), and the
+        # start and goal, which may lie outside that box (paper/triangle's start)
+        ends = np.array([scenario.start, scenario.goal], dtype=float)
+        low = np.minimum(np.maximum(checks.box_low, scenario.lower), ends.min(axis=0))
+        high = np.maximum(np.minimum(checks.box_high, scenario.upper), ends.max(axis=0))
         for j in range(d):
             bounds.setLow(j, float(low[j]))
             bounds.setHigh(j, float(high[j]))
         space.setBounds(bounds)
         si = ob.SpaceInformation(space)
-        checks = _Checks(problem, d, options.validity == "shapely")
         si.setStateValidityChecker(checks.state_valid)
         if options.resolution is not None:
             si.setStateValidityCheckingResolution(options.resolution)
@@ -203,6 +206,9 @@ class _Checks:
         self.radius = np.array([problem.clearance + problem.margin])
         self.low = problem.scenario.lower + problem.margin
         self.high = problem.scenario.upper - problem.margin
+        box = np.asarray(problem.scenario.search_box, dtype=float)
+        self.box_low, self.box_high = box[0::2], box[1::2]  # the inner vertices' box (the family's bounds)
+        self.ends = np.array([problem.scenario.start, problem.scenario.goal], dtype=float)
         self.union: Any = None
         if shapely_geometry and problem.scenario.obstacles:
             import shapely
@@ -228,14 +234,21 @@ class _Checks:
             return not bool(shapely.dwithin(self.union, piece, self.grown))
         return not bool(self.model.pieces_violate(a[None, None], b[None, None], self.radius).any())
 
+    def _placed(self, p: np.ndarray) -> bool:
+        """*p* lies inside the bounds shrunk by the margin, and in the control-point box unless it is the start
+        or the goal (a vertex of the path outside the box could not be a control point)."""
+        if not ((p >= self.low) & (p <= self.high)).all():
+            return False
+        return bool(((p >= self.box_low) & (p <= self.box_high)).all() or (self.ends == p).all(axis=1).any())
+
     def state_valid(self, state: Any) -> bool:
         p = self._point(state)
-        return bool(((p >= self.low) & (p <= self.high)).all()) and self._clear(p, p)
+        return self._placed(p) and self._clear(p, p)
 
     def motion_valid(self, a: Any, b: Any) -> bool:
         """The segment a -> b; *a* is valid (OMPL's contract), *b* is checked here."""
         q = self._point(b)
-        return bool(((q >= self.low) & (q <= self.high)).all()) and self._clear(self._point(a), q)
+        return self._placed(q) and self._clear(self._point(a), q)
 
 
 def _motion_validator(ob: Any, si: Any, checks: _Checks) -> Any:
@@ -249,20 +262,24 @@ def _motion_validator(ob: Any, si: Any, checks: _Checks) -> Any:
     return SegmentValidator(si)
 
 
+def _check_family(family: Any) -> None:
+    if family.name != "bspline" or getattr(family.options, "degree", None) != 1:
+        raise InapplicableError("optimizer 'ompl' returns polylines: set [path] family = \"bspline\" with "
+                                "degree = 1 (its control points are the polyline's vertices)")
+
+
 def polyline_variables(family: Any, polyline: np.ndarray) -> np.ndarray:
     """The decision variables (k,) of the polyline family (degree-1 B-spline) whose curve is *polyline* (V, d),
     a path from the family's start to its goal.
 
     The family's m free control points are the inner vertices; when the path has fewer (V - 2 < m), the missing
-    m - (V - 2) are inserted on its segments, in proportion to their lengths (largest remainders), at equal
-    steps along each: the curve stays the path, point for point.
+    m - (V - 2) are inserted on its segments that lie in the control-point box, in proportion to their lengths
+    (largest remainders), at equal steps along each: the curve stays the path, point for point.
 
     :raises InapplicableError: *family* is not a degree-1 B-spline.
     :raises ConfigError: the path has more inner vertices than the family holds (key ``path.control_points``).
     """
-    if family.name != "bspline" or getattr(family.options, "degree", None) != 1:
-        raise InapplicableError("optimizer 'ompl' returns polylines: set [path] family = \"bspline\" with "
-                                "degree = 1 (its control points are the polyline's vertices)")
+    _check_family(family)
     m = family.options.control_points
     line = np.asarray(polyline, dtype=float)
     inner = len(line) - 2
@@ -270,7 +287,20 @@ def polyline_variables(family: Any, polyline: np.ndarray) -> np.ndarray:
         raise ConfigError("path.control_points", f"the planner's path has {inner} inner vertices; the polyline "
                           f"family holds {m}: set control_points to at least {inner} (or simplify the path)")
     seg = np.sqrt((np.diff(line, axis=0) ** 2).sum(axis=1))
-    share = seg / seg.sum() if seg.sum() > 0 else np.full(len(seg), 1.0 / len(seg))
+    # only a segment whose ends lie in the control-point box has all its points there (the box is convex); the
+    # first or last may start outside it, at a start or goal outside the box
+    d = line.shape[1]
+    low, high = family.lower[:d] - 1e-9, family.upper[:d] + 1e-9
+    inside = ((line >= low) & (line <= high)).all(axis=1)
+    if not inside[1:-1].all():
+        raise InapplicableError("optimizer 'ompl': a vertex of the planner's path lies outside the control-point "
+                                "box, so it cannot be a control point of the polyline family")
+    eligible = inside[:-1] & inside[1:]
+    if m > inner and not eligible.any():
+        raise InapplicableError("optimizer 'ompl': the planner's path has no segment inside the control-point box "
+                                "to place the polyline family's further vertices on")
+    seg = np.where(eligible, seg, 0.0)
+    share = seg / seg.sum() if seg.sum() > 0 else eligible / eligible.sum()
     want = (m - inner) * share
     extra = np.floor(want).astype(int)
     extra[np.argsort(-(want - extra), kind="stable")[: (m - inner) - int(extra.sum())]] += 1
@@ -328,10 +358,10 @@ class OmplPlanner(Optimizer):
             raise InapplicableError("optimizer 'ompl' plans in the scenario's free space and needs the problem "
                                     "(Search.problem), which this curveplan's runner does not pass; call "
                                     "curveplan_builtins.optimizers.ompl_planner.plan(problem, options, seed)")
-        polyline_variables(problem.family, np.array([problem.scenario.start, problem.scenario.goal]))
+        _check_family(problem.family)
         found = plan(problem, self.options, int(rng.integers(1, 2**32)))
         if found.polyline is not None:
-            x = np.clip(polyline_variables(problem.family, found.polyline), search.lower, search.upper)
+            x = polyline_variables(problem.family, found.polyline)  # in the bounds: see _Checks._placed
             search.evaluate(x[None])
         search.end_iteration()
 
