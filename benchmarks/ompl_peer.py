@@ -17,7 +17,7 @@ which costs about ten times as much per query).
 The planners' paths are recorded as polyline routes (the degree-1 B-spline, 99 free vertices) and verified by
 curveplan's independent test, as every curve is; a path that clips an obstacle counts as not verified.
 
-    python benchmarks/ompl_peer.py [--seeds 5] [--scenes paper,field] [--motion-check ompl]
+    python benchmarks/ompl_peer.py [--seeds 5] [--scenes paper,field] [--motion-check ompl] [--ompl-only]
 """
 
 from __future__ import annotations
@@ -70,6 +70,7 @@ def main() -> None:
     parser.add_argument("--validity", default="shapely", choices=("model", "shapely"),
                         help="what OMPL's validity tests ask (the ompl optimizer's validity option)")
     parser.add_argument("--optimizer", default="de")
+    parser.add_argument("--ompl-only", action="store_true", help="leave the curveplan runs out")
     args = parser.parse_args()
     scenes: list[dict] = []
     for part in args.scenes.split(","):
@@ -99,11 +100,12 @@ def main() -> None:
                    for s in seeds]
             rows.append(_cell(f"RRTConnect + {'simplifyMax' if simplify == 'max' else 'reduceVertices'}",
                               [r[-1] for r in runs], runs))
-        curve = problem_for(scene, CURVE)
-        warm = warm_start_seconds(curve)
-        traced = [curveplan_trace(curve, args.optimizer, s, warm=warm) for s in seeds]
-        rows.append(_cell(f"curveplan {args.optimizer} (warm start {warm:.1f} s)", [end for _, end in traced],
-                          [trace for trace, _ in traced]))
+        if not args.ompl_only:
+            curve = problem_for(scene, CURVE)
+            warm = warm_start_seconds(curve)
+            traced = [curveplan_trace(curve, args.optimizer, s, warm=warm) for s in seeds]
+            rows.append(_cell(f"curveplan {args.optimizer} (warm start {warm:.1f} s)", [end for _, end in traced],
+                              [trace for trace, _ in traced]))
         for row in rows:
             print(f"| {label} |{row[1:]}")
             label = ""

@@ -48,7 +48,7 @@ import dataclasses
 import functools
 import inspect
 import time
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
@@ -319,6 +319,9 @@ class OmplPlanner(Optimizer):
     name = "ompl"
     description = "OMPL's sampling planners (RRTConnect, RRTstar, BITstar, PRMstar, ...) as a baseline"
     dependencies = ("ompl",)
+    #: it plans in the problem's scenario (``search.problem``), not in the decision box of a bare objective: a
+    #: contract check must give it a RouteProblem (curveplan.testing's check_optimizer runs a sphere function)
+    needs_problem: ClassVar[bool] = True
 
     @dataclasses.dataclass(frozen=True)
     class Options:
