@@ -22,6 +22,7 @@ import time
 from typing import Any
 
 import numpy as np
+import shapely
 
 import curveplan
 from curveplan.polish import polish, reserve
@@ -43,6 +44,8 @@ class Point:
     ratio: float | None
     verified: bool
     clearance: float | None = None
+    #: how much of the route's length lies inside the obstacles (shapely, outlines at 1e-6 of the extent)
+    inside: float = 0.0
 
 
 def problem_for(scenario: dict[str, Any], path: dict[str, Any] | None = None, clearance: float = 0.0,
@@ -66,10 +69,21 @@ def ompl_ladder(problem: curveplan.RouteProblem, planner: str, simplify: str, li
         if found.polyline is None:
             points.append(Point(seconds, None, False))
             continue
-        x = polyline_variables(problem.family, found.polyline)
+        try:
+            x = polyline_variables(problem.family, found.polyline)
+        except curveplan.InapplicableError:  # a vertex outside the control-point box: no route of the family
+            points.append(Point(seconds, None, False))
+            continue
         verified, clearance = problem.verify(x)
-        points.append(Point(seconds, found.length / bound, bool(verified[0]), float(clearance[0])))
+        inside = shapely.intersection(shapely.LineString(found.polyline), _obstacles(problem)).length
+        points.append(Point(seconds, found.length / bound, bool(verified[0]), float(clearance[0]), float(inside)))
     return points
+
+
+def _obstacles(problem: curveplan.RouteProblem) -> Any:
+    """The union of the scenario's obstacles as shapely polygons (outlines within 1e-6 of the extent)."""
+    tolerance = 1e-6 * problem.scenario.extent
+    return shapely.union_all([shapely.Polygon(ob.outline(tolerance)) for ob in problem.scenario.obstacles])
 
 
 class _Clock:

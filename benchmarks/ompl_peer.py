@@ -57,8 +57,9 @@ def _cell(name: str, ends: list[Point], traces: list[list[Point]]) -> str:
         times = [t for t in (time_to(trace, target) for trace in traces) if t is not None]
         cells.append(f"{statistics.median(times):.2f} s ({len(times)}/{len(traces)})" if times else
                      f"- (0/{len(traces)})")
-    clipped = sum(1 for p in ends if p.ratio is not None and not p.verified)
-    cells.append(str(clipped))
+    clipped = [p for p in ends if p.ratio is not None and not p.verified]
+    deepest = max((p.inside for p in clipped), default=0.0)
+    cells.append(f"{len(clipped)} ({deepest:.3g})" if clipped else "0")
     return "| " + " | ".join(cells) + " |"
 
 
@@ -85,7 +86,7 @@ def main() -> None:
           f"BIT* ladder {LADDER} s; curveplan: cubic "
           f"B-spline (6 free control points), {args.optimizer}, shortest-path init + polish, population 40, "
           f"100 iterations\n")
-    print("| scene | method | verified | median ratio | to 1.05 | to 1.01 | to 1.005 | clipped |")
+    print("| scene | method | verified | median ratio | to 1.05 | to 1.01 | to 1.005 | not verified (longest inside) |")
     print("|---|---|---|---|---|---|---|---|")
     for scene in scenes:
         began = time.perf_counter()

@@ -47,6 +47,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import inspect
+import logging
 import time
 from typing import Any, ClassVar, Literal
 
@@ -58,6 +59,8 @@ from curveplan.options import check_positive, in_range
 
 __all__ = ["OmplPlanner", "PlannedPath", "plan", "planner_names", "polyline_variables", "serves_planners",
            "INSTALL_HINT"]
+
+_log = logging.getLogger(__name__)
 
 #: What a user without OMPL is told.
 INSTALL_HINT = "needs the optional dependency ompl (PyPI `ompl`): pip install curveplan[ompl]"
@@ -208,7 +211,6 @@ class _Checks:
         self.high = problem.scenario.upper - problem.margin
         box = np.asarray(problem.scenario.search_box, dtype=float)
         self.box_low, self.box_high = box[0::2], box[1::2]  # the inner vertices' box (the family's bounds)
-        self.ends = np.array([problem.scenario.start, problem.scenario.goal], dtype=float)
         self.union: Any = None
         if shapely_geometry and problem.scenario.obstacles:
             import shapely
@@ -235,11 +237,10 @@ class _Checks:
         return not bool(self.model.pieces_violate(a[None, None], b[None, None], self.radius).any())
 
     def _placed(self, p: np.ndarray) -> bool:
-        """*p* lies inside the bounds shrunk by the margin, and in the control-point box unless it is the start
-        or the goal (a vertex of the path outside the box could not be a control point)."""
-        if not ((p >= self.low) & (p <= self.high)).all():
-            return False
-        return bool(((p >= self.box_low) & (p <= self.box_high)).all() or (self.ends == p).all(axis=1).any())
+        """*p* lies inside the bounds shrunk by the margin. (The space is the control-point box, grown to take
+        the start and goal where they lie outside it: a state is also a point of a motion, so the box itself
+        cannot be asked of states, and a path whose vertex lies outside it is not a route of the family.)"""
+        return bool(((p >= self.low) & (p <= self.high)).all())
 
     def state_valid(self, state: Any) -> bool:
         p = self._point(state)
@@ -364,8 +365,12 @@ class OmplPlanner(Optimizer):
         _check_family(problem.family)
         found = plan(problem, self.options, int(rng.integers(1, 2**32)))
         if found.polyline is not None:
-            x = polyline_variables(problem.family, found.polyline)  # in the bounds: see _Checks._placed
-            search.evaluate(x[None])
+            try:
+                x = polyline_variables(problem.family, found.polyline)
+            except InapplicableError as err:  # a vertex outside the control-point box: no route of the family
+                _log.warning("%s; the run records no route", err)
+            else:
+                search.evaluate(x[None])
         search.end_iteration()
 
 
