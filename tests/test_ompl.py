@@ -65,7 +65,9 @@ def _problem(scenario: Any = "demo/five-obstacles", path: dict[str, Any] | None 
 
 
 def _options(**kw: Any) -> Any:
-    return OmplPlanner.Options(**{"planner": "RRTConnect", "time_limit": 1.0, **kw})
+    """Options for RRTConnect, which stops at its first path: a generous time limit costs nothing and keeps a
+    loaded machine from making the seed's path a timeout."""
+    return OmplPlanner.Options(**{"planner": "RRTConnect", "time_limit": 10.0, **kw})
 
 
 def _searched(problem: curveplan.RouteProblem, options: Any, seed: int = 0) -> curveplan.OptimizeResult:
@@ -164,7 +166,8 @@ def test_range_is_refused_for_a_planner_without_one() -> None:
 @pytest.mark.parametrize("planner", ["RRTConnect", "BITstar"])
 def test_a_planner_finds_a_verified_route_with_the_segment_test(planner: str) -> None:
     problem = _problem()
-    options = _options(planner=planner, motion_check="curveplan", time_limit=2.0)  # a loaded machine: time
+    anytime = {"time_limit": 2.0} if planner == "BITstar" else {}  # BIT* plans for all of its time
+    options = _options(planner=planner, motion_check="curveplan", **anytime)
     result = _searched(problem, options, seed=1)
     assert result.success and result.nfev == 1 and len(result.history) == 1
     ev = problem.assess(result.x)
@@ -247,7 +250,7 @@ def test_a_search_without_the_problem_is_refused() -> None:
                     reason="the runner passes no problem to the search yet (Search(problem=...))")
 def test_a_config_runs_the_planner_and_verifies_its_route() -> None:
     config = curveplan.load_config({"scenario": {"name": "demo/five-obstacles"}, "path": POLYLINE,
-                                    "optimizer": {"name": "ompl", "planner": "RRTConnect", "time_limit": 0.5,
+                                    "optimizer": {"name": "ompl", "planner": "RRTConnect", "time_limit": 10.0,
                                                   "motion_check": "curveplan", "seed": 3}}, plugins=_plugins())
     run = curveplan.run(config).runs[0]
     assert run.evaluation is not None and bool(run.evaluation.verified[0])
