@@ -113,15 +113,9 @@ class PlannedPath:
         return float(np.sqrt((np.diff(self.polyline, axis=0) ** 2).sum(axis=1)).sum())
 
 
-def plan(problem: RouteProblem, options: Any, seed: int, *,
-         on_solution: Any = None) -> PlannedPath:
-    """Plan a path from *problem*'s start to its goal with OMPL, as configured by *options* (an
-    :class:`OmplPlanner.Options`), OMPL's generator seeded with *seed* (a positive integer below 2^32).
-
-    :param on_solution: if given, called as ``on_solution(seconds, polyline)`` for every solution the planner
-        reports while it plans (OMPL's intermediate-solution callback: anytime planners report each improvement),
-        *seconds* since ``solve`` began, *polyline* (V, d) before simplification.
-    """
+def plan(problem: RouteProblem, options: OmplPlanner.Options, seed: int) -> PlannedPath:
+    """Plan a path from *problem*'s start to its goal with OMPL, as configured by *options*, OMPL's generator
+    seeded with *seed* (a positive integer below 2^32); then simplify it as configured."""
     ob, og, ou = _ompl()
     scenario = problem.scenario
     d = scenario.dim
@@ -160,11 +154,6 @@ def plan(problem: RouteProblem, options: Any, seed: int, *,
         pdef.setStartAndGoalStates(start, goal)
         pdef.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
         began = time.perf_counter()
-        if on_solution is not None:
-            def report(_planner: Any, states: Any, _cost: Any) -> None:
-                on_solution(time.perf_counter() - began, np.array([[s[j] for j in range(d)] for s in states]))
-
-            pdef.setIntermediateSolutionCallback(report)
         planner = getattr(og, options.planner)(si)
         if options.range is not None:
             planner.setRange(options.range)
@@ -328,7 +317,8 @@ class OmplPlanner(Optimizer):
     class Options:
         #: the ``ompl.geometric`` planner's class name, e.g. RRTConnect, RRTstar, BITstar, PRMstar.
         planner: str = "RRTConnect"
-        #: the planner's wall-clock budget, seconds (anytime planners use all of it).
+        #: the planner's wall-clock budget, seconds (anytime planners use all of it; the simplification comes
+        #: after it, and the run's reported seconds include both).
         time_limit: float = 1.0
         #: the path's simplification: none, shortcut (OMPL's reduceVertices) or max (simplifyMax).
         simplify: Literal["none", "shortcut", "max"] = "max"
