@@ -197,6 +197,24 @@ def test_a_path_through_a_wall_between_checked_states_is_reported_unverified() -
 
 
 @needs_ompl
+def test_simplified_paths_that_clip_a_corner_at_ompls_default_resolution_are_reported_unverified() -> None:
+    problem = _problem("paper/rectangle")
+    rectangle = shapely.box(3.5, 3.0, 6.5, 6.0)
+    corners = shapely.points([[3.5, 3.0], [6.5, 3.0], [6.5, 6.0], [3.5, 6.0]])
+    clipped = 0
+    for seed in range(1, 7):
+        found = plan(problem, _options(simplify="max"), seed)  # OMPL's discrete motion check, resolution 0.01
+        ev = problem.assess(polyline_variables(problem.family, found.polyline))
+        inside = shapely.intersection(shapely.LineString(found.polyline), rectangle)
+        # shapely's verdict and curveplan's agree on every path; a clipped one cuts off a corner
+        assert bool(ev.verified[0]) == bool(ev.feasible[0]) == (inside.length == 0.0)
+        if inside.length > 0.0:
+            clipped += 1
+            assert shapely.hausdorff_distance(inside, corners).min() < 0.1  # every point of it near one corner
+    assert clipped >= 1
+
+
+@needs_ompl
 def test_the_shapely_validity_tests_plan_verified_routes_around_the_wall() -> None:
     problem = _problem(WALL)
     options = _options(simplify="max", resolution=0.5, motion_check="curveplan", validity="shapely")
