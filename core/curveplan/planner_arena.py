@@ -28,6 +28,7 @@ its time limit the longest run's seconds unless given, its memory limit 0 (not m
 from __future__ import annotations
 
 import datetime
+import importlib.metadata
 import math
 import os
 import platform
@@ -93,6 +94,15 @@ def _progress(record: Mapping[str, Any]) -> str:
     return "".join(s + ";" for s in samples)
 
 
+def _version() -> str:
+    """curveplan's installed version (as ``curveplan.__version__``, read here without importing the package's
+    face from below it)."""
+    try:
+        return importlib.metadata.version("curveplan")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - a source tree never installed
+        return "0+unknown"
+
+
 def _token(text: str) -> str:
     """*text* as one whitespace-free token (the script reads the experiment's and host's names as the last
     token of their lines)."""
@@ -110,8 +120,6 @@ def benchmark_logs(records: Iterable[Mapping[str, Any]], *, host: str | None = N
     :param time_limit: the experiment's seconds per run (default: the longest run's seconds).
     :param progress: write each run's history as progress data.
     """
-    from . import __version__
-
     by_scenario: dict[str, dict[str, list[Mapping[str, Any]]]] = {}
     for record in records:
         by_scenario.setdefault(str(record["scenario"]), {}).setdefault(str(record["label"]), []).append(record)
@@ -122,7 +130,7 @@ def benchmark_logs(records: Iterable[Mapping[str, Any]], *, host: str | None = N
         runs = [r for rows in planners.values() for r in rows]
         seconds = [float(r.get("seconds") or 0.0) for r in runs]
         bounds = {float(b) for b in (r.get("lower_bound") for r in runs) if b is not None}
-        lines = [f"curveplan version {__version__}", f"Experiment {_token(scenario)}"]
+        lines = [f"curveplan version {_version()}", f"Experiment {_token(scenario)}"]
         if len(bounds) == 1:
             lines += ["1 experiment properties", f"lower_bound REAL = {_value(bounds.pop())}"]
         lines += [f"Running on {host}", f"Starting at {date}", "<<<|",
