@@ -43,20 +43,9 @@ WALL = {"name": "test/thin-wall", "bounds": [0.0, 10.0, 0.0, 10.0], "start": [1.
         "obstacles": [{"kind": "rectangle", "x": [4.95, 5.05], "y": [0.0, 9.0]}]}
 
 
-class _WithOmpl:
-    """The ompl optimizer as a plugin of its own, where the built-ins do not register it (serves_planners)."""
-
-    @curveplan.hookimpl
-    def curveplan_register_optimizers(self) -> list[type[curveplan.Optimizer]]:
-        return [OmplPlanner]
-
-
 def _plugins() -> Any:
-    """The registries with the ompl optimizer."""
-    plugins = curveplan.get_plugin_manager(autoload=False)
-    if "ompl" in plugins.optimizers:
-        return plugins
-    return curveplan.get_plugin_manager(autoload=False, extra=(_WithOmpl(),))
+    """The registries with the ompl optimizer (a built-in)."""
+    return curveplan.get_plugin_manager(autoload=False)
 
 
 def _problem(scenario: Any = "demo/five-obstacles", path: dict[str, Any] | None = None) -> curveplan.RouteProblem:
@@ -264,8 +253,6 @@ def test_a_search_without_the_problem_is_refused() -> None:
 
 
 @needs_ompl
-@pytest.mark.skipif(not ompl_planner.serves_planners(),
-                    reason="the runner passes no problem to the search yet (Search(problem=...))")
 def test_a_config_runs_the_planner_and_verifies_its_route() -> None:
     config = curveplan.load_config({"scenario": {"name": "demo/five-obstacles"}, "path": POLYLINE,
                                     "optimizer": {"name": "ompl", "planner": "RRTConnect", "time_limit": 10.0,

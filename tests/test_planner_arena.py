@@ -38,7 +38,7 @@ def records(tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, Any]]:
     of them made a run that found no feasible route."""
     done = curveplan.study(STUDY, tmp_path_factory.mktemp("study"), report=False).records
     other = [{**copy.deepcopy(r), "scenario": "test/other circle"} for r in done]
-    other[1].update(feasible=False, verified=None, ratio=None, history=[[10, 0.0, None], [50, 0.0, None]])
+    other[1].update(feasible=False, verified=None, ratio=None, evaluation_history=[[10, 0.0, None], [50, 0.0, None]])
     return [*done, *other]
 
 
@@ -89,8 +89,8 @@ def _check(con: sqlite3.Connection, records: list[dict[str, Any]]) -> None:
         assert row[10] == record["evaluations"]
         progress = con.execute("SELECT time, evaluations, best_cost, ratio FROM progress WHERE runid = ? "
                                "ORDER BY time", (row[11],)).fetchall()
-        assert [p[1] for p in progress] == [h[0] for h in record["history"]]
-        for p, (nfev, _, ratio) in zip(progress, record["history"]):
+        assert [p[1] for p in progress] == [h[0] for h in record["evaluation_history"]]
+        for p, (nfev, _, ratio) in zip(progress, record["evaluation_history"]):
             assert p[0] == pytest.approx(record["seconds"] * nfev / record["evaluations"])
             assert (p[2], p[3]) == ((None, None) if ratio is None else (pytest.approx(ratio * bound),
                                                                           pytest.approx(ratio)))
@@ -99,7 +99,7 @@ def _check(con: sqlite3.Connection, records: list[dict[str, Any]]) -> None:
 
 
 def test_ompls_parser_reads_the_logs_into_planner_arenas_database(records, tmp_path) -> None:
-    assert {r["feasible"] for r in records} == {True, False} and all(r["history"] for r in records)
+    assert {r["feasible"] for r in records} == {True, False} and all(r["evaluation_history"] for r in records)
     _check(_database(records, tmp_path), records)
 
 
@@ -122,7 +122,7 @@ def test_logs_are_one_per_scenario_in_order_and_one_planner_per_label(records) -
 
 
 def test_a_missing_value_is_an_empty_datum(records) -> None:
-    record = {**records[0], "verified": None, "clearance": float("nan"), "history": [[1, 0.0, None]]}
+    record = {**records[0], "verified": None, "clearance": float("nan"), "evaluation_history": [[1, 0.0, None]]}
     line = next(s for s in benchmark_logs([record])["test/circle"].splitlines() if s.endswith("; "))
     values = line.split("; ")[:-1]
     assert values[2] == "" and values[4] == ""  # correct solution, solution clearance: NULL in the database

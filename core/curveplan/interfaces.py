@@ -526,9 +526,12 @@ class Optimizer(_Plugin, abc.ABC):
     (by an exception that :meth:`optimize`, the one place that handles it, turns into the result's status).
 
     :cvar min_population: the smallest population the method works with (checked before a run).
+    :cvar needs_problem: True for a method that plans in the problem's scenario (``search.problem``, a
+        :class:`RouteProblem`) instead of searching the objective as a black box, as OMPL's planners do.
     """
 
     min_population: ClassVar[int] = 1
+    needs_problem: ClassVar[bool] = False
 
     @staticmethod
     def check_budget(options: Any, budget: Budget) -> None:

@@ -16,7 +16,7 @@ What each run records, as the columns of the database's ``runs`` table (names as
 - ``feasible`` (BOOLEAN), ``evaluations`` (INTEGER), ``iterations`` (INTEGER), ``first_feasible_evaluation``
   (INTEGER), ``seed`` (INTEGER).
 
-Progress (the ``progress`` table, Planner Arena's convergence plots): the run's ``history`` (best fitness and
+Progress (the ``progress`` table, Planner Arena's convergence plots): the run's ``evaluation_history`` (best fitness and
 ratio by evaluations) as ``time`` (REAL), ``evaluations`` (INTEGER), ``best_cost`` (REAL, the best feasible
 length so far) and ``ratio`` (REAL). The records hold no clock per evaluation, so ``time`` there is the run's
 seconds times the share of its evaluations done: an estimate that assumes evaluations cost the same.
@@ -53,7 +53,7 @@ RUN_PROPERTIES: tuple[tuple[str, str], ...] = (
     ("seed INTEGER", "seed"),
 )
 
-#: The progress properties, each sample one entry of a record's ``history``.
+#: The progress properties, each sample one entry of a record's ``evaluation_history``.
 PROGRESS_PROPERTIES = ("time REAL", "evaluations INTEGER", "best cost REAL", "ratio REAL")
 
 #: The record fields a planner's common properties (its settings in Planner Arena) are made of.
@@ -87,7 +87,7 @@ def _progress(record: Mapping[str, Any]) -> str:
     seconds = record.get("seconds") or 0.0
     bound = record.get("lower_bound")
     samples = []
-    for nfev, _fitness, ratio in record.get("history") or ():
+    for nfev, _fitness, ratio in record.get("evaluation_history") or ():
         t = seconds * nfev / total if total else 0.0
         cost = ratio * bound if ratio is not None and bound is not None else None
         samples.append(",".join(_value(v) for v in (float(t), int(nfev), cost, ratio)) + ",")

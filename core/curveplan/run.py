@@ -314,7 +314,7 @@ def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[Opti
         budget = dataclasses.replace(budget, max_evaluations=budget.evaluations - reserve(budget, problem.n_var))
     starts = problem.shortest_path_starts if spec.init == "shortest-path" else None
     search = Search(objective or problem.objective, problem.lower, problem.upper, budget, callback, starts=starts,
-                    start_share=spec.init_share)
+                    start_share=spec.init_share, problem=problem)
     start = time.perf_counter()
     result = spec.build().optimize(search, np.random.default_rng(spec.seed))
     searched = time.perf_counter()

@@ -11,11 +11,14 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .result import STATUS_MESSAGES, OptimizeResult
+
+if TYPE_CHECKING:
+    from .problem import RouteProblem
 
 __all__ = ["Budget", "Search", "SearchStopped", "ARCHIVE", "START_SPREAD"]
 
@@ -72,11 +75,15 @@ class Search:
     :param starts: points (M, k) inside the bounds, best first, around which part of the initial population
         is drawn (the fits of the shortest paths of distinct homotopy classes); None or empty: all uniform.
     :param start_share: the share of the initial population drawn around *starts*, in (0, 1].
+    :param problem: the route problem the objective evaluates, for optimizers that plan in its scenario
+        rather than search a black box (``Optimizer.needs_problem``: OMPL's planners); None for a bare
+        objective.
     """
 
     def __init__(self, objective: Objective, lower: np.ndarray, upper: np.ndarray, budget: Budget,
                  callback: Callable[[OptimizeResult], Any] | None = None, *, starts: np.ndarray | None = None,
-                 start_share: float = 0.5) -> None:
+                 start_share: float = 0.5, problem: RouteProblem | None = None) -> None:
+        self.problem = problem
         self._objective = objective
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)

@@ -343,6 +343,9 @@ def check_optimizer(cls: type[Optimizer], population: int = 12, iterations: int 
     who = _check_identity(cls, "optimizer")
     population = max(population, cls.min_population)
     budget = Budget(population, iterations)
+    if cls.needs_problem:
+        _check_planner(who, cls, budget)
+        return
     seen: list[np.ndarray] = []
     first = _solve(cls, 1, budget, seen)
     X = np.concatenate(seen)
@@ -363,6 +366,41 @@ def check_optimizer(cls: type[Optimizer], population: int = 12, iterations: int 
         _fail(who, "two seeds gave the same best point: is the rng used at all?")
     if not first.history[-1] > first.history[0]:
         _fail(who, "did not improve on its initial population on a smooth function")
+
+
+#: The problem a planner (``Optimizer.needs_problem``) is checked on: a polyline (degree-1 B-spline) family
+#: among the five obstacles of demo/five-obstacles.
+_PLANNER_CONFIG = {"scenario": {"name": "demo/five-obstacles"}, "path": {"family": "bspline", "degree": 1,
+                                                                        "control_points": 12, "samples": 703},
+                   "optimizer": {"name": "random"}}
+
+
+def _check_planner(who: str, cls: type[Optimizer], budget: Budget) -> None:
+    """check_optimizer for a planner: on :data:`_PLANNER_CONFIG`, its evaluations stay in the bounds and the
+    budget, it finds a route, and a seed gives the same route twice."""
+    from .run import build_problem
+
+    problem = build_problem(_PLANNER_CONFIG)
+    found = []
+    for seed in (1, 1):
+        seen: list[np.ndarray] = []
+
+        def objective(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            seen.append(X.copy())  # noqa: B023 - called within this iteration
+            return problem.objective(X)
+
+        search = Search(objective, problem.lower, problem.upper, budget, problem=problem)
+        found.append(cls(cls.Options()).optimize(search, np.random.default_rng(seed)))
+        X = np.concatenate(seen) if seen else np.empty((0, problem.n_var))
+        if np.any(X < problem.lower) or np.any(X > problem.upper):
+            _fail(who, "evaluated a point outside the bounds")
+        if found[-1].nfev > budget.evaluations:
+            _fail(who, f"spent {found[-1].nfev} evaluations of a budget of {budget.evaluations}")
+    first, again = found
+    if first.x is None:
+        _fail(who, "found no route on demo/five-obstacles")
+    if again.x is None or not np.array_equal(again.x, first.x):
+        _fail(who, "the same seed gave a different route: seed the planner from the rng passed in")
 
 
 def check_constraint(cls: type[ConstraintHandler], samples: int = 50) -> None:

@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import inspect
 import logging
 import time
 from typing import Any, ClassVar, Literal
@@ -55,9 +54,9 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, InapplicableError, Optimizer, RouteProblem, Search
-from curveplan.options import check_positive, in_range
+from curveplan.plugin import check_positive, require_range
 
-__all__ = ["OmplPlanner", "PlannedPath", "plan", "planner_names", "polyline_variables", "serves_planners",
+__all__ = ["OmplPlanner", "PlannedPath", "plan", "planner_names", "polyline_variables",
            "INSTALL_HINT"]
 
 _log = logging.getLogger(__name__)
@@ -309,8 +308,7 @@ class OmplPlanner(Optimizer):
     name = "ompl"
     description = "OMPL's sampling planners (RRTConnect, RRTstar, BITstar, PRMstar, ...) as a baseline"
     dependencies = ("ompl",)
-    #: it plans in the problem's scenario (``search.problem``), not in the decision box of a bare objective: a
-    #: contract check must give it a RouteProblem (curveplan.testing's check_optimizer runs a sphere function)
+    #: it plans in the problem's scenario (``search.problem``), not in the decision box of a bare objective
     needs_problem: ClassVar[bool] = True
 
     @dataclasses.dataclass(frozen=True)
@@ -339,7 +337,7 @@ class OmplPlanner(Optimizer):
                                   f"{', '.join(known)}")
             check_positive(self.time_limit, "time_limit")
             if self.resolution is not None:
-                in_range(self.resolution, "resolution", 0.0, 1.0, low_open=True)
+                require_range(self.resolution, "resolution", 0.0, 1.0, low_open=True)
             if self.range is not None:
                 check_positive(self.range, "range")
                 _, og, _ = _ompl()
@@ -347,11 +345,10 @@ class OmplPlanner(Optimizer):
                     raise ConfigError("range", f"OMPL's {self.planner} has no range")
 
     def _optimize(self, search: Search, rng: np.random.Generator) -> None:
-        problem = getattr(search, "problem", None)
+        problem = search.problem
         if not isinstance(problem, RouteProblem):
             raise InapplicableError("optimizer 'ompl' plans in the scenario's free space and needs the problem "
-                                    "(Search.problem), which this curveplan's runner does not pass; call "
-                                    "curveplan_builtins.optimizers.ompl_planner.plan(problem, options, seed)")
+                                    "(Search.problem); a bare objective has none")
         _check_family(problem.family)
         found = plan(problem, self.options, int(rng.integers(1, 2**32)))
         if found.polyline is not None:
@@ -364,14 +361,6 @@ class OmplPlanner(Optimizer):
         search.end_iteration()
 
 
-def serves_planners() -> bool:
-    """Whether this curveplan's runner gives an optimizer the problem it searches (``Search(problem=...)``),
-    which a planner needs and a black-box optimizer does not."""
-    return "problem" in inspect.signature(Search).parameters
-
-
 @curveplan.hookimpl
 def curveplan_register_optimizers() -> list[type[Optimizer]]:
-    # registered where the runner can serve it: a planner sees the scenario through the problem, not through
-    # the objective alone (see serves_planners)
-    return [OmplPlanner] if serves_planners() else []
+    return [OmplPlanner]
