@@ -44,7 +44,7 @@ from .tables import (
     PluginsTable,
 )
 
-__all__ = ["Config", "OptimizerSpec", "PluginSpec", "load_config", "TABLES", "INITS", "MAX_SAMPLES",
+__all__ = ["Config", "OptimizerSpec", "PluginSpec", "load_config", "load_scenario", "TABLES", "INITS", "MAX_SAMPLES",
            "MAX_POPULATION", "MAX_ITERATIONS"]
 
 
@@ -284,6 +284,14 @@ def _plain(*tables: Any) -> dict[str, Any]:
             if value is not None:
                 out[key] = list(value) if isinstance(value, tuple) else value
     return out
+
+
+def load_scenario(name: str, *, plugins: Plugins | None = None) -> Scenario:
+    """The registered scenario called *name* (``"demo/slalom"``), as a config's ``[scenario] name`` reads it.
+
+    :raises ConfigError: no scenario has that name (the message lists the registered ones).
+    """
+    return _scenario({"name": name}, plugins or get_plugin_manager(), None)[0]
 
 
 def _scenario(table: Mapping[str, Any], plugins: Plugins, base: str | None) -> tuple[Scenario, dict[str, Any]]:

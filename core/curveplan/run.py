@@ -32,6 +32,7 @@ from threadpoolctl import threadpool_limits
 
 from .config import Config, OptimizerSpec, load_config
 from .errors import ConfigError, InapplicableError
+from .options import MAX_MAGNITUDE
 from .output import finite
 from .polish import polish, reserve
 from .problem import RouteEvaluation, RouteProblem
@@ -39,7 +40,7 @@ from .result import OptimizeResult
 from .search import Search
 
 __all__ = ["build_problem", "problem_for", "loaded_config", "run", "run_one", "run_optimizer", "evaluate",
-           "versions", "RunResult", "Report", "SCHEMA_VERSION", "TIME_FIELDS"]
+           "decision_variables", "versions", "RunResult", "Report", "SCHEMA_VERSION", "TIME_FIELDS"]
 
 #: The version of result.json's layout (its top-level ``schema_version``); raised when a key changes meaning
 #: or goes away, not when one is added. 2: ``history`` became ``iteration_history`` (and
@@ -124,13 +125,22 @@ def build_problem(config: ConfigLike) -> RouteProblem:
     except ConfigError as err:  # an obstacle's outline too large at the checker's tolerance
         raise ConfigError("checker.tolerance", err.message if not err.key else f"{err.key}: {err.message}",
                           config.source) from None
-    ends = model.inside(np.array([[scenario.start, scenario.goal]], dtype=float))[0]
+    points = np.array([[scenario.start, scenario.goal]], dtype=float)
+    ends = model.inside(points)[0]
+    near = model.within(points, config.clearance)[0] if config.clearance > 0 else ends
     for j, key in enumerate(("start", "goal")):
         hit = np.flatnonzero(ends[:, j])
         if hit.size:
             i = int(hit[0])
             raise ConfigError(f"scenario.{key}", f"the {key} {list(getattr(scenario, key))} lies inside obstacle "
                               f"scenario.obstacles[{i}] ({scenario.obstacles[i].name})", config.source)
+        hit = np.flatnonzero(near[:, j])
+        if hit.size:  # every route starts (or ends) there: none can keep the clearance
+            i = int(hit[0])
+            raise ConfigError(f"scenario.{key}", f"the {key} {list(getattr(scenario, key))} lies within the "
+                              f"clearance {config.clearance:g} (objective.clearance) of obstacle "
+                              f"scenario.obstacles[{i}] ({scenario.obstacles[i].name}), so no route can keep it: "
+                              "move the point or lower the clearance", config.source)
     try:
         problem = RouteProblem(scenario, family, model, config.constraint.build(), clearance=config.clearance,
                                max_curvature=config.max_curvature, test=config.test,
@@ -449,7 +459,31 @@ def evaluate(config: ConfigLike, params: Any) -> RouteEvaluation:
     (P = 1 for a single vector). ``verified`` and ``clearance`` are None when the family or checker cannot
     verify routes."""
     with threadpool_limits(1):
-        return problem_for(_as_config(config)).assess(params)
+        problem = problem_for(_as_config(config))
+        return problem.assess(decision_variables(problem, params))
+
+
+def decision_variables(problem: RouteProblem, params: Any, key: str = "params") -> np.ndarray:
+    """*params* as the float array (k,) or (P, k) of *problem*'s k decision variables, or ConfigError naming
+    *key* unless every entry is a finite number of magnitude at most MAX_MAGNITUDE (numpy would read None as
+    nan and an empty list as a route of no variables)."""
+    names = problem.family.variables
+    want = f"{len(names)} numbers ({', '.join(names)}) or rows of them"
+    try:
+        x = np.array(params, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(key, f"expected {want}, got {_short(params)}") from None
+    if x.ndim not in (1, 2) or x.shape[-1] != len(names) or x.size == 0:
+        raise ConfigError(key, f"expected {want}, got {_short(params)}")
+    if not np.all(np.isfinite(x)) or not np.all(np.abs(x) <= MAX_MAGNITUDE):
+        raise ConfigError(key, f"expected finite numbers of magnitude at most {MAX_MAGNITUDE:g}, got "
+                          f"{_short(params)}")
+    return x
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 120 else text[:100] + "..."
 
 
 def versions(config: Config) -> dict[str, str]:

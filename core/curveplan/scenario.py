@@ -147,7 +147,17 @@ def _box(value: Any, key: str, dim: int | None = None) -> tuple[float, ...]:
     if not all(lo < hi for lo, hi in zip(box[0::2], box[1::2])):
         axes = " and ".join(f"{a}min < {a}max" for a in "xyz"[: len(box) // 2])
         raise ConfigError(key, f"empty or inverted box {list(box)}: need {axes}")
+    for a, lo, hi in zip("xyz", box[0::2], box[1::2]):
+        if hi - lo < MIN_WIDTH * max(1.0, abs(lo), abs(hi)):
+            raise ConfigError(key, f"the box is {hi - lo:.3g} wide in {a}, too narrow to compute in: need a width "
+                              f"of at least {MIN_WIDTH:g} x max(1, |{a}min|, |{a}max|) (change the units?)")
     return box
+
+
+#: The narrowest a box may be in each axis, relative to the magnitude of its ends (and absolute below 1):
+#: the tolerances of the tests and of verification are fractions of the bounds' diagonal, and narrower boxes
+#: leave them below what floating point resolves (bounds 1e-300 wide gave a verification tolerance of 0).
+MIN_WIDTH = 1e-9
 
 
 def _point_in(value: Any, box: tuple[float, ...], key: str) -> tuple[float, ...]:

@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .errors import ConfigError, CurveplanError
 from .obstacles import Circle, Obstacle, Polygon, Rectangle
 from .scenario import Scenario
 
@@ -67,15 +68,19 @@ class ShortestPath:
     signature: tuple[int, ...] = ()
 
 
-def shortest_path(scenario: Scenario, clearance: float = 0.0) -> ShortestPath:
+def shortest_path(scenario: Scenario | str, clearance: float = 0.0) -> ShortestPath:
     """The shortest polyline from *scenario*'s start to its goal that keeps *clearance* from every obstacle
     and stays inside the bounds; a lower bound for the length of every such curve (see the module doc).
 
     In 3-D the bound is the straight segment from start to goal: shortest paths among polyhedra are
     NP-hard to find (Canny and Reif, 1987), and no easier bound is known to hold for every scene.
 
+    :param scenario: a :class:`Scenario`, or a registered scenario's name (``"demo/slalom"``).
     :param clearance: the distance required between route and obstacles, >= 0.
+    :raises CurveplanError: *scenario* is neither, or *clearance* is not a number >= 0.
     """
+    scenario = _scenario(scenario)
+    clearance = _clearance(clearance)
     if scenario.dim != 2:
         return _straight(scenario)
     from scipy.sparse.csgraph import dijkstra
@@ -93,6 +98,24 @@ def shortest_path(scenario: Scenario, clearance: float = 0.0) -> ShortestPath:
         order.append(int(pred[order[-1]]))
     polyline = graph.nodes[order[::-1]]
     return ShortestPath(float(dist[1]), polyline, signature(polyline, graph.anchors))
+
+
+def _scenario(scenario: object) -> Scenario:
+    """*scenario* itself, or the registered scenario of that name; CurveplanError for anything else."""
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, str):
+        from .config import load_scenario
+
+        return load_scenario(scenario)
+    raise CurveplanError(f"expected a Scenario or a registered scenario's name, got {type(scenario).__name__}")
+
+
+def _clearance(clearance: object) -> float:
+    if isinstance(clearance, bool) or not isinstance(clearance, (int, float, np.integer, np.floating)) \
+            or not 0.0 <= float(clearance) < math.inf:
+        raise ConfigError("clearance", f"expected a number >= 0, got {clearance!r}")
+    return float(clearance)
 
 
 def _straight(scenario: Scenario) -> ShortestPath:
