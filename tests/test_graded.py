@@ -96,3 +96,31 @@ def test_graded_in_a_route_problem():
     free = [4.6, 10.0, 2.6, 1.6, 7.5, 2.6, 5.2, 10.0]
     ev = problem.evaluate([straight, free])
     assert ev.fitness[0] < 0.0 < ev.fitness[1] == pytest.approx(1.0 / ev.length[1])
+
+
+def test_convergence_figure_of_a_graded_run_plots_length_ratios():
+    # the graded fitness is negative before the first feasible route: the figure plots the best feasible
+    # route's length / lower bound instead (>= 1), blank and shaded before it, and says so on its axis
+    from curveplan.config import load_config
+    from curveplan.plotting import convergence_figure
+    from curveplan.run import run_one
+
+    config = load_config({"scenario": {"name": "demo/five-obstacles"}, "objective": {"constraint": "graded"},
+                          "optimizer": {"name": "ga", "population": 10, "iterations": 15, "seed": 0}})
+    run = run_one(config)
+    first = run.result.first_feasible_iteration
+    assert first is not None and first > 0 and min(run.result.history[:first]) < 0.0  # the case in point
+    ax = convergence_figure([run]).axes[0]
+    (line,) = ax.get_lines()
+    values = np.asarray(line.get_ydata(), dtype=float)
+    assert len(values) == len(run.result.history)
+    assert np.isnan(values[:first]).all() and np.isfinite(values[first:]).all()
+    assert np.all(values[first:] >= 1.0)
+    bound = run.evaluation.lower_bound
+    assert values[-1] * bound == pytest.approx(run.evaluation.length[0])  # the best route, assessed afresh
+    label = ax.get_ylabel()
+    assert "1 / length" not in label and "1/length" not in label and "fitness" not in label
+    assert "lower bound" in label
+    (band,) = ax.patches
+    assert band.get_label() == "no feasible route yet"
+    assert band.get_x() == -0.5 and band.get_x() + band.get_width() == first - 0.5

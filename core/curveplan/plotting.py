@@ -1,5 +1,6 @@
-"""Figures of a report: the routes among the obstacles (the paper's Fig. 12b) and the fitness per iteration
-(Fig. 12a). Uses matplotlib's object API (no pyplot), so nothing global is touched.
+"""Figures of a report: the routes among the obstacles (the paper's Fig. 12b) and the best feasible route per
+iteration (Fig. 12a, as a length ratio rather than fitness). Uses matplotlib's object API (no pyplot), so
+nothing global is touched.
 
 A 3-D scenario gets two views side by side: a 3-D view (mplot3d) of each obstacle's mesh, translucent, with
 the routes in space and their shadows on the floor, and a top view of the obstacles' footprints (their meshes
@@ -14,6 +15,7 @@ about 0.3 s, which a command that draws nothing (``curveplan plugins``, ``evalua
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, cast
@@ -33,7 +35,8 @@ if TYPE_CHECKING:
     from mpl_toolkits.mplot3d import Axes3D
     from shapely.geometry.base import BaseGeometry
 
-__all__ = ["figure", "draw_scene", "draw_route", "plot_routes", "routes_figure", "plot_convergence"]
+__all__ = ["figure", "draw_scene", "draw_route", "plot_routes", "routes_figure", "plot_convergence",
+           "convergence_figure"]
 
 #: A mesh with more triangles than this is drawn from a subset of them in the 3-D view (mplot3d sorts every
 #: triangle by depth, in Python), and its footprint from all of them without the union's outline.
@@ -321,15 +324,41 @@ _HEIGHT_LABELS = 5
 
 
 def plot_convergence(runs: Sequence[RunResult], path: str | os.PathLike[str]) -> None:
-    """Draw each run's best fitness after each iteration (iteration 0: the initial population) into *path*."""
+    """Draw :func:`convergence_figure` into *path* (PNG)."""
+    convergence_figure(runs).savefig(path, dpi=120)
+
+
+def convergence_figure(runs: Sequence[RunResult]) -> Figure:
+    """Each run's best feasible route after each iteration (iteration 0: the initial population): its ratio
+    length / lower bound when the runs' problem has a finite lower bound, else its length.
+
+    Lengths, not fitness: a constraint handler's fitness need not be 1/length (the graded one's is negative
+    for an infeasible route, a third party's may be anything), while :attr:`RunResult.length_history` is a
+    length whatever the handler. The iterations before any run has a feasible route are shaded and marked
+    "no feasible route yet"; a run that never has one says so in the legend.
+    """
     fig = figure(6.4, 4.0)
     ax = fig.add_subplot()
+    bounds = [run.evaluation.lower_bound if run.evaluation is not None else None for run in runs]
+    bound = next((b for b in bounds if b is not None and 0.0 < b < math.inf), None)
+    first = math.inf
     for k, run in enumerate(runs):
-        history = np.asarray(run.result.history, dtype=float)
-        ax.plot(np.arange(history.size), history, color=f"C{k}", marker=".", label=run.display_label)
+        lengths = np.array([math.nan if v is None else v for v in run.length_history], dtype=float)
+        values = lengths / bound if bound is not None else lengths
+        found = np.flatnonzero(np.isfinite(values))
+        label = run.display_label
+        if found.size:
+            first = min(first, int(found[0]))
+        else:
+            label += " (no feasible route)"
+        ax.plot(np.arange(values.size), values, color=f"C{k}", marker=".", label=label)
+    last = max((len(run.length_history) for run in runs), default=0) - 1
+    if first > 0 and last >= 0:
+        end = first - 0.5 if first != math.inf else last + 0.5
+        ax.axvspan(-0.5, end, color="0.85", zorder=0, label="no feasible route yet")
     ax.set_xlabel("iteration")
-    ax.set_ylabel("best fitness (1 / length)")
-    ax.set_title("fitness evolution")
+    ax.set_ylabel("best feasible length / lower bound" if bound is not None else "best feasible length")
+    ax.set_title("convergence of the best feasible route")
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right")
-    fig.savefig(path, dpi=120)
+    ax.legend(loc="upper right")
+    return fig

@@ -203,6 +203,9 @@ class RunResult:
         bound).
     :ivar first_feasible_evaluation: the evaluation (counted from 1) that first found a feasible route, or
         None.
+    :ivar length_history: the length of the shortest feasible route seen after the initial population and
+        after each iteration (aligned with ``result.history``; None before the first feasible route): a
+        length whatever the constraint handler's fitness is (the convergence figure plots it).
     :ivar setup_seconds: the rest: what this run paid to load its config, build its problem, the lower bound
         and the warm start (nothing for what an earlier run in this process built), and to set up its search.
     :ivar search_seconds: the optimizer's time.
@@ -226,6 +229,7 @@ class RunResult:
     label: str = ""
     evaluation_history: tuple[tuple[int, float, float | None], ...] = ()
     first_feasible_evaluation: int | None = None
+    length_history: tuple[float | None, ...] = ()
     setup_seconds: float = 0.0
     search_seconds: float = 0.0
     polish_seconds: float = 0.0
@@ -349,6 +353,15 @@ class _Tracker:
         self.best_fitness = -math.inf
         self.best_length = math.inf
         self.history: list[tuple[int, float, float | None]] = []
+        self.lengths: list[float | None] = []
+
+    def watch(self, callback: Callable[[OptimizeResult], Any] | None) -> Callable[[OptimizeResult], Any]:
+        """*callback* (called by the search after each iteration) that first records the shortest feasible
+        length so far in :attr:`lengths`."""
+        def watched(result: OptimizeResult) -> Any:
+            self.lengths.append(None if self.best_length == math.inf else self.best_length)
+            return None if callback is None else callback(result)
+        return watched
 
     def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ev = self.problem.evaluate(X)
@@ -416,7 +429,7 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
         if spec.init == "shortest-path":
             problem.shortest_path_starts  # noqa: B018 - the warm start, computed once per problem, is setup
     with threadpool_limits(1):  # and the ones the setup loaded (scipy's, for the warm start's fits)
-        search, result, search_seconds, polish_seconds = _search(problem, spec, callback, tracker)
+        search, result, search_seconds, polish_seconds = _search(problem, spec, tracker.watch(callback), tracker)
         verify_start = time.perf_counter()
         evaluation = control = fallback = fallback_ev = None
         if result.x is not None:
@@ -434,7 +447,7 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
                      result=result, evaluation=evaluation, control_points=control,
                      seconds=seconds, verified_x=fallback,
                      verified_evaluation=fallback_ev, evaluation_history=tracker.close(),
-                     first_feasible_evaluation=tracker.first_feasible,
+                     first_feasible_evaluation=tracker.first_feasible, length_history=tuple(tracker.lengths),
                      setup_seconds=seconds - search_seconds - polish_seconds - verify_seconds,
                      search_seconds=search_seconds, polish_seconds=polish_seconds, verify_seconds=verify_seconds)
 
