@@ -475,3 +475,17 @@ def test_sigint_on_dask_local_then_rerun_does_only_the_missing_runs(tmp_path, in
     assert finished in (4, 5)  # the other worker's run may finish before the client stops
     resumed = curveplan.study(path, out, report=False)
     assert resumed.ran == 12 - finished and len(resumed.records) == 12
+
+
+def test_ratio_box_plot_says_how_many_runs_succeeded() -> None:
+    from curveplan.studies.report import ratio_figure
+
+    def record(feasible: bool, verified: bool | None, ratio: float | None) -> dict:
+        return {"feasible": feasible, "verified": verified, "ratio": ratio}
+
+    cells = {"ga": [record(True, True, 1.2), record(False, None, None), record(True, False, 1.1)],
+             "gwo": [record(True, True, 1.3), record(True, None, 1.4)],
+             "de": [record(False, None, None)]}
+    ax = ratio_figure("demo/x", cells).axes[0]
+    ticks = [t.get_text() for t in ax.get_xticklabels()]
+    assert ticks == ["ga\n1/3 successful", "gwo\n2/2 successful", "de\n0/1 successful"]

@@ -7,7 +7,7 @@ import math
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -15,7 +15,10 @@ from ..output import csv_text, write_atomic
 from .result import StudyResult
 from .stats import RANK_COLUMNS, TEST_COLUMNS, friedman, groups, pairwise_tests, success
 
-__all__ = ["write_report", "write_ioh", "curves"]
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["write_report", "write_ioh", "curves", "ratio_figure"]
 
 
 def curves(runs: Sequence[Mapping[str, Any]], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -33,6 +36,25 @@ def curves(runs: Sequence[Mapping[str, Any]], grid: np.ndarray) -> tuple[np.ndar
     return ratio, feasible, grid
 
 
+def ratio_figure(scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]]]) -> Figure:
+    """Box plots of the ratio of the successful runs of each cell (label -> its records) of *scenario*, each
+    tick labelled with its cell and "k/n successful" (as Planner Arena does): a box of 2 runs out of 10 is
+    not hidden behind one of 10 out of 10."""
+    from ..plotting import figure  # here: matplotlib costs about a second to import
+
+    labels = list(cells)
+    fig = figure(max(5.0, 0.9 * len(labels) + 2), 4.0)
+    ax = fig.add_subplot()
+    data = [[r["ratio"] for r in runs if success(r) and r["ratio"] is not None] for runs in cells.values()]
+    ticks = [f"{label}\n{sum(success(r) for r in runs)}/{len(runs)} successful"
+             for label, runs in cells.items()]
+    ax.boxplot([d if d else [np.nan] for d in data], tick_labels=ticks)
+    ax.set_ylabel("ratio = length / lower bound")
+    ax.set_title(f"{scenario}: ratio of the successful runs")
+    ax.tick_params(axis="x", labelrotation=30)
+    return fig
+
+
 def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "-", text).strip("-") or "scenario"
 
@@ -44,15 +66,7 @@ def _figures(result: StudyResult, folder: Path) -> dict[str, list[str]]:
     target = result.study.ratio_target
     for scenario, cells in groups(result.records).items():
         slug, names = _slug(scenario), []
-        labels = list(cells)
-        # box plots of the ratio of the successful runs
-        fig = figure(max(5.0, 0.9 * len(labels) + 2), 4.0)
-        ax = fig.add_subplot()
-        data = [[r["ratio"] for r in runs if success(r) and r["ratio"] is not None] for runs in cells.values()]
-        ax.boxplot([d if d else [np.nan] for d in data], tick_labels=labels)
-        ax.set_ylabel("ratio = length / lower bound")
-        ax.set_title(f"{scenario}: ratio of the successful runs")
-        ax.tick_params(axis="x", labelrotation=30)
+        fig = ratio_figure(scenario, cells)  # box plots of the ratio of the successful runs
         names.append(f"{slug}-ratio.png")
         fig.savefig(folder / names[-1], dpi=110)
         # convergence and fixed-target ECDFs against evaluations
