@@ -124,3 +124,10 @@ def test_convergence_figure_of_a_graded_run_plots_length_ratios():
     (band,) = ax.patches
     assert band.get_label() == "no feasible route yet"
     assert band.get_x() == -0.5 and band.get_x() + band.get_width() == first - 0.5
+    # without a finite lower bound, the same figure plots the lengths themselves
+    import dataclasses
+
+    unbounded = dataclasses.replace(run, evaluation=dataclasses.replace(run.evaluation, lower_bound=None))
+    ax = convergence_figure([unbounded]).axes[0]
+    np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), values * bound)
+    assert ax.get_ylabel() == "best feasible length"
