@@ -32,6 +32,7 @@ from threadpoolctl import threadpool_limits
 
 from .config import Config, OptimizerSpec, load_config
 from .errors import ConfigError, InapplicableError
+from .options import MAX_MAGNITUDE
 from .output import finite
 from .polish import polish, reserve
 from .problem import RouteEvaluation, RouteProblem
@@ -39,7 +40,7 @@ from .result import OptimizeResult
 from .search import Search
 
 __all__ = ["build_problem", "problem_for", "loaded_config", "run", "run_one", "run_optimizer", "evaluate",
-           "versions", "RunResult", "Report", "SCHEMA_VERSION", "TIME_FIELDS"]
+           "decision_variables", "versions", "RunResult", "Report", "SCHEMA_VERSION", "TIME_FIELDS"]
 
 #: The version of result.json's layout (its top-level ``schema_version``); raised when a key changes meaning
 #: or goes away, not when one is added. 2: ``history`` became ``iteration_history`` (and
@@ -124,13 +125,22 @@ def build_problem(config: ConfigLike) -> RouteProblem:
     except ConfigError as err:  # an obstacle's outline too large at the checker's tolerance
         raise ConfigError("checker.tolerance", err.message if not err.key else f"{err.key}: {err.message}",
                           config.source) from None
-    ends = model.inside(np.array([[scenario.start, scenario.goal]], dtype=float))[0]
+    points = np.array([[scenario.start, scenario.goal]], dtype=float)
+    ends = model.inside(points)[0]
+    near = model.within(points, config.clearance)[0] if config.clearance > 0 else ends
     for j, key in enumerate(("start", "goal")):
         hit = np.flatnonzero(ends[:, j])
         if hit.size:
             i = int(hit[0])
             raise ConfigError(f"scenario.{key}", f"the {key} {list(getattr(scenario, key))} lies inside obstacle "
                               f"scenario.obstacles[{i}] ({scenario.obstacles[i].name})", config.source)
+        hit = np.flatnonzero(near[:, j])
+        if hit.size:  # every route starts (or ends) there: none can keep the clearance
+            i = int(hit[0])
+            raise ConfigError(f"scenario.{key}", f"the {key} {list(getattr(scenario, key))} lies within the "
+                              f"clearance {config.clearance:g} (objective.clearance) of obstacle "
+                              f"scenario.obstacles[{i}] ({scenario.obstacles[i].name}), so no route can keep it: "
+                              "move the point or lower the clearance", config.source)
     try:
         problem = RouteProblem(scenario, family, model, config.constraint.build(), clearance=config.clearance,
                                max_curvature=config.max_curvature, test=config.test,
@@ -193,6 +203,9 @@ class RunResult:
         bound).
     :ivar first_feasible_evaluation: the evaluation (counted from 1) that first found a feasible route, or
         None.
+    :ivar length_history: the length of the shortest feasible route seen after the initial population and
+        after each iteration (aligned with ``result.history``; None before the first feasible route): a
+        length whatever the constraint handler's fitness is (the convergence figure plots it).
     :ivar setup_seconds: the rest: what this run paid to load its config, build its problem, the lower bound
         and the warm start (nothing for what an earlier run in this process built), and to set up its search.
     :ivar search_seconds: the optimizer's time.
@@ -216,6 +229,7 @@ class RunResult:
     label: str = ""
     evaluation_history: tuple[tuple[int, float, float | None], ...] = ()
     first_feasible_evaluation: int | None = None
+    length_history: tuple[float | None, ...] = ()
     setup_seconds: float = 0.0
     search_seconds: float = 0.0
     polish_seconds: float = 0.0
@@ -339,6 +353,15 @@ class _Tracker:
         self.best_fitness = -math.inf
         self.best_length = math.inf
         self.history: list[tuple[int, float, float | None]] = []
+        self.lengths: list[float | None] = []
+
+    def watch(self, callback: Callable[[OptimizeResult], Any] | None) -> Callable[[OptimizeResult], Any]:
+        """*callback* (called by the search after each iteration) that first records the shortest feasible
+        length so far in :attr:`lengths`."""
+        def watched(result: OptimizeResult) -> Any:
+            self.lengths.append(None if self.best_length == math.inf else self.best_length)
+            return None if callback is None else callback(result)
+        return watched
 
     def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ev = self.problem.evaluate(X)
@@ -406,7 +429,7 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
         if spec.init == "shortest-path":
             problem.shortest_path_starts  # noqa: B018 - the warm start, computed once per problem, is setup
     with threadpool_limits(1):  # and the ones the setup loaded (scipy's, for the warm start's fits)
-        search, result, search_seconds, polish_seconds = _search(problem, spec, callback, tracker)
+        search, result, search_seconds, polish_seconds = _search(problem, spec, tracker.watch(callback), tracker)
         verify_start = time.perf_counter()
         evaluation = control = fallback = fallback_ev = None
         if result.x is not None:
@@ -424,7 +447,7 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
                      result=result, evaluation=evaluation, control_points=control,
                      seconds=seconds, verified_x=fallback,
                      verified_evaluation=fallback_ev, evaluation_history=tracker.close(),
-                     first_feasible_evaluation=tracker.first_feasible,
+                     first_feasible_evaluation=tracker.first_feasible, length_history=tuple(tracker.lengths),
                      setup_seconds=seconds - search_seconds - polish_seconds - verify_seconds,
                      search_seconds=search_seconds, polish_seconds=polish_seconds, verify_seconds=verify_seconds)
 
@@ -449,7 +472,31 @@ def evaluate(config: ConfigLike, params: Any) -> RouteEvaluation:
     (P = 1 for a single vector). ``verified`` and ``clearance`` are None when the family or checker cannot
     verify routes."""
     with threadpool_limits(1):
-        return problem_for(_as_config(config)).assess(params)
+        problem = problem_for(_as_config(config))
+        return problem.assess(decision_variables(problem, params))
+
+
+def decision_variables(problem: RouteProblem, params: Any, key: str = "params") -> np.ndarray:
+    """*params* as the float array (k,) or (P, k) of *problem*'s k decision variables, or ConfigError naming
+    *key* unless every entry is a finite number of magnitude at most MAX_MAGNITUDE (numpy would read None as
+    nan and an empty list as a route of no variables)."""
+    names = problem.family.variables
+    want = f"{len(names)} numbers ({', '.join(names)}) or rows of them"
+    try:
+        x = np.array(params, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(key, f"expected {want}, got {_short(params)}") from None
+    if x.ndim not in (1, 2) or x.shape[-1] != len(names) or x.size == 0:
+        raise ConfigError(key, f"expected {want}, got {_short(params)}")
+    if not np.all(np.isfinite(x)) or not np.all(np.abs(x) <= MAX_MAGNITUDE):
+        raise ConfigError(key, f"expected finite numbers of magnitude at most {MAX_MAGNITUDE:g}, got "
+                          f"{_short(params)}")
+    return x
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 120 else text[:100] + "..."
 
 
 def versions(config: Config) -> dict[str, str]:
