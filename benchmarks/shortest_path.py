@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 
 import curveplan
-from curveplan.problem import HOMOTOPY_CLASSES
 from curveplan.shortest_path import shortest_path, shortest_paths
+from curveplan.warm_start import HOMOTOPY_CLASSES
 
 #: Obstacle vertex counts measured, 5 per pentagon.
 VERTICES = (10, 100, 1000)

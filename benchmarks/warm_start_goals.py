@@ -14,7 +14,7 @@ Time to ratio 1.05, 1.01 and 1.005: the run's best fitness after every iteration
 the graded constraint a fitness > 0 is 1 / length of a feasible, hence verified, route) with the wall time at
 that callback, measured from the solver's start (``RunResult.seconds`` less the time after the last
 callback). Shortest-path init adds the warm start's one-off cost per problem (the shortest paths of several
-homotopy classes and margins, and their fits; ``RouteProblem.shortest_path_starts``), timed once per case.
+homotopy classes and margins, and their fits; ``curveplan.warm_start.starts``), timed once per case.
 
 Scenes generated from a seed (``field``, ``corridor``, ``gaps``): see :func:`field_scene`,
 :func:`corridor_scene`, :func:`gaps_scene`; ``--scenes`` prints them as TOML scenario tables.
@@ -57,6 +57,7 @@ import shapely
 from warm_start import BUDGET
 
 import curveplan
+import curveplan.warm_start
 
 #: The optimizers compared (``curveplan plugins``); hybrid and random are left out for time.
 OPTIMIZERS = ("gwo", "de", "cma", "ga")
@@ -349,7 +350,7 @@ def warm_start_cost(case: Case) -> float:
     """Seconds to compute the warm start's fits on a freshly built problem (paid once per problem)."""
     problem = curveplan.build_problem(case.config([_PROBE]))
     started = time.perf_counter()
-    problem.shortest_path_starts  # noqa: B018 (a cached property: computing it is the point)
+    curveplan.warm_start.starts(problem)
     return time.perf_counter() - started
 
 

@@ -331,10 +331,10 @@ def test_fcl_convex_pieces_of_an_invalid_ring_keep_its_polygonal_parts():
     """A ring whose repair (shapely.make_valid) leaves a polygon and a collapsed spike: the spike holds
     nothing and is dropped; the square is convex and stays one piece of the same area."""
     pytest.importorskip("fcl")
-    from curveplan_builtins.checkers.fcl_checker import _convex_pieces
+    from curveplan_builtins.checkers._fcl_common import convex_pieces
 
     spiked = np.array([[0, 0], [2, 0], [2, 2], [0, 2], [0, 1], [-1, 1], [0, 1]], dtype=float)
     assert isinstance(shapely.make_valid(shapely.Polygon(spiked)), shapely.GeometryCollection)
-    pieces = _convex_pieces(spiked)
+    pieces = convex_pieces(spiked)
     assert len(pieces) == 1
     assert shapely.Polygon(pieces[0]).area == pytest.approx(4.0)

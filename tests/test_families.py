@@ -101,7 +101,7 @@ def test_bspline_acceleration_bound_holds(case):
     family = BSplinePath(SCENE, BSplinePath.Options(control_points=free, degree=degree), samples=31)
     fine = np.linspace(0.0, 1.0, 4001)
     accel = np.linalg.norm(family.derivative(params, fine, 2), axis=-1).max(axis=1)
-    assert np.all(accel <= family._acceleration_bound(params) * (1 + 1e-12) + 1e-9)
+    assert np.all(accel <= family.acceleration_bound(params) * (1 + 1e-12) + 1e-9)
 
 
 def test_bspline_control_points_and_variables():

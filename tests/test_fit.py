@@ -1,4 +1,4 @@
-"""PathFamily.fit: a curve of each family, sampled as a polyline, is fitted back to its own decision
+"""curveplan.fit.fit: a curve of each family, sampled as a polyline, is fitted back to its own decision
 variables; a straight polyline gives the straight curve; fits stay in the bounds; the generic least-squares
 default agrees with the linear families' exact solves."""
 
@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from curveplan import PathFamily, Scenario
+from curveplan.fit import fit
 from curveplan_builtins.paths.bezier import Bezier
 from curveplan_builtins.paths.bspline import BSplinePath
 from curveplan_builtins.paths.polynomial import Polynomial
@@ -62,7 +63,7 @@ def test_a_curve_of_the_family_is_fitted_back_to_itself(name, offsets) -> None:
     fine = np.linspace(0.0, 1.0, 4001)
     # the polyline's vertices are equally spaced in t, not in arc length: the fit must find the parameters
     polyline = family.points(x, fine)[0]
-    fitted = family.fit(polyline)
+    fitted = fit(family, polyline)
     # compared on 2,001 samples of each (shapely's Hausdorff distance is quadratic in the vertices: 4,001 cost
     # 0.3-0.45 s per example); the vertex spacing, about 2.5e-4 of the extent, is far below the tolerance
     check = fine[::2]
@@ -76,7 +77,7 @@ def test_a_curve_of_the_family_is_fitted_back_to_itself(name, offsets) -> None:
 @pytest.mark.parametrize("name", list(FAMILIES))
 def test_a_straight_polyline_gives_the_straight_curve(name) -> None:
     family = FAMILIES[name]()
-    fitted = family.fit(np.array([SCENE.start, SCENE.goal]))
+    fitted = fit(family, np.array([SCENE.start, SCENE.goal]))
     straight = float(np.hypot(*np.subtract(SCENE.goal, SCENE.start)))
     assert family.length(fitted)[0] == pytest.approx(straight, rel=1e-6)
     points = family.points(fitted, np.linspace(0.0, 1.0, 101))[0] - SCENE.start
@@ -88,7 +89,7 @@ def test_a_straight_polyline_gives_the_straight_curve(name) -> None:
 def test_fits_stay_in_the_bounds(name) -> None:
     family = FAMILIES[name]()
     far = np.array([SCENE.start, (5.0, 60.0), SCENE.goal])  # far above the box
-    fitted = family.fit(far)
+    fitted = fit(family, far)
     assert fitted.shape == (family.n_var,)
     assert np.all(fitted >= family.lower) and np.all(fitted <= family.upper)
     # the box, not the polyline, bounds it
@@ -100,4 +101,4 @@ def test_bad_polylines_are_refused() -> None:
     for bad, message in (([[1.0, 2.0]], "shape"), ([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], "shape"),
                          ([[1.0, np.nan], [2.0, 3.0]], "finite"), ([[1.0, 2.0], [1.0, 2.0]], "no length")):
         with pytest.raises(ValueError, match=message):
-            family.fit(bad)
+            fit(family, bad)

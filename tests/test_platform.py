@@ -16,7 +16,7 @@ import curveplan
 from curveplan import cli
 from curveplan import config as config_module
 from curveplan.cli import main
-from curveplan.interfaces import _simpson_weights
+from curveplan.interfaces import simpson_weights
 from curveplan.manager import get_plugin_manager
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -27,9 +27,9 @@ run_module = importlib.import_module("curveplan.run")  # curveplan.run is the fu
 @pytest.mark.parametrize("n", [*range(2, 24), 699, 700])
 def test_simpson_weights_are_scipys_rule(n) -> None:
     t = np.linspace(0.0, 1.0, n)
-    np.testing.assert_allclose(_simpson_weights(t), simpson(np.eye(n), x=t, axis=-1), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(simpson_weights(t), simpson(np.eye(n), x=t, axis=-1), rtol=1e-12, atol=1e-15)
     y = np.sin(3.0 * t) + t**2
-    assert y @ _simpson_weights(t) == pytest.approx(simpson(y, x=t), rel=1e-12)
+    assert y @ simpson_weights(t) == pytest.approx(simpson(y, x=t), rel=1e-12)
 
 
 _HEAVY = ("matplotlib", "shapely", "fcl", "trimesh", "scipy.integrate", "scipy.optimize", "scipy.interpolate",

@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 import curveplan
-from curveplan.problem import START_MARGINS, _classes
+from curveplan.fit import fit
 from curveplan.run import run_optimizer
 from curveplan.search import START_SPREAD, Budget, Search
 from curveplan.shortest_path import shortest_path
+from curveplan.warm_start import repair, start_paths, starts
 
 BASE = {"scenario": {"name": "demo/five-obstacles"}, "optimizer": {"name": "gwo", "seed": 0}}
 
@@ -78,7 +79,7 @@ def test_every_optimizer_draws_around_the_warm_starts(optimizer, monkeypatch) ->
                                     "optimizer": {"name": optimizer, "population": 20, "iterations": 2,
                                                   "init": "shortest-path", "seed": 1}})
     problem = curveplan.build_problem(config)
-    starts = problem.shortest_path_starts
+    found = starts(problem)
     first = []
     evaluate = Search.evaluate
 
@@ -92,7 +93,7 @@ def test_every_optimizer_draws_around_the_warm_starts(optimizer, monkeypatch) ->
     span = problem.upper - problem.lower
     # the GA evaluates its 10-bit codes: within half a code step of each start that has a row (init_share 0.5 of
     # 20 rows: the first ten starts, the collision-free ones first, shortest first)
-    used = starts[: min(len(starts), 10)]
+    used = found[: min(len(found), 10)]
     assert len(used) == 10
     gap = np.abs(first[0][:, None, :] - used[None]).max(axis=2).min(axis=0)
     assert np.all(gap <= span.max() / (2**10 - 1))
@@ -144,16 +145,13 @@ def test_colliding_fits_are_moved_out_of_the_obstacles() -> None:
     route, 2.05% above the bound (docs/warm-start.md; from the unrepaired fits, as from uniform starts, the
     median over 100 seeds was 3.3%)."""
     problem = _combination_1("graded")
-    extent = problem.scenario.extent
-    fits = np.array([problem.family.fit(p.polyline) for margin in (*START_MARGINS, 0.0)
-                     for p in _classes(problem.scenario, problem.clearance + margin * extent)])
+    fits = np.array([fit(problem.family, p.polyline) for p in start_paths(problem)])
     assert not problem.evaluate(fits).feasible.any()
-    repaired = np.array([problem._repaired(x) for x in fits])
+    repaired = np.array([repair(problem, x) for x in fits])
     ev = problem.evaluate(repaired, verify=True)
     assert ev.feasible.any() and np.all(ev.verified[ev.feasible])
     assert np.all((repaired >= problem.lower) & (repaired <= problem.upper))
-    starts = problem.shortest_path_starts
-    np.testing.assert_array_equal(_combination_1("death").shortest_path_starts, starts)
+    np.testing.assert_array_equal(starts(_combination_1("death")), starts(problem))
     specs = curveplan.load_config({"scenario": {"name": "paper/combination-1"}, "optimizer": [
         {"name": "de", "population": 40, "iterations": 100, "seed": s, "init": "shortest-path", "label": f"s{s}"}
         for s in range(3)]}).optimizers
@@ -167,4 +165,4 @@ def test_a_free_fit_is_kept_as_it_is() -> None:
     problem = curveplan.build_problem({**BASE, "path": {"samples": 300}})
     X = np.random.default_rng(0).uniform(problem.lower, problem.upper, (200, problem.n_var))
     free = X[np.flatnonzero(problem.evaluate(X).feasible)[0]]
-    np.testing.assert_array_equal(problem._repaired(free), free)
+    np.testing.assert_array_equal(repair(problem, free), free)

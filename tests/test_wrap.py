@@ -10,9 +10,10 @@ from scipy.integrate import quad
 from scipy.optimize import minimize_scalar
 
 import curveplan
-from curveplan.problem import START_MARGINS, _classes
+from curveplan.fit import fit
 from curveplan.run import run_optimizer
-from curveplan.wrap import WRAP_BENDS, _bends, wrap
+from curveplan.warm_start import start_paths
+from curveplan.wrap import WRAP_BENDS, bends, wrap
 from curveplan_builtins.paths.bezier import Bezier
 
 SCENE = curveplan.Scenario("t", (-5.0, 5.0, -5.0, 5.0), (0.0, 0.0), (2.0, 0.0))
@@ -38,7 +39,7 @@ def test_a_corner_is_passed_outside_by_the_shortest_curve(side) -> None:
     b = 4/3 side and the shortest has the a minimizing quad's length; the wrap is that curve."""
     family = _cubic()
     polyline = np.array([[0.0, 0.0], [1.0, side], [2.0, 0.0]])
-    x = wrap(family, polyline, family.fit(polyline))
+    x = wrap(family, polyline, fit(family, polyline))
 
     def symmetric(a: float) -> np.ndarray:
         return np.array([[0.0, 0.0], [a, 4 / 3 * side], [2.0 - a, 4 / 3 * side], [2.0, 0.0]])
@@ -68,10 +69,9 @@ def test_the_wrap_finds_curve_two_lines_best_basin() -> None:
     problem = curveplan.build_problem({"scenario": {"name": "paper/curve-two-lines"},
                                        "objective": {"constraint": "graded"},
                                        "optimizer": {"name": "gwo", "init": "shortest-path"}})
-    paths = [p for margin in (*START_MARGINS, 0.0)
-             for p in _classes(problem.scenario, problem.clearance + margin * problem.scenario.extent)]
+    paths = start_paths(problem)
     shortest_class = [p for p in paths if p.signature == paths[0].signature]
-    fits = np.array([problem.family.fit(p.polyline) for p in shortest_class])
+    fits = np.array([fit(problem.family, p.polyline) for p in shortest_class])
     wraps = np.array([wrap(problem.family, p.polyline, x) for p, x in zip(shortest_class, fits)])
     bound = problem.lower_bound
     assert np.all(problem.evaluate(fits).length > 1.2 * bound)
@@ -96,10 +96,10 @@ def test_of_many_bends_the_sharpest_are_kept() -> None:
     line = np.column_stack([xs, heights])
     chord, off = line[2:] - line[:-2], line[1:-1] - line[:-2]
     distance = np.abs(chord[:, 0] * off[:, 1] - chord[:, 1] * off[:, 0]) / np.hypot(*chord.T)
-    v, _, _, shares = _bends(line, SCENE.extent)
+    v, _, _, shares = bends(line, SCENE.extent)
     assert len(v) == WRAP_BENDS
     np.testing.assert_array_equal(v, line[1:-1][np.sort(np.argsort(-distance)[:WRAP_BENDS])])
     assert np.all(np.diff(shares) > 0)
     family = _cubic()
-    x = wrap(family, line, family.fit(line))
+    x = wrap(family, line, fit(family, line))
     assert np.all((x >= family.lower) & (x <= family.upper))

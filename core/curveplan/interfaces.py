@@ -21,6 +21,10 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from .errors import InapplicableError
+from .fit import fit as fit_polyline
+from .fit import least_squares_at
+from .obstacles import Solid
 from .options import NoOptions
 from .result import OptimizeResult
 from .search import Budget, Search, SearchStopped
@@ -62,9 +66,12 @@ class PathFamily(_Plugin, abc.ABC):
     Built once per problem: ``Family(scenario, options, samples=700)``. It may raise
     :class:`~curveplan.errors.InapplicableError` when the scenario does not suit it.
 
-    Subclasses implement :meth:`_variables`, :meth:`_points` and :meth:`_derivative`, and may override
-    :meth:`_control_points`. The curve parameter t runs over [0, 1]; ``t=None`` means the family's
-    ``samples`` equally spaced values, for which subclasses should cache what they can.
+    A subclass implements the hooks under "to override" below: :meth:`_variables`, :meth:`_points` and
+    :meth:`_derivative` always; :meth:`_control_points`, :meth:`_acceleration_bound`, :meth:`_chord_issue`,
+    :meth:`_chord_breaks` and :meth:`_fit` where it can do better than the default. Everything else calls the
+    hooks through the public methods, which check shapes (as pymoo's ``evaluate`` calls ``_evaluate``). The
+    curve parameter t runs over [0, 1]; ``t=None`` means the family's ``samples`` equally spaced values, for
+    which subclasses should cache what they can.
 
     :param scenario: start, goal and the control-point search box.
     :param options: an instance of the family's ``Options``.
@@ -85,11 +92,9 @@ class PathFamily(_Plugin, abc.ABC):
         cls.has_acceleration_bound = cls._acceleration_bound is not PathFamily._acceleration_bound
 
     def __init__(self, scenario: Scenario, options: Any = None, samples: int = 700) -> None:
-        if scenario.dim not in self.dims:
-            from .errors import InapplicableError
-
-            raise InapplicableError(f"path family {self.name!r} handles {' and '.join(f'{d}-D' for d in self.dims)} "
-                                    f"scenarios only; this one is {scenario.dim}-D")
+        issue = dims_issue(f"path family {self.name!r}", self.dims, scenario.dim)
+        if issue:
+            raise InapplicableError(issue)
         super().__init__(options)
         self.scenario = scenario
         self.samples = int(samples)
@@ -98,7 +103,7 @@ class PathFamily(_Plugin, abc.ABC):
         self.variables: tuple[str, ...] = tuple(names)
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
-        self._simpson_weights = _simpson_weights(self.t)
+        self._simpson_weights = simpson_weights(self.t)
 
     @property
     def n_var(self) -> int:
@@ -146,15 +151,72 @@ class PathFamily(_Plugin, abc.ABC):
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(speed3 > 0.0, cross / np.where(speed3 > 0.0, speed3, 1.0), np.inf)
 
+    def acceleration_bound(self, params: Any) -> np.ndarray:
+        """An upper bound (P,) of |P''(t)| over [0, 1] for each curve (:meth:`_acceleration_bound`).
+
+        :raises TypeError: the family gives no bound (``has_acceleration_bound`` is False).
+        :raises ValueError: the hook's answer is not one number per route.
+        """
+        X = as_population(params, self.n_var, self.name)
+        bound = np.asarray(self._acceleration_bound(X), dtype=float)
+        if bound.shape != (len(X),):
+            raise ValueError(f"{self.name}: _acceleration_bound must give shape ({len(X)},), got {bound.shape}")
+        return bound
+
+    def chord_issue(self) -> str | None:
+        """Why the chords between the ``samples`` do not stay within h^2 / 8 x :meth:`acceleration_bound` of
+        the curves (:meth:`_chord_issue`), or None; the continuous test refuses the family when there is one."""
+        issue = self._chord_issue()
+        if issue is not None and not isinstance(issue, str):
+            raise TypeError(f"{self.name}: _chord_issue must give a str or None, got {type(issue).__name__}")
+        return issue
+
+    def chord_breaks(self) -> np.ndarray:
+        """The sorted, distinct indices (b,) of the samples at which the curve may have a kink
+        (:meth:`_chord_breaks`), where the continuous test's chords end.
+
+        :raises ValueError: the hook's answer is not integers in [0, samples - 1].
+        """
+        breaks = np.asarray(self._chord_breaks())
+        if breaks.ndim != 1 or (breaks.size and (breaks.dtype.kind not in "iu" or breaks.min() < 0
+                                                 or breaks.max() >= self.samples)):
+            raise ValueError(f"{self.name}: _chord_breaks must give sample indices in [0, {self.samples - 1}], got "
+                             f"{breaks!r}")
+        return np.unique(breaks)
+
+    def fit_at(self, t: Any, target: Any, guess: Any = None) -> np.ndarray:
+        """The decision variables (k,) whose curve's points at the parameters *t* (n,) come closest to
+        *target* (n, d) in the least-squares sense (:meth:`_fit`), from *guess* (k,) where the hook iterates.
+        Not clipped to the bounds. What :func:`curveplan.fit.fit` fits a polyline with.
+
+        :raises ValueError: the shapes disagree.
+        """
+        t, target = np.asarray(t, dtype=float), np.asarray(target, dtype=float)
+        d = self.scenario.dim
+        if t.ndim != 1 or target.shape != (len(t), d):
+            raise ValueError(f"{self.name}: fit_at expected parameters (n,) and targets (n, {d}), got {t.shape} and "
+                             f"{target.shape}")
+        if guess is not None:
+            guess = as_population(guess, self.n_var, self.name)[0]
+        x = np.asarray(self._fit(t, target, guess), dtype=float)
+        if x.shape != (self.n_var,):
+            raise ValueError(f"{self.name}: _fit must give shape ({self.n_var},), got {x.shape}")
+        return x
+
+    def fit(self, polyline: Any) -> np.ndarray:
+        """The decision variables (k,) of the family's curve closest to *polyline* (V, d), within the bounds:
+        :func:`curveplan.fit.fit`, where the algorithm is described."""
+        return fit_polyline(self, polyline)
+
     def polyline_size(self, params: Any, tolerance: float) -> np.ndarray:
         """The number of points (P,) :meth:`polyline` needs for each curve to stay within *tolerance*.
 
         Between t0 and t0 + h a chord deviates from a C2 curve by at most h^2 / 8 max|P''| (the error of
-        linear interpolation), so the count follows from :meth:`_acceleration_bound`; at least ``samples``.
+        linear interpolation), so the count follows from :meth:`acceleration_bound`; at least ``samples``.
         """
         X = as_population(params, self.n_var, self.name)
         with np.errstate(invalid="ignore", over="ignore"):
-            need = 1.0 + np.ceil(np.sqrt(self._acceleration_bound(X) / (8.0 * tolerance)))
+            need = 1.0 + np.ceil(np.sqrt(self.acceleration_bound(X) / (8.0 * tolerance)))
         return np.maximum(np.nan_to_num(need, nan=np.inf), self.samples)
 
     def polyline(self, params: Any, tolerance: float) -> np.ndarray:
@@ -166,132 +228,10 @@ class PathFamily(_Plugin, abc.ABC):
         n = int(np.max(self.polyline_size(X, tolerance)))
         return self._points(X, None if n == self.samples else np.linspace(0.0, 1.0, n))  # None: the samples' t
 
-    def fit(self, polyline: Any) -> np.ndarray:
-        """The decision variables (k,) of the family's curve closest to *polyline* (V, d), a route from the
-        start to the goal, in the least-squares sense; within the bounds.
-
-        The targets Q_i are the polyline's points at :data:`FIT_POINTS` equal shares of its arc length.
-        First :meth:`_fit` matches the curve's points at as many equally spaced parameters t to them (an exact
-        linear solve for the linear families); then the decision variables x and one curve parameter u_i per
-        target are refined together, minimizing sum_i |C_x(u_i) - Q_i|^2 by scipy.optimize.least_squares
-        (x within the bounds, u in [0, 1]; in the Jacobian residual i depends on x and u_i alone, by
-        dC/du; at most 300 evaluations), from the start of :meth:`_fit_start` and, unless that fits every
-        target, also from u = t; the better end is kept. Refining u makes the fit independent of how the
-        family parametrizes its curves, so a curve of the family sampled as a polyline is fitted back to
-        itself; fitting x alone, alternating with moving each u_i to its target's foot (Hoschek's parameter
-        correction), converges far more slowly.
-
-        :raises ValueError: *polyline* is not (V, d) with V >= 2 finite points and a positive length.
-        """
-        from scipy.optimize import least_squares
-
-        n = FIT_POINTS
-        t = np.linspace(0.0, 1.0, n)
-        target = _arc_length_points(polyline, t, self.scenario.dim)
-        d = target.shape[1]
-        inner = slice(1, -1)  # u_0 = 0 and u_(n-1) = 1: the curve's ends are the polyline's
-        lower, upper = self.lower, self.upper
-        free = lower < upper  # least_squares wants lower < upper; a variable with lower == upper stays there
-        x0 = np.where(free, np.clip(self._fit(t, target, None), lower, upper), lower)
-        m = int(free.sum())
-        bounds = (np.concatenate([lower[free], np.zeros(n - 2)]), np.concatenate([upper[free], np.ones(n - 2)]))
-
-        def refine(x: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
-            x, u = x.copy(), u.copy()
-
-            def unpack(z: np.ndarray) -> None:
-                x[free], u[inner] = z[:m], z[m:]
-
-            def residuals(z: np.ndarray) -> np.ndarray:
-                unpack(z)
-                return (self._points(x[None], u)[0] - target).ravel()
-
-            def jacobian(z: np.ndarray) -> Any:
-                # residuals (d n,) as x0, y0, x1, y1, ...: each depends on x, by forward differences (one
-                # population of m shifted copies of x); rows d i ... d i + d - 1 on u_i alone, by dC/du
-                unpack(z)
-                shifted, h = _shifted_copies(x, free)
-                by_x = ((self._points(shifted, u) - self._points(x[None], u)) / h[:, None, None]).reshape(m, -1).T
-                by_u = np.zeros((n, d, n - 2))
-                by_u[np.arange(1, n - 1), :, np.arange(n - 2)] = self._derivative(x[None], u, 1)[0][inner]
-                return np.hstack([by_x, by_u.reshape(d * n, n - 2)])
-
-            z0 = np.clip(np.concatenate([x[free], u[inner]]), *bounds)
-            solved = least_squares(residuals, z0, jac=jacobian, bounds=bounds, xtol=1e-12, ftol=1e-12, gtol=1e-12,
-                                   max_nfev=300)
-            unpack(solved.x)
-            return float(np.abs(solved.fun).max()), x
-
-        # from the corrected start (_fit_start) and, unless that fits every target to 1e-5 of the extent, also
-        # from the plain one (targets at equal arc-length shares matched to equal steps of t); the better end
-        # wins: each start alone has cases where it ends in a poor local minimum at the bounds
-        best = refine(*self._fit_start(x0, t.copy(), target, free))
-        if best[0] > 1e-5 * self.scenario.extent:
-            best = min(best, refine(x0, t), key=lambda r: r[0])
-        x = best[1]
-        return np.clip(x, lower, upper)
-
-    def _fit_start(self, x: np.ndarray, u: np.ndarray, target: np.ndarray,
-                   free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The joint refinement's starting point: a few rounds from *x*, each trying two sets of parameters u
-        (the targets' nearest points on the curve, by a k-d tree over 2,001 of its points, kept in order along
-        it: Hoschek's correction; and the parameters at the targets' arc-length shares of the curve), fitting
-        x at each; the best residual so far is kept and the next round starts from it.
-
-        Without it the refinement starts from targets at equal arc-length shares matched to equally spaced t,
-        which for a curve whose speed varies a lot (a wiggly polynomial, control points bunched together)
-        is far from the answer and ended in poor local minima at the bounds."""
-        from scipy.spatial import cKDTree
-
-        grid = np.linspace(0.0, 1.0, 2001)
-        lower, upper = self.lower, self.upper
-
-        def error(x: np.ndarray, u: np.ndarray) -> float:
-            return float(((self._points(x[None], u)[0] - target) ** 2).sum())
-
-        shares = np.linspace(0.0, 1.0, len(target))  # the targets' arc-length shares (see fit)
-        best = (error(x, u), x, u)
-        for _ in range(6):
-            curve = self._points(x[None], grid)[0]
-            walked = np.concatenate([[0.0], np.cumsum(np.sqrt((np.diff(curve, axis=0) ** 2).sum(axis=1)))])
-            candidates = [np.maximum.accumulate(grid[cKDTree(curve).query(target)[1]])]
-            if walked[-1] > 0.0:
-                candidates.append(np.interp(shares, walked / walked[-1], grid))  # the same shares on the curve
-            for u in candidates:
-                u[0], u[-1] = 0.0, 1.0
-                fitted = np.where(free, np.clip(self._fit(u, target, x), lower, upper), lower)
-                best = min(best, (error(fitted, u), fitted, u), key=lambda item: item[0])
-            x = best[1]
-        return best[1].copy(), best[2].copy()
-
-    def _fit(self, t: np.ndarray, target: np.ndarray, guess: np.ndarray | None) -> np.ndarray:
-        """The decision variables (k,) minimizing the squared distances between the curve's points at *t*
-        (n,) and *target* (n, d), starting from *guess* (k,) when given (else the middle of the bounds).
-
-        This default is scipy.optimize.least_squares within the bounds; a family whose points are linear in
-        its decision variables overrides it with the exact linear solve (see :meth:`_fit_control_points`).
-        """
-        from scipy.optimize import least_squares
-
-        lower, upper = self.lower, self.upper
-        free = lower < upper  # least_squares wants lower < upper; a variable with lower == upper stays there
-        x = np.where(free, (lower + upper) / 2 if guess is None else np.clip(guess, lower, upper), lower)
-
-        def residuals(z: np.ndarray) -> np.ndarray:
-            x[free] = z
-            return (self._points(x[None], t)[0] - target).ravel()
-
-        x[free] = least_squares(residuals, x[free], bounds=(lower[free], upper[free])).x
-        return x
-
-    def _fit_control_points(self, basis: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """:meth:`_fit` for a family whose curve is ``basis @ control`` with the first control point at the
-        start, the last at the goal and the inner ones the decision variables, x then y of each (Bezier,
-        B-spline): the linear least-squares solution for the inner control points, given the basis (n, m + 2)
-        at the fit's parameters and the targets (n, d)."""
-        ends = basis[:, :1] * np.asarray(self.scenario.start) + basis[:, -1:] * np.asarray(self.scenario.goal)
-        inner, *_ = np.linalg.lstsq(basis[:, 1:-1], target - ends, rcond=None)
-        return inner.ravel()
+    # -- to override ----------------------------------------------------------------------------------------
+    # Required: _variables, _points, _derivative. Optional, with the defaults below: _control_points,
+    # _acceleration_bound, _chord_issue, _chord_breaks, _fit. Called only through the public methods above;
+    # _combine is a helper for families linear in their control points.
 
     @abc.abstractmethod
     def _variables(self) -> tuple[list[str], np.ndarray, np.ndarray]:
@@ -306,7 +246,38 @@ class PathFamily(_Plugin, abc.ABC):
         """(P, k) -> (P, n, d), the *order*-th derivative with respect to t."""
 
     def _control_points(self, params: np.ndarray) -> np.ndarray | None:
+        """(P, k) -> the control polygons (P, m, d) for plots; None (the default) when the family has none."""
         return None
+
+    def _acceleration_bound(self, params: np.ndarray) -> np.ndarray:
+        """(P, k) -> an upper bound (P,) of |P''(t)| over [0, 1] for each curve, needed by :meth:`polyline` and
+        by the continuous test (:meth:`~curveplan.RouteProblem.violations`).
+
+        A family that cannot bound it leaves this as is (``has_acceleration_bound`` is then False), and
+        routes of that family can be neither verified nor tested continuously.
+        """
+        raise TypeError(f"path family {self.name!r} gives no bound of |P''(t)|; its routes cannot be verified")
+
+    def _chord_issue(self) -> str | None:
+        """Why the chords between this family's ``samples`` do not stay within h^2 / 8 x
+        :meth:`_acceleration_bound` of its curves (e.g. kinks between samples), or None (the default)."""
+        return None
+
+    def _chord_breaks(self) -> np.ndarray:
+        """Indices of the samples at which the curve may have a kink (|P''| unbounded there, as at a degree-1
+        B-spline's knots): the continuous test's chords, which may join samples several steps apart
+        (:attr:`~curveplan.RouteProblem.chord_stride`), end at each of them. None by default."""
+        return np.empty(0, dtype=np.int64)
+
+    def _fit(self, t: np.ndarray, target: np.ndarray, guess: np.ndarray | None) -> np.ndarray:
+        """The decision variables (k,) minimizing the squared distances between the curve's points at *t*
+        (n,) and *target* (n, d), starting from *guess* (k,) when given (else the middle of the bounds).
+
+        The default is scipy.optimize.least_squares within the bounds
+        (:func:`curveplan.fit.least_squares_at`); a family whose points are linear in its decision variables
+        overrides it with the exact linear solve (:func:`curveplan.fit.fit_control_points` for control points).
+        """
+        return least_squares_at(self, t, target, guess)
 
     @staticmethod
     def _combine(basis: np.ndarray, control: np.ndarray) -> np.ndarray:
@@ -321,55 +292,16 @@ class PathFamily(_Plugin, abc.ABC):
         planes = control.transpose(2, 0, 1).reshape(d * P, m) @ np.ascontiguousarray(basis.T)
         return planes.reshape(d, P, -1).transpose(1, 2, 0)
 
-    def _acceleration_bound(self, params: np.ndarray) -> np.ndarray:
-        """An upper bound (P,) of |P''(t)| over [0, 1] for each curve, needed by :meth:`polyline` and by the
-        continuous test (:meth:`~curveplan.RouteProblem.violations`).
 
-        A family that cannot bound it leaves this as is (``has_acceleration_bound`` is then False), and
-        routes of that family can be neither verified nor tested continuously.
-        """
-        raise TypeError(f"path family {self.name!r} gives no bound of |P''(t)|; its routes cannot be verified")
-
-    def _chord_issue(self) -> str | None:
-        """Why the chords between this family's ``samples`` do not stay within h^2 / 8 x
-        :meth:`_acceleration_bound` of its curves (e.g. kinks between samples), or None: the continuous test
-        refuses the family then."""
+def dims_issue(who: str, dims: tuple[int, ...], dim: int) -> str | None:
+    """Why *who* (``"path family 'bezier'"``), which handles scenarios of *dims*, cannot take a *dim*-D one,
+    or None when it can."""
+    if dim in dims:
         return None
-
-    def _chord_breaks(self) -> np.ndarray:
-        """Indices of the samples at which the curve may have a kink (|P''| unbounded there, as at a degree-1
-        B-spline's knots): the continuous test's chords, which may join samples several steps apart
-        (:attr:`~curveplan.RouteProblem.chord_stride`), end at each of them. None by default."""
-        return np.empty(0, dtype=np.int64)
+    return f"{who} handles {' and '.join(f'{d}-D' for d in dims)} scenarios only; this one is {dim}-D"
 
 
-#: How many points of a polyline :meth:`PathFamily.fit` fits the curve to.
-FIT_POINTS = 101
-
-
-def _shifted_copies(x: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Forward-difference copies of *x* (k,): one row per free variable (m of them), that variable shifted by
-    its step h = 1e-7 max(1, |x_i|); the rows (m, k) and the steps (m,)."""
-    h = 1e-7 * np.maximum(1.0, np.abs(x[free]))
-    copies = np.repeat(x[None], len(h), axis=0)
-    copies[np.arange(len(h)), np.flatnonzero(free)] += h
-    return copies, h
-
-
-def _arc_length_points(polyline: Any, shares: np.ndarray, dim: int = 2) -> np.ndarray:
-    """The points (n, d) of *polyline* (V, d) at the given shares (n,) in [0, 1] of its arc length."""
-    line = np.asarray(polyline, dtype=float)
-    if line.ndim != 2 or line.shape[0] < 2 or line.shape[1] != dim or not np.all(np.isfinite(line)):
-        raise ValueError(f"fit: expected a polyline of shape (V, {dim}) with V >= 2 finite points, got "
-                         f"{np.shape(polyline)}")
-    s = np.concatenate([[0.0], np.cumsum(np.sqrt((np.diff(line, axis=0) ** 2).sum(axis=1)))])
-    if not s[-1] > 0.0:
-        raise ValueError("fit: the polyline has no length")
-    at = shares * s[-1]
-    return np.column_stack([np.interp(at, s, line[:, j]) for j in range(dim)])
-
-
-def _simpson_weights(t: np.ndarray) -> np.ndarray:
+def simpson_weights(t: np.ndarray) -> np.ndarray:
     """w such that ``y @ w == scipy.integrate.simpson(y, x=t)`` for every y sampled at the equally spaced t.
 
     Written out rather than taken from ``simpson(np.eye(n), x=t)``: importing scipy.integrate costs a third
@@ -401,14 +333,18 @@ class CollisionModel(abc.ABC):
     :ivar n_obstacles: m, the number of obstacles, in the scenario's order.
     :cvar has_distance: whether the model implements :meth:`distance`, which clearance margins and
         verification need; set by the class itself.
+    :cvar can_test_pieces: whether the model answers the continuous test's :meth:`pieces_violate` (its own,
+        or the default's from :meth:`distance`); set by the class itself.
     """
 
     n_obstacles: int
     has_distance: ClassVar[bool] = False
+    can_test_pieces: ClassVar[bool] = False
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         cls.has_distance = cls.distance is not CollisionModel.distance
+        cls.can_test_pieces = cls.has_distance or cls.pieces_violate is not CollisionModel.pieces_violate
 
     @abc.abstractmethod
     def inside(self, points: np.ndarray) -> np.ndarray:
@@ -488,11 +424,9 @@ class Checker(_Plugin, abc.ABC):
 
     def compile(self, scenario: Scenario) -> CollisionModel:
         """The collision model of *scenario*'s obstacles."""
-        from .errors import InapplicableError
-
-        if scenario.dim not in self.dims:
-            raise InapplicableError(f"checker {self.name!r} handles {' and '.join(f'{d}-D' for d in self.dims)} "
-                                    f"scenarios only; this one is {scenario.dim}-D")
+        issue = dims_issue(f"checker {self.name!r}", self.dims, scenario.dim)
+        if issue:
+            raise InapplicableError(issue)
         for i, ob in enumerate(scenario.obstacles):
             if ob.name in self.kinds or self._takes(ob):
                 continue
@@ -508,8 +442,6 @@ class Checker(_Plugin, abc.ABC):
         return self._compile(scenario)
 
     def _takes(self, ob: Any) -> bool:
-        from .obstacles import Solid
-
         if isinstance(ob, Solid):
             return 3 in self.dims and (self.accepts_meshes or ob.has_exact())
         return self.accepts_outlines and ob.has_outline()

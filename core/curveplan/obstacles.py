@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from typing import ClassVar
 
 import numpy as np
@@ -41,6 +42,9 @@ class Obstacle:
     #: the fields that name files, resolved against the folder of the config (or of a plugin's scenario
     #: file) before the record is built, so that a record always holds an absolute path.
     path_fields: ClassVar[tuple[str, ...]] = ()
+    #: the optional exact membership test ``contains(x, y) -> bool array``, declared, not defined: a kind that
+    #: has one implements it as a method (see :meth:`has_contains`).
+    contains: ClassVar[Callable[..., np.ndarray]]
 
     def outline(self, tolerance: float) -> np.ndarray:
         """The boundary as a closed ring of vertices, shape (N, 2), first vertex not repeated.
@@ -57,7 +61,8 @@ class Obstacle:
 
     @classmethod
     def has_contains(cls) -> bool:
-        """Whether the kind implements the exact test ``contains(x, y)``."""
+        """Whether the kind implements the exact test ``contains(x, y)`` (a :class:`Solid`'s test is 3-D:
+        :meth:`Solid.has_exact`)."""
         return callable(getattr(cls, "contains", None))
 
     def bbox(self) -> tuple[float, ...]:
@@ -179,4 +184,8 @@ class Solid(Obstacle):
 
     @classmethod
     def has_outline(cls) -> bool:
+        return False
+
+    @classmethod
+    def has_contains(cls) -> bool:
         return False

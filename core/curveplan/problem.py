@@ -23,9 +23,8 @@ from .errors import InapplicableError
 from .interfaces import CollisionModel, ConstraintHandler, PathFamily, as_population
 from .scenario import Scenario
 from .shortest_path import ShortestPath, shortest_path
-from .wrap import wrap
 
-__all__ = ["RouteProblem", "RouteEvaluation", "TESTS", "HOMOTOPY_CLASSES", "START_MARGINS", "REPAIR_EVALUATIONS"]
+__all__ = ["RouteProblem", "RouteEvaluation", "TESTS"]
 
 #: The feasibility tests, ``[checker] test``.
 TESTS = ("continuous", "samples")
@@ -51,33 +50,8 @@ MAX_POLYLINE = 1 << 16
 #: refinement or a verification larger than that is done in chunks of rows, so it costs time, not memory.
 CHUNK_ENTRIES = 1 << 23
 
-#: How many homotopy classes' shortest paths :attr:`RouteProblem.shortest_path_starts` fits (per margin).
-HOMOTOPY_CLASSES = 4
-
-#: The extra clearances, relative to the extent, of the sets of shortest paths fitted for a warm start (then
-#: one set at the clearance alone), largest first.
-START_MARGINS = (0.01, 0.005, 0.0025)
-
-#: The most evaluations spent on moving one warm-start fit out of the obstacles
-#: (:meth:`RouteProblem._repaired`).
-REPAIR_EVALUATIONS = 100
-
 #: The shortest path of a scenario and clearance, computed once per process (repeated runs of one config).
 _shortest = functools.lru_cache(maxsize=64)(shortest_path)
-
-
-@functools.lru_cache(maxsize=64)
-def _classes(scenario: Scenario, clearance: float) -> tuple[ShortestPath, ...]:
-    """:data:`HOMOTOPY_CLASSES` classes' shortest paths of a scenario and clearance, computed once per process
-    (the warm start of every problem built on the scenario asks for them: among 42 obstacles they cost some 20
-    s per clearance, the state cap being reached)."""
-    from .shortest_path import shortest_paths
-
-    return tuple(shortest_paths(scenario, HOMOTOPY_CLASSES, clearance))
-
-
-class _Repaired(Exception):
-    """Raised inside Nelder-Mead to stop a repair at its first point that violates no constraint."""
 
 
 def _chunks(rows: int, per_row: float) -> list[slice]:
@@ -194,9 +168,9 @@ class RouteProblem:
         if not self.family.has_acceleration_bound:
             return (f"path family {self.family.name!r} gives no bound of |P''(t)|, so its curves cannot be tested "
                     "between samples; set test = \"samples\"")
-        if not self.model.has_distance and type(self.model).pieces_violate is CollisionModel.pieces_violate:
+        if not self.model.can_test_pieces:
             return f"{type(self.model).__name__} tests no curve pieces (no distance, no pieces_violate)"
-        return self.family._chord_issue()
+        return self.family.chord_issue()
 
     @property
     def n_var(self) -> int:
@@ -229,7 +203,7 @@ class RouteProblem:
     @functools.cached_property
     def chord_stride(self) -> int:
         """k: the continuous test's chords join every k-th sample (and the family's kinks,
-        ``PathFamily._chord_breaks``), so a chord spans at most k pieces; computed once per problem.
+        ``PathFamily.chord_breaks``), so a chord spans at most k pieces; computed once per problem.
 
         Each chord strays from its curve by at most (k h)^2 / 8 M (see :meth:`violations`), so k is a trade: a
         longer chord costs the routes whose bound M is large a refinement, more chords cost every route. k is
@@ -243,7 +217,7 @@ class RouteProblem:
         if not (np.isfinite(self.lower).all() and np.isfinite(self.upper).all()):
             return 1
         X = np.random.default_rng(0).uniform(self.lower, self.upper, (STRIDE_ROUTES, self.n_var))
-        bound = float(np.quantile(family._acceleration_bound(X), STRIDE_SHARE))
+        bound = float(np.quantile(family.acceleration_bound(X), STRIDE_SHARE))
         if not bound > 0.0:
             return MAX_STRIDE if bound == 0.0 else 1
         steps = (family.samples - 1) * np.sqrt(8.0 * self.chord_budget / bound)  # delta = budget at this step
@@ -254,7 +228,7 @@ class RouteProblem:
         """The samples the continuous test's chords join: every :attr:`chord_stride`-th, the last one and the
         family's kinks."""
         n = self.family.samples
-        return np.union1d(np.r_[np.arange(0, n - 1, self.chord_stride), n - 1], self.family._chord_breaks())
+        return np.union1d(np.r_[np.arange(0, n - 1, self.chord_stride), n - 1], self.family.chord_breaks())
 
     def violations(self, params: object, test: str | None = None) -> np.ndarray:
         """Constraint violations (P, c, N) of decision variables (P, k) by *test* (default: the configured one).
@@ -266,7 +240,7 @@ class RouteProblem:
         every k-th (k = :attr:`chord_stride`), the last one and the family's kinks; rows: the m obstacles, the
         bounds (a wall), then the curvature limit if any (at any sample from s_j to s_(j+1), a per-sample
         test). With h the longest chord's parameter step (k / (n - 1)), M_p the family's bound of |P''| over
-        [0, 1] (``_acceleration_bound``) and delta_p = h^2 / 8 M_p, every curve point between a chord's ends
+        [0, 1] (``acceleration_bound``) and delta_p = h^2 / 8 M_p, every curve point between a chord's ends
         lies within delta_p of the chord (the error of linear interpolation). A chord is tested with radius
         r_p = c + delta_p + m (c the clearance, m :attr:`margin`) by the model's
         :meth:`~curveplan.CollisionModel.pieces_violate`; against the bounds its box grown by delta_p + m must
@@ -304,7 +278,7 @@ class RouteProblem:
         family = self.family
         ends = self._chord_ends
         h = self.chord_stride / (family.samples - 1)
-        bound = family._acceleration_bound(X)
+        bound = family.acceleration_bound(X)
         delta = h * h / 8.0 * bound
         points = family.points(X)
         if len(ends) < family.samples:
@@ -465,83 +439,6 @@ class RouteProblem:
             inside = ((polyline > low) & (polyline < high)).all(axis=(1, 2))
             verified[rows] = (clearance[rows] - eps > self.clearance) & inside
         return verified, clearance
-
-    @functools.cached_property
-    def shortest_path_starts(self) -> np.ndarray:
-        """What ``[optimizer] init = "shortest-path"`` draws around (M, k), computed once per problem: two
-        starts for each shortest polyline of up to :data:`HOMOTOPY_CLASSES` distinct homotopy classes
-        (:func:`~curveplan.shortest_path.shortest_paths`), for the required clearance plus each of
-        :data:`START_MARGINS` of the extent, then for the clearance alone: the family's fit of the polyline
-        (:meth:`~curveplan.PathFamily.fit`, the curve closest to it) and its wrap
-        (:func:`~curveplan.wrap.wrap`, the shortest curve that passes the polyline's bends on their outer
-        side). Ordered collision-free first, shortest first; a start equal to an earlier one (the wrap of a
-        polyline without bends) is left out.
-
-        The wraps are there because the closest curve is not the shortest one of its class where the family
-        cannot follow the polyline: round the tip of paper/curve-two-lines the cubic fits of the shortest
-        class overshoot the goal, 25% above the bound, and every optimizer ended in the other class 6.2%
-        above it; from the wraps they end 4.2% above it (docs/warm-start.md).
-
-        The margins are there because a fitted curve cuts the corners its polyline bends at: the fits of the
-        polylines that hug the obstacles collide at their corners, and under the death penalty a colliding
-        start is no better than a uniform one. Several margins, because one margin wide enough to keep every
-        fit clear closes the narrow passages the shortest classes run through (a single 2% margin left GWO's
-        routes among demo/circles 20% above the bound; margins of 1%, 0.5% and 0.25% bring them within
-        0.5%: docs/warm-start.md). The fits without a margin keep the way through passages too narrow for
-        any of them. A start that still violates a constraint is moved out of the obstacles
-        (:meth:`_repaired`, at most :data:`REPAIR_EVALUATIONS` evaluations each, not counted in any run's
-        budget: like the shortest paths and the fits they are paid once per problem, in its warm-start
-        time)."""
-        extent = self.scenario.extent
-        paths = [path for margin in (*START_MARGINS, 0.0)
-                 for path in _classes(self.scenario, self.clearance + margin * extent)]
-        fits = [self.family.fit(p.polyline) for p in paths]
-        found = [self._repaired(x) for p, fit in zip(paths, fits) for x in (fit, wrap(self.family, p.polyline, fit))]
-        starts = np.array(found).reshape(len(found), self.n_var)
-        starts = starts[np.sort(np.unique(starts, axis=0, return_index=True)[1])]
-        ev = self.evaluate(starts)
-        return starts[np.lexsort((ev.length, ~ev.feasible))]
-
-    def _repaired(self, x0: np.ndarray) -> np.ndarray:
-        """A warm-start fit *x0* (k,) moved out of the obstacles: unchanged when it violates no constraint;
-        else Nelder-Mead (scipy.optimize, bounded) from it on the share of violating pieces (or samples) plus
-        the share of violated constraints, stopped at the first point that violates none, within
-        :data:`REPAIR_EVALUATIONS` evaluations; the least-violating point when none is found.
-
-        A least-squares fit cuts the corners its polyline bends at, and a family with few control points (a
-        cubic Bezier) may not follow the polyline at all: among the paper's combination-1 obstacles every fit
-        collides, and a population drawn around them ends where a uniform one does, 3.3% above the bound
-        instead of 2.1% (docs/warm-start.md). The measure is the graded rule's, whatever the configured
-        constraint handler, so that the repair has a slope to follow under the death penalty too. One fit at
-        a time: the method is sequential, and the fits are a handful per problem, repaired once."""
-        from scipy.optimize import minimize
-
-        from .polish import initial_simplex
-
-        lower, upper = self.lower, self.upper
-        best: list[object] = [np.inf, x0]
-        first: list[float] = []  # the fit's own share, which Nelder-Mead asks for again (its simplex's vertex)
-
-        def violation(x: np.ndarray) -> float:
-            if first and np.array_equal(x, x0):
-                return first[0]
-            x = np.clip(x, lower, upper)
-            violated = self.violations(x[None])[0]  # (c, N)
-            share = float(violated.any(axis=0).mean() + violated.any(axis=1).mean()) if violated.size else 0.0
-            if share < cast(float, best[0]):
-                best[:] = share, x
-            if share == 0.0:
-                raise _Repaired
-            return share
-
-        try:
-            first.append(violation(x0))
-            minimize(violation, x0, method="Nelder-Mead", bounds=list(zip(lower, upper)),
-                     options={"maxfev": REPAIR_EVALUATIONS - 1, "initial_simplex": initial_simplex(x0, lower, upper),
-                              "xatol": 0.0, "fatol": 0.0})
-        except _Repaired:
-            pass
-        return cast(np.ndarray, best[1])
 
     def objective(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(fitness, feasible)`` of X (P, k): the objective a :class:`~curveplan.search.Search` counts."""

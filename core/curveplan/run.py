@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from . import warm_start
 from .config import Config, OptimizerSpec, load_config
 from .errors import ConfigError, InapplicableError
 from .output import finite
@@ -244,7 +245,7 @@ def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[Opti
     budget = spec.budget
     if spec.polish:  # the optimizer gets the allowance less what polishing keeps back
         budget = dataclasses.replace(budget, max_evaluations=budget.evaluations - reserve(budget, problem.n_var))
-    starts = problem.shortest_path_starts if spec.init == "shortest-path" else None
+    starts = warm_start.starts(problem) if spec.init == "shortest-path" else None
     search = Search(objective or problem.objective, problem.lower, problem.upper, budget, callback, starts=starts,
                     start_share=spec.init_share)
     start = time.perf_counter()

@@ -188,9 +188,12 @@ def _second_differences(points: np.ndarray, h: float) -> np.ndarray:
 def _check_acceleration_bound(who: str, family: PathFamily, X: np.ndarray, straight: float) -> None:
     """The bound (P,) is at least |P''| everywhere on [0, 1]. The reference is second differences of the points
     on a fine grid: each is a weighted mean of P'' over its two steps, so it never exceeds the true maximum."""
-    bound = family._acceleration_bound(X)
-    if np.shape(bound) != (len(X),) or not np.all(np.isfinite(bound)):
-        _fail(who, f"_acceleration_bound must be a finite array of shape ({len(X)},), got {np.shape(bound)}")
+    try:
+        bound = family.acceleration_bound(X)
+    except ValueError as err:  # not one number per route
+        _fail(who, str(err))
+    if not np.all(np.isfinite(bound)):
+        _fail(who, f"_acceleration_bound must be finite, got {bound}")
     steps = 4000
     pts = family.points(X, np.linspace(0.0, 1.0, steps + 1))
     second = (pts[:, 2:] - 2 * pts[:, 1:-1] + pts[:, :-2]) * steps**2

@@ -1,6 +1,6 @@
 """The shortest curve of a family that goes round a polyline's bends: a warm start that cuts no corner.
 
-A least-squares fit (:meth:`PathFamily.fit`) is the family's curve *closest* to a shortest polyline. Where
+A least-squares fit (:func:`curveplan.fit.fit`) is the family's curve *closest* to a shortest polyline. Where
 the family cannot follow the polyline's bends, the closest curve can be far from the shortest one of the
 same homotopy class: round the tip of the paper's curve-two-lines region the cubic Bezier that fits the
 shortest polyline best overshoots the goal and is 25-29% longer than the bound, while that class's shortest
@@ -15,9 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from .interfaces import PathFamily, _shifted_copies
+from .fit import shifted_copies
+from .interfaces import PathFamily
 
-__all__ = ["wrap", "WRAP_ITERATIONS", "WRAP_BENDS"]
+__all__ = ["wrap", "bends", "WRAP_ITERATIONS", "WRAP_BENDS"]
 
 #: The most iterations of SLSQP in :func:`wrap`.
 WRAP_ITERATIONS = 200
@@ -42,7 +43,7 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
 
     that is, the curve crosses the line (the plane, in 3-D) through v_j across the polyline on the outer side.
     Solved by scipy.optimize.minimize's SLSQP (smooth objective and constraints, a handful to a few hundred
-    of them, bounds on x and u), with Jacobians as in :meth:`PathFamily.fit`: forward differences over x
+    of them, bounds on x and u), with Jacobians as in :func:`curveplan.fit.fit`: forward differences over x
     (one population of shifted copies), dC/du for u. Twice, u_j starting at v_j's nearest point on x0's curve
     and at v_j's share of the polyline's length; the shorter end that meets the constraints (to 1e-6 of the
     extent) is kept. The problem is not convex, and from either start alone SLSQP ended in local minima that
@@ -50,13 +51,13 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
     two, from the nearest points; on combination-1 1.04 or 1.83, from the shares).
 
     The constraints hold at the bends only, so between them the curve may still touch an obstacle; the caller
-    checks it (and repairs it, :meth:`RouteProblem._repaired`). Returns *x0* when the polyline has no bend.
+    checks it (and repairs it, :func:`curveplan.warm_start.repair`). Returns *x0* when the polyline has no bend.
     Of more than :data:`WRAP_BENDS` bends the sharpest are kept.
     """
     from scipy.optimize import minimize
 
     line = np.asarray(polyline, dtype=float)
-    v, outer, along, shares = _bends(line, family.scenario.extent)
+    v, outer, along, shares = bends(line, family.scenario.extent)
     if len(v) == 0:
         return x0
     lower, upper = family.lower, family.upper
@@ -74,7 +75,7 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
 
     def length_jacobian(z: np.ndarray) -> np.ndarray:
         x, _ = unpack(z)
-        copies, h = _shifted_copies(x, free)
+        copies, h = shifted_copies(x, free)
         return np.concatenate([(family.length(copies) - family.length(x)[0]) / h, np.zeros(j)])
 
     def offsets(z: np.ndarray) -> np.ndarray:
@@ -83,7 +84,7 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
 
     def offsets_jacobian(z: np.ndarray, direction: np.ndarray) -> np.ndarray:
         x, u = unpack(z)
-        copies, h = _shifted_copies(x, free)
+        copies, h = shifted_copies(x, free)
         by_x = ((family.points(copies, u) - family.points(x, u)) * direction).sum(axis=-1) / h[:, None]  # (k, J)
         by_u = np.zeros((j, j))
         by_u[rows, rows] = (family.derivative(x, u)[0] * direction).sum(axis=-1)
@@ -111,9 +112,10 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
     return np.clip(min(ends, key=lambda end: end[:2])[2], lower, upper)
 
 
-def _bends(line: np.ndarray, extent: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The bends of a polyline (V, d): their vertices (J, d), outer normals (J, d), tangents (J, d) and shares
-    (J,) of the polyline's length from its start."""
+def bends(line: np.ndarray, extent: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The bends of a polyline (V, d) that :func:`wrap` constrains (at most :data:`WRAP_BENDS`, the sharpest):
+    their vertices (J, d), outer normals (J, d), tangents (J, d) and shares (J,) of the polyline's length from
+    its start."""
     walked = np.concatenate([[0.0], np.cumsum(np.sqrt((np.diff(line, axis=0) ** 2).sum(axis=1)))])
     v, before, after = line[1:-1], line[:-2], line[2:]
     along = after - before

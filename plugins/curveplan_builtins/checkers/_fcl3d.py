@@ -12,7 +12,7 @@ Obstacles, built once per compile:
 collides. A BVHModel is a surface: a capsule that meets no triangle lies wholly outside or wholly inside
 the closed mesh (LIBRARY-NOTES.md), so for the segments near a mesh whose capsules meet no triangle, one
 end's containment decides, by trimesh's ray test (fcl has no point-in-mesh query); consecutive chords of a
-route that all keep clear share that answer (:meth:`._fields.FieldModel._sides`), so it costs one ray test
+route that all keep clear share that answer (:meth:`._fields.FieldModel.clear_inside`), so it costs one ray test
 per run of clear chords, not per chord.
 
 **The continuous test** (:meth:`Fcl3dModel.pieces_violate`): each chord an ``fcl.Capsule`` of the route's
@@ -43,16 +43,15 @@ fcl objects do not pickle: a worker process compiles its own model from the scen
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, cast
+from typing import Any
 
 import numpy as np
 
 from curveplan import CollisionModel, Solid
 
-from ._fields import FieldModel, MeshSurface, chain_inside, near_pairs
-
-if TYPE_CHECKING:
-    from ..solids import Box, Cylinder, Prism, Sphere
+from ..solids import Box, Cylinder, Prism, Sphere
+from ._fcl_common import convex_pieces, extruded, import_fcl
+from ._fields import FieldModel, MeshSurface, chain_inside, chord_links, near_pairs
 
 #: The distance tolerance as a share of the checker's tolerance.
 FIELD_SHARE = 0.01
@@ -81,9 +80,7 @@ class Fcl3dModel(CollisionModel):
     """
 
     def __init__(self, obstacles: tuple[Solid, ...], tolerance: float, *, batch: bool = False) -> None:
-        from .fcl_checker import _convex_pieces, _import_fcl
-
-        fcl, creation = _import_fcl()
+        fcl, creation = import_fcl()
         self._fcl = fcl
         self.n_obstacles = len(obstacles)
         self.batch = batch
@@ -92,33 +89,25 @@ class Fcl3dModel(CollisionModel):
         surfaces: dict[int, MeshSurface] = {}
         contains, distances, signed = [], [], []
         for i, ob in enumerate(obstacles):
-            name = ob.name
-            # the built-in kinds by name (kind names are unique, so "box" is solids.Box, and so on)
-            if name == "box":
+            # the built-in primitives by their classes (a plugin's kind of the same name is not one of them)
+            if isinstance(ob, Box):
                 from scipy.spatial.transform import Rotation
 
-                box = cast("Box", ob)
-                lo, hi = np.asarray(box.min, dtype=float), np.asarray(box.max, dtype=float)
-                R = Rotation.from_euler("xyz", box.rotation, degrees=True).as_matrix()  # as solids.Box turns it
+                lo, hi = np.asarray(ob.min, dtype=float), np.asarray(ob.max, dtype=float)
+                R = Rotation.from_euler("xyz", ob.rotation, degrees=True).as_matrix()  # as solids.Box turns it
                 geoms = [(fcl.Box(*(hi - lo)), R, (lo + hi) / 2.0)]
-            elif name == "sphere":
-                ball = cast("Sphere", ob)
-                geoms = [(fcl.Sphere(float(ball.radius)), np.eye(3), np.asarray(ball.center, dtype=float))]
-            elif name == "cylinder":
-                cyl = cast("Cylinder", ob)
-                middle = [cyl.center[0], cyl.center[1], (cyl.zmin + cyl.zmax) / 2.0]
-                geoms = [(fcl.Cylinder(float(cyl.radius), float(cyl.zmax - cyl.zmin)), np.eye(3), np.array(middle))]
-            elif name == "prism":
-                prism = cast("Prism", ob)
+            elif isinstance(ob, Sphere):
+                geoms = [(fcl.Sphere(float(ob.radius)), np.eye(3), np.asarray(ob.center, dtype=float))]
+            elif isinstance(ob, Cylinder):
+                middle = [ob.center[0], ob.center[1], (ob.zmin + ob.zmax) / 2.0]
+                geoms = [(fcl.Cylinder(float(ob.radius), float(ob.zmax - ob.zmin)), np.eye(3), np.array(middle))]
+            elif isinstance(ob, Prism):
                 geoms = []
-                for piece in _convex_pieces(np.asarray(prism.vertices, dtype=float)):
-                    k = len(piece)
-                    fan = np.column_stack([np.zeros(k - 2, dtype=int), np.arange(1, k - 1), np.arange(2, k)])
-                    solid = creation.extrude_triangulation(piece, fan, height=float(prism.zmax - prism.zmin))
-                    verts = np.asarray(solid.vertices, dtype=float) + [0.0, 0.0, prism.zmin]
+                for piece in convex_pieces(np.asarray(ob.vertices, dtype=float)):
+                    verts, count, faces = extruded(creation, piece, float(ob.zmax - ob.zmin))
+                    verts = verts + [0.0, 0.0, ob.zmin]
                     centre = (verts.min(axis=0) + verts.max(axis=0)) / 2.0
-                    faces = np.column_stack([np.full(len(solid.faces), 3), solid.faces]).ravel()
-                    geoms.append((fcl.Convex(verts - centre, len(solid.faces), faces), np.eye(3), centre))
+                    geoms.append((fcl.Convex(verts - centre, count, faces), np.eye(3), centre))
             else:
                 vertices, faces = ob.mesh(MESH_SHARE * tolerance)
                 vertices = np.asarray(vertices, dtype=float)
@@ -208,7 +197,7 @@ class Fcl3dModel(CollisionModel):
         grow = np.full(flat.shape[0], self._grow)
         return chain_inside(points, near, lambda q: self._collide_loop(flat, np.roll(flat, -1, axis=0), grow, q,
                                                                       np.full(q.size, s)),
-                            lambda p: self._field._holds(s, p))
+                            lambda p: self._field.holds(s, p))
 
     # -- distance -----------------------------------------------------------------------------------------
 
@@ -237,8 +226,8 @@ class Fcl3dModel(CollisionModel):
             if not near.size:
                 continue
             if link is None:
-                link = self._field._links(a, b)
-            out[s, self._field._sides(s, a, link, near, out[s, near])] = True
+                link = chord_links(a, b)
+            out[s, self._field.clear_inside(s, a, link, near, out[s, near])] = True
         return out.reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
 
     @staticmethod

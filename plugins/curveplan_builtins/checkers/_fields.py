@@ -97,6 +97,15 @@ def chain_inside(points: np.ndarray, near: np.ndarray, crosses: Callable[[np.nda
     return inside_run[run] & in_box
 
 
+def chord_links(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(P * N,) True where segment j of route p (a, b shaped (P, N, 3)) ends where segment j + 1 starts (a
+    route's chords do): what :meth:`FieldModel.clear_inside` chains the sides of clear segments along."""
+    P, N, _ = a.shape
+    link = np.zeros((P, N), dtype=bool)
+    link[:, :-1] = (b[:, :-1] == a[:, 1:]).all(axis=-1)
+    return link.ravel()
+
+
 def _by_obstacle(flat: np.ndarray, obstacle: np.ndarray, m: int) -> list[np.ndarray]:
     """:func:`near_pairs`' indices split per obstacle (they come in obstacle order)."""
     return np.split(flat, np.searchsorted(obstacle, np.arange(1, m)))
@@ -123,23 +132,16 @@ class FieldModel(CollisionModel):
         self.n_obstacles = len(self.boxes)
         self._signed = [True] * self.n_obstacles if signed is None else [bool(v) for v in signed]
 
-    def _holds(self, i: int, p: np.ndarray) -> np.ndarray:
+    def holds(self, i: int, p: np.ndarray) -> np.ndarray:
+        """Whether the points p (K, 3) lie in obstacle i (its membership test), a bool array (K,)."""
         return np.asarray(self._contains[i](p[:, 0], p[:, 1], p[:, 2]), dtype=bool)
 
-    @staticmethod
-    def _links(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(P * N,) True where segment j of route p ends where segment j + 1 starts (routes' chords do)."""
-        P, N, _ = a.shape
-        link = np.zeros((P, N), dtype=bool)
-        link[:, :-1] = (b[:, :-1] == a[:, 1:]).all(axis=-1)
-        return link.ravel()
-
-    def _sides(self, i: int, a: np.ndarray, link: np.ndarray, near: np.ndarray, met: np.ndarray) -> np.ndarray:
+    def clear_inside(self, i: int, a: np.ndarray, link: np.ndarray, near: np.ndarray, met: np.ndarray) -> np.ndarray:
         """Which of the segments *near* obstacle i (sorted flat indices p * N + j into a (P, N, 3)) that keep
         clear of its surface (``~met``) lie inside it, with as few membership queries as the chain allows.
 
         A segment that is not near lies outside (its box misses the obstacle's box). Consecutive segments
-        that share an end (*link*, :meth:`_links`) lie on one side while both keep clear of the surface, so a
+        that share an end (*link*, :func:`chord_links`) lie on one side while both keep clear of the surface, so a
         run of clear segments takes the side of a linked neighbour that is not near (outside), or else one
         query of its first segment's start. Returns the flat indices of the clear segments found inside.
         """
@@ -162,7 +164,7 @@ class FieldModel(CollisionModel):
         inside_run = np.zeros(first.size, dtype=bool)
         ask = np.flatnonzero(~outside_before & ~outside_after)
         if ask.size:
-            inside_run[ask] = self._holds(i, a.reshape(-1, 3)[first[ask]])
+            inside_run[ask] = self.holds(i, a.reshape(-1, 3)[first[ask]])
         return clear[inside_run[run]]
 
     def inside(self, points: np.ndarray) -> np.ndarray:
@@ -180,7 +182,7 @@ class FieldModel(CollisionModel):
                     return self._hits(i, flat[q], flat[q + 1], np.zeros(q.size))
 
                 def holds(p: np.ndarray, i: int = i) -> np.ndarray:
-                    return self._holds(i, p)
+                    return self.holds(i, p)
 
                 out[i] = chain_inside(points, near, crosses, holds)
         return out.reshape(self.n_obstacles, P, n).transpose(1, 0, 2)
@@ -210,7 +212,7 @@ class FieldModel(CollisionModel):
             f = np.maximum(self._f(i, probe), 0.0)
             if not self._signed[i]:  # the distance to the surface: 0 where the probe is inside
                 box = np.flatnonzero(((probe >= self.lo[i]) & (probe <= self.hi[i])).all(axis=1))
-                f[box[self._holds(i, probe[box])]] = 0.0
+                f[box[self.holds(i, probe[box])]] = 0.0
             reach = np.minimum(reach, f.reshape(P, -1).min(axis=1))
         grow = reach.reshape(-1, 1, 1)
         link = None
@@ -224,8 +226,8 @@ class FieldModel(CollisionModel):
                 out[i, near] = d
                 if not self._signed[i]:  # clear of the surface: wholly inside (distance 0) or wholly outside
                     if link is None:
-                        link = self._links(a, b)
-                    out[i, self._sides(i, a, link, near, d <= 0.0)] = 0.0
+                        link = chord_links(a, b)
+                    out[i, self.clear_inside(i, a, link, near, d <= 0.0)] = 0.0
         return out.reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
 
     def _segment_distance(self, i: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -300,8 +302,8 @@ class FieldModel(CollisionModel):
             out[i, near] = hit
             if not self._signed[i]:  # clear of the surface by more than the radius: inside or outside
                 if link is None:
-                    link = self._links(a, b)
-                out[i, self._sides(i, a, link, near, hit)] = True
+                    link = chord_links(a, b)
+                out[i, self.clear_inside(i, a, link, near, hit)] = True
         return out.reshape(self.n_obstacles, P, N).transpose(1, 0, 2)
 
 

@@ -220,7 +220,7 @@ class AnalyticModel(GridModel):
                 self._kind[i] = _POLYGON
             else:
                 assert ring is not None  # only a disc has no ring
-                self._own[i] = ob.contains if ob.has_contains() else _crossing(ring)  # type: ignore[attr-defined]
+                self._own[i] = ob.contains if ob.has_contains() else _crossing(ring)
         #: per ring obstacle: its edges' starts and ends (E, 2 each)
         self._ring_edges = {i: (ring, np.roll(ring, -1, axis=0)) for i, ring in enumerate(out.rings)
                             if ring is not None}

@@ -43,18 +43,16 @@ convex pieces, meshes as BVH models; capsules for the continuous test; see that 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, ClassVar, cast
+from typing import Any, ClassVar, cast
 
 import numpy as np
 
 import curveplan
-from curveplan import Checker, Circle, CollisionModel, InapplicableError, Obstacle, Polygon, Rectangle, Scenario, Solid
+from curveplan import Checker, Circle, CollisionModel, Obstacle, Polygon, Rectangle, Scenario, Solid
 from curveplan.options import ToleranceOptions
 
 from ._broad import Outlines, obstacle_boxes, run_boxes, run_members
-
-if TYPE_CHECKING:
-    from shapely.geometry.base import BaseGeometry
+from ._fcl_common import convex_pieces, extruded, import_fcl
 
 #: Consecutive curve samples per broad-phase chunk box in :meth:`FclModel.inside`.
 CHUNK = 24
@@ -62,37 +60,11 @@ CHUNK = 24
 _CHUNK_Z = 2.0**-30  # z-offset step that numbers the chunk boxes (exactly decodable, far below any prism)
 
 
-def _import_fcl() -> tuple[Any, Any]:
-    try:
-        import fcl
-        import trimesh.creation
-    except Exception as err:  # a broken binary wheel raises more than ImportError
-        raise InapplicableError(f"checker 'fcl' needs python-fcl>=0.7.0.11 and trimesh>=4, which failed to import "
-                                f"({type(err).__name__}: {err}); install them or choose another checker.backend"
-                                ) from err
-    return fcl, trimesh.creation
-
-
-def _convex_pieces(ring: np.ndarray) -> list[np.ndarray]:
-    """*ring* (V, 2) as convex rings: itself when convex, else its constrained Delaunay triangles."""
-    import shapely  # imported when a model is built, as fcl and trimesh are, not when the plugin registers
-
-    poly: BaseGeometry = shapely.Polygon(ring)
-    if not poly.is_valid:  # its polygonal parts: make_valid may add collapsed lines or points, which hold nothing
-        parts = [g for g in shapely.get_parts(shapely.get_parts(shapely.make_valid(poly)))
-                 if isinstance(g, shapely.Polygon)]
-        poly = parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)
-    if isinstance(poly, shapely.Polygon) and abs(poly.convex_hull.area - poly.area) <= 1e-12 * max(poly.area, 1e-300):
-        return [np.asarray(shapely.get_coordinates(poly.exterior)[:-1])]
-    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
-    return [np.asarray(shapely.get_coordinates(t.exterior)[:-1]) for t in tris]
-
-
 class FclModel(CollisionModel):
     """A scenario's obstacles as fcl primitives and convex prisms in one broad-phase manager."""
 
     def __init__(self, obstacles: tuple[Obstacle, ...], tolerance: float) -> None:
-        fcl, creation = _import_fcl()
+        fcl, creation = import_fcl()
         self._fcl = fcl
         self.n_obstacles = m = len(obstacles)
         self.tolerance = tolerance
@@ -110,13 +82,9 @@ class FclModel(CollisionModel):
             else:
                 ring = np.asarray(ob.vertices if isinstance(ob, Polygon) else ob.outline(tolerance), dtype=float)
                 geoms = []
-                for piece in _convex_pieces(ring):
-                    k = len(piece)
-                    fan = np.column_stack([np.zeros(k - 2, dtype=int), np.arange(1, k - 1), np.arange(2, k)])
-                    mesh = creation.extrude_triangulation(piece, fan, height=2.0 * half)
-                    verts = np.asarray(mesh.vertices, dtype=float) - [0.0, 0.0, half]
-                    faces = np.column_stack([np.full(len(mesh.faces), 3), mesh.faces]).ravel()
-                    geoms.append((fcl.Convex(verts, len(mesh.faces), faces), (0.0, 0.0)))
+                for piece in convex_pieces(ring):
+                    verts, count, faces = extruded(creation, piece, 2.0 * half)
+                    geoms.append((fcl.Convex(verts - [0.0, 0.0, half], count, faces), (0.0, 0.0)))
             pieces = [fcl.CollisionObject(g, fcl.Transform(np.array([cx, cy, z]))) for g, (cx, cy) in geoms]
             self._pieces.append(pieces)
             objects.extend(pieces)

@@ -16,6 +16,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, PathFamily
+from curveplan.fit import fit_control_points
 
 
 @lru_cache(maxsize=32)
@@ -73,7 +74,7 @@ class Bezier(PathFamily):
         return np.sqrt((second**2).sum(axis=-1)).max(axis=1)
 
     def _fit(self, t: np.ndarray, target: np.ndarray, guess: np.ndarray | None) -> np.ndarray:
-        return self._fit_control_points(bernstein(self.options.degree, t), target)
+        return fit_control_points(bernstein(self.options.degree, t), target, self.scenario.start, self.scenario.goal)
 
     def _derivative(self, params: np.ndarray, t: np.ndarray | None, order: int) -> np.ndarray:
         n = self.options.degree

@@ -28,6 +28,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, PathFamily
+from curveplan.fit import fit_control_points
 
 
 def clamped_knots(n_control: int, degree: int) -> np.ndarray:
@@ -116,7 +117,7 @@ class BSplinePath(PathFamily):
         return self._combine(self.basis(t), self._control_points(params))
 
     def _fit(self, t: np.ndarray, target: np.ndarray, guess: np.ndarray | None) -> np.ndarray:
-        return self._fit_control_points(self.basis(t), target)
+        return fit_control_points(self.basis(t), target, self.scenario.start, self.scenario.goal)
 
     def _derivative(self, params: np.ndarray, t: np.ndarray | None, order: int) -> np.ndarray:
         if order > self.options.degree:

@@ -1,0 +1,137 @@
+"""The warm start ``[optimizer] init = "shortest-path"``: starts fitted to shortest paths (docs/warm-start.md).
+
+:func:`starts` gives what :class:`~curveplan.search.Search` draws the initial population around, computed
+once per problem from its public methods: the shortest polylines of a few homotopy classes
+(:func:`~curveplan.shortest_path.shortest_paths`, :func:`start_paths`), the family's fit of each
+(:func:`curveplan.fit.fit`) and its wrap (:func:`curveplan.wrap.wrap`), each moved out of the obstacles when it
+collides (:func:`repair`).
+"""
+
+from __future__ import annotations
+
+import functools
+import weakref
+from typing import TYPE_CHECKING, cast
+
+import numpy as np
+
+from .fit import fit
+from .polish import initial_simplex
+from .scenario import Scenario
+from .shortest_path import ShortestPath, shortest_paths
+from .wrap import wrap
+
+if TYPE_CHECKING:
+    from .problem import RouteProblem
+
+__all__ = ["starts", "start_paths", "homotopy_paths", "repair", "HOMOTOPY_CLASSES", "START_MARGINS",
+           "REPAIR_EVALUATIONS"]
+
+#: How many homotopy classes' shortest paths :func:`starts` fits (per margin).
+HOMOTOPY_CLASSES = 4
+
+#: The extra clearances, relative to the extent, of the sets of shortest paths fitted for a warm start (then
+#: one set at the clearance alone), largest first.
+START_MARGINS = (0.01, 0.005, 0.0025)
+
+#: The most evaluations spent on moving one warm-start fit out of the obstacles (:func:`repair`).
+REPAIR_EVALUATIONS = 100
+
+#: :func:`starts` of each problem alive, computed once per problem (a run cache's problem serves many seeds).
+_STARTS: weakref.WeakKeyDictionary[RouteProblem, np.ndarray] = weakref.WeakKeyDictionary()
+
+
+@functools.lru_cache(maxsize=64)
+def homotopy_paths(scenario: Scenario, clearance: float) -> tuple[ShortestPath, ...]:
+    """:data:`HOMOTOPY_CLASSES` classes' shortest paths of a scenario and clearance, computed once per process
+    (the warm start of every problem built on the scenario asks for them: among 42 obstacles they cost some 20
+    s per clearance, the state cap being reached)."""
+    return tuple(shortest_paths(scenario, HOMOTOPY_CLASSES, clearance))
+
+
+def start_paths(problem: RouteProblem) -> list[ShortestPath]:
+    """The shortest polylines :func:`starts` fits: :func:`homotopy_paths` at the problem's clearance plus each
+    of :data:`START_MARGINS` of the extent, then at the clearance alone, in that order."""
+    extent = problem.scenario.extent
+    return [path for margin in (*START_MARGINS, 0.0)
+            for path in homotopy_paths(problem.scenario, problem.clearance + margin * extent)]
+
+
+def starts(problem: RouteProblem) -> np.ndarray:
+    """What ``[optimizer] init = "shortest-path"`` draws around (M, k), computed once per problem: two starts
+    for each shortest polyline of :func:`start_paths` (up to :data:`HOMOTOPY_CLASSES` distinct homotopy
+    classes for the required clearance plus each of :data:`START_MARGINS` of the extent, then for the
+    clearance alone): the family's fit of the polyline (:func:`curveplan.fit.fit`, the curve closest to it) and
+    its wrap (:func:`~curveplan.wrap.wrap`, the shortest curve that passes the polyline's bends on their outer
+    side). Ordered collision-free first, shortest first; a start equal to an earlier one (the wrap of a
+    polyline without bends) is left out.
+
+    The wraps are there because the closest curve is not the shortest one of its class where the family
+    cannot follow the polyline: round the tip of paper/curve-two-lines the cubic fits of the shortest class
+    overshoot the goal, 25% above the bound, and every optimizer ended in the other class 6.2% above it; from
+    the wraps they end 4.2% above it (docs/warm-start.md).
+
+    The margins are there because a fitted curve cuts the corners its polyline bends at: the fits of the
+    polylines that hug the obstacles collide at their corners, and under the death penalty a colliding start
+    is no better than a uniform one. Several margins, because one margin wide enough to keep every fit clear
+    closes the narrow passages the shortest classes run through (a single 2% margin left GWO's routes among
+    demo/circles 20% above the bound; margins of 1%, 0.5% and 0.25% bring them within 0.5%:
+    docs/warm-start.md). The fits without a margin keep the way through passages too narrow for any of them.
+    A start that still violates a constraint is moved out of the obstacles (:func:`repair`, at most
+    :data:`REPAIR_EVALUATIONS` evaluations each, not counted in any run's budget: like the shortest paths and
+    the fits they are paid once per problem, in its warm-start time)."""
+    if problem in _STARTS:
+        return _STARTS[problem]
+    family = problem.family
+    paths = start_paths(problem)
+    fits = [fit(family, p.polyline) for p in paths]
+    found = [repair(problem, x) for p, x0 in zip(paths, fits) for x in (x0, wrap(family, p.polyline, x0))]
+    out = np.array(found).reshape(len(found), problem.n_var)
+    out = out[np.sort(np.unique(out, axis=0, return_index=True)[1])]
+    ev = problem.evaluate(out)
+    _STARTS[problem] = out = out[np.lexsort((ev.length, ~ev.feasible))]
+    return out
+
+
+class _Repaired(Exception):
+    """Raised inside Nelder-Mead to stop a repair at its first point that violates no constraint."""
+
+
+def repair(problem: RouteProblem, x0: np.ndarray) -> np.ndarray:
+    """A warm-start fit *x0* (k,) moved out of the obstacles: unchanged when it violates no constraint of
+    *problem*; else Nelder-Mead (scipy.optimize, bounded) from it on the share of violating pieces (or
+    samples) plus the share of violated constraints, stopped at the first point that violates none, within
+    :data:`REPAIR_EVALUATIONS` evaluations; the least-violating point when none is found.
+
+    A least-squares fit cuts the corners its polyline bends at, and a family with few control points (a cubic
+    Bezier) may not follow the polyline at all: among the paper's combination-1 obstacles every fit collides,
+    and a population drawn around them ends where a uniform one does, 3.3% above the bound instead of 2.1%
+    (docs/warm-start.md). The measure is the graded rule's, whatever the configured constraint handler, so
+    that the repair has a slope to follow under the death penalty too. One fit at a time: the method is
+    sequential, and the fits are a handful per problem, repaired once."""
+    from scipy.optimize import minimize
+
+    lower, upper = problem.lower, problem.upper
+    best: list[object] = [np.inf, x0]
+    first: list[float] = []  # the fit's own share, which Nelder-Mead asks for again (its simplex's vertex)
+
+    def violation(x: np.ndarray) -> float:
+        if first and np.array_equal(x, x0):
+            return first[0]
+        x = np.clip(x, lower, upper)
+        violated = problem.violations(x[None])[0]  # (c, N)
+        share = float(violated.any(axis=0).mean() + violated.any(axis=1).mean()) if violated.size else 0.0
+        if share < cast(float, best[0]):
+            best[:] = share, x
+        if share == 0.0:
+            raise _Repaired
+        return share
+
+    try:
+        first.append(violation(x0))
+        minimize(violation, x0, method="Nelder-Mead", bounds=list(zip(lower, upper)),
+                 options={"maxfev": REPAIR_EVALUATIONS - 1, "initial_simplex": initial_simplex(x0, lower, upper),
+                          "xatol": 0.0, "fatol": 0.0})
+    except _Repaired:
+        pass
+    return cast(np.ndarray, best[1])
