@@ -25,6 +25,7 @@ import numpy as np
 import shapely
 
 import curveplan
+from curveplan import warm_start
 from curveplan.polish import polish, reserve
 from curveplan_builtins.optimizers.ompl_planner import OmplPlanner, plan, polyline_variables
 
@@ -108,7 +109,7 @@ class _Clock:
 def warm_start_seconds(problem: curveplan.RouteProblem) -> float:
     """The time of the problem's warm start (its shortest paths' fits), computed now if not yet."""
     began = time.perf_counter()
-    problem.shortest_path_starts  # noqa: B018 - a cached property: computing it is the point
+    warm_start.starts(problem)  # cached on the problem: computing it is the point
     return time.perf_counter() - began
 
 
@@ -125,7 +126,7 @@ def curveplan_trace(problem: curveplan.RouteProblem, optimizer: str, seed: int, 
     budget = dataclasses.replace(spec.budget, max_evaluations=spec.budget.evaluations
                                  - reserve(spec.budget, problem.n_var))
     clock = _Clock(problem)
-    search = curveplan.Search(clock, problem.lower, problem.upper, budget, starts=problem.shortest_path_starts,
+    search = curveplan.Search(clock, problem.lower, problem.upper, budget, starts=warm_start.starts(problem),
                               start_share=spec.init_share)
     result = spec.build().optimize(search, np.random.default_rng(spec.seed))
     if result.success and result.x is not None:

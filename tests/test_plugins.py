@@ -88,13 +88,9 @@ PLUGIN_API = ("curveplan", "curveplan.plugin", "curveplan.testing")
 #: The plugins the API rule reads: (source root, top-level package). The built-ins could be a third party's.
 PLUGIN_SOURCES = (("plugins", "curveplan_builtins"), ("examples/acme-plugin/src", "acme_curveplan"))
 
-#: Violations the rule knows of, each left to a change outside this branch's files, with where it is tracked.
-#: The test fails when one of them is gone too, so that this list cannot outlive the violation.
-PENDING = {
-    # review-2 section 4 step 4: _convex_pieces and _import_fcl move to a checkers/_fcl_common.py
-    "curveplan_builtins.checkers._fcl3d": ["curveplan_builtins.checkers.fcl_checker._convex_pieces",
-                                           "curveplan_builtins.checkers.fcl_checker._import_fcl"],
-}
+#: Violations the rule knows of, each with where it is tracked (none left). The test fails when one of them is
+#: gone too, so that this list cannot outlive the violation.
+PENDING: dict[str, list[str]] = {}
 
 
 def _public(module: str) -> set[str]:

@@ -32,6 +32,7 @@ from __future__ import annotations
 from .config import load_config
 from .errors import ConfigError, CurveplanError, InapplicableError
 from .expressions import Expression
+from .fit import fit_control_points
 from .geometry import (
     crossing_step,
     in_angle,
@@ -87,6 +88,8 @@ __all__ = [
     "check_point",
     "check_positive",
     "check_interval",
+    # fitting a family linear in its control points (its _fit hook)
+    "fit_control_points",
     # expressions and geometry
     "Expression",
     "near_segment",

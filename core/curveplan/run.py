@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from . import warm_start
 from .config import Config, OptimizerSpec, load_config
 from .errors import ConfigError, InapplicableError
 from .options import MAX_MAGNITUDE
@@ -326,7 +327,7 @@ def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[Opti
     budget = spec.budget
     if spec.polish:  # the optimizer gets the allowance less what polishing keeps back
         budget = dataclasses.replace(budget, max_evaluations=budget.evaluations - reserve(budget, problem.n_var))
-    starts = problem.shortest_path_starts if spec.init == "shortest-path" else None
+    starts = warm_start.starts(problem) if spec.init == "shortest-path" else None
     search = Search(objective or problem.objective, problem.lower, problem.upper, budget, callback, starts=starts,
                     start_share=spec.init_share, problem=problem)
     start = time.perf_counter()
@@ -427,7 +428,7 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
         problem = problem_for(config)
         tracker = _Tracker(problem)  # the lower bound, computed once per problem
         if spec.init == "shortest-path":
-            problem.shortest_path_starts  # noqa: B018 - the warm start, computed once per problem, is setup
+            warm_start.starts(problem)  # the warm start, computed once per problem, is setup
     with threadpool_limits(1):  # and the ones the setup loaded (scipy's, for the warm start's fits)
         search, result, search_seconds, polish_seconds = _search(problem, spec, tracker.watch(callback), tracker)
         verify_start = time.perf_counter()

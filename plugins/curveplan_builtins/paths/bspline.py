@@ -28,7 +28,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, PathFamily
-from curveplan.plugin import require_range
+from curveplan.plugin import fit_control_points, require_range
 
 
 def clamped_knots(n_control: int, degree: int) -> np.ndarray:
@@ -115,7 +115,7 @@ class BSplinePath(PathFamily):
         return self._combine(self.basis(t), self._control_points(params))
 
     def _fit(self, t: np.ndarray, target: np.ndarray, guess: np.ndarray | None) -> np.ndarray:
-        return self._fit_control_points(self.basis(t), target)
+        return fit_control_points(self.basis(t), target, self.scenario.start, self.scenario.goal)
 
     def _derivative(self, params: np.ndarray, t: np.ndarray | None, order: int) -> np.ndarray:
         if order > self.options.degree:
