@@ -50,6 +50,17 @@ class Obstacle:
         """
         raise NotImplementedError
 
+    def interiors(self, tolerance: float) -> tuple[np.ndarray, ...]:
+        """The boundaries of the obstacle's holes (free courtyards inside :meth:`outline`), each a closed ring
+        (N, 2) as the outline is, first vertex not repeated; none by default.
+
+        The obstacle is the region inside the outline and outside every hole, its boundary included (the
+        hole's ring belongs to the obstacle). Rings are pairwise disjoint but may touch at points, as in a
+        valid shapely polygon; ``shapely.Polygon(outline(t), interiors(t))`` is the obstacle. Checkers and
+        the lower bound read both; a kind without holes need not implement this.
+        """
+        return ()
+
     @classmethod
     def has_outline(cls) -> bool:
         """Whether the kind implements :meth:`outline` (so polygon-based checkers can handle it)."""
@@ -116,17 +127,26 @@ class Circle(Obstacle):
 
 @dataclasses.dataclass(frozen=True)
 class Polygon(Obstacle):
-    """Simple polygon given by its vertices in order, either orientation; a triangle has three."""
+    """Simple polygon given by its vertices in order, either orientation; a triangle has three. It may have
+    holes (``holes``: rings of three or more vertices each, inside the outer ring, pairwise disjoint but for
+    touching points; a hole's boundary belongs to the obstacle), as a shapely polygon does."""
 
     name: ClassVar[str] = "polygon"
-    description: ClassVar[str] = "simple polygon: vertices = [[x, y], ...] (three or more; a triangle has three)"
+    description: ClassVar[str] = ("simple polygon: vertices = [[x, y], ...] (three or more; a triangle has three), "
+                                  "holes = [[[x, y], ...], ...] (optional)")
     vertices: tuple[tuple[float, ...], ...]
+    holes: tuple[tuple[tuple[float, ...], ...], ...] = ()
 
     def __post_init__(self) -> None:
         for i, v in enumerate(self.vertices):
             check_point(v, f"vertices[{i}]")
         if len(self.vertices) < 3:
             raise ConfigError("vertices", f"expected at least 3 vertices, got {len(self.vertices)}")
+        for h, hole in enumerate(self.holes):
+            for i, v in enumerate(hole):
+                check_point(v, f"holes[{h}][{i}]")
+            if len(hole) < 3:
+                raise ConfigError(f"holes[{h}]", f"expected at least 3 vertices, got {len(hole)}")
         import shapely  # here, not at the top: `import curveplan` would spend 0.07 s on it
 
         ring = shapely.linearrings(self.vertices)
@@ -134,9 +154,17 @@ class Polygon(Obstacle):
             raise ConfigError("vertices", "the polygon intersects itself")
         if shapely.area(shapely.polygons(ring)) <= 0.0:
             raise ConfigError("vertices", "the polygon has no area")
+        if self.holes:
+            polygon = shapely.Polygon(self.vertices, self.holes)
+            if not shapely.is_valid(polygon):
+                raise ConfigError("holes", f"the holes do not fit the polygon: {shapely.is_valid_reason(polygon)} "
+                                  "(each hole must lie inside it, apart from the others but for touching points)")
 
     def outline(self, tolerance: float) -> np.ndarray:
         return np.asarray(self.vertices, dtype=float)
+
+    def interiors(self, tolerance: float) -> tuple[np.ndarray, ...]:
+        return tuple(np.asarray(hole, dtype=float) for hole in self.holes)
 
 
 @dataclasses.dataclass(frozen=True)

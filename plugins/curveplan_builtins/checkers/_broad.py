@@ -419,7 +419,9 @@ class Outlines:
     Rectangles and polygons are their own ring (slack 0). Any other kind is its ``outline(tau)`` with
     tau = *relative_slack* times its bounding-box diagonal, or the absolute *slack* when given, and a distance
     to it is reported as ``max(0, d - tau)``: the ring's vertices lie on the boundary, so it strays from it
-    by at most tau and the result stays a lower bound. The rings' edges and the discs are also kept as one
+    by at most tau and the result stays a lower bound. An obstacle's holes (``interiors``) are rings too: its
+    boundary is its outline's edges and its holes' (:meth:`edges`), and a distance to it is the smallest to
+    any of them. The rings' edges and the discs are also kept as one
     flat array of *elements*, capsules ``start -> start + vec`` of radius ``radius`` (a disc: a capsule of
     length 0; an edge: radius 0), for :meth:`violations`.
     """
@@ -428,40 +430,52 @@ class Outlines:
                  relative_slack: float = 0.0) -> None:
         self.n = m = len(obstacles)
         self.rings: list[np.ndarray | None] = []
+        #: per obstacle, the rings of its holes (``Obstacle.interiors``), polygonized as its outline is
+        self.holes: list[tuple[np.ndarray, ...]] = []
         self.slack = np.zeros(m)
         self.centre, self.radius = np.zeros((m, 2)), np.zeros(m)
         for i, ob in enumerate(obstacles):
             if isinstance(ob, Circle):
                 self.rings.append(None)
+                self.holes.append(())
                 self.centre[i], self.radius[i] = ob.center, ob.radius
                 continue
-            if isinstance(ob, (Rectangle, Polygon)):
-                self.rings.append(np.asarray(ob.outline(0.0), dtype=float))
-                continue
-            if slack is None:
-                xmin, xmax, ymin, ymax = ob.bbox()
-                self.slack[i] = relative_slack * float(np.hypot(xmax - xmin, ymax - ymin))
-            else:
-                self.slack[i] = slack
+            if not isinstance(ob, (Rectangle, Polygon)):
+                if slack is None:
+                    xmin, xmax, ymin, ymax = ob.bbox()
+                    self.slack[i] = relative_slack * float(np.hypot(xmax - xmin, ymax - ymin))
+                else:
+                    self.slack[i] = slack
             self.rings.append(np.asarray(ob.outline(self.slack[i]), dtype=float))
+            self.holes.append(tuple(np.asarray(h, dtype=float) for h in ob.interiors(self.slack[i])))
         self.is_disc = np.array([r is None for r in self.rings], dtype=bool)
         discs = np.flatnonzero(self.is_disc)
         starts, vecs, owner = [self.centre[discs]], [np.zeros((len(discs), 2))], [discs]
-        #: index of each obstacle's first element (a ring's edges follow in order)
+        #: index of each obstacle's first element and its number of elements: a ring's edges follow in order,
+        #: then the edges of each of its holes (a disc has one element)
         self.first = np.zeros(m, dtype=np.int64)
+        self.count = np.ones(m, dtype=np.int64)
         self.first[discs] = np.arange(len(discs))
         count = len(discs)
         for i, ring in enumerate(self.rings):
             if ring is not None:
-                self.first[i], count = count, count + len(ring)
-                starts.append(ring)
-                vecs.append(np.roll(ring, -1, axis=0) - ring)
-                owner.append(np.full(len(ring), i))
+                self.first[i] = count
+                for part in (ring, *self.holes[i]):
+                    count += len(part)
+                    starts.append(part)
+                    vecs.append(np.roll(part, -1, axis=0) - part)
+                    owner.append(np.full(len(part), i))
+                self.count[i] = count - self.first[i]
         self.start, self.vec = np.concatenate(starts), np.concatenate(vecs)
         self.owner = np.concatenate(owner).astype(np.int64)
         self.reach = self.radius[self.owner] + self.slack[self.owner]  # radius is 0 but for discs
         lo, hi = segment_boxes(self.start, self.start + self.vec, self.reach)
         self.elements = BoxGrid(np.column_stack([lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]]))
+
+    def edges(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """Obstacle *i*'s edges, its outline's and its holes', as their starts and ends (E, 2 each)."""
+        k = slice(self.first[i], self.first[i] + self.count[i])
+        return self.start[k], self.start[k] + self.vec[k]
 
     def distance(self, a: np.ndarray, b: np.ndarray, inside_a: np.ndarray,
                  ring_distance: Callable[..., np.ndarray] | None = None) -> np.ndarray:
@@ -480,10 +494,10 @@ class Outlines:
             if ring is None:
                 (cx, cy), r = self.centre[i], self.radius[i]
                 d = np.sqrt(point_segment_distance2(cx, cy, ax, ay, bx - ax, by - ay)) - r
-            elif same:
-                d = point_ring_distance(ax, ay, ring, inside_a[:, i])
-            else:
-                d = ring_distance(ax, ay, bx, by, ring, inside_a[:, i])
+            else:  # the nearest of the outline and the holes' rings
+                parts = [point_ring_distance(ax, ay, rg, inside_a[:, i]) if same
+                         else ring_distance(ax, ay, bx, by, rg, inside_a[:, i]) for rg in (ring, *self.holes[i])]
+                d = parts[0] if len(parts) == 1 else np.min(parts, axis=0)
             out[:, i] = np.maximum(np.where(inside_a[:, i], 0.0, d) - self.slack[i], 0.0)
         return out
 

@@ -14,9 +14,11 @@ area at once; only the points inside that box get the obstacle's own test:
   +-pi; here a direction lies in a sector iff it turns from each bounding ray towards the other the way the
   sector does, by the signs of two cross products (:func:`curveplan.geometry.in_angle`: the same set, with
   no arctan2 per point).
-- polygon with more vertices: the even-odd crossing-number test (a horizontal ray from P crosses the
-  boundary an odd number of times), evaluated for every point at once, one edge at a time, with points on an
-  edge (exactly collinear with it, within its extent) counted inside.
+- polygon with more vertices, or with holes: the even-odd crossing-number test (a horizontal ray from P
+  crosses the boundary, its holes' rings included, an odd number of times), evaluated for every point at once
+  on one row per (point, edge), with points on an edge (exactly collinear with it, within its extent) counted
+  inside; a polygon of more than 64 edges (a map's blocked component) meets only the edges of its point's
+  horizontal band (:class:`._rings.BandedCrossing`).
 - any other kind (the paper's curve-bounded regions of Figs. 5 and 6 among them, and kinds from third-party
   plugins): its own exact test ``contains(x, y)`` where the kind has one, else the crossing-number test on its
   outline polygonized within :data:`OUTLINE_TOLERANCE` (then points within that tolerance of a convex part of
@@ -31,9 +33,9 @@ closed form, vectorized over every segment of the population at once (the loops 
 polygon edges only):
 
 - circle: ``max(0, |centre - segment| - R)``, the point-to-segment distance of the centre less the radius.
-- rectangle and polygon: 0 when the segment crosses or touches an edge, or when its first end is inside (then
-  the whole segment is, as it crosses no edge); otherwise the smallest segment-to-edge distance, which for two
-  disjoint segments is the smallest of the four endpoint-to-segment distances.
+- rectangle and polygon: 0 when the segment crosses or touches an edge (a hole's too), or when its first end
+  is inside (then the whole segment is, as it crosses no edge); otherwise the smallest segment-to-edge
+  distance, which for two disjoint segments is the smallest of the four endpoint-to-segment distances.
 - any other kind: a lower bound, not exact. The distance to the outline polygonized within a tolerance tau
   (vertices on the boundary; a chord cuts inside a convex piece, overestimating the distance, and outside a
   concave one) less tau: the polygon lies within tau of the region's boundary, so the result never exceeds
@@ -81,24 +83,9 @@ from ._broad import (
 )
 from ._convex import MAX_DECOMPOSED, ConvexParts, convex_parts, is_convex
 from ._fields import FieldModel
+from ._rings import BandedCrossing, edge_sides
 
 Test = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
-
-def _crossing(ring: np.ndarray) -> Test:
-    """The crossing-number test of one ring, one edge at a time (for rings too long to expand per point)."""
-    edges = list(zip(ring, np.roll(ring, -1, axis=0)))
-
-    def test(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        inside = np.zeros(np.broadcast(x, y).shape, dtype=bool)
-        on_edge = np.zeros_like(inside)
-        for (x0, y0), (x1, y1) in edges:
-            crosses, on = crossing_step(x, y, x0, y0, x1, y1)
-            inside ^= crosses
-            on_edge |= on
-        return inside | on_edge
-
-    return test
 
 
 #: The polygonization tolerance of kinds other than rectangles, circles and polygons, relative to the
@@ -155,8 +142,9 @@ def _ring_samples(ring: np.ndarray) -> tuple[np.ndarray, float]:
 
 # The point test behind an obstacle's box: the box is the whole test (rectangle), the disc (Eq. 8), the
 # angle test (triangle), the crossing number on the flat edge array (polygon of at most _CULL_VERTICES
-# vertices), or a test of the obstacle's own (its `contains`, or the crossing number one edge at a time).
-_BOX, _DISC, _TRIANGLE, _POLYGON, _OWN = range(5)
+# edges, its holes' included), the banded crossing number (a longer polygon: _rings.BandedCrossing), or a
+# test of the obstacle's own (its `contains`, or the banded crossing number on its outline).
+_BOX, _DISC, _TRIANGLE, _POLYGON, _LONG, _OWN = range(6)
 
 
 def _ring_distance_for_clearance(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray, ring: np.ndarray,
@@ -214,20 +202,21 @@ class AnalyticModel(GridModel):
                 self._kind[i] = _BOX
             elif isinstance(ob, Circle):
                 self._kind[i] = _DISC
-            elif isinstance(ob, Polygon) and len(ob.vertices) == 3:
+            elif isinstance(ob, Polygon) and len(ob.vertices) == 3 and not ob.holes:
                 self._kind[i], self._triangle[i] = _TRIANGLE, ob.vertices
-            elif isinstance(ob, Polygon) and len(ob.vertices) <= _CULL_VERTICES:
+            elif isinstance(ob, Polygon) and out.count[i] <= _CULL_VERTICES:
                 self._kind[i] = _POLYGON
             else:
                 assert ring is not None  # only a disc has no ring
-                self._own[i] = ob.contains if ob.has_contains() else _crossing(ring)  # type: ignore[attr-defined]
-        #: per ring obstacle: its edges' starts and ends (E, 2 each)
-        self._ring_edges = {i: (ring, np.roll(ring, -1, axis=0)) for i, ring in enumerate(out.rings)
-                            if ring is not None}
+                if isinstance(ob, Polygon):
+                    self._kind[i] = _LONG
+                self._own[i] = ob.contains if ob.has_contains() else BandedCrossing(*out.edges(i))  # type: ignore[attr-defined]
+        #: per ring obstacle: its edges' starts and ends (E, 2 each), its holes' included
+        self._ring_edges = {i: out.edges(i) for i, ring in enumerate(out.rings) if ring is not None}
         self._chunks: dict[int, tuple[float, list[tuple[np.ndarray, ...]]]] = {}  # _ring_chunks, by obstacle
         #: each obstacle's edge count (0 for a disc); the rings measured pair by pair in clearance (at most
         #: _CULL_VERTICES edges) and their boxes (xmin, xmax, ymin, ymax), and the longer rings
-        self._ring_size = np.array([0 if ring is None else len(ring) for ring in out.rings], dtype=np.int64)
+        self._ring_size = np.where(out.is_disc, 0, out.count)
         self._short_rings = np.flatnonzero((self._ring_size > 0) & (self._ring_size <= _CULL_VERTICES))
         self._long_rings = np.flatnonzero(self._ring_size > _CULL_VERTICES)
         #: per rectangle or polygon cut into convex parts (at most _CULL_VERTICES vertices if convex,
@@ -238,7 +227,7 @@ class AnalyticModel(GridModel):
         self._part_base = np.zeros(m, dtype=np.int64)
         for i in np.flatnonzero(np.isin(self._kind, (_BOX, _TRIANGLE, _POLYGON))).tolist():
             ring = cast(np.ndarray, out.rings[i])
-            if len(ring) > MAX_DECOMPOSED and not is_convex(ring):
+            if out.holes[i] or (len(ring) > MAX_DECOMPOSED and not is_convex(ring)):
                 continue
             cut = convex_parts(ring)
             self._parts[i], self._part_base[i] = ConvexParts(cut), len(pieces)
@@ -276,8 +265,8 @@ class AnalyticModel(GridModel):
 
     def _sides(self, lo: np.ndarray, hi: np.ndarray, obstacle: np.ndarray) -> np.ndarray:
         """Boxes against discs in closed form, against rectangles and polygons by their edges
-        (:func:`._broad.ring_sides`, the point test on a corner); other kinds: 0 (their rings are outlines, not
-        the boundary)."""
+        (:func:`._broad.ring_sides`, the point test on a corner; a long polygon's edges near the box only,
+        :func:`._rings.edge_sides`); other kinds: 0 (their rings are outlines, not the boundary)."""
         out = np.zeros(len(obstacle), dtype=np.int64)
         kind = self._kind[obstacle]
         k = (kind == _DISC).nonzero()[0]
@@ -288,6 +277,11 @@ class AnalyticModel(GridModel):
 
         out[k] = ring_sides(self._outlines.start, self._outlines.vec, self._outlines.first[o], self._ring_size[o],
                             lo[k], hi[k], lambda corner: self._inside_boxed(corner[:, 0], corner[:, 1], o))
+        k = (kind == _LONG).nonzero()[0]
+        if k.size:
+            o = obstacle[k]
+            out[k] = edge_sides(self._outlines, lo[k], hi[k], o,
+                                lambda corner: self._inside_boxed(corner[:, 0], corner[:, 1], o))
         return out
 
     def _contains_one(self, i: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -359,7 +353,8 @@ class AnalyticModel(GridModel):
             d = np.sqrt(point_segment_distance2(cx, cy, ax, ay, bx - ax, by - ay)) - r[:, None, None]
             best = np.maximum(np.where(inside_a[:, discs].transpose(1, 0, 2), 0.0, d), 0.0).min(axis=(0, 2))
         for i in self._long_rings:
-            d = _culled_segment_ring_distance(ax, ay, bx, by, cast(np.ndarray, outlines.rings[i]), inside_a[:, i])
+            rings = (cast(np.ndarray, outlines.rings[i]), *outlines.holes[i])
+            d = np.min([_culled_segment_ring_distance(ax, ay, bx, by, r, inside_a[:, i]) for r in rings], axis=0)
             np.minimum(best, np.maximum(np.where(inside_a[:, i], 0.0, d) - outlines.slack[i], 0.0).min(axis=1),
                        out=best)
         rings = self._short_rings

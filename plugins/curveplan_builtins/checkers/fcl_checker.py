@@ -8,7 +8,9 @@ fails only this backend, with an :class:`~curveplan.InapplicableError` that says
   ``trimesh.creation.extrude_triangulation`` and held as solid ``fcl.Convex`` objects. A convex ring is one
   piece; a non-convex one is split by ``shapely.constrained_delaunay_triangles`` into triangles. **Why:** a
   closed non-convex *mesh* (BVHModel) collides by its surface only, so a point or a short segment wholly
-  inside it is never reported; convex primitives are solid for fcl's GJK, so containment is handled.
+  inside it is never reported; convex primitives are solid for fcl's GJK, so containment is handled. A
+  polygon with holes (``interiors``) is cut into the constrained Delaunay triangles of the polygon with its
+  holes, which cover the polygon and leave the holes out.
 
 All pieces live in one ``DynamicAABBTreeCollisionManager``. Prisms span z in [-H, H] around a z-offset
 that encodes their obstacle's index (python-fcl hands callbacks fresh wrapper objects, so identity cannot
@@ -88,6 +90,15 @@ def _convex_pieces(ring: np.ndarray) -> list[np.ndarray]:
     return [np.asarray(shapely.get_coordinates(t.exterior)[:-1]) for t in tris]
 
 
+def _holed_pieces(ring: np.ndarray, holes: tuple[np.ndarray, ...]) -> list[np.ndarray]:
+    """The polygon *ring* (V, 2) less its *holes* as convex rings: shapely's constrained Delaunay triangles of
+    the polygon with holes (their union is the polygon; none lies in a hole)."""
+    import shapely  # imported when a model is built, as fcl and trimesh are, not when the plugin registers
+
+    triangles = shapely.get_parts(shapely.constrained_delaunay_triangles(shapely.Polygon(ring, holes)))
+    return [np.asarray(shapely.get_coordinates(t.exterior)[:-1]) for t in triangles]
+
+
 class FclModel(CollisionModel):
     """A scenario's obstacles as fcl primitives and convex prisms in one broad-phase manager."""
 
@@ -109,8 +120,9 @@ class FclModel(CollisionModel):
                 geoms = [(fcl.Cylinder(ob.radius, 2.0 * half), tuple(ob.center))]
             else:
                 ring = np.asarray(ob.vertices if isinstance(ob, Polygon) else ob.outline(tolerance), dtype=float)
+                holes = ob.interiors(0.0 if isinstance(ob, Polygon) else tolerance)
                 geoms = []
-                for piece in _convex_pieces(ring):
+                for piece in _holed_pieces(ring, holes) if holes else _convex_pieces(ring):
                     k = len(piece)
                     fan = np.column_stack([np.zeros(k - 2, dtype=int), np.arange(1, k - 1), np.arange(2, k)])
                     mesh = creation.extrude_triangulation(piece, fan, height=2.0 * half)

@@ -2,11 +2,12 @@
 
 Compiling turns each obstacle into one geometry, once:
 
-- rectangle: ``shapely.box`` (exact); polygon: its vertices (exact);
+- rectangle: ``shapely.box`` (exact); polygon: its vertices and holes (exact);
 - circle: no polygon at all. Inside is ``|p - c| <= R`` and the distance is ``max(0, d(c, segment) - R)``
   with ``shapely.distance`` from the centre point to the segments: exact, simpler and faster than a
   polygonized disc;
-- any other kind (a curve-bounded region from another plugin): the polygon of its ``outline(tolerance)``.
+- any other kind (a curve-bounded region from another plugin): the polygon of its ``outline(tolerance)``
+  with the holes of its ``interiors(tolerance)``.
   That ring's vertices lie on the true boundary, so it strays from it by at most ``tolerance``; the distance
   to such an obstacle is reported as ``max(0, d - tolerance)`` so that it stays a lower bound of the true
   distance, and inside is the polygon's own test (exact except within ``tolerance`` of the boundary).
@@ -70,9 +71,9 @@ class ShapelyModel(GridModel):
             elif isinstance(ob, Rectangle):
                 geom = shapely.box(ob.x[0], ob.y[0], ob.x[1], ob.y[1])
             elif isinstance(ob, Polygon):
-                geom = shapely.Polygon(ob.vertices)
+                geom = shapely.Polygon(ob.vertices, ob.holes)
             else:
-                geom = shapely.Polygon(ob.outline(tolerance))
+                geom = shapely.Polygon(ob.outline(tolerance), ob.interiors(tolerance))
                 reach[i] = tolerance
             geoms.append(geom)
         #: per obstacle: the geometry distances are measured to, and what is subtracted from them (a disc's
