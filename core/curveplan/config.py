@@ -299,7 +299,7 @@ def _plugin(registry: Any, name: str, name_key: str, rest: Mapping[str, Any], pr
 def _scenario(table: Mapping[str, Any], plugins: Plugins, base: str | None) -> tuple[Scenario, dict[str, Any]]:
     geometric = set(table) - {"name", "description"}
     if geometric:
-        scenario = Scenario.from_table(table, plugins.obstacle_kinds, base=base)
+        scenario = Scenario.from_table(table, plugins.obstacle_kinds, base=base, map_readers=plugins.map_readers)
     else:
         if "name" not in table:
             raise ConfigError("scenario.name", "missing: give a built-in scenario's name or an inline scenario "
@@ -312,7 +312,7 @@ def _scenario(table: Mapping[str, Any], plugins: Plugins, base: str | None) -> t
             raise ConfigError("scenario.name", str(err)) from None
         try:
             scenario = Scenario.from_table({"name": name, **entry.table}, plugins.obstacle_kinds,
-                                           base=entry.base or None)
+                                           base=entry.base or None, map_readers=plugins.map_readers)
         except ConfigError as err:
             raise ConfigError(err.key, f"{err.message} (in built-in scenario {name!r}, {entry.source})") from None
     return scenario, scenario.to_dict()

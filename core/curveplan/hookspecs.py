@@ -21,6 +21,7 @@ import pluggy
 
 if TYPE_CHECKING:
     from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
+    from .maps import MapReader
     from .obstacles import Obstacle
     from .scenario import ScenarioEntry
 
@@ -34,6 +35,7 @@ __all__ = [
     "curveplan_register_optimizers",
     "curveplan_register_constraints",
     "curveplan_register_scenarios",
+    "curveplan_register_map_readers",
     "curveplan_register_commands",
 ]
 
@@ -113,6 +115,25 @@ def curveplan_register_scenarios() -> list[ScenarioEntry]:
     parses it, with the same checks as an inline scenario, when a config selects it.
 
     :returns: a list of scenario entries.
+
+    .. versionadded:: 0.1
+    """
+
+
+@hookspec
+def curveplan_register_map_readers() -> list[type[MapReader]]:
+    """Contribute map-file readers: subclasses of :class:`curveplan.maps.MapReader`, one file format each.
+
+    A config names a map with ``[scenario] map = "FILE"`` (relative to the config's folder); curveplan picks
+    the reader whose ``suffixes`` end the file's name (the longest match), or the one named by
+    ``[scenario] map_format``, parses ``[scenario.map_options]`` against its ``Options`` and calls
+    ``read(path) -> MapData``: the world's ``bounds``, the blocked region as ``obstacles`` (2-D obstacle
+    records; :func:`curveplan.maps.grid_obstacles` turns a grid's blocked cells into polygons with holes) and
+    the file's start/goal ``queries`` (``[scenario] query = N``), if any. A file that is not of the format
+    raises :class:`curveplan.maps.MapFileError` (or OSError when it cannot be opened); the user sees one line
+    naming the file and the key, exit status 2.
+
+    :returns: a list of map-reader classes.
 
     .. versionadded:: 0.1
     """

@@ -49,6 +49,7 @@ _KINDS = {
     "optimizers": ("curveplan_register_optimizers", "optimizer", None),
     "constraints": ("curveplan_register_constraints", "constraint handler", None),
     "scenarios": ("curveplan_register_scenarios", "scenario", None),
+    "map_readers": ("curveplan_register_map_readers", "map reader", None),
     "commands": ("curveplan_register_commands", "command", None),
 }
 
@@ -109,6 +110,7 @@ class Plugins:
     optimizers: Registry[Any]
     constraints: Registry[Any]
     scenarios: Registry[Any]
+    map_readers: Registry[Any]
     commands: Registry[Any]
 
     def __init__(self, pm: pluggy.PluginManager, sources: dict[str, _Source] | None = None,

@@ -5,7 +5,8 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Mapping
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -14,10 +15,33 @@ from .obstacles import Obstacle
 from .options import check_point, check_value, parse_options
 from .registry import Registry
 
-__all__ = ["Scenario", "ScenarioEntry", "SCENARIO_KEYS"]
+if TYPE_CHECKING:
+    from .maps import MapData, MapReader
+
+__all__ = ["Scenario", "ScenarioEntry", "MapSource", "SCENARIO_KEYS"]
 
 #: The keys of an inline ``[scenario]`` table.
-SCENARIO_KEYS = ("name", "description", "bounds", "start", "goal", "control_bounds", "obstacles")
+SCENARIO_KEYS = ("name", "description", "bounds", "start", "goal", "control_bounds", "obstacles", "map", "map_format",
+                 "map_options", "query")
+
+
+@dataclasses.dataclass(frozen=True)
+class MapSource:
+    """The map file a scenario's first obstacles were read from (``[scenario] map``), as :meth:`Scenario.to_dict`
+    writes it back.
+
+    :param file: the map file's absolute path.
+    :param format: the map reader's name.
+    :param options: the ``map_options`` table as written, as sorted (key, value) pairs.
+    :param query: the index of the file's query that gave start and goal, or None.
+    :param obstacles: how many of the scenario's obstacles, the first ones, the map gave.
+    """
+
+    file: str
+    format: str
+    options: tuple[tuple[str, Any], ...] = ()
+    query: int | None = None
+    obstacles: int = 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,6 +59,7 @@ class Scenario:
         :class:`~curveplan.Solid` kinds.
     :param control_bounds: the box the optimizer searches control points in, laid out as *bounds*; defaults
         to *bounds*.
+    :param map: the map file the first obstacles came from, if any.
     """
 
     name: str
@@ -44,6 +69,7 @@ class Scenario:
     obstacles: tuple[Obstacle, ...] = ()
     control_bounds: tuple[float, ...] | None = None
     description: str = ""
+    map: MapSource | None = None
 
     @property
     def search_box(self) -> tuple[float, ...]:
@@ -72,43 +98,79 @@ class Scenario:
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any], obstacle_kinds: Registry[type[Obstacle]],
-                   prefix: str = "scenario", base: str | os.PathLike[str] | None = None) -> Scenario:
+                   prefix: str = "scenario", base: str | os.PathLike[str] | None = None,
+                   map_readers: Registry[type[MapReader]] | None = None) -> Scenario:
         """Parse an inline ``[scenario]`` table; errors name the dotted key under *prefix*. Relative file
-        names in obstacles (a mesh's ``file``) are taken relative to the folder *base* (default: the current
-        one)."""
+        names in obstacles (a mesh's ``file``) and the ``map`` file are taken relative to the folder *base*
+        (default: the current one).
+
+        With ``map = "FILE"`` the map's blocked region (read by the reader of *map_readers* its suffix or
+        ``map_format`` names, with ``map_options``) comes first among the obstacles, then the table's own;
+        ``bounds`` default to the map's, and ``query = N`` takes start and goal from the file's N-th query
+        (0 is the first) instead of ``start`` and ``goal``. A start or goal inside an obstacle of the map is
+        an error."""
         for key in table:
             if key not in SCENARIO_KEYS:
                 raise ConfigError(f"{prefix}.{key}", f"unknown key; valid keys here: {', '.join(SCENARIO_KEYS)}")
-        for key in ("bounds", "start", "goal"):
+        source, data = _map(table, prefix, base, map_readers)
+        required = ("bounds", "start", "goal") if source is None else ("start", "goal") if source.query is None else ()
+        for key in required:
             if key not in table:
-                raise ConfigError(f"{prefix}.{key}", "missing required key")
-        name = check_value(table.get("name", "inline"), str, f"{prefix}.name")
+                raise ConfigError(f"{prefix}.{key}", "missing required key" + (
+                    " (or query = N, one of the map's queries)" if source is not None else ""))
+        default_name = "inline" if source is None else Path(source.file).stem + (
+            f"/query-{source.query}" if source.query is not None else "")
+        name = check_value(table.get("name", default_name), str, f"{prefix}.name")
         description = check_value(table.get("description", ""), str, f"{prefix}.description")
-        bounds = _box(table["bounds"], f"{prefix}.bounds")
+        bounds = _box(table["bounds"], f"{prefix}.bounds") if "bounds" in table or data is None else data.bounds
         dim = len(bounds) // 2
         control = _box(table["control_bounds"], f"{prefix}.control_bounds", dim) if "control_bounds" in table \
             else None
-        start = _point_in(table["start"], bounds, f"{prefix}.start")
-        goal = _point_in(table["goal"], bounds, f"{prefix}.goal")
+        if data is not None and source is not None and source.query is not None:  # (both or neither)
+            query = data.queries[source.query]
+            start = _point_in(query.start, bounds, f"{prefix}.query")
+            goal = _point_in(query.goal, bounds, f"{prefix}.query")
+        else:
+            start = _point_in(table["start"], bounds, f"{prefix}.start")
+            goal = _point_in(table["goal"], bounds, f"{prefix}.goal")
         if start == goal:
-            raise ConfigError(f"{prefix}.goal", "the goal equals the start")
+            raise ConfigError(f"{prefix}.goal" if source is None or source.query is None else f"{prefix}.query",
+                              "the goal equals the start")
         raw = table.get("obstacles", [])
         if not isinstance(raw, list):
             raise ConfigError(f"{prefix}.obstacles", "expected an array of tables [[scenario.obstacles]]")
         obstacles = tuple(_obstacle(entry, obstacle_kinds, f"{prefix}.obstacles[{i}]", dim, base)
                           for i, entry in enumerate(raw))
+        if data is not None and source is not None:
+            for key, point in (("start", start), ("goal", goal)):
+                hit = _blocked(data, point)
+                if hit is not None:
+                    where = f"{prefix}.query" if source.query is not None else f"{prefix}.{key}"
+                    raise ConfigError(where, f"the {key} {list(point)} lies in a blocked cell (obstacle {hit}) of "
+                                      f"the map {source.file}")
+            obstacles = data.obstacles + obstacles
         return cls(name=name, bounds=bounds, start=start, goal=goal, obstacles=obstacles,
-                   control_bounds=control, description=description)
+                   control_bounds=control, description=description, map=source)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain data that :meth:`from_table` reads back (obstacles as tables with their ``kind``)."""
-        out: dict[str, Any] = {"name": self.name, "bounds": list(self.bounds), "start": list(self.start),
-                               "goal": list(self.goal)}
+        """Plain data that :meth:`from_table` reads back (obstacles as tables with their ``kind``; a map's
+        obstacles as the map file, its reader and options, so that the data stays small). Fields left at an
+        empty default (a polygon's ``holes = []``) are left out."""
+        out: dict[str, Any] = {"name": self.name, "bounds": list(self.bounds)}
+        if self.map is not None:
+            out.update({"map": self.map.file, "map_format": self.map.format})
+            if self.map.options:
+                out["map_options"] = _plain(dict(self.map.options))
+        if self.map is not None and self.map.query is not None:
+            out["query"] = self.map.query
+        else:
+            out.update({"start": list(self.start), "goal": list(self.goal)})
         if self.description:
             out["description"] = self.description
         if self.control_bounds is not None:
             out["control_bounds"] = list(self.control_bounds)
-        out["obstacles"] = [{"kind": ob.name, **_plain(dataclasses.asdict(ob))} for ob in self.obstacles]
+        own = self.obstacles[self.map.obstacles:] if self.map is not None else self.obstacles
+        out["obstacles"] = [{"kind": ob.name, **_fields(ob)} for ob in own]
         return out
 
 
@@ -128,6 +190,66 @@ class ScenarioEntry:
     description: str = ""
     source: str = ""
     base: str = ""
+
+
+def _fields(ob: Obstacle) -> dict[str, Any]:
+    """The record's fields as plain data, those at an empty default left out."""
+    empty = {f.name for f in dataclasses.fields(ob) if f.default == () and getattr(ob, f.name) == ()}
+    return {k: _plain(v) for k, v in dataclasses.asdict(ob).items() if k not in empty}
+
+
+def _map(table: Mapping[str, Any], prefix: str, base: str | os.PathLike[str] | None,
+         readers: Registry[type[MapReader]] | None) -> tuple[MapSource | None, MapData | None]:
+    """The table's map file read (``map``, ``map_format``, ``map_options``, ``query`` checked), or
+    (None, None) when it names none."""
+    if "map" not in table:
+        for key in ("map_format", "map_options", "query"):
+            if key in table:
+                raise ConfigError(f"{prefix}.{key}", "only with a map file: give map = \"FILE\" too")
+        return None, None
+    from .maps import read_map
+
+    if readers is None:
+        raise ConfigError(f"{prefix}.map", "map files need the map readers (from_table(..., map_readers=...))")
+    file = os.path.abspath(os.path.join(base or os.curdir, check_value(table["map"], str, f"{prefix}.map")))
+    fmt = check_value(table.get("map_format", ""), str, f"{prefix}.map_format")
+    options = table.get("map_options", {})
+    if not isinstance(options, Mapping):
+        raise ConfigError(f"{prefix}.map_options", f"expected a table of the map reader's options, got {options!r}")
+    reader, data = read_map(readers, file, f"{prefix}.map", format=fmt, options=options,
+                            options_key=f"{prefix}.map_options")
+    query = None
+    if "query" in table:
+        for key in ("start", "goal"):
+            if key in table:
+                raise ConfigError(f"{prefix}.{key}", "give query = N or start and goal, not both")
+        query = check_value(table["query"], int, f"{prefix}.query")
+        if not data.queries:
+            raise ConfigError(f"{prefix}.query", f"the map {file} comes with no queries (a Moving AI map's are in its "
+                              ".scen file)")
+        if not 0 <= query < len(data.queries):
+            raise ConfigError(f"{prefix}.query", f"query {query} is out of range: the map {file} has "
+                              f"{len(data.queries)} queries (0 to {len(data.queries) - 1})")
+    written = tuple(sorted((k, _frozen(v)) for k, v in options.items()))
+    source = MapSource(file=file, format=reader.name, options=written, query=query, obstacles=len(data.obstacles))
+    return source, data
+
+
+def _frozen(value: Any) -> Any:
+    return tuple(_frozen(v) for v in value) if isinstance(value, list) else value
+
+
+def _blocked(data: MapData, point: tuple[float, ...]) -> int | None:
+    """The index of the first of the map's obstacles that holds *point* (boundary included), or None."""
+    import shapely
+
+    x, y = point
+    for i, ob in enumerate(data.obstacles):
+        xmin, xmax, ymin, ymax = ob.bbox()
+        if xmin <= x <= xmax and ymin <= y <= ymax and shapely.intersects_xy(
+                shapely.Polygon(ob.outline(0.0), ob.interiors(0.0)), x, y):
+            return i
+    return None
 
 
 def _plain(value: Any) -> Any:

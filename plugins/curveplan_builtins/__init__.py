@@ -11,6 +11,7 @@ PLUGINS = (
     "curveplan_builtins.curve_regions",
     "curveplan_builtins.solids",
     "curveplan_builtins.scenarios",
+    "curveplan_builtins.maps",
     "curveplan_builtins.paths.bezier",
     "curveplan_builtins.paths.bspline",
     "curveplan_builtins.paths.polynomial",

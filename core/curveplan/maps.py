@@ -1,0 +1,208 @@
+"""Map files as scenarios: what a map reader plugin implements and returns, and the grid-to-polygons step the
+grid formats share.
+
+A map reader (:class:`MapReader`, contributed through the ``curveplan_register_map_readers`` hook) turns one
+file format into a :class:`MapData`: the world's bounds, the blocked region as obstacle records, and the
+file's own start/goal queries if it has any. A config names the file with ``[scenario] map = "FILE"``
+(relative to the config's folder); the reader is chosen by the file's suffix (:attr:`MapReader.suffixes`) or by
+``map_format``, and ``map_options`` is parsed against its ``Options`` like any plugin's. Reads are cached per
+process by the file's path, size and modification time and the options, so the cells of a study that share a
+map read it once.
+
+Grid formats merge their blocked cells with :func:`grid_obstacles`: one polygon per connected component, its
+courtyards as holes, so that a map of thousands of cells is a few dozen obstacles, not thousands.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .errors import ConfigError, CurveplanError, UnknownPluginError
+from .obstacles import Obstacle, Polygon
+from .options import NoOptions, parse_options
+from .registry import Registry
+
+__all__ = ["MapReader", "MapData", "MapQuery", "MapFileError", "grid_obstacles", "read_map", "parse_queries"]
+
+
+class MapFileError(CurveplanError):
+    """A map file (or a file it names) is not what its format requires; the message says what and where
+    (a line number, a key). Readers raise it; curveplan prefixes the file's path and the config key."""
+
+
+@dataclasses.dataclass(frozen=True)
+class MapQuery:
+    """A start/goal pair a map file comes with (a Moving AI ``.scen`` line).
+
+    :param start: the start point (world coordinates: a cell's centre for grid formats).
+    :param goal: the goal point.
+    :param length: the file's reference length for the query in world units, if it gives one (Moving AI's
+        optimal 8-connected grid length times the resolution); None otherwise.
+    """
+
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    length: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class MapData:
+    """What a map reader returns.
+
+    :param bounds: ``(xmin, xmax, ymin, ymax)`` of the world the map covers.
+    :param obstacles: the blocked region as 2-D obstacle records (typically :class:`~curveplan.Polygon` with
+        holes).
+    :param queries: the file's own start/goal queries, in file order (``[scenario] query = N`` picks one).
+    """
+
+    bounds: tuple[float, float, float, float]
+    obstacles: tuple[Obstacle, ...]
+    queries: tuple[MapQuery, ...] = ()
+
+
+class MapReader:
+    """Base class of map readers: one file format each.
+
+    Subclasses set ``name`` (what ``[scenario] map_format`` selects), ``description`` (one line),
+    ``suffixes`` (the file-name endings it reads, lower case with the dot, e.g. ``(".map",)``; the longest
+    match wins) and ``Options`` (a frozen dataclass of its ``[scenario.map_options]`` keys), and implement
+    :meth:`read`.
+
+    :param options: an instance of ``Options``.
+    """
+
+    name: ClassVar[str] = ""
+    description: ClassVar[str] = ""
+    suffixes: ClassVar[tuple[str, ...]] = ()
+    Options: ClassVar[type] = NoOptions
+
+    def __init__(self, options: Any = None) -> None:
+        self.options = options if options is not None else self.Options()
+
+    def read(self, path: Path) -> MapData:
+        """Read the map at *path* (absolute).
+
+        :raises MapFileError: the file is not of the format (wrong header, bad value, a query out of the map).
+        :raises OSError: the file (or an image it names) cannot be opened; reported like MapFileError.
+        """
+        raise NotImplementedError
+
+
+def grid_obstacles(blocked: np.ndarray, resolution: float = 1.0,
+                   origin: tuple[float, float] = (0.0, 0.0)) -> tuple[Polygon, ...]:
+    """The blocked cells of an occupancy grid as polygons with holes, one per connected component.
+
+    *blocked* is a bool array (rows, columns) in image order: row 0 is the top of the map. Cell (r, c) covers
+    ``x in origin_x + resolution * [c, c + 1]`` and ``y in origin_y + resolution * [rows - 1 - r, rows - r]``
+    (y grows upwards, so the map is drawn as the image looks). Cells that touch at a corner only are separate
+    components (shapely keeps them apart); a free region enclosed by blocked cells is a hole.
+
+    How: each row's runs of blocked cells, runs of equal columns in consecutive rows merged into one
+    rectangle (numpy), then ``shapely.union_all`` of the rectangles and ``shapely.simplify(0)`` to drop the
+    collinear vertices the cells' corners leave. A union of the cells' own boxes costs some 10 times as much
+    (the rectangles are 10-50 times fewer than the cells on the maps measured: docs/maps.md).
+    """
+    import shapely  # here, not at the top: `import curveplan` should not load it
+
+    blocked = np.asarray(blocked, dtype=bool)
+    if blocked.ndim != 2 or not blocked.any():
+        return ()
+    rows = blocked.shape[0]
+    padded = np.zeros((rows, blocked.shape[1] + 2), dtype=np.int8)
+    padded[:, 1:-1] = blocked
+    step = np.diff(padded, axis=1)
+    row, first = np.nonzero(step == 1)
+    _, stop = np.nonzero(step == -1)  # row-major order: the k-th run's start and stop
+    order = np.lexsort((row, stop, first))  # runs of equal columns together, by row
+    row, first, stop = row[order], first[order], stop[order]
+    new = np.ones(len(row), dtype=bool)
+    new[1:] = (first[1:] != first[:-1]) | (stop[1:] != stop[:-1]) | (row[1:] != row[:-1] + 1)
+    head = np.flatnonzero(new)
+    top, bottom = row[head], np.maximum.reduceat(row, head) + 1
+    (ox, oy), r = origin, float(resolution)
+    boxes = shapely.box(ox + r * first[head], oy + r * (rows - bottom), ox + r * stop[head], oy + r * (rows - top))
+    parts = shapely.get_parts(shapely.simplify(shapely.union_all(boxes), 0.0))
+    out = []
+    for part in parts:
+        exterior = shapely.get_coordinates(part.exterior)[:-1]
+        holes = tuple(_ring(shapely.get_coordinates(h)[:-1]) for h in part.interiors)
+        out.append(Polygon(vertices=_ring(exterior), holes=holes))
+    return tuple(out)
+
+
+def _ring(coords: np.ndarray) -> tuple[tuple[float, ...], ...]:
+    return tuple(map(tuple, coords.tolist()))
+
+
+def parse_queries(text: str, count: int) -> range:
+    """The query indices a study writes as ``"start:stop:step"`` (Python's slice, ``"5"`` alone is one
+    query) among *count* queries.
+
+    :raises ValueError: not of that form, or an index outside ``[0, count)``.
+    """
+    parts = text.split(":")
+    if len(parts) > 3 or not all(p.strip().lstrip("-").isdigit() or p.strip() == "" for p in parts):
+        raise ValueError(f"expected \"start:stop:step\" (or one index), got {text!r}")
+    if len(parts) == 1:
+        index = int(parts[0])
+        if not 0 <= index < count:
+            raise ValueError(f"query {index} is out of range: the map has {count} queries (0 to {count - 1})")
+        return range(index, index + 1)
+    values = [int(p) if p.strip() else None for p in parts]
+    picked = range(count)[slice(*values)]
+    if len(picked) == 0:
+        raise ValueError(f"{text!r} picks no query of the map's {count}")
+    return picked
+
+
+def read_map(readers: Registry[type[MapReader]], file: str | os.PathLike[str], key: str, *, format: str = "",
+             options: Mapping[str, Any] | None = None, options_key: str = "") -> tuple[MapReader, MapData]:
+    """Read a map file with the reader its suffix (or *format*) names, options checked against its
+    ``Options``; cached per process.
+
+    :param key: the config key naming the file, for errors.
+    :raises ConfigError: no reader for the file, a bad option, or the file cannot be read (the message names
+        the file).
+    """
+    path = Path(file)
+    if format:
+        try:
+            cls = readers.get(format)
+        except UnknownPluginError as err:
+            raise ConfigError(key.rsplit(".", 1)[0] + ".map_format", str(err)) from None
+    else:
+        cls = _by_suffix(readers, path, key)
+    reader = cls(parse_options(cls.Options, dict(options or {}), options_key))
+    try:
+        stat = path.stat()
+        return reader, _read(reader, path, stat.st_size, stat.st_mtime_ns)
+    except MapFileError as err:
+        raise ConfigError(key, f"{path}: {err}") from None
+    except OSError as err:
+        raise ConfigError(key, f"cannot read {err.filename or path}: {err.strerror or err}") from None
+
+
+def _by_suffix(readers: Registry[type[MapReader]], path: Path, key: str) -> type[MapReader]:
+    name = path.name.lower()
+    matches = [(len(s), cls) for cls in readers for s in cls.suffixes if name.endswith(s)]
+    if not matches:
+        known = ", ".join(f"{cls.name} ({' '.join(cls.suffixes)})" for cls in readers) or "none"
+        raise ConfigError(key, f"{path}: no map reader takes this file's suffix; readers: {known} "
+                          "(or name one with map_format)")
+    return max(matches, key=lambda m: m[0])[1]
+
+
+@functools.lru_cache(maxsize=16)
+def _cached(cls: type[MapReader], options: Any, path: Path, size: int, mtime: int) -> MapData:
+    return cls(options).read(path)
+
+
+def _read(reader: MapReader, path: Path, size: int, mtime: int) -> MapData:
+    return _cached(type(reader), reader.options, path, size, mtime)  # options are frozen dataclasses: they hash
