@@ -4,8 +4,8 @@ Obstacles, built once per compile (python-fcl and trimesh are imported there, la
 fails only this backend, with an :class:`~curveplan.InapplicableError` that says what to install):
 
 - rectangle: an ``fcl.Box``; circle: an ``fcl.Cylinder`` (the exact disc, no polygon);
-- polygon, and any other kind through its ``outline(tolerance)``: convex pieces extruded to prisms with
-  ``trimesh.creation.extrude_triangulation`` and held as solid ``fcl.Convex`` objects. A convex ring is one
+- polygon, and any other kind through its ``outline(tolerance)``: convex pieces extruded to prisms (numpy,
+  :func:`_prism`) and held as solid ``fcl.Convex`` objects. A convex ring is one
   piece; a non-convex one is split by ``shapely.constrained_delaunay_triangles`` into triangles. **Why:** a
   closed non-convex *mesh* (BVHModel) collides by its surface only, so a point or a short segment wholly
   inside it is never reported; convex primitives are solid for fcl's GJK, so containment is handled. A
@@ -62,6 +62,7 @@ if TYPE_CHECKING:
 CHUNK = 24
 
 _CHUNK_Z = 2.0**-30  # z-offset step that numbers the chunk boxes (exactly decodable, far below any prism)
+_PIECE_Z = 2.0**-20  # z-offset step that numbers an obstacle's pieces after its index + 1 (exactly decodable)
 
 
 def _import_fcl() -> tuple[Any, Any]:
@@ -99,39 +100,66 @@ def _holed_pieces(ring: np.ndarray, holes: tuple[np.ndarray, ...]) -> list[np.nd
     return [np.asarray(shapely.get_coordinates(t.exterior)[:-1]) for t in triangles]
 
 
+def _prism(piece: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
+    """The convex polygon *piece* (k, 2) extruded to z in [-half, half]: vertices (2k, 3), the bottom ring then
+    the top one, and outward triangles (4k - 4, 3). Built with numpy rather than trimesh's
+    ``extrude_triangulation``, which cost 5 ms a piece: 26 s for the 4,844 triangles of a 256 x 256 street map's
+    components."""
+    x, y = piece[:, 0], piece[:, 1]
+    if float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)) < 0.0:  # clockwise: turn it round
+        piece = piece[::-1]
+    k = len(piece)
+    verts = np.vstack([np.column_stack([piece, np.full(k, -half)]), np.column_stack([piece, np.full(k, half)])])
+    j = np.arange(1, k - 1)
+    i, n = np.arange(k), np.roll(np.arange(k), -1)
+    faces = np.vstack([np.column_stack([np.zeros(k - 2, dtype=int), j + 1, j]),  # bottom, facing down
+                       np.column_stack([np.full(k - 2, k), k + j, k + j + 1]),  # top, facing up
+                       np.column_stack([i, n, k + n]), np.column_stack([i, k + n, k + i])])  # the sides
+    return verts, faces
+
+
 class FclModel(CollisionModel):
     """A scenario's obstacles as fcl primitives and convex prisms in one broad-phase manager."""
 
     def __init__(self, obstacles: tuple[Obstacle, ...], tolerance: float) -> None:
-        fcl, creation = _import_fcl()
+        fcl, _ = _import_fcl()
         self._fcl = fcl
         self.n_obstacles = m = len(obstacles)
         self.tolerance = tolerance
         half = float(m + 2)  # prism half-height: covers z = 0 from every obstacle's z-offset i + 1
         self._pieces: list[list[Any]] = []
         objects = []
+        boxes: list[np.ndarray] = []  # each piece's (xmin, xmax, ymin, ymax)
         for i, ob in enumerate(obstacles):
             z = float(i + 1)
             geoms: list[tuple[Any, tuple[float, ...]]]  # (fcl geometry, its centre (x, y))
             if isinstance(ob, Rectangle):
                 (a, b), (c, d) = ob.x, ob.y
                 geoms = [(fcl.Box(b - a, d - c, 2.0 * half), ((a + b) / 2.0, (c + d) / 2.0))]
+                boxes.append(np.array([ob.bbox()]))
             elif isinstance(ob, Circle):
                 geoms = [(fcl.Cylinder(ob.radius, 2.0 * half), tuple(ob.center))]
+                boxes.append(np.array([ob.bbox()]))
             else:
                 ring = np.asarray(ob.vertices if isinstance(ob, Polygon) else ob.outline(tolerance), dtype=float)
                 holes = ob.interiors(0.0 if isinstance(ob, Polygon) else tolerance)
                 geoms = []
                 for piece in _holed_pieces(ring, holes) if holes else _convex_pieces(ring):
-                    k = len(piece)
-                    fan = np.column_stack([np.zeros(k - 2, dtype=int), np.arange(1, k - 1), np.arange(2, k)])
-                    mesh = creation.extrude_triangulation(piece, fan, height=2.0 * half)
-                    verts = np.asarray(mesh.vertices, dtype=float) - [0.0, 0.0, half]
-                    faces = np.column_stack([np.full(len(mesh.faces), 3), mesh.faces]).ravel()
-                    geoms.append((fcl.Convex(verts, len(mesh.faces), faces), (0.0, 0.0)))
-            pieces = [fcl.CollisionObject(g, fcl.Transform(np.array([cx, cy, z]))) for g, (cx, cy) in geoms]
+                    verts, faces = _prism(piece, half)
+                    listed = np.column_stack([np.full(len(faces), 3), faces]).ravel()
+                    geoms.append((fcl.Convex(verts, len(faces), listed), (0.0, 0.0)))
+                    boxes.append(np.array([[piece[:, 0].min(), piece[:, 0].max(), piece[:, 1].min(),
+                                            piece[:, 1].max()]]))
+            assert len(geoms) * _PIECE_Z < 1.0  # the pieces' numbers stay below the next obstacle's z
+            pieces = [fcl.CollisionObject(g, fcl.Transform(np.array([cx, cy, z + j * _PIECE_Z])))
+                      for j, (g, (cx, cy)) in enumerate(geoms)]
             self._pieces.append(pieces)
             objects.extend(pieces)
+        #: every piece in one list, with its obstacle, its box, and each obstacle's first piece
+        self._objects = objects
+        self._owner = np.repeat(np.arange(m), [len(p) for p in self._pieces]).astype(np.int64)
+        self._piece_boxes = np.concatenate(boxes) if boxes else np.empty((0, 4))
+        self._first_piece = np.concatenate([[0], np.cumsum([len(p) for p in self._pieces])]).astype(np.int64)
         self._manager = fcl.DynamicAABBTreeCollisionManager()
         if objects:
             self._manager.registerObjects(objects)
@@ -146,9 +174,12 @@ class FclModel(CollisionModel):
         self._grow = float(self._outlines.slack.max(initial=0.0)) + 1e-9 * (1.0 + np.abs(self._boxes).max(initial=0.0))
 
     def _box_pairs(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(box, obstacle)`` index arrays of the flat boxes ``lo``-``hi`` (K, 2 each) that meet an obstacle's
-        pieces: all boxes in one query manager, one manager-vs-manager ``collide``, and a narrow-phase
-        ``collide`` per pair whose AABBs overlap. Box k sits at z = k * _CHUNK_Z, which numbers it."""
+        """``(box, piece)`` index arrays of the flat boxes ``lo``-``hi`` (K, 2 each) and the obstacles' pieces
+        (indices into :attr:`_objects`) that meet: all boxes in one query manager, one manager-vs-manager
+        ``collide``, and a narrow-phase ``collide`` per pair whose AABBs overlap. Box k sits at
+        z = k * _CHUNK_Z, piece j of obstacle i at z = i + 1 + j * _PIECE_Z, which number them. Pairs name
+        pieces, not obstacles, so that the narrow phase after asks only the pieces near a box (a map's
+        component is hundreds of triangles)."""
         fcl = self._fcl
         centre, size = (lo + hi) / 2.0, hi - lo
         query = fcl.DynamicAABBTreeCollisionManager()
@@ -157,12 +188,13 @@ class FclModel(CollisionModel):
             for k, ((cx, cy), (w, h)) in enumerate(zip(centre.tolist(), size.tolist()))])
         query.setup()
         pairs: set[tuple[int, int]] = set()
-        request = self._request
+        request, first = self._request, self._first_piece
 
         def meet(o1: Any, o2: Any, _: Any) -> bool:
             z1, z2 = o1.getTranslation()[2], o2.getTranslation()[2]
-            obstacle, box = (z1, z2) if z1 > 0.5 else (z2, z1)
-            key = (int(round(box / _CHUNK_Z)), int(round(obstacle)) - 1)
+            piece, box = (z1, z2) if z1 > 0.5 else (z2, z1)
+            i = int(piece)  # obstacle i - 1; the fraction numbers its piece
+            key = (int(round(box / _CHUNK_Z)), int(first[i - 1]) + int(round((piece - i) / _PIECE_Z)))
             if key not in pairs and fcl.collide(o1, o2, request, fcl.CollisionResult()):
                 pairs.add(key)
             return False
@@ -180,19 +212,24 @@ class FclModel(CollisionModel):
         out = np.zeros((P, self.n_obstacles, n), dtype=bool)
         if self.n_obstacles == 0 or n == 0:
             return out
-        # Broad phase: one flat box per chunk of CHUNK consecutive samples; then the chunks' points.
-        chunk, obstacle = self._box_pairs(*run_boxes(points, points, CHUNK))
-        flat, obstacle = run_members(chunk, obstacle, n, CHUNK)
+        # Broad phase: one flat box per chunk of CHUNK consecutive samples; then the chunks' points, each with
+        # the pieces whose box holds it.
+        chunk, piece = self._box_pairs(*run_boxes(points, points, CHUNK))
+        flat, piece = run_members(chunk, piece, n, CHUNK)
         xy = points.reshape(-1, 2)
-        # Narrow phase: the points of the chunks that met an obstacle, one reused point object each.
-        point, translation, request = self._point, np.zeros(3), self._request
-        for q, i in zip(flat.tolist(), obstacle.tolist()):
+        box, p = self._piece_boxes[piece], xy[flat]
+        held = (p[:, 0] >= box[:, 0]) & (p[:, 0] <= box[:, 1]) & (p[:, 1] >= box[:, 2]) & (p[:, 1] <= box[:, 3])
+        flat, piece = flat[held], piece[held]
+        # Narrow phase: one reused point object, moved to each candidate point, against each candidate piece.
+        point, translation, request, objects = self._point, np.zeros(3), self._request, self._objects
+        hit = out.reshape(-1)  # (P, m, n) flat: p * m * n + i * n + j
+        where = (flat // n * self.n_obstacles + self._owner[piece]) * n + flat % n
+        for q, k, at in zip(flat.tolist(), piece.tolist(), where.tolist()):
+            if hit[at]:
+                continue
             translation[0], translation[1] = xy[q]
             point.setTranslation(translation)
-            for piece in self._pieces[i]:
-                if fcl.collide(point, piece, request, fcl.CollisionResult()):
-                    out[q // n, i, q % n] = True
-                    break
+            hit[at] = fcl.collide(point, objects[k], request, fcl.CollisionResult())
         return out
 
     # -- distance -----------------------------------------------------------------------------------------
@@ -208,8 +245,8 @@ class FclModel(CollisionModel):
 
         Broad phase as for :meth:`inside`: one flat box per run of CHUNK segments, grown by the radius, in
         one manager-vs-manager query; then numpy drops the segments of a meeting run whose own grown box
-        misses the obstacle's box. Narrow phase: one reused capsule (radius, length, rotation and translation
-        set per segment) collided with that obstacle's pieces. The pieces are solid (Box, Cylinder, Convex),
+        misses the piece's box. Narrow phase: one reused capsule (radius, length, rotation and translation
+        set per segment) collided with the pieces left. The pieces are solid (Box, Cylinder, Convex),
         so a segment wholly inside an obstacle collides. The capsule is grown by the outline tolerance where
         the scene has polygonized kinds (their prisms are inscribed), and by 1e-9 of the scene's size for
         GJK's own tolerance: True up to that beyond the radius, never False within it.
@@ -222,12 +259,12 @@ class FclModel(CollisionModel):
             return out
         grow = np.broadcast_to(np.asarray(radius, dtype=float).reshape(P, 1) + self._grow, (P, N))
         lo, hi = np.minimum(a, b) - grow[..., None], np.maximum(a, b) + grow[..., None]
-        run, obstacle = self._box_pairs(*run_boxes(lo, hi, CHUNK))
-        seg, obstacle = run_members(run, obstacle, N, CHUNK)
-        box = self._boxes[obstacle]
+        run, piece = self._box_pairs(*run_boxes(lo, hi, CHUNK))
+        seg, piece = run_members(run, piece, N, CHUNK)
+        box = self._piece_boxes[piece]
         lo, hi = lo.reshape(-1, 2)[seg], hi.reshape(-1, 2)[seg]
         meet = (lo[:, 0] <= box[:, 1]) & (hi[:, 0] >= box[:, 0]) & (lo[:, 1] <= box[:, 3]) & (hi[:, 1] >= box[:, 2])
-        seg, obstacle = seg[meet], obstacle[meet]
+        seg, piece = seg[meet], piece[meet]
         # per candidate: capsule length, rotation taking its z axis to the segment, centre (numpy, at once)
         start, end = a.reshape(-1, 2)[seg], b.reshape(-1, 2)[seg]
         d = end - start
@@ -237,15 +274,16 @@ class FclModel(CollisionModel):
         zero = np.zeros_like(ux)
         rotation = np.stack([zero, -uy, ux, zero, ux, uy, -np.ones_like(ux), zero, zero], axis=1).reshape(-1, 3, 3)
         centre = np.column_stack([(start + end) / 2.0, zero])
-        capsule, piece_object, request = self._capsule, self._piece, self._request
-        for k, (q, i) in enumerate(zip(seg.tolist(), obstacle.tolist())):
+        capsule, piece_object, request, objects = self._capsule, self._piece, self._request, self._objects
+        hit = out.reshape(-1)  # (P, m, N) flat
+        where = (seg // N * self.n_obstacles + self._owner[piece]) * N + seg % N
+        for k, (q, j, at) in enumerate(zip(seg.tolist(), piece.tolist(), where.tolist())):
+            if hit[at]:
+                continue
             capsule.radius, capsule.lz = grow.flat[q], length[k]
             piece_object.setRotation(rotation[k])
             piece_object.setTranslation(centre[k])
-            for piece in self._pieces[i]:
-                if fcl.collide(piece_object, piece, request, fcl.CollisionResult()):
-                    out[q // N, i, q % N] = True
-                    break
+            hit[at] = fcl.collide(piece_object, objects[j], request, fcl.CollisionResult())
         return out
 
 

@@ -71,8 +71,8 @@ def _grid(text: str) -> np.ndarray:
     sizes = {}
     for number, ((word, kind), got) in enumerate(zip(want, header + [[]] * (4 - len(header))), start=1):
         if not got or got[0] != word or len(got) != (1 if word == "map" else 2):
-            raise MapFileError(f"line {number}: expected {word!r}{' N' if kind else ' NAME' if word == 'type' else ''}"
-                               f", got {' '.join(got)!r} (not a Moving AI map)")
+            shape = f"{word} N" if kind else "type NAME" if word == "type" else word
+            raise MapFileError(f"line {number}: expected '{shape}', got {' '.join(got)!r} (not a Moving AI map)")
         if kind is int:
             if not got[1].isdigit() or int(got[1]) == 0:
                 raise MapFileError(f"line {number}: expected a positive {word}, got {got[1]!r}")

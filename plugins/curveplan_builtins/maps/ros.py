@@ -101,5 +101,5 @@ def _pixels(image: Path) -> np.ndarray:
                 return np.asarray(img.convert("LA"), dtype=float)[..., 0]
             # colour: the mean of the colour channels; an alpha channel is left out
             return np.asarray(img.convert("RGBA"), dtype=float)[..., :3].mean(axis=2)
-    except UnidentifiedImageError:
-        raise MapFileError(f"{image}: not an image Pillow can read") from None
+    except (UnidentifiedImageError, ValueError, Image.DecompressionBombError) as err:  # Pillow's "not an image"
+        raise MapFileError(f"{image}: not an image Pillow can read ({' '.join(str(err).split())})") from None
