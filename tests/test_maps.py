@@ -5,6 +5,7 @@ files rejected with one line."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -326,3 +327,30 @@ def test_map_keys_need_a_map_and_query_excludes_start(rejects, tmp_path) -> None
             "not both")
     rejects(f'[scenario]\nmap = "Denver_1_256.map"\n[scenario.map_options]\nresolutoin = 2\n{_RUN}',
             "scenario.map_options.resolutoin", "unknown key")
+
+
+# ------------------------------------------------------------------------------------------------------------
+# A study's scenarios from a map's queries
+
+
+def test_expand_queries_makes_one_scenario_per_query(plugins, tmp_path) -> None:
+    from curveplan.maps import expand_queries
+
+    _copy(tmp_path, "Denver_1_256.map", "Denver_1_256.map.scen")
+    inline = {"name": "room", "bounds": [0, 1, 0, 1], "start": [0, 0], "goal": [1, 1]}
+    entries = [inline, {"map": "Denver_1_256.map", "queries": "0:100:10", "control_bounds": [0, 256, 0, 256]}]
+    out = expand_queries(entries, plugins.map_readers, base=str(tmp_path))
+    assert out[0] is inline and len(out) == 11
+    assert [e["query"] for e in out[1:]] == list(range(0, 100, 10))
+    assert out[3] == {"map": str(tmp_path / "Denver_1_256.map"), "query": 20, "name": "Denver_1_256/query-20",
+                      "control_bounds": [0, 256, 0, 256]}
+    scenario = _scenario(plugins, **out[3])
+    assert scenario.start == _read(plugins, DENVER).queries[20].start
+    for entry, key, message in (({"queries": "0:3"}, "study.scenarios[0].queries", "only with a map file"),
+                                ({"map": "Denver_1_256.map", "queries": "0:3", "query": 1}, "study.scenarios[0].query",
+                                 "not both"),
+                                ({"map": "Denver_1_256.map", "queries": "900:"}, "study.scenarios[0].queries",
+                                 "picks no query"),
+                                ({"map": "nowhere.map", "queries": "1"}, "study.scenarios[0].map", "No such file")):
+        with pytest.raises(curveplan.ConfigError, match=f"{re.escape(key)}: .*{message}"):
+            expand_queries([entry], plugins.map_readers, base=str(tmp_path))

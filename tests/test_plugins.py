@@ -283,6 +283,33 @@ def test_hook_curveplan_register_scenarios(mixed) -> None:
     assert config.scenario.name == "acme/room" and len(config.scenario.obstacles) == 3
 
 
+def test_hook_curveplan_register_map_readers(tmp_path) -> None:
+    from curveplan.maps import MapData, MapFileError, MapReader
+
+    class Boxes(MapReader):  # a made-up format: one "x0 x1 y0 y1" rectangle a line
+        name = "boxes"
+        suffixes = (".boxes",)
+
+        def read(self, path):
+            try:
+                rows = [tuple(float(v) for v in line.split()) for line in path.read_text().splitlines()]
+            except ValueError as err:
+                raise MapFileError(f"expected numbers: {err}") from None
+            return MapData(bounds=(0.0, 10.0, 0.0, 10.0),
+                           obstacles=tuple(curveplan.Rectangle(x=r[:2], y=r[2:]) for r in rows))
+
+    plugins = _register(curveplan_register_map_readers=lambda: [Boxes])
+    (tmp_path / "room.boxes").write_text("2 3 2 3\n5 6 1 9\n")
+    table = {"map": "room.boxes", "start": [1, 1], "goal": [9, 9], "obstacles": [{"kind": "circle", "center": [8, 2],
+                                                                                  "radius": 0.5}]}
+    config = curveplan.load_config({"scenario": table, "optimizer": {"name": "ga"}}, plugins=plugins, base=tmp_path)
+    assert config.scenario.bounds == (0.0, 10.0, 0.0, 10.0) and len(config.scenario.obstacles) == 3
+    assert config.scenario.obstacles[1] == curveplan.Rectangle(x=(5.0, 6.0), y=(1.0, 9.0))
+    (tmp_path / "room.boxes").write_text("2 3 two 3\n")
+    with pytest.raises(curveplan.ConfigError, match="scenario.map: .*room.boxes: expected numbers"):
+        curveplan.load_config({"scenario": table, "optimizer": {"name": "ga"}}, plugins=plugins, base=tmp_path)
+
+
 _COMMAND = '''
 import curveplan
 from curveplan import Command

@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -26,10 +26,11 @@ import numpy as np
 
 from .errors import ConfigError, CurveplanError, UnknownPluginError
 from .obstacles import Obstacle, Polygon
-from .options import NoOptions, parse_options
+from .options import NoOptions, check_value, parse_options
 from .registry import Registry
 
-__all__ = ["MapReader", "MapData", "MapQuery", "MapFileError", "grid_obstacles", "read_map", "parse_queries"]
+__all__ = ["MapReader", "MapData", "MapQuery", "MapFileError", "grid_obstacles", "read_map", "parse_queries",
+           "expand_queries"]
 
 
 class MapFileError(CurveplanError):
@@ -160,6 +161,45 @@ def parse_queries(text: str, count: int) -> range:
     if len(picked) == 0:
         raise ValueError(f"{text!r} picks no query of the map's {count}")
     return picked
+
+
+def expand_queries(scenarios: Sequence[Any], readers: Registry[type[MapReader]], base: str | None = None,
+                   prefix: str = "study.scenarios") -> list[Any]:
+    """A study's ``[[study.scenarios]]`` with each ``{map = "FILE", queries = "0:100:10"}`` entry replaced by
+    one scenario table per query it picks (:func:`parse_queries`): the entry's keys, the map file made
+    absolute (relative to *base*, the study file's folder), ``query = N`` and the name ``"NAME/query-N"``
+    (NAME: the entry's ``name``, default the map file's stem). Other entries are kept as they are.
+
+    :raises ConfigError: ``queries`` without ``map``, with ``query``, ``start`` or ``goal``, not of the form, or
+        picking no query of the map; the map cannot be read.
+    """
+    out: list[Any] = []
+    for i, entry in enumerate(scenarios):
+        if not isinstance(entry, Mapping) or "queries" not in entry:
+            out.append(entry)
+            continue
+        key = f"{prefix}[{i}]"
+        if "map" not in entry:
+            raise ConfigError(f"{key}.queries", "only with a map file: give map = \"FILE\" too")
+        for other in ("query", "start", "goal"):
+            if other in entry:
+                raise ConfigError(f"{key}.{other}", "give queries = \"start:stop:step\" or this, not both")
+        text = check_value(entry["queries"], str, f"{key}.queries")
+        file = os.path.abspath(os.path.join(base or os.curdir, check_value(entry["map"], str, f"{key}.map")))
+        options = entry.get("map_options", {})
+        if not isinstance(options, Mapping):
+            raise ConfigError(f"{key}.map_options", f"expected a table of the map reader's options, got {options!r}")
+        _, data = read_map(readers, file, f"{key}.map", format=check_value(entry.get("map_format", ""), str,
+                                                                            f"{key}.map_format"),
+                           options=options, options_key=f"{key}.map_options")
+        try:
+            picked = parse_queries(text, len(data.queries))
+        except ValueError as err:
+            raise ConfigError(f"{key}.queries", f"{file}: {err}") from None
+        name = check_value(entry.get("name", Path(file).stem), str, f"{key}.name")
+        rest = {k: v for k, v in entry.items() if k != "queries"}
+        out.extend({**rest, "map": file, "query": q, "name": f"{name}/query-{q}"} for q in picked)
+    return out
 
 
 def read_map(readers: Registry[type[MapReader]], file: str | os.PathLike[str], key: str, *, format: str = "",
