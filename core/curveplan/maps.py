@@ -245,4 +245,5 @@ def _cached(cls: type[MapReader], options: Any, path: Path, size: int, mtime: in
 
 
 def _read(reader: MapReader, path: Path, size: int, mtime: int) -> MapData:
-    return _cached(type(reader), reader.options, path, size, mtime)  # options are frozen dataclasses: they hash
+    cls: Any = type(reader)  # (a class hashes; the stubs' type[MapReader] does not say so)
+    return _cached(cls, reader.options, path, size, mtime)  # options are frozen dataclasses: they hash

@@ -353,8 +353,8 @@ class AnalyticModel(GridModel):
             d = np.sqrt(point_segment_distance2(cx, cy, ax, ay, bx - ax, by - ay)) - r[:, None, None]
             best = np.maximum(np.where(inside_a[:, discs].transpose(1, 0, 2), 0.0, d), 0.0).min(axis=(0, 2))
         for i in self._long_rings:
-            rings = (cast(np.ndarray, outlines.rings[i]), *outlines.holes[i])
-            d = np.min([_culled_segment_ring_distance(ax, ay, bx, by, r, inside_a[:, i]) for r in rings], axis=0)
+            own = (cast(np.ndarray, outlines.rings[i]), *outlines.holes[i])  # its outline and its holes
+            d = np.min([_culled_segment_ring_distance(ax, ay, bx, by, r, inside_a[:, i]) for r in own], axis=0)
             np.minimum(best, np.maximum(np.where(inside_a[:, i], 0.0, d) - outlines.slack[i], 0.0).min(axis=1),
                        out=best)
         rings = self._short_rings

@@ -16,13 +16,16 @@ import dataclasses
 import json
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from curveplan import Polygon
 from curveplan.maps import MapData, MapFileError, MapReader
 from curveplan.options import in_range
+
+if TYPE_CHECKING:
+    import shapely
 
 _AREAS = ("Polygon", "MultiPolygon")
 
@@ -101,7 +104,7 @@ def _geometries(data: object, where: str = "the file") -> Iterator[tuple[str, di
         raise MapFileError(f"{where}: a {kind} is not an area; only Polygon and MultiPolygon geometries block")
 
 
-def _ring(ring: object) -> tuple[tuple[float, ...], ...]:
+def _ring(ring: shapely.LinearRing) -> tuple[tuple[float, ...], ...]:
     import shapely
 
     coords = np.asarray(shapely.get_coordinates(ring))[:-1]  # the closing vertex repeats the first
