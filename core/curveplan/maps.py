@@ -106,11 +106,14 @@ def grid_obstacles(blocked: np.ndarray, resolution: float = 1.0,
     components (shapely keeps them apart); a free region enclosed by blocked cells is a hole.
 
     How: each row's runs of blocked cells, runs of equal columns in consecutive rows merged into one
-    rectangle (numpy), then ``shapely.union_all`` of the rectangles and ``shapely.simplify(0)`` to drop the
-    collinear vertices the cells' corners leave. A union of the cells' own boxes costs some 10 times as much
-    (the rectangles are 10-50 times fewer than the cells on the maps measured: docs/maps.md).
+    rectangle (numpy); the components labelled by ``scipy.ndimage.label`` (4-connected, as shapely joins
+    cells); a component of one rectangle is that rectangle, the others the ``shapely.union_all`` of their
+    rectangles, ``shapely.simplify(0)`` dropping the collinear vertices the cells' corners leave. A union of
+    the cells' own boxes costs 5 to 25 times as much on the street maps measured, and one union of all the
+    rectangles at once 5 times as much on a map of 12,000 components (docs/maps.md).
     """
     import shapely  # here, not at the top: `import curveplan` should not load it
+    from scipy import ndimage
 
     blocked = np.asarray(blocked, dtype=bool)
     if blocked.ndim != 2 or not blocked.any():
@@ -126,12 +129,22 @@ def grid_obstacles(blocked: np.ndarray, resolution: float = 1.0,
     new = np.ones(len(row), dtype=bool)
     new[1:] = (first[1:] != first[:-1]) | (stop[1:] != stop[:-1]) | (row[1:] != row[:-1] + 1)
     head = np.flatnonzero(new)
-    top, bottom = row[head], np.maximum.reduceat(row, head) + 1
+    top, bottom, left, right = row[head], np.maximum.reduceat(row, head) + 1, first[head], stop[head]
+    component = ndimage.label(blocked)[0][top, left]
+    order = np.argsort(component, kind="stable")
+    top, bottom, left, right, component = top[order], bottom[order], left[order], right[order], component[order]
     (ox, oy), r = origin, float(resolution)
-    boxes = shapely.box(ox + r * first[head], oy + r * (rows - bottom), ox + r * stop[head], oy + r * (rows - top))
-    parts = shapely.get_parts(shapely.simplify(shapely.union_all(boxes), 0.0))
+    x0, x1, y0, y1 = ox + r * left, ox + r * right, oy + r * (rows - bottom), oy + r * (rows - top)
+    starts = np.flatnonzero(np.r_[True, component[1:] != component[:-1]])
+    sizes = np.diff(np.r_[starts, len(component)])
+    shapes = np.empty(len(starts), dtype=object)
+    alone = starts[sizes == 1]
+    shapes[sizes == 1] = shapely.box(x0[alone], y0[alone], x1[alone], y1[alone])
+    for k in np.flatnonzero(sizes > 1).tolist():
+        span = slice(starts[k], starts[k] + sizes[k])
+        shapes[k] = shapely.union_all(shapely.box(x0[span], y0[span], x1[span], y1[span]))
     out = []
-    for part in parts:
+    for part in shapely.get_parts(shapely.simplify(shapes, 0.0)):
         exterior = shapely.get_coordinates(part.exterior)[:-1]
         holes = tuple(_ring(shapely.get_coordinates(h)[:-1]) for h in part.interiors)
         out.append(Polygon(vertices=_ring(exterior), holes=holes))
