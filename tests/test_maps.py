@@ -212,6 +212,23 @@ def test_checkers_on_a_real_map_agree_with_its_cells(plugins, checker) -> None:
     assert np.array_equal(model.inside(points).any(axis=1), blocked[row, col])
 
 
+@pytest.mark.parametrize("checker", ["analytic", "shapely"])
+def test_distances_and_the_continuous_test_on_a_real_map_agree_with_shapely(plugins, checker) -> None:
+    scenario = _scenario(plugins, map=str(BERLIN), query=320)
+    reference = _union(scenario.obstacles)
+    corners = np.random.default_rng(2).uniform(0, 256, size=(2, 5, 2))
+    t = np.linspace(0.0, 1.0, 40, endpoint=False)[:, None]
+    points = (corners[:, :-1, None] * (1 - t) + corners[:, 1:, None] * t).reshape(2, -1, 2)
+    a, b = points[:, :-1], points[:, 1:]
+    expected = shapely.distance(reference, shapely.linestrings(np.stack([a, b], axis=-2)))
+    model = plugins.checkers.get(checker)().compile(scenario)
+    assert np.allclose(model.distance(a, b).min(axis=1), expected, atol=1e-9)
+    sure = np.abs(expected - 0.3) > 1e-9
+    violate = model.pieces_violate(a, b, np.full(2, 0.3)).any(axis=1)
+    assert np.array_equal(violate[sure], (expected <= 0.3)[sure])
+    assert np.allclose(model.clearance(points), expected.min(axis=1), atol=1e-9)
+
+
 def test_lower_bound_lies_between_the_straight_line_and_the_grid_optimum(plugins) -> None:
     """The 8-connected optimal path of a .scen query is a free polyline through cell centres, so the any-angle
     shortest path (the lower bound) is at most its length, and at least the straight line's."""
@@ -290,7 +307,7 @@ def test_start_in_a_blocked_cell(rejects, tmp_path) -> None:
     row, col = np.argwhere(blocked)[0]
     point = [float(col) + 0.5, 255.5 - float(row)]
     rejects(f'[scenario]\nmap = "Denver_1_256.map"\nstart = {point}\ngoal = [128, 128]\n{_RUN}', "scenario.start",
-            f"the start {point} lies in a blocked cell", str(tmp_path / "Denver_1_256.map"))
+            f"the start {point} is blocked", str(tmp_path / "Denver_1_256.map"))
 
 
 def test_unreadable_image(rejects, tmp_path) -> None:

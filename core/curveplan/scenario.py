@@ -124,6 +124,8 @@ class Scenario:
         description = check_value(table.get("description", ""), str, f"{prefix}.description")
         bounds = _box(table["bounds"], f"{prefix}.bounds") if "bounds" in table or data is None else data.bounds
         dim = len(bounds) // 2
+        if source is not None and dim != 2:
+            raise ConfigError(f"{prefix}.bounds", "a map's scenario is 2-D: expected [xmin, xmax, ymin, ymax]")
         control = _box(table["control_bounds"], f"{prefix}.control_bounds", dim) if "control_bounds" in table \
             else None
         if data is not None and source is not None and source.query is not None:  # (both or neither)
@@ -146,8 +148,8 @@ class Scenario:
                 hit = _blocked(data, point)
                 if hit is not None:
                     where = f"{prefix}.query" if source.query is not None else f"{prefix}.{key}"
-                    raise ConfigError(where, f"the {key} {list(point)} lies in a blocked cell (obstacle {hit}) of "
-                                      f"the map {source.file}")
+                    raise ConfigError(where, f"the {key} {list(point)} is blocked: it lies in obstacle {hit} (blocked "
+                                      f"cells or a polygon) of the map {source.file}")
             obstacles = data.obstacles + obstacles
         return cls(name=name, bounds=bounds, start=start, goal=goal, obstacles=obstacles,
                    control_bounds=control, description=description, map=source)
