@@ -40,6 +40,7 @@ from .registry import NAME_PATTERN, Registry
 
 if TYPE_CHECKING:
     from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
+    from .maps import MapReader
     from .obstacles import Obstacle
     from .scenario import ScenarioEntry
 
@@ -56,6 +57,7 @@ _KINDS = {
     "optimizers": ("curveplan_register_optimizers", "optimizer", None),
     "constraints": ("curveplan_register_constraints", "constraint handler", None),
     "scenarios": ("curveplan_register_scenarios", "scenario", None),
+    "map_readers": ("curveplan_register_map_readers", "map reader", None),
     "commands": ("curveplan_register_commands", "command", None),
 }
 
@@ -116,6 +118,7 @@ class Plugins:
     optimizers: Registry[type[Optimizer]]
     constraints: Registry[type[ConstraintHandler]]
     scenarios: Registry[ScenarioEntry]
+    map_readers: Registry[type[MapReader]]
     commands: Registry[Command]
 
     def __init__(self, pm: pluggy.PluginManager, sources: dict[str, _Source] | None = None,
@@ -220,12 +223,13 @@ def _contributions(result: object, attr: str) -> list[Any]:
 def _bases() -> dict[str, tuple[type, bool]]:
     """The type of each kind's contributions, and whether they are classes (True) or records (False)."""
     from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
+    from .maps import MapReader
     from .obstacles import Obstacle
     from .scenario import ScenarioEntry
 
     return {"obstacle_kinds": (Obstacle, True), "path_families": (PathFamily, True), "checkers": (Checker, True),
             "optimizers": (Optimizer, True), "constraints": (ConstraintHandler, True),
-            "scenarios": (ScenarioEntry, False), "commands": (Command, False)}
+            "scenarios": (ScenarioEntry, False), "map_readers": (MapReader, True), "commands": (Command, False)}
 
 
 def _one_line(err: BaseException) -> str:

@@ -45,6 +45,7 @@ from .geometry import (
 )
 from .hookspecs import hookimpl
 from .interfaces import Checker, CollisionModel, Command, ConstraintHandler, Optimizer, PathFamily
+from .maps import MapData, MapFileError, MapQuery, MapReader, grid_obstacles
 from .obstacles import Circle, Obstacle, Polygon, Rectangle, Solid
 from .options import NoOptions, ToleranceOptions, check_interval, check_point, check_positive, require_range
 from .output import dumps, output_folder
@@ -88,6 +89,12 @@ __all__ = [
     "check_point",
     "check_positive",
     "check_interval",
+    # map readers
+    "MapReader",
+    "MapData",
+    "MapQuery",
+    "MapFileError",
+    "grid_obstacles",
     # fitting a family linear in its control points (its _fit hook)
     "fit_control_points",
     # expressions and geometry
