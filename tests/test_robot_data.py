@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from curveplan_builtins.robots import ROBOTS_DIR, builtin_problems, builtin_robot
 
 FAMILIES = {"bookshelf_small", "bookshelf_tall", "bookshelf_thin", "box", "cage", "table_pick", "table_under_pick"}
@@ -25,7 +27,5 @@ def test_two_problems_of_each_family() -> None:
 
 
 def test_unknown_robot_names_the_known_ones() -> None:
-    import pytest
-
     with pytest.raises(KeyError, match="panda"):
         builtin_robot("ur5")
