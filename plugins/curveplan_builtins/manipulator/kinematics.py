@@ -125,16 +125,17 @@ class Kinematics:
         fixed = dict(fixed_values or {})
         variable = {name: i for i, name in enumerate(joint_names)}
         # each joint's value as (variable index or -1, multiplier, offset): value = mult * q[idx] + offset
-        self._value: list[tuple[int, float, float]] = []
+        sources: list[tuple[int, float, float]] = []
         for j in raw:
             if j.mimic is not None and j.mimic.joint in variable:
                 mult = 1.0 if j.mimic.multiplier is None else float(j.mimic.multiplier)
                 off = 0.0 if j.mimic.offset is None else float(j.mimic.offset)
-                self._value.append((variable[j.mimic.joint], mult, off))
+                sources.append((variable[j.mimic.joint], mult, off))
             elif j.name in variable:
-                self._value.append((variable[j.name], 1.0, 0.0))
+                sources.append((variable[j.name], 1.0, 0.0))
             else:
-                self._value.append((-1, 0.0, float(fixed.get(j.name, 0.0))))
+                sources.append((-1, 0.0, float(fixed.get(j.name, 0.0))))
+        self.sources: tuple[tuple[int, float, float], ...] = tuple(sources)
         lower, upper = [], []
         for name in joint_names:
             limit = joints[name].limit
@@ -162,6 +163,32 @@ class Kinematics:
         except ValueError:
             raise ConfigError("robot", f"no link {name!r} in the URDF") from None
 
+    def motion_bound_matrix(self, radius: np.ndarray) -> np.ndarray:
+        """A bound on how far the links move along a straight joint-space segment, for any configuration.
+
+        *radius* (links,) bounds the distance of a link's points from the link's origin. The result M (n, links)
+        bounds the workspace displacement of any such point of link k between q and q + dq by
+        ``abs(dq) @ M[:, k]`` (and by the fraction t of it after the fraction t of the segment): a revolute
+        joint moves a point by at most |dq| times the point's distance from its axis, which is at most the sum
+        of the joint offsets (and prismatic travels) below the joint plus the radius; a prismatic joint moves it
+        by |dq|. The bound holds everywhere in the joint limits, so it is computed once.
+        """
+        radius = np.asarray(radius, dtype=float)
+        M = np.zeros((self.n, len(self.link_names)))
+        by_child = {spec.child: (spec, source) for spec, source in zip(self.joints, self.sources)}
+        for k in range(len(self.link_names)):
+            acc, link = float(radius[k]), k
+            while link in by_child:
+                spec, (idx, mult, off) = by_child[link]
+                travel = 0.0
+                if spec.kind == "prismatic":
+                    travel = abs(off) + (abs(mult) * max(abs(self.lower[idx]), abs(self.upper[idx])) if idx >= 0 else 0)
+                if idx >= 0 and spec.kind != "fixed":
+                    M[idx, k] += abs(mult) * (1.0 if spec.kind == "prismatic" else acc)
+                acc += float(np.linalg.norm(spec.origin[:3, 3])) + travel
+                link = spec.parent
+        return M
+
     def link_transforms(self, q: np.ndarray) -> np.ndarray:
         """The pose of every link for each configuration: (P, n) -> (P, links, 4, 4), or (n,) -> (links, 4, 4)."""
         q = np.asarray(q, dtype=float)
@@ -172,7 +199,7 @@ class Kinematics:
         P = q2.shape[0]
         out = np.empty((P, len(self.link_names), 4, 4))
         out[:, 0] = np.eye(4)
-        for spec, (idx, mult, off) in zip(self.joints, self._value):
+        for spec, (idx, mult, off) in zip(self.joints, self.sources):
             value = np.full(P, off) if idx < 0 else mult * q2[:, idx] + off
             base = out[:, spec.parent] @ spec.origin
             if spec.kind == "fixed":

@@ -79,6 +79,7 @@ class RobotModel:
         self.sphere_center = np.array([s.origin[:3, 3] for s in spheres]).reshape(-1, 3)
         self.sphere_radius = np.array([s.size[0] for s in spheres])
         self._sphere_homogeneous = np.c_[self.sphere_center, np.ones(len(spheres))]
+        self.sphere_reach = self.point_reach(self.sphere_link, np.linalg.norm(self.sphere_center, axis=1))
         names = kinematics.link_names
         with_geometry = sorted({g.link for g in geometry} | set(self.sphere_link.tolist()))
         self.self_pairs: tuple[tuple[int, int], ...] = tuple(
@@ -131,6 +132,22 @@ class RobotModel:
     @property
     def upper(self) -> np.ndarray:
         return self.kinematics.upper
+
+    def point_reach(self, links: np.ndarray, distance: np.ndarray) -> np.ndarray:
+        """(n, K): ``abs(dq) @ result[:, k]`` bounds how far a point of link ``links[k]`` at most ``distance[k]``
+        from that link's origin moves along a straight joint-space step dq (see
+        :meth:`.Kinematics.motion_bound_matrix`)."""
+        reach = np.zeros((self.n, len(links)))
+        radius = np.zeros(len(self.kinematics.link_names))
+        for k, (link, d) in enumerate(zip(links, distance)):
+            radius[link] = d
+            reach[:, k] = self.kinematics.motion_bound_matrix(radius)[:, link]
+        return reach
+
+    def sphere_motion_bound(self, q_a: np.ndarray, q_b: np.ndarray) -> np.ndarray:
+        """How far each sphere centre can move between *q_a* and *q_b* along the straight joint-space segment:
+        (..., n), (..., n) -> (..., S); an upper bound valid in the whole joint range."""
+        return np.abs(np.asarray(q_b, dtype=float) - q_a) @ self.sphere_reach
 
     def spheres(self, q: np.ndarray) -> np.ndarray:
         """The world centres of the collision spheres: (..., n) configurations -> (..., S, 3)."""

@@ -1,0 +1,188 @@
+"""The collision model of the search: the robot as spheres against the scene's shapes, in numpy.
+
+Signed distances are exact for oriented boxes, cylinders and spheres (the standard closed forms); a mesh is
+represented by its convex hull's face planes, whose largest plane distance is a lower bound of the distance to
+the hull outside it and exact inside, so a mesh can only be judged too close, never too far (conservative). All
+queries take configurations of any leading shape (..., n): a population of routes sampled at T points is one
+(P, T, n) call, evaluated in chunks of configurations to bound memory.
+
+The continuous test along a straight joint-space segment uses the robot's motion bound
+(:meth:`.RobotModel.sphere_motion_bound`): a signed distance is 1-Lipschitz in the sphere's centre, so a
+segment whose endpoint distances sum to at least each sphere's bound is collision-free; otherwise it is split,
+down to steps whose bound is below ``tau``, where it is rejected. The test never accepts a colliding segment and
+rejects only segments that pass within about ``tau`` of a collision.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+
+from .moveit_scene import SceneShape
+from .robot import RobotModel
+
+__all__ = ["SphereCollisionModel"]
+
+_CHUNK = 2048  # configurations per numpy pass: (chunk, S, obstacles, 3) temporaries stay a few tens of MB
+
+
+def _local(points: np.ndarray, inverse: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N, S, 3) world points in the frames of B shapes (*inverse* (B, 3, 4), world to shape): the x, y and z
+    coordinates, each (N, S, B). One matrix product per coordinate: numpy reduces over a last axis of 3
+    slowly, so the shapes' coordinates are kept as separate arrays."""
+    return tuple(points @ inverse[:, i, :3].T + inverse[:, i, 3] for i in range(3))
+
+
+def _box_distance(points: np.ndarray, inverse: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Signed distances of (N, S, 3) points to B oriented boxes: (N, S, B). *half* (B, 3): half extents."""
+    qx, qy, qz = (np.abs(c) - half[:, i] for i, c in enumerate(_local(points, inverse)))
+    ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
+    return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)
+
+
+def _cylinder_distance(points: np.ndarray, inverse: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """Signed distances to C cylinders about their local z axes: *size* (C, 2) holds (radius, half height)."""
+    x, y, z = _local(points, inverse)
+    dr, dz = np.hypot(x, y) - size[:, 0], np.abs(z) - size[:, 1]
+    orr, oz = np.maximum(dr, 0.0), np.maximum(dz, 0.0)
+    return np.sqrt(orr * orr + oz * oz) + np.minimum(np.maximum(dr, dz), 0.0)
+
+
+def _hull_planes(shape: SceneShape) -> np.ndarray:
+    """The (F, 4) outward face planes (unit normal, offset) of a mesh's convex hull in world coordinates."""
+    import trimesh
+
+    assert shape.vertices is not None
+    world = shape.vertices @ shape.pose[:3, :3].T + shape.pose[:3, 3]
+    hull = trimesh.Trimesh(world, shape.faces, process=False).convex_hull
+    normals = np.asarray(hull.face_normals)
+    return np.c_[normals, -np.einsum("fi,fi->f", normals, hull.triangles[:, 0])]
+
+
+class SphereCollisionModel:
+    """The robot's spheres against a scene's shapes, plus self-collision, vectorized over configurations.
+
+    :param robot: the robot model (its spheres, motion bound and self-collision link pairs).
+    :param shapes: the scene's shapes in the robot's base frame.
+    :param allowed_pairs: robot link pairs whose contact is allowed in addition to the SRDF's disabled pairs
+        (a planning scene's allowed-collision matrix).
+    :param clearance: the distance every sphere must keep from obstacles and other links.
+    """
+
+    def __init__(self, robot: RobotModel, shapes: Sequence[SceneShape],
+                 allowed_pairs: Iterable[frozenset[str]] = (), clearance: float = 0.0) -> None:
+        self.robot = robot
+        self.clearance = float(clearance)
+        by_kind: dict[str, list[SceneShape]] = {"box": [], "cylinder": [], "sphere": [], "mesh": []}
+        for shape in shapes:
+            by_kind[shape.kind].append(shape)
+        self._box_inverse = np.array([np.linalg.inv(s.pose)[:3] for s in by_kind["box"]]).reshape(-1, 3, 4)
+        self._box_half = np.array([s.size for s in by_kind["box"]]).reshape(-1, 3) / 2
+        self._cyl_inverse = np.array([np.linalg.inv(s.pose)[:3] for s in by_kind["cylinder"]]).reshape(-1, 3, 4)
+        self._cyl_size = np.array([(s.size[0], s.size[1] / 2) for s in by_kind["cylinder"]]).reshape(-1, 2)
+        self._ball_center = np.array([s.pose[:3, 3] for s in by_kind["sphere"]]).reshape(-1, 3)
+        self._ball_radius = np.array([s.size[0] for s in by_kind["sphere"]])
+        self._hulls = [_hull_planes(s) for s in by_kind["mesh"]]
+        allowed = {frozenset(p) for p in allowed_pairs}
+        names = robot.kinematics.link_names
+        pairs = {(a, b) for a, b in robot.self_pairs if frozenset((names[a], names[b])) not in allowed}
+        link = robot.sphere_link
+        ia, ib = np.triu_indices(len(link), k=1)
+        keep = np.array([(link[i], link[j]) in pairs or (link[j], link[i]) in pairs for i, j in zip(ia, ib)],
+                        dtype=bool)
+        self._self_a, self._self_b = ia[keep], ib[keep]
+
+    def _world_distance(self, centers: np.ndarray) -> np.ndarray:
+        """(N, S, 3) sphere centres -> (N, S) distance of each sphere's surface to the nearest obstacle."""
+        d = np.full(centers.shape[:2], np.inf)
+        if len(self._box_half):
+            d = np.minimum(d, _box_distance(centers, self._box_inverse, self._box_half).min(axis=-1))
+        if len(self._cyl_size):
+            d = np.minimum(d, _cylinder_distance(centers, self._cyl_inverse, self._cyl_size).min(axis=-1))
+        if len(self._ball_radius):
+            x, y, z = (centers[..., i, None] - self._ball_center[:, i] for i in range(3))
+            gap = np.sqrt(x * x + y * y + z * z) - self._ball_radius
+            d = np.minimum(d, gap.min(axis=-1))
+        for planes in self._hulls:
+            d = np.minimum(d, (centers @ planes[:, :3].T + planes[:, 3]).max(axis=-1))
+        return d - self.robot.sphere_radius
+
+    def _self_distance(self, centers: np.ndarray) -> np.ndarray:
+        """(N, S, 3) -> (N, pairs): the gaps between the spheres of the links checked against each other."""
+        x, y, z = (centers[:, self._self_a, i] - centers[:, self._self_b, i] for i in range(3))
+        gap = np.sqrt(x * x + y * y + z * z)
+        return gap - self.robot.sphere_radius[self._self_a] - self.robot.sphere_radius[self._self_b]
+
+    def sphere_distances(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The signed gaps of every sphere to the scene, (..., S), and of every self-collision sphere pair,
+        (..., pairs), for configurations (..., n); negative is overlap. The clearance is not subtracted."""
+        q = np.asarray(q, dtype=float)
+        flat = q.reshape(-1, self.robot.n)
+        world = np.empty((len(flat), len(self.robot.sphere_radius)))
+        own = np.empty((len(flat), len(self._self_a)))
+        for start in range(0, len(flat), _CHUNK):
+            centers = self.robot.spheres(flat[start:start + _CHUNK])
+            world[start:start + _CHUNK] = self._world_distance(centers)
+            own[start:start + _CHUNK] = self._self_distance(centers)
+        return world.reshape(*q.shape[:-1], -1), own.reshape(*q.shape[:-1], -1)
+
+    def distance(self, q: np.ndarray) -> np.ndarray:
+        """The smallest signed gap (scene or self) of each configuration: (..., n) -> (...)."""
+        world, own = self.sphere_distances(q)
+        return np.minimum(world.min(axis=-1), own.min(axis=-1, initial=np.inf))
+
+    def penetration(self, q: np.ndarray) -> np.ndarray:
+        """How deep each configuration violates the clearance, summed over spheres and pairs (0 when free):
+        (..., n) -> (...), a graded measure for constraint handling."""
+        world, own = self.sphere_distances(q)
+        c = self.clearance
+        return np.maximum(c - world, 0.0).sum(axis=-1) + np.maximum(c - own, 0.0).sum(axis=-1)
+
+    def in_collision(self, q: np.ndarray) -> np.ndarray:
+        """Whether each configuration comes closer than the clearance to the scene or to itself: (...) bool."""
+        return self.distance(q) < self.clearance
+
+    def segment_free(self, q_a: np.ndarray, q_b: np.ndarray, tau: float = 1e-3) -> np.ndarray:
+        """Whether each straight joint-space segment q_a -> q_b keeps the clearance everywhere, (M, n) pairs ->
+        (M,) bool; conservative (see the module docstring), rejecting within *tau* (metres) of a collision."""
+        q_a, q_b = np.atleast_2d(np.asarray(q_a, dtype=float)), np.atleast_2d(np.asarray(q_b, dtype=float))
+        ok = np.ones(len(q_a), dtype=bool)
+        world_a, own_a = self.sphere_distances(q_a)
+        world_b, own_b = self.sphere_distances(q_b)
+        ok &= (world_a.min(-1) >= self.clearance) & (world_b.min(-1) >= self.clearance)
+        ok &= (own_a.min(-1, initial=np.inf) >= self.clearance) & (own_b.min(-1, initial=np.inf) >= self.clearance)
+        # pending segments: (segment id, a, b, the endpoints' distances)
+        ids = np.flatnonzero(ok)
+        a, b = q_a[ids], q_b[ids]
+        wa, wb, oa, ob = world_a[ids], world_b[ids], own_a[ids], own_b[ids]
+        while len(ids):
+            bound = self.robot.sphere_motion_bound(a, b)
+            c = self.clearance
+            safe_world = (wa - c + wb - c >= bound).all(-1)
+            pair_bound = bound[:, self._self_a] + bound[:, self._self_b]
+            safe_self = (oa - c + ob - c >= pair_bound).all(-1)
+            done = safe_world & safe_self
+            too_fine = ~done & (bound.max(-1) < tau)
+            ok[ids[too_fine]] = False
+            split = ~done & ~too_fine
+            if not split.any():
+                break
+            mid = (a[split] + b[split]) / 2
+            wm, om = self.sphere_distances(mid)
+            free = (wm.min(-1) >= c) & (om.min(-1, initial=np.inf) >= c)
+            ok[ids[split][~free]] = False
+            keep = free
+            # each split segment becomes two halves sharing the midpoint
+            s_ids, s_a, s_b = ids[split][keep], a[split][keep], b[split][keep]
+            mid, wm, om = mid[keep], wm[keep], om[keep]
+            ids = np.concatenate([s_ids, s_ids])
+            a, b = np.concatenate([s_a, mid]), np.concatenate([mid, s_b])
+            wa = np.concatenate([wa[split][keep], wm])
+            wb = np.concatenate([wm, wb[split][keep]])
+            oa = np.concatenate([oa[split][keep], om])
+            ob = np.concatenate([om, ob[split][keep]])
+            # a segment already rejected through one half need not be refined through the other
+            alive = ok[ids]
+            ids, a, b, wa, wb, oa, ob = ids[alive], a[alive], b[alive], wa[alive], wb[alive], oa[alive], ob[alive]
+        return ok
