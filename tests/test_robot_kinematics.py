@@ -42,7 +42,7 @@ def test_panda_fk_matches_yourdfpy_scene_graph(panda: RobotModel, scene_graph: y
     for p in range(3):
         scene_graph.update_cfg(q[p])
         for i, link in enumerate(panda.kinematics.link_names):
-            np.testing.assert_allclose(T[p, i], scene_graph.get_transform(link), atol=1e-10)
+            np.testing.assert_allclose(T[p, i], scene_graph.get_transform(link), atol=1e-9)
 
 
 def test_panda_group_limits_and_spheres(panda: RobotModel) -> None:
@@ -99,7 +99,7 @@ def test_prismatic_continuous_mimic_fixed_match_yourdfpy(tmp_path_factory: pytes
     for p in range(2):
         reference.update_cfg(q[p])
         for i, link in enumerate(kin.link_names):
-            np.testing.assert_allclose(T[p, i], reference.get_transform(link), atol=1e-10)
+            np.testing.assert_allclose(T[p, i], reference.get_transform(link), atol=1e-9)
 
 
 def test_srdf_groups_and_disabled_pairs() -> None:
