@@ -44,7 +44,7 @@ def _box_distance(points: np.ndarray, inverse: np.ndarray, half: np.ndarray) -> 
 def _cylinder_distance(points: np.ndarray, inverse: np.ndarray, size: np.ndarray) -> np.ndarray:
     """Signed distances to C cylinders about their local z axes: *size* (C, 2) holds (radius, half height)."""
     x, y, z = _local(points, inverse)
-    dr, dz = np.hypot(x, y) - size[:, 0], np.abs(z) - size[:, 1]
+    dr, dz = np.sqrt(x * x + y * y) - size[:, 0], np.abs(z) - size[:, 1]
     orr, oz = np.maximum(dr, 0.0), np.maximum(dz, 0.0)
     return np.sqrt(orr * orr + oz * oz) + np.minimum(np.maximum(dr, dz), 0.0)
 
@@ -143,9 +143,14 @@ class SphereCollisionModel:
         """Whether each configuration comes closer than the clearance to the scene or to itself: (...) bool."""
         return self.distance(q) < self.clearance
 
-    def segment_free(self, q_a: np.ndarray, q_b: np.ndarray, tau: float = 1e-3) -> np.ndarray:
+    def segment_free(self, q_a: np.ndarray, q_b: np.ndarray, tau: float = 1e-3,
+                     max_depth: int | None = None) -> np.ndarray:
         """Whether each straight joint-space segment q_a -> q_b keeps the clearance everywhere, (M, n) pairs ->
-        (M,) bool; conservative (see the module docstring), rejecting within *tau* (metres) of a collision."""
+        (M,) bool; conservative (see the module docstring), rejecting within *tau* (metres) of a collision.
+
+        :param max_depth: also reject a segment not proven free after this many halvings (still conservative;
+            it bounds the cost of segments that graze the clearance, at most 2**max_depth pieces each).
+        """
         q_a, q_b = np.atleast_2d(np.asarray(q_a, dtype=float)), np.atleast_2d(np.asarray(q_b, dtype=float))
         ok = np.ones(len(q_a), dtype=bool)
         world_a, own_a = self.sphere_distances(q_a)
@@ -156,6 +161,7 @@ class SphereCollisionModel:
         ids = np.flatnonzero(ok)
         a, b = q_a[ids], q_b[ids]
         wa, wb, oa, ob = world_a[ids], world_b[ids], own_a[ids], own_b[ids]
+        depth = 0
         while len(ids):
             bound = self.robot.sphere_motion_bound(a, b)
             c = self.clearance
@@ -163,7 +169,8 @@ class SphereCollisionModel:
             pair_bound = bound[:, self._self_a] + bound[:, self._self_b]
             safe_self = (oa - c + ob - c >= pair_bound).all(-1)
             done = safe_world & safe_self
-            too_fine = ~done & (bound.max(-1) < tau)
+            too_fine = ~done & ((bound.max(-1) < tau) | (max_depth is not None and depth >= max_depth))
+            depth += 1
             ok[ids[too_fine]] = False
             split = ~done & ~too_fine
             if not split.any():

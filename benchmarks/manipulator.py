@@ -1,0 +1,163 @@
+"""Manipulator warm starts on the shipped MotionBenchMaker problems: curveplan's batched RRT-Connect + shortcuts
+against OMPL's RRTConnect + PathSimplifier.simplifyMax, in one process, on the same collision model.
+
+Both planners see the Panda as its 59 spheres (curveplan_builtins.manipulator.sphere_model) with the same
+clearance: curveplan's planner checks edges with the model's conservative continuous segment test in batches;
+OMPL calls the model once per state (a Python validity checker) and checks edges at its default discrete
+resolution. Every path, from either planner, is then verified independently by the fcl mesh verifier
+(the collision meshes, scene grown by tau, poses spaced by the motion bound). Reported per run: success
+(found and verified), the planning time (model build + plan + simplify; verification timed separately), the
+joint-space length (the metric MotionBenchMaker and VAMP report) and the end effector's path length.
+
+    python benchmarks/manipulator.py [--problems box/0001 ...] [--seeds 0 1 2] [--limit 60] [--jsonl out.jsonl]
+
+Needs the optional `ompl` extra for the OMPL rows (skipped without it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from curveplan_builtins.manipulator.mesh_verifier import MeshVerifier
+from curveplan_builtins.manipulator.moveit_scene import read_request, read_scene
+from curveplan_builtins.manipulator.robot import RobotModel
+from curveplan_builtins.manipulator.rrt_connect import joint_path_length, rrt_connect, shortcut
+from curveplan_builtins.manipulator.sphere_model import SphereCollisionModel
+from curveplan_builtins.robots import builtin_problems
+
+CLEARANCE = 0.005  # metres, the search's margin over the spheres (covers the verifier's growth of the scene)
+TAU = 0.002  # metres, the verifier's tolerance
+
+
+def end_effector_length(robot: RobotModel, path: np.ndarray, points: int = 400) -> float:
+    """The end effector's workspace path length along the joint polyline, sampled at *points* joint-space
+    arc-length fractions (plus the vertices)."""
+    d = np.sqrt((np.diff(path, axis=0) ** 2).sum(axis=1))
+    cum = np.r_[0.0, np.cumsum(d)]
+    at = np.union1d(np.linspace(0.0, cum[-1], points), cum)
+    q = np.stack([np.interp(at, cum, path[:, j]) for j in range(path.shape[1])], axis=1)
+    tip = robot.end_effector(q)
+    return float(np.sqrt((np.diff(tip, axis=0) ** 2).sum(axis=1)).sum())
+
+
+def plan_curveplan(model: SphereCollisionModel, start: np.ndarray, goal: np.ndarray, seed: int,
+                   limit: float) -> np.ndarray | None:
+    rng = np.random.default_rng(seed)
+    found = rrt_connect(model, start, goal, rng, max_rounds=5000, deadline=time.perf_counter() + limit)
+    return None if found.path is None else shortcut(found.path, model, rng)
+
+
+def plan_ompl(model: SphereCollisionModel, start: np.ndarray, goal: np.ndarray, seed: int,
+              limit: float) -> np.ndarray | None:
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LogLevel.LOG_WARN)
+    ou.RNG.setSeed(seed + 1)
+    robot = model.robot
+    space = ob.RealVectorStateSpace(robot.n)
+    bounds = ob.RealVectorBounds(robot.n)
+    for j in range(robot.n):
+        bounds.setLow(j, float(robot.lower[j]))
+        bounds.setHigh(j, float(robot.upper[j]))
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    n = robot.n
+
+    def valid(state) -> bool:
+        return not bool(model.in_collision(np.array([state[j] for j in range(n)])))
+
+    setup.setStateValidityChecker(valid)
+    a, b = space.allocState(), space.allocState()
+    for j in range(n):
+        a[j], b[j] = float(start[j]), float(goal[j])
+    setup.setStartAndGoalStates(a, b)
+    setup.setPlanner(og.RRTConnect(setup.getSpaceInformation()))
+    if not setup.solve(limit) or not setup.haveExactSolutionPath():
+        return None
+    path = setup.getSolutionPath()
+    og.PathSimplifier(setup.getSpaceInformation()).simplifyMax(path)
+    return np.array([[path.getState(i)[j] for j in range(n)] for i in range(path.getStateCount())])
+
+
+def run(label: str, planner: str, plan: Callable, robot: RobotModel, seed: int, limit: float) -> dict:
+    problem = {p.label: p for p in builtin_problems("panda")}[label]
+    scene, request = read_scene(problem.scene), read_request(problem.request)
+    names = robot.kinematics.joint_names
+    start, goal = request.start_configuration(names), request.goal_configuration(names)
+    t0 = time.perf_counter()
+    model = SphereCollisionModel(robot, scene.shapes, scene.allowed_pairs, clearance=CLEARANCE)
+    path = plan(model, start, goal, seed, limit)
+    seconds = time.perf_counter() - t0
+    row: dict = {"problem": label, "planner": planner, "seed": seed, "seconds": round(seconds, 3),
+                 "found": path is not None}
+    if path is None:
+        return row | {"verified": False}
+    t1 = time.perf_counter()
+    verdict = MeshVerifier(robot, scene.shapes, tau=TAU, allowed_pairs=scene.allowed_pairs).verify(path)
+    verify_seconds = time.perf_counter() - t1
+    return row | {"verified": verdict.ok, "reason": verdict.reason, "verify_seconds": round(verify_seconds, 3),
+                  "joint_length": round(joint_path_length(path), 4),
+                  "ee_length": round(end_effector_length(robot, path), 4), "waypoints": len(path),
+                  "ends_exact": bool(np.allclose(path[0], start) and np.allclose(path[-1], goal))}
+
+
+def summary(rows: list[dict]) -> str:
+    lines = ["| planner | problem | runs | verified | median s | median joint length | median EE length |",
+             "|---|---|---|---|---|---|---|"]
+    keys = sorted({(r["planner"], r["problem"]) for r in rows})
+    for planner in sorted({k[0] for k in keys}):
+        for p in sorted({k[1] for k in keys}) + ["all"]:
+            sel = [r for r in rows if r["planner"] == planner and (p == "all" or r["problem"] == p)]
+            if not sel:
+                continue
+            ok = [r for r in sel if r["verified"]]
+            med = (lambda k: f"{statistics.median(r[k] for r in ok):.3f}") if ok else (lambda k: "-")
+            seconds = statistics.median(r["seconds"] for r in sel)
+            lines.append(f"| {planner} | {p} | {len(sel)} | {len(ok)}/{len(sel)} | {seconds:.2f} | "
+                         f"{med('joint_length')} | {med('ee_length')} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--problems", nargs="*", default=[p.label for p in builtin_problems("panda")])
+    parser.add_argument("--seeds", nargs="*", type=int, default=[0])
+    parser.add_argument("--limit", type=float, default=60.0, help="seconds per planning attempt")
+    parser.add_argument("--planners", nargs="*", default=["curveplan", "ompl"])
+    parser.add_argument("--jsonl", help="append the runs to this file")
+    args = parser.parse_args()
+    planners: dict[str, Callable] = {"curveplan": plan_curveplan}
+    try:
+        import ompl  # noqa: F401
+
+        planners["ompl"] = plan_ompl
+    except ImportError:
+        print("ompl is not installed: the OMPL rows are skipped (pip install curveplan[ompl])")
+    robot = RobotModel.builtin("panda")
+    rows = []
+    with threadpool_limits(1):
+        for label in args.problems:
+            for seed in args.seeds:
+                for name in args.planners:
+                    if name not in planners:
+                        continue
+                    row = run(label, name, planners[name], robot, seed, args.limit)
+                    print(json.dumps(row), flush=True)
+                    rows.append(row)
+                    if args.jsonl:
+                        with open(args.jsonl, "a") as out:
+                            out.write(json.dumps(row) + "\n")
+    print(summary(rows))
+
+
+if __name__ == "__main__":
+    main()
