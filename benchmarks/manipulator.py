@@ -10,6 +10,10 @@ resolution. Every path, from either planner, is then verified independently by t
 joint-space length (the metric MotionBenchMaker and VAMP report) and the end effector's path length.
 
     python benchmarks/manipulator.py [--problems box/0001 ...] [--seeds 0 1 2] [--limit 60] [--jsonl out.jsonl]
+    python benchmarks/manipulator.py --throughput     # the collision models' cost per configuration
+
+``--throughput`` times the sphere model (sphere_distances) on batches of 1 to 10,000 random configurations
+and the mesh verifier per pose, on the scene of every family's first problem.
 
 Needs the optional `ompl` extra for the OMPL rows (skipped without it).
 """
@@ -127,6 +131,31 @@ def summary(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def throughput(robot: RobotModel) -> None:
+    rng = np.random.default_rng(0)
+    print("| scene | obstacles | sphere model us/config at N = 1, 10, 100, 1000, 10000 | fcl meshes ms/pose |")
+    print("|---|---|---|---|")
+    for problem in builtin_problems("panda")[::2]:
+        scene = read_scene(problem.scene)
+        model = SphereCollisionModel(robot, scene.shapes, scene.allowed_pairs)
+        costs = []
+        for n in (1, 10, 100, 1000, 10000):
+            q = rng.uniform(robot.lower, robot.upper, (n, robot.n))
+            repeat = max(1, 2000 // n)
+            t0 = time.perf_counter()
+            for _ in range(repeat):
+                model.sphere_distances(q)
+            costs.append((time.perf_counter() - t0) / repeat / n * 1e6)
+        verifier = MeshVerifier(robot, scene.shapes, tau=TAU, allowed_pairs=scene.allowed_pairs)
+        q = rng.uniform(robot.lower, robot.upper, (100, robot.n))
+        t0 = time.perf_counter()
+        for x in q:
+            verifier.state_free(x)
+        mesh = (time.perf_counter() - t0) / len(q) * 1e3
+        print(f"| {problem.family} | {len(scene.shapes)} | {' / '.join(f'{c:.0f}' for c in costs)} | {mesh:.2f} |",
+              flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problems", nargs="*", default=[p.label for p in builtin_problems("panda")])
@@ -134,7 +163,12 @@ def main() -> None:
     parser.add_argument("--limit", type=float, default=60.0, help="seconds per planning attempt")
     parser.add_argument("--planners", nargs="*", default=["curveplan", "ompl"])
     parser.add_argument("--jsonl", help="append the runs to this file")
+    parser.add_argument("--throughput", action="store_true", help="time the collision models instead")
     args = parser.parse_args()
+    if args.throughput:
+        with threadpool_limits(1):
+            throughput(RobotModel.builtin("panda"))
+        return
     planners: dict[str, Callable] = {"curveplan": plan_curveplan}
     try:
         import ompl  # noqa: F401
