@@ -11,9 +11,12 @@ joint-space length (the metric MotionBenchMaker and VAMP report) and the end eff
 
     python benchmarks/manipulator.py [--problems box/0001 ...] [--seeds 0 1 2] [--limit 60] [--jsonl out.jsonl]
     python benchmarks/manipulator.py --throughput     # the collision models' cost per configuration
+    python benchmarks/manipulator.py --agreement      # spheres against meshes on random configurations
 
 ``--throughput`` times the sphere model (sphere_distances) on batches of 1 to 10,000 random configurations
-and the mesh verifier per pose, on the scene of every family's first problem.
+and the mesh verifier per pose, on the scene of every family's first problem. ``--agreement`` draws 300 random
+configurations in each of those scenes and counts those the spheres call free (clearance 0) that the meshes
+(fcl, tau 1e-6) find in collision with the scene or with the robot itself.
 
 Needs the optional `ompl` extra for the OMPL rows (skipped without it).
 """
@@ -156,6 +159,26 @@ def throughput(robot: RobotModel) -> None:
               flush=True)
 
 
+def agreement(robot: RobotModel, count: int = 300) -> None:
+    rng = np.random.default_rng(0)
+    print("| scene | sphere-free | of them scene-hit by the meshes | self-hit by the meshes |")
+    print("|---|---|---|---|")
+    totals = np.zeros(3, dtype=int)
+    for problem in builtin_problems("panda")[::2]:
+        scene = read_scene(problem.scene)
+        model = SphereCollisionModel(robot, scene.shapes, scene.allowed_pairs)
+        scene_only = MeshVerifier(robot, scene.shapes, tau=1e-6, allowed_pairs=scene.allowed_pairs)
+        robot_only = MeshVerifier(robot, [], tau=1e-6, allowed_pairs=scene.allowed_pairs)
+        q = rng.uniform(robot.lower, robot.upper, (count, robot.n))
+        free = q[~model.in_collision(q)]
+        self_hit = np.array([not robot_only.state_free(x) for x in free], dtype=bool)
+        scene_hit = np.array([not scene_only.state_free(x) for x in free], dtype=bool) & ~self_hit
+        row = np.array([len(free), scene_hit.sum(), self_hit.sum()])
+        totals += row
+        print(f"| {problem.family} | {row[0]} | {row[1]} | {row[2]} |", flush=True)
+    print(f"| all | {totals[0]} | {totals[1]} | {totals[2]} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problems", nargs="*", default=[p.label for p in builtin_problems("panda")])
@@ -164,10 +187,11 @@ def main() -> None:
     parser.add_argument("--planners", nargs="*", default=["curveplan", "ompl"])
     parser.add_argument("--jsonl", help="append the runs to this file")
     parser.add_argument("--throughput", action="store_true", help="time the collision models instead")
+    parser.add_argument("--agreement", action="store_true", help="compare the spheres with the meshes instead")
     args = parser.parse_args()
-    if args.throughput:
+    if args.throughput or args.agreement:
         with threadpool_limits(1):
-            throughput(RobotModel.builtin("panda"))
+            (throughput if args.throughput else agreement)(RobotModel.builtin("panda"))
         return
     planners: dict[str, Callable] = {"curveplan": plan_curveplan}
     try:
