@@ -57,8 +57,9 @@ def end_effector_length(robot: RobotModel, path: np.ndarray, points: int = 400) 
 def plan_curveplan(model: SphereCollisionModel, start: np.ndarray, goal: np.ndarray, seed: int,
                    limit: float) -> np.ndarray | None:
     rng = np.random.default_rng(seed)
-    found = rrt_connect(model, start, goal, rng, max_rounds=5000, deadline=time.perf_counter() + limit)
-    return None if found.path is None else shortcut(found.path, model, rng)
+    deadline = time.perf_counter() + limit
+    found = rrt_connect(model, start, goal, rng, max_rounds=5000, deadline=deadline)
+    return None if found.path is None else shortcut(found.path, model, rng, deadline=deadline)
 
 
 def plan_ompl(model: SphereCollisionModel, start: np.ndarray, goal: np.ndarray, seed: int,

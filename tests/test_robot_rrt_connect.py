@@ -36,6 +36,8 @@ def test_finds_a_path_the_mesh_verifier_accepts(panda: RobotModel, label: str) -
     np.testing.assert_array_equal(found.path[-1], goal)
     assert model.segment_free(found.path[:-1], found.path[1:]).all()
     short = shortcut(found.path, model, rng, rounds=10)
+    greedy = shortcut(found.path, model, np.random.default_rng(0), rounds=0)
+    np.testing.assert_array_equal(shortcut(found.path, model, np.random.default_rng(0), deadline=0.0), greedy)
     assert joint_path_length(short) <= joint_path_length(found.path) + 1e-12
     assert (short[0] == start).all() and (short[-1] == goal).all()
     verifier = MeshVerifier(panda, scene.shapes, tau=TAU, allowed_pairs=scene.allowed_pairs)

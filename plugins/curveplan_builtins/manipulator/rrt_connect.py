@@ -147,12 +147,14 @@ def _points_at(path: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 def shortcut(path: np.ndarray, model: SphereCollisionModel, rng: np.random.Generator, *, rounds: int = 30,
-             candidates: int = 32, tested: int = 8, tau: float = 2e-3, max_depth: int | None = 8) -> np.ndarray:
+             candidates: int = 32, tested: int = 8, tau: float = 2e-3, max_depth: int | None = 8,
+             deadline: float | None = None) -> np.ndarray:
     """Shorten a free polyline (K, n) by straight joint-space shortcuts that *model* passes.
 
     First greedily from each kept vertex to the furthest vertex it sees (one batched segment test per kept
     vertex), then *rounds* rounds of *candidates* random shortcuts between points anywhere on the path, each
-    round testing the *tested* that would save most (one batch) and applying the best free one.
+    round testing the *tested* that would save most (one batch) and applying the best free one. No random round
+    starts after *deadline* (a ``time.perf_counter()`` value).
     """
     path = np.asarray(path, dtype=float)
     kept, i = [0], 0
@@ -163,7 +165,7 @@ def shortcut(path: np.ndarray, model: SphereCollisionModel, rng: np.random.Gener
         kept.append(i)
     path = path[kept]
     for _ in range(rounds):
-        if len(path) < 3:
+        if len(path) < 3 or deadline is not None and time.perf_counter() > deadline:
             break
         s = np.sort(rng.uniform(0.0, 1.0, (candidates, 2)), axis=1)
         a, sa = _points_at(path, s[:, 0])
