@@ -92,15 +92,6 @@ SCENE_BREAKS = [
 ]
 
 
-@pytest.mark.parametrize("edit, key", SCENE_BREAKS, ids=[k for _, k in SCENE_BREAKS])
-def test_broken_scene_names_file_and_key(tmp_path: Path, edit, key: str) -> None:
-    path = _broken(tmp_path, PROBLEMS[6].scene, edit)
-    with pytest.raises(ConfigError) as info:
-        read_scene(path)
-    message = str(info.value)
-    assert message.startswith(f"{path}: {key}") and "\n" not in message
-
-
 REQUEST_BREAKS = [
     (lambda d: d.pop("group_name"), "group_name: missing"),
     (lambda d: d["start_state"]["joint_state"]["position"].pop(), "start_state.joint_state.position"),
@@ -111,11 +102,15 @@ REQUEST_BREAKS = [
 ]
 
 
-@pytest.mark.parametrize("edit, key", REQUEST_BREAKS, ids=[k for _, k in REQUEST_BREAKS])
-def test_broken_request_names_file_and_key(tmp_path: Path, edit, key: str) -> None:
-    path = _broken(tmp_path, PROBLEMS[6].request, edit)
+BREAKS = [("scene", edit, key) for edit, key in SCENE_BREAKS] + [("request", edit, key) for edit, key in REQUEST_BREAKS]
+
+
+@pytest.mark.parametrize("part, edit, key", BREAKS, ids=[f"{p}-{k}" for p, _, k in BREAKS])
+def test_broken_file_names_file_and_key(tmp_path: Path, part: str, edit, key: str) -> None:
+    read = read_scene if part == "scene" else read_request
+    path = _broken(tmp_path, getattr(PROBLEMS[6], part), edit)
     with pytest.raises(ConfigError) as info:
-        read_request(path)
+        read(path)
     message = str(info.value)
     assert message.startswith(f"{path}: {key}") and "\n" not in message
 
