@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -12,8 +14,9 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import curveplan
-from curveplan.obstacles import Circle, Polygon, Rectangle
-from curveplan.shortest_path import obstacle_region, shortest_path, shortest_paths, signature
+from curveplan.obstacles import Circle, Obstacle, Polygon, Rectangle
+from curveplan.shortest_path import obstacle_region, shortest_path, shortest_path_among, shortest_paths, signature
+from curveplan.visibility import HAIR, Region, Visibility, quad_segments
 
 BOX = (0.0, 10.0, 0.0, 10.0)
 
@@ -157,6 +160,171 @@ def test_random_scenes_agree_with_brute_force(obs, start, goal) -> None:
     path = shapely.LineString(sp.polyline)
     assert shapely.relate_pattern(path, region, "F********") or shapely.distance(
         shapely.intersection(path, region), shapely.boundary(region)) < 1e-9
+
+
+# -- the graph itself against all pairs, and a peer --------------------------------------------------------------
+
+@st.composite
+def fields(draw, kinds: int = 3) -> tuple:
+    """6-30 disjoint pentagons, boxes and (of the first *kinds* of those three) circles on a jittered grid in
+    (0.5, 9.5)^2."""
+    count = draw(st.integers(6, 30))
+    seed = draw(st.integers(0, 2**16))
+    rng = np.random.default_rng(seed)
+    side = math.ceil(math.sqrt(count))
+    cell = 9.0 / side
+    out = []
+    for index in range(count):
+        row, col = divmod(index, side)
+        centre = 0.5 + cell * (np.array([col, row]) + 0.5) + rng.uniform(-0.1, 0.1, 2) * cell
+        radius = cell * rng.uniform(0.15, 0.35)
+        kind = rng.integers(kinds)
+        if kind == 0:
+            angles = rng.uniform(0, 2 * np.pi) + np.arange(5) * 2 * np.pi / 5
+            out.append(Polygon(vertices=tuple(map(tuple, centre + radius * np.column_stack([np.cos(angles),
+                                                                                           np.sin(angles)])))))
+        elif kind == 1:
+            out.append(Rectangle(x=(centre[0] - radius, centre[0] + radius), y=(centre[1] - radius * 0.6,
+                                                                                centre[1] + radius)))
+        else:
+            out.append(Circle(center=tuple(centre), radius=radius))
+    return tuple(out)
+
+
+def _all_pairs_edges(vis: Visibility, extent: float) -> set[tuple[int, int]]:
+    """The visibility graph's edges the way Lozano-Perez and Wesley define them, pair by pair: tangent at
+    each obstacle end (its ring neighbours on one side of the line, by explicit cross products) and missing
+    the obstacles shrunk by the hair (shapely, one segment at a time)."""
+    blocked = shapely.buffer(vis.region.geometry, -HAIR * extent)
+    nodes = vis.nodes
+
+    def tangent(a: int, b: int) -> bool:
+        if a < 2:
+            return True
+        d = nodes[b] - nodes[a]
+        sides = [d[0] * (q[1] - nodes[a][1]) - d[1] * (q[0] - nodes[a][0]) for q in (vis.before[a], vis.after[a])]
+        return sides[0] * sides[1] >= 0.0
+
+    out = set()
+    for a, b in itertools.combinations(range(len(nodes)), 2):
+        if tangent(a, b) and tangent(b, a) and not blocked.intersects(shapely.LineString([nodes[a], nodes[b]])):
+            out.add((a, b))
+    return out
+
+
+@settings(max_examples=10, deadline=None)
+@given(fields(), st.floats(0.0, 0.2))
+def test_the_graph_is_the_all_pairs_graph(obs, clearance) -> None:
+    """The chunked pairs, the discs' sure block and the exact test in pieces give exactly the edges of the
+    pair-by-pair construction; a finite reach, exactly those a route that long can use."""
+    sc = scene(*obs, start=(0.1, 0.2), goal=(9.9, 9.7))
+    tolerance = 1e-3 * sc.extent  # (coarse circles: the reference tests the pairs one by one)
+    region = Region.of([shapely.Polygon(ob.outline(tolerance)) for ob in obs], clearance, tolerance)
+    vis = Visibility(region, np.array(sc.start), np.array(sc.goal), sc.bounds, sc.extent)
+    assume(not vis.blocked_ends)
+    want = _all_pairs_edges(vis, sc.extent)
+    graph = vis.graph()
+    assert set(zip(graph.i.tolist(), graph.j.tolist())) == want
+    reach = 1.02 * math.dist(sc.start, sc.goal)
+    near = vis.graph(reach)
+    ds, dg, nodes = vis.to_start, vis.to_goal, vis.nodes
+    assert set(zip(near.i.tolist(), near.j.tolist())) == {
+        (a, b) for a, b in want
+        if math.dist(nodes[a], nodes[b]) + min(ds[a] + dg[b], ds[b] + dg[a]) <= reach}
+
+
+@settings(max_examples=15, deadline=None)
+@given(fields(kinds=2), st.tuples(st.floats(0.05, 9.95), st.floats(0.05, 9.95)),
+       st.tuples(st.floats(0.05, 9.95), st.floats(0.05, 9.95)))
+def test_fields_agree_with_extremitypathfinder(obs, start, goal) -> None:
+    """The lengths of extremitypathfinder's exact shortest paths (its own visibility graph, with the
+    obstacles as holes of the bounds) among the same polygons; skipped where it is not installed."""
+    epf = pytest.importorskip("extremitypathfinder")
+    sc = scene(*obs, start=start, goal=goal)
+    region = obstacle_region(sc)
+    assume(start != goal and not region.intersects(shapely.points([start, goal])).any())
+    env = epf.PolygonEnvironment()
+    holes = [np.asarray(shapely.orient_polygons(p, exterior_cw=True).exterior.coords)[:-1]
+             for p in shapely.get_parts(region)]
+    env.store([(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)], holes, validate=False)
+    _, want = env.find_shortest_path(start, goal)
+    sp = shortest_path(sc)
+    assert sp.length == pytest.approx(want if want is not None else math.inf, rel=1e-9)
+
+
+# -- polygons with holes ----------------------------------------------------------------------------------------
+
+COURTYARD = shapely.Polygon([(3, 3), (7, 3), (7, 7), (3, 7)], [[(4, 4), (6, 4), (6, 6), (4, 6)]])
+
+
+def test_a_courtyard_is_passed_round_from_outside() -> None:
+    sp = shortest_path_among(COURTYARD, (0.0, 5.0), (10.0, 5.0), BOX)
+    assert sp.length == pytest.approx(2 * math.hypot(3.0, 2.0) + 4.0, rel=1e-12)
+    rings = [np.asarray(COURTYARD.exterior.coords), np.asarray(COURTYARD.interiors[0].coords)]
+    assert shortest_path_among([rings], (0.0, 5.0), (10.0, 5.0), BOX).length == sp.length
+
+
+def test_a_courtyard_is_reached_only_from_inside() -> None:
+    assert shortest_path_among(COURTYARD, (5.0, 5.0), (10.0, 5.0), BOX).length == math.inf
+    assert shortest_path_among(COURTYARD, (0.0, 5.0), (5.0, 5.5), BOX).polyline is None
+    inside = shortest_path_among(COURTYARD, (4.5, 4.5), (5.5, 5.8), BOX)
+    assert inside.length == pytest.approx(math.hypot(1.0, 1.3), rel=1e-12)
+
+
+def test_inside_a_courtyard_the_path_bends_at_its_obstacles_and_keeps_the_clearance() -> None:
+    """A box inside the courtyard: the path from one side of it to the other bends at the box's corners;
+    with a clearance the courtyard's walls and the box both grow, the passage between them narrows."""
+    box = shapely.box(4.8, 4.2, 5.2, 5.8)
+    start, goal = (4.3, 5.0), (5.7, 5.0)
+    sp = shortest_path_among([COURTYARD, box], start, goal, BOX)
+    assert sp.length == pytest.approx(2 * math.hypot(0.5, 0.8) + 0.4, rel=1e-12)
+    c = 0.1
+    grown = shortest_path_among([COURTYARD, box], start, goal, BOX, clearance=c)
+    # the reference: shapely's own buffer of the same polygons, and the brute-force graph over its vertices
+    quad_segs = quad_segments(c, 1e-4 * math.hypot(10.0, 10.0))  # as fine as the module makes them
+    region = shapely.union_all([shapely.buffer(COURTYARD, c, quad_segs=quad_segs),
+                                shapely.buffer(box, c, quad_segs=quad_segs)])
+    assert grown.length == pytest.approx(_brute_force_region(region, start, goal), rel=1e-9)
+    assert grown.length > sp.length
+    assert shortest_path_among([COURTYARD, box], start, goal, BOX, clearance=0.2).length == math.inf
+
+
+@dataclasses.dataclass(frozen=True)
+class _Yard(Obstacle):
+    """An obstacle kind with a hole, given to the shortest path by ``rings`` (exterior first)."""
+
+    name: ClassVar[str] = "yard"
+
+    def outline(self, tolerance: float) -> np.ndarray:
+        return np.asarray(COURTYARD.exterior.coords)[:-1]
+
+    def rings(self, tolerance: float) -> list[np.ndarray]:
+        return [np.asarray(r.coords)[:-1] for r in (COURTYARD.exterior, *COURTYARD.interiors)]
+
+
+def test_a_scenario_obstacle_with_rings_has_a_courtyard() -> None:
+    """A kind that is not one of the exact built-ins is shrunk by twice the tolerance (a bound a hair
+    looser), its holes kept."""
+    tolerance = 1e-4 * scene().extent
+    outside = shortest_path(scene(_Yard()))
+    assert 2 * math.hypot(3.0, 2.0) + 4.0 - 8 * tolerance < outside.length < 2 * math.hypot(3.0, 2.0) + 4.0
+    assert shortest_path(scene(_Yard(), start=(5.0, 5.0))).length == math.inf
+    assert shortest_path(scene(_Yard(), start=(4.5, 4.5), goal=(5.5, 5.5))).length == pytest.approx(
+        math.sqrt(2.0), rel=1e-12)
+
+
+def _brute_force_region(region, start, goal) -> float:
+    """:func:`_brute_force` over a given region (every vertex inside the box, shapely's DE-9IM)."""
+    coords = [start, goal] + [tuple(p) for p in shapely.get_coordinates(shapely.boundary(region))]
+    n = len(coords)
+    dist = np.full((n, n), np.inf)
+    np.fill_diagonal(dist, 0.0)
+    for a, b in itertools.combinations(range(n), 2):
+        if shapely.relate_pattern(shapely.LineString([coords[a], coords[b]]), region, "F********"):
+            dist[a, b] = dist[b, a] = math.dist(coords[a], coords[b])
+    for k in range(n):
+        dist = np.minimum(dist, dist[:, k:k + 1] + dist[k:k + 1, :])
+    return float(dist[0, 1])
 
 
 # -- several homotopy classes ---------------------------------------------------------------------------------

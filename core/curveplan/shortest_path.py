@@ -1,55 +1,60 @@
 """The shortest collision-free polyline from start to goal: a lower bound for the length of every route.
 
-Among polygonal obstacles the shortest path bends only at obstacle vertices where the obstacle's interior
-angle is below 180 degrees, and each of its edges is a free segment tangent to the obstacles at its ends: it
-is a shortest path in the *visibility graph* of start, goal and those vertices (Lozano-Perez and Wesley,
-1979). Here:
+Among polygonal obstacles the shortest path is a shortest path in the *visibility graph* of start, goal and
+the obstacles' convex vertices (:mod:`curveplan.visibility`). Here:
 
 - every obstacle becomes a polygon that lies inside it, so that the free space can only grow and the path
   found is never longer than the true shortest path: rectangles and polygons are exact, circles are their
-  inscribed regular polygons (vertices on the circle), any other kind is its ``outline(tolerance)`` shrunk by
-  twice the tolerance (the outline lies within the tolerance of the boundary, so every point of the shrunk
+  inscribed regular polygons (vertices on the circle), any other kind is its ``outline(tolerance)`` (or its
+  ``rings(tolerance)``, exterior first and then the holes, for a kind with interior rings) shrunk by twice
+  the tolerance (the outline lies within the tolerance of the boundary, so every point of the shrunk
   polygon is inside the obstacle);
 - a required clearance grows each polygon by shapely's ``buffer``, whose round joins put their vertices on
   the true offset arcs, so the grown polygon lies inside the true grown obstacle;
 - the polygons are merged (``shapely.union_all``), so that overlapping obstacles and the pockets between
   them are handled, and the graph's nodes are start, goal and the convex vertices strictly inside the
-  bounds (a path inside the bounds never bends at a wall or at a point where an obstacle meets one);
-- a segment is an edge when it is tangent at its obstacle ends (both neighbours of such an end on one side
-  of its line: a shortest path cannot turn into an obstacle) and meets no obstacle once the obstacles are
-  shrunk by a hair (1e-9 of the scenario's extent), so that segments along an edge or through a vertex count
-  as free: numerical doubt widens the free space, never narrows it, and the bound stays valid;
-- shortest paths are scipy.sparse.csgraph's Dijkstra; the shortest of each of several homotopy classes
-  (:func:`shortest_paths`), a Dijkstra over the graph's nodes paired with their h-signatures.
-
-Written here rather than taken from a library: none of this project's dependencies builds visibility graphs,
-and the pieces it needs (vectorized segment predicates, prepared geometry, sparse shortest paths) are
-shapely's and scipy's.
+  bounds (a path inside the bounds never bends at a wall or at a point where an obstacle meets one); the
+  free space inside a hole of an obstacle (a courtyard) is reached only from start or goal inside it;
+- the graph is built for routes of at most a *reach* (the nodes and edges inside an ellipse round start
+  and goal), first a little longer than the straight line, then 4 times the slack, and so on until the
+  shortest path fits in it (then it is the shortest path of the whole graph: a shorter one would fit too);
+  shortest paths are scipy.sparse.csgraph's Dijkstra; several homotopy classes' shortest paths
+  (:func:`shortest_paths`) are :mod:`curveplan.homotopy`'s detours.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .homotopy import class_paths, signature
 from .obstacles import Circle, Obstacle, Polygon, Rectangle
 from .scenario import Scenario
+from .visibility import Region, Visibility, VisibilityGraph
 
 if TYPE_CHECKING:
-    import scipy.sparse
     from shapely.geometry.base import BaseGeometry
 
-__all__ = ["ShortestPath", "shortest_path", "shortest_paths", "signature", "obstacle_region"]
+__all__ = ["ShortestPath", "shortest_path", "shortest_paths", "shortest_path_among", "signature",
+           "obstacle_region"]
 
 #: How far the polygon of a circle or curve-bounded kind may stray inside the obstacle, relative to the
 #: scenario's extent: the bound is looser by at most about this much per obstacle passed.
 OUTLINE_TOLERANCE = 1e-4
 
-#: How much the obstacles are shrunk for the visibility test, relative to the extent (see the module doc).
-_HAIR = 1e-9
+#: The first reach's slack over the straight line, relative to its length (see the module doc).
+FIRST_SLACK = 0.001
+
+#: The reaches of the classes' search after the shortest path's length L: L (1 + s) for each s in turn,
+#: until *k* classes are found. Small first: among 2,000 pentagons four classes lie within 0.2% of L, and
+#: the graph of a wide reach is most of the whole one; the last, infinite, is the whole graph (scenes of
+#: few obstacles have few classes, far apart: paper/combination-1's are 1.59 and 1.76 times L).
+CLASS_SLACKS = (0.01, 0.04, 0.16, 0.64, math.inf)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,21 +83,32 @@ def shortest_path(scenario: Scenario, clearance: float = 0.0) -> ShortestPath:
     """
     if scenario.dim != 2:
         return _straight(scenario)
-    from scipy.sparse.csgraph import dijkstra
+    return _plan(scenario, clearance).shortest()
 
-    graph = _visibility_graph(scenario, clearance)
-    if graph is None:
-        return ShortestPath(np.inf, None)
-    # (scipy-stubs type `indices` as an array only; scipy documents and accepts an int, giving 1-D results)
-    dist, pred = dijkstra(graph.matrix(), directed=False, indices=0,  # type: ignore[call-overload]
-                          return_predecessors=True)
-    if not np.isfinite(dist[1]):
-        return ShortestPath(np.inf, None)
-    order = [1]
-    while order[-1] != 0:
-        order.append(int(pred[order[-1]]))
-    polyline = graph.nodes[order[::-1]]
-    return ShortestPath(float(dist[1]), polyline, signature(polyline, graph.anchors))
+
+def shortest_path_among(obstacles: BaseGeometry | Sequence[Any], start: Sequence[float], goal: Sequence[float],
+                        bounds: Sequence[float], clearance: float = 0.0,
+                        tolerance: float | None = None) -> ShortestPath:
+    """:func:`shortest_path` among polygons given as geometry, not as a scenario's obstacle records.
+
+    :param obstacles: a shapely Polygon or MultiPolygon (holes allowed: a courtyard's free space is reached
+        only from inside it), or a sequence of obstacles, each a shapely Polygon or a list of rings (arrays
+        (N, 2) of vertices, the exterior first, then the holes). They are taken as exact.
+    :param bounds: ``(xmin, xmax, ymin, ymax)``; the path stays inside.
+    :param tolerance: how far a grown corner's arc may stray inside the true arc; default
+        :data:`OUTLINE_TOLERANCE` of the bounds' diagonal.
+    """
+    import shapely  # here, not at the top: importing curveplan should not load it
+
+    if isinstance(obstacles, shapely.Geometry):
+        polygons = list(shapely.get_parts(obstacles))
+    else:
+        polygons = [ob if isinstance(ob, shapely.Geometry) else shapely.Polygon(ob[0], ob[1:]) for ob in obstacles]
+    extent = float(math.hypot(bounds[1] - bounds[0], bounds[3] - bounds[2]))
+    tolerance = OUTLINE_TOLERANCE * extent if tolerance is None else tolerance
+    region = Region.of(polygons, clearance, tolerance)
+    return _Plan(Visibility(region, np.asarray(start, float), np.asarray(goal, float), bounds, extent),
+                 extent).shortest()
 
 
 def _straight(scenario: Scenario) -> ShortestPath:
@@ -101,7 +117,8 @@ def _straight(scenario: Scenario) -> ShortestPath:
     return ShortestPath(float(np.linalg.norm(line[1] - line[0])), line)
 
 
-def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0, max_states: int = 200_000) -> list[ShortestPath]:
+def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0,
+                   max_states: int = 1_000_000) -> list[ShortestPath]:
     """The shortest collision-free polylines from start to goal of up to *k* distinct homotopy classes
     (routes that pass the obstacles on different sides), shortest first; the first is :func:`shortest_path`.
 
@@ -109,16 +126,15 @@ def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0, max_state
     Likhachev 2012): each obstacle component of :func:`obstacle_region` casts a ray straight up from a point
     inside it, and a route's signature counts its crossings of each ray, +1 left to right, -1 right to left.
     ``signature[c]`` is for the c-th component, the components ordered by the first obstacle (in the
-    scenario's order) each holds. Strictly the signature tells homology classes apart, which in the plane
-    with holes is what "passing on different sides" means for routes without loops.
+    scenario's order) each holds.
 
-    The search is Dijkstra's over states (visibility-graph node, signature so far), popped in order of
-    length; the first arrival at the goal with each new signature is a class's shortest polyline. Loops are
-    pruned: a state whose signature has a count beyond +-1 for some ray, or whose path would visit a node
-    twice, is not expanded. Written here with heapq rather than with scipy.sparse.csgraph, which has no
-    Dijkstra over such augmented states; the work is capped at *max_states* popped states (fewer than *k*
-    classes may then be returned, as when fewer exist; when the cap is reached before any class, the one
-    returned is :func:`shortest_path`'s).
+    The classes after the first are found by detours round the components along the shortest path and
+    along each class found (:func:`curveplan.homotopy.class_paths`), among routes at most 1.01 times the
+    shortest path's length (then 1.04 times, and so on, when fewer than *k* are found, :data:`CLASS_SLACKS`):
+    a class found is the shortest
+    path of its class, but the classes found are not always the *k* shortest. Loops (a node visited twice, a
+    ray crossed twice one way) are not classes. The work is capped at *max_states* layered search states;
+    fewer than *k* classes may come back, and the first always does.
 
     :param k: how many classes at most, >= 1.
     :param clearance: the distance required between route and obstacles, >= 0.
@@ -127,207 +143,101 @@ def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0, max_state
     """
     if scenario.dim != 2:
         return [_straight(scenario)]
-    import heapq
-
     if k < 1:
         raise ValueError(f"shortest_paths: expected k >= 1, got {k}")
-    graph = _visibility_graph(scenario, clearance)
-    if graph is None:
-        return []
-    matrix = graph.matrix()
-    # crossings (E, C) of each directed edge of the CSR matrix with each ray, looked up per neighbour below
-    rows = np.repeat(np.arange(matrix.shape[0]), np.diff(matrix.indptr))
-    crossing = _crossings(graph.nodes[rows], graph.nodes[matrix.indices], graph.anchors)
-    zero = np.zeros(len(graph.anchors), dtype=np.int64)
-    # state: (length, tie-breaker, node, signature, parent state id); parents index `states`
-    states: list[tuple[int, int]] = []  # (node, parent id) of every popped state
-    heap = [(0.0, 0, 0, zero.tobytes(), -1)]
-    settled: set[tuple[int, bytes]] = set()
-    found: list[ShortestPath] = []
-    seen_at_goal: set[bytes] = set()
-    pushed = 1
-    while heap and len(found) < k and len(states) < max_states:
-        length, _, node, key, parent = heapq.heappop(heap)
-        if (node, key) in settled:
-            continue
-        settled.add((node, key))
-        states.append((node, parent))
-        path = _path_nodes(states, len(states) - 1)
-        if node == 1:
-            if key not in seen_at_goal:
-                seen_at_goal.add(key)
-                sig = tuple(int(v) for v in np.frombuffer(key, dtype=np.int64))
-                found.append(ShortestPath(float(length), graph.nodes[path], sig))
-            continue  # a route through the goal and back is a loop
-        lo, hi = matrix.indptr[node], matrix.indptr[node + 1]
-        neighbours, weights = matrix.indices[lo:hi], matrix.data[lo:hi]
-        signatures = np.frombuffer(key, dtype=np.int64) + crossing[lo:hi]
-        keep = ~np.isin(neighbours, path) & (np.abs(signatures) <= 1).all(axis=1)
-        for j, w, sig in zip(neighbours[keep], weights[keep], signatures[keep]):
-            heapq.heappush(heap, (length + float(w), pushed, int(j), sig.tobytes(), len(states) - 1))
-            pushed += 1
-    if not found and len(states) >= max_states:
-        # the cap was reached before any class (many obstacles: the signatures multiply the states); the first
-        # class is still the shortest path, from scipy's Dijkstra on the plain graph
-        first = shortest_path(scenario, clearance)
-        return [first] if first.polyline is not None else []
-    return found
+    return _plan(scenario, clearance).classes(k, max_states)
 
 
-def signature(polyline: np.ndarray, anchors: np.ndarray) -> tuple[int, ...]:
-    """The h-signature of *polyline* (V, 2): for each anchor (C, 2), the signed count of the polyline's
-    crossings of the ray straight up from it (+1 left to right, -1 right to left; see :func:`shortest_paths`)."""
-    polyline = np.asarray(polyline, dtype=float)
-    return tuple(int(v) for v in _crossings(polyline[:-1], polyline[1:], anchors).sum(axis=0))
+@functools.lru_cache(maxsize=4)
+def _plan(scenario: Scenario, clearance: float) -> _Plan:
+    """The plan of a scenario and clearance, kept for the next call (the engine asks for the shortest path,
+    then for the classes of the same scenario and clearance: the region and the first path are built once)."""
+    return _Plan.of_scenario(scenario, clearance)
 
 
-def _crossings(a: np.ndarray, b: np.ndarray, anchors: np.ndarray) -> np.ndarray:
-    """Signed crossings (E, C) of the segments a -> b (E, 2) with the upward rays from *anchors* (C, 2).
+@dataclasses.dataclass
+class _Plan:
+    """The visibility of one region, start and goal, and the graph of the last reach built from it."""
 
-    The half-open rule a.x < x0 <= b.x (left to right) and b.x < x0 <= a.x (right to left) counts a polyline
-    through a vertex on a ray's line once, or not at all when it only touches the line.
-    """
-    ax, ay, bx, by = a[:, :1], a[:, 1:], b[:, :1], b[:, 1:]
-    x0, y0 = anchors[:, 0], anchors[:, 1]
-    right = (ax < x0) & (x0 <= bx)
-    left = (bx < x0) & (x0 <= ax)
-    across = right | left
-    with np.errstate(divide="ignore", invalid="ignore"):
-        y = ay + (x0 - ax) * (by - ay) / np.where(across, bx - ax, 1.0)
-    return (right.astype(np.int64) - left) * (y > y0)
+    visibility: Visibility
+    extent: float
 
+    @classmethod
+    def of_scenario(cls, scenario: Scenario, clearance: float) -> _Plan:
+        tolerance = OUTLINE_TOLERANCE * scenario.extent
+        region = Region.of([_inscribed(ob, tolerance) for ob in scenario.obstacles], clearance, tolerance)
+        start, goal = np.asarray(scenario.start, dtype=float), np.asarray(scenario.goal, dtype=float)
+        return cls(Visibility(region, start, goal, scenario.bounds, scenario.extent), scenario.extent)
 
-def _path_nodes(states: list[tuple[int, int]], i: int) -> list[int]:
-    """The nodes from the start to state *i*, following the parents."""
-    out = []
-    while i >= 0:
-        node, i = states[i]
-        out.append(node)
-    return out[::-1]
+    @functools.cached_property
+    def _first(self) -> tuple[VisibilityGraph | None, float, np.ndarray | None]:
+        """The graph the shortest path was found in, its length and its node indices (inf and None when
+        start and goal are not connected)."""
+        from scipy.sparse.csgraph import dijkstra
 
+        vis = self.visibility
+        if vis.blocked_ends:
+            return None, math.inf, None
+        straight = float(np.hypot(*(vis.goal - vis.start)))
+        slack = FIRST_SLACK * max(straight, 1e-3 * self.extent)
+        while True:
+            reach = straight + slack
+            if reach >= 3.0 * self.extent:  # every pair of points in the bounds is within it: all the graph
+                reach = math.inf
+            graph = vis.graph(reach)
+            # (scipy-stubs type `indices` as an array only; scipy documents and accepts an int, giving 1-D results)
+            dist, pred = dijkstra(graph.matrix(), directed=False, indices=0,  # type: ignore[call-overload]
+                                  return_predecessors=True, limit=reach)
+            if np.isfinite(dist[1]):
+                order = [1]
+                while order[-1] != 0:
+                    order.append(int(pred[order[-1]]))
+                return graph, float(dist[1]), np.array(order[::-1])
+            if reach == math.inf:
+                return graph, math.inf, None
+            slack *= 4.0
 
-@dataclasses.dataclass(frozen=True)
-class _Graph:
-    """The visibility graph: nodes (N, 2), start 0 and goal 1; undirected edges i -> j with their lengths;
-    one point inside each obstacle component (C, 2), the anchors of the signature rays."""
+    def shortest(self) -> ShortestPath:
+        graph, length, order = self._first
+        if graph is None or order is None:
+            return ShortestPath(math.inf, None)
+        polyline = graph.nodes[order]
+        return ShortestPath(length, polyline, signature(polyline, graph.anchors))
 
-    nodes: np.ndarray
-    i: np.ndarray
-    j: np.ndarray
-    weight: np.ndarray
-    anchors: np.ndarray
-
-    def matrix(self) -> scipy.sparse.csr_matrix:
-        """The symmetric CSR adjacency matrix (N, N) of edge lengths."""
-        from scipy.sparse import coo_matrix
-
-        n = len(self.nodes)
-        both = (np.concatenate([self.i, self.j]), np.concatenate([self.j, self.i]))
-        return coo_matrix((np.concatenate([self.weight, self.weight]), both), shape=(n, n)).tocsr()
-
-
-def _visibility_graph(scenario: Scenario, clearance: float) -> _Graph | None:
-    """The visibility graph of start, goal and the region's convex vertices (see the module doc); None when
-    the start or the goal lies inside the grown obstacles."""
-    import shapely  # here, not at the top: importing curveplan should not load it
-
-    region = obstacle_region(scenario, clearance)
-    start, goal = np.asarray(scenario.start, dtype=float), np.asarray(scenario.goal, dtype=float)
-    blocked = shapely.buffer(region, -_HAIR * scenario.extent) if not region.is_empty else region
-    shapely.prepare(blocked)
-    if region.contains(shapely.points(start)) or region.contains(shapely.points(goal)):
-        return None
-    corners, before, after = _convex_vertices(region, scenario.bounds)
-    nodes = np.vstack([start, goal, corners])
-    i, j = np.triu_indices(len(nodes), k=1)
-    tangent = _tangent(nodes, i, j, before, after) & _tangent(nodes, j, i, before, after)
-    i, j = i[tangent], j[tangent]
-    free = ~shapely.intersects(blocked, shapely.linestrings(np.stack([nodes[i], nodes[j]], axis=1)))
-    i, j = i[free], j[free]
-    return _Graph(nodes, i, j, np.hypot(*(nodes[j] - nodes[i]).T), _anchors(scenario, region))
-
-
-def _anchors(scenario: Scenario, region: BaseGeometry) -> np.ndarray:
-    """A point inside each component of *region* (C, 2), the components ordered by the first obstacle of the
-    scenario's that lies in each (the union's own order depends on the geometry)."""
-    import shapely  # here, not at the top: importing curveplan should not load it
-
-    if region.is_empty:
-        return np.empty((0, 2))
-    parts = shapely.get_parts(region)
-    tolerance = OUTLINE_TOLERANCE * scenario.extent
-    probes = shapely.point_on_surface([_inscribed(ob, tolerance) for ob in scenario.obstacles])
-    first = shapely.intersects(parts[:, None], probes[None, :]).argmax(axis=1)
-    return shapely.get_coordinates(shapely.point_on_surface(parts[np.argsort(first, kind="stable")]))
+    def classes(self, k: int, max_states: int) -> list[ShortestPath]:
+        graph, length, order = self._first
+        if graph is None or order is None:
+            return []
+        first = ShortestPath(length, graph.nodes[order], signature(graph.nodes[order], graph.anchors))
+        if k == 1:
+            return [first]
+        found = []
+        for slack in CLASS_SLACKS:
+            reach = length * (1.0 + slack)
+            found = class_paths(self.visibility.graph(reach), order, k, reach, max_states)
+            if len(found) >= k:
+                break
+        return [first] + [ShortestPath(p.length, graph.nodes[p.nodes], p.signature) for p in found[1:]]
 
 
 def obstacle_region(scenario: Scenario, clearance: float = 0.0) -> BaseGeometry:
     """The union of polygons inside the obstacles, grown by *clearance*: what :func:`shortest_path` avoids."""
-    import shapely  # here, not at the top: importing curveplan should not load it
-
     tolerance = OUTLINE_TOLERANCE * scenario.extent
-    polygons = [_inscribed(ob, tolerance) for ob in scenario.obstacles]
-    if clearance > 0.0:
-        polygons = [shapely.buffer(p, clearance, quad_segs=_quad_segments(clearance, tolerance)) for p in polygons]
-    return shapely.union_all(polygons) if polygons else shapely.Polygon()
-
-
-def _quad_segments(radius: float, tolerance: float) -> int:
-    """How many segments a quarter of a grown corner's arc of *radius* needs so that its chords stray at most
-    *tolerance* inside the arc, as the circles' polygons do (a chord of angle a strays r (1 - cos(a / 2))).
-    Every vertex of the arc's polygon is a graph node, so a finer arc than the circles' costs nodes for
-    nothing: 16 segments a quarter made 14,002 nodes of 1,000 pentagon vertices at a clearance of 0.05, and a
-    48 s graph (docs/warm-start.md)."""
-    if tolerance >= radius:
-        return 1
-    return max(1, math.ceil((math.pi / 2) / (2.0 * math.acos(1.0 - tolerance / radius))))
+    return Region.of([_inscribed(ob, tolerance) for ob in scenario.obstacles], clearance, tolerance).geometry
 
 
 def _inscribed(ob: Obstacle, tolerance: float) -> BaseGeometry:
+    """A polygon inside the obstacle *ob*, within about *tolerance* of its boundary (the module doc)."""
     import shapely  # here, not at the top: importing curveplan should not load it
 
     if isinstance(ob, (Rectangle, Polygon, Circle)):
         return shapely.Polygon(ob.outline(tolerance))
-    return shapely.buffer(shapely.Polygon(ob.outline(tolerance)), -2.0 * tolerance)
+    rings = getattr(ob, "rings", None)
+    polygon = shapely.Polygon(*_shell_holes(rings(tolerance))) if callable(rings) else \
+        shapely.Polygon(ob.outline(tolerance))
+    return shapely.buffer(polygon, -2.0 * tolerance)
 
 
-def _convex_vertices(region: BaseGeometry,
-                     bounds: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The vertices of *region* whose interior angle is below 180 degrees and that lie strictly inside
-    *bounds*, with each one's neighbours along its ring: ``(vertices, previous, next)``, each (V, 2)."""
-    import shapely  # here, not at the top: importing curveplan should not load it
-
-    rings = []
-    for polygon in shapely.get_parts(shapely.orient_polygons(region)):
-        rings.append(shapely.get_coordinates(polygon.exterior)[:-1])
-        rings.extend(shapely.get_coordinates(hole)[:-1] for hole in polygon.interiors)
-    if not rings:
-        empty = np.empty((0, 2))
-        return empty, empty, empty
-    vertex = np.concatenate(rings)
-    before = np.concatenate([np.roll(r, 1, axis=0) for r in rings])
-    after = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
-    # exteriors counterclockwise and holes clockwise: the obstacle is on the left, so a left turn is convex
-    turn = _cross(vertex - before, after - vertex)
-    xmin, xmax, ymin, ymax = bounds
-    inside = (vertex[:, 0] > xmin) & (vertex[:, 0] < xmax) & (vertex[:, 1] > ymin) & (vertex[:, 1] < ymax)
-    keep = (turn > 0.0) & inside
-    return vertex[keep], before[keep], after[keep]
-
-
-def _tangent(nodes: np.ndarray, i: np.ndarray, j: np.ndarray, before: np.ndarray,
-             after: np.ndarray) -> np.ndarray:
-    """Whether the segment from node i to node j is tangent at i: True for start and goal (nodes 0 and 1);
-    for an obstacle vertex, True when its two neighbours lie on one side of the segment's line (or on it)."""
-    out = i < 2
-    k = i[~out] - 2
-    d = nodes[j[~out]] - nodes[i[~out]]
-    side_before = _cross(d, before[k] - nodes[i[~out]])
-    side_after = _cross(d, after[k] - nodes[i[~out]])
-    out[~out] = side_before * side_after >= 0.0
-    return out
-
-
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The z-component of the cross product of 2-D vectors (N, 2) (numpy's cross deprecates 2-D vectors)."""
-    return u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+def _shell_holes(rings: Sequence[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """A kind's rings as shapely's Polygon takes them: the exterior, and the holes."""
+    return np.asarray(rings[0], dtype=float), [np.asarray(r, dtype=float) for r in rings[1:]]

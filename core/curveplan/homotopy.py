@@ -1,0 +1,200 @@
+"""Homotopy classes of routes among planar obstacles: h-signatures, and the shortest paths of several classes.
+
+Two routes with the same ends are in one class when their *h-signatures* agree (Bhattacharya, Kumar and
+Likhachev 2012): each obstacle component casts a ray straight up from a point inside it (its *anchor*), and a
+route's signature counts its crossings of each ray, +1 left to right, -1 right to left. Strictly the
+signature tells homology classes apart, which in the plane with holes is what "passing on different sides"
+means for routes without loops.
+
+:func:`class_paths` finds the shortest paths of several classes without a search over (node, signature)
+states of every component (whose count multiplies with each obstacle): it starts from the shortest path and
+*detours* around the components along it. For a few components C at a time (at most
+:data:`MAX_CONSTRAINED`), one scipy.sparse.csgraph Dijkstra over the graph with 3^|C| layers, a layer per
+value of the signature so far on C (each value -1, 0 or 1), gives the shortest path of every combination of
+signatures on C at once (the other components free); the shortest such path with a signature not seen
+before is the next class, and its own components are detoured around in turn (best first). The graph is
+first cut to the nodes and edges a route at most *reach* long can use (``d(s, u) + |uw| + d(w, g) <=
+reach``, with the graph's exact distances from start and goal), so each layer is small.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import heapq
+import itertools
+import math
+
+import numpy as np
+
+from .geometry import point_segment_distance2
+from .visibility import VisibilityGraph
+
+__all__ = ["ClassPath", "class_paths", "signature", "crossings", "MAX_CONSTRAINED"]
+
+#: The most components whose signature one detour search fixes (3^2 = 9 layers).
+MAX_CONSTRAINED = 2
+
+
+@dataclasses.dataclass(frozen=True)
+class ClassPath:
+    """The shortest path found of one homotopy class: its length, its node indices from start to goal, its
+    h-signature (one count per anchor)."""
+
+    length: float
+    nodes: np.ndarray
+    signature: tuple[int, ...]
+
+
+def signature(polyline: np.ndarray, anchors: np.ndarray) -> tuple[int, ...]:
+    """The h-signature of *polyline* (V, 2): for each anchor (C, 2), the signed count of the polyline's
+    crossings of the ray straight up from it (+1 left to right, -1 right to left)."""
+    polyline = np.asarray(polyline, dtype=float)
+    return tuple(int(v) for v in crossings(polyline[:-1], polyline[1:], anchors).sum(axis=0))
+
+
+def crossings(a: np.ndarray, b: np.ndarray, anchors: np.ndarray) -> np.ndarray:
+    """Signed crossings (E, C) of the segments a -> b (E, 2) with the upward rays from *anchors* (C, 2).
+
+    The half-open rule a.x < x0 <= b.x (left to right) and b.x < x0 <= a.x (right to left) counts a polyline
+    through a vertex on a ray's line once, or not at all when it only touches the line.
+    """
+    ax, ay, bx, by = a[:, :1], a[:, 1:], b[:, :1], b[:, 1:]
+    x0, y0 = anchors[:, 0], anchors[:, 1]
+    right = (ax < x0) & (x0 <= bx)
+    left = (bx < x0) & (x0 <= ax)
+    across = right | left
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y = ay + (x0 - ax) * (by - ay) / np.where(across, bx - ax, 1.0)
+    return (right.astype(np.int64) - left) * (y > y0)
+
+
+def class_paths(graph: VisibilityGraph, first: np.ndarray, k: int, reach: float,
+                max_states: int) -> list[ClassPath]:
+    """Up to *k* classes' shortest paths no longer than *reach*, shortest first, the first being *first*
+    (the node indices of the graph's shortest path); see the module doc.
+
+    A path that visits a node twice, or whose signature counts beyond +-1 for some ray, is a loop and is not
+    a class here. The work is capped at *max_states* layered states (nodes times layers, summed over the
+    Dijkstra runs); fewer than *k* classes come back when the cap is reached or no more classes are found.
+    """
+    search = _Detours(graph, reach)
+    polyline = graph.nodes[first]
+    start = ClassPath(float(np.hypot(*np.diff(polyline, axis=0).T).sum()), first, signature(polyline, graph.anchors))
+    found = [start]
+    seen = {start.signature}
+    heap: list[tuple[float, int, tuple[int, ...], ClassPath]] = []
+    tie = itertools.count()
+    solved: set[tuple[int, ...]] = set()
+    states = 0
+
+    def detour(path: ClassPath, fixed: tuple[int, ...]) -> bool:
+        """Push the paths of every combination on *fixed* plus one more component along *path*; False when
+        the state cap stops it."""
+        nonlocal states
+        for c in search.components_along(path, k):
+            comps = tuple(sorted({*fixed, c}))
+            if len(comps) > MAX_CONSTRAINED or comps in solved:
+                continue
+            cost = 3 ** len(comps) * search.size
+            if states + cost > max_states:
+                return False
+            states += cost
+            solved.add(comps)
+            for candidate in search.solve(comps):
+                heapq.heappush(heap, (candidate.length, next(tie), comps, candidate))
+        return True
+
+    # the detours round the first path's components first; a class found is detoured round in turn only
+    # when those run out (each detour search fixes one more component: 3 times the layers)
+    pending: list[tuple[ClassPath, tuple[int, ...]]] = [(start, ())]
+    going = True
+    while len(found) < k:
+        if not heap:
+            if not pending or not going:
+                break
+            going = detour(*pending.pop(0))
+            continue
+        _, _, comps, path = heapq.heappop(heap)
+        if path.signature in seen or len(set(path.nodes.tolist())) < len(path.nodes) or \
+                max(map(abs, path.signature), default=0) > 1:
+            continue
+        seen.add(path.signature)
+        found.append(path)
+        pending.append((path, comps))
+    return sorted(found, key=lambda p: p.length)
+
+
+class _Detours:
+    """The graph cut to what a route at most *reach* long can use (directed edges u -> w, never out of the
+    goal or into the start), with the layered Dijkstra of :func:`class_paths` over it."""
+
+    def __init__(self, graph: VisibilityGraph, reach: float) -> None:
+        from scipy.sparse.csgraph import dijkstra
+
+        self.graph = graph
+        matrix = graph.matrix()
+        ds, dg = dijkstra(matrix, directed=True, indices=[0, 1], limit=reach * (1 + 1e-9))
+        u = np.repeat(np.arange(matrix.shape[0]), np.diff(matrix.indptr))
+        w, weight = matrix.indices, matrix.data
+        useful = (ds[u] + weight + dg[w] <= reach * (1 + 1e-9)) & (u != 1) & (w != 0)
+        keep = np.flatnonzero(np.isfinite(ds) & np.isfinite(dg) & (ds + dg <= reach * (1 + 1e-9)))
+        self.keep = keep
+        index = np.full(len(graph.nodes), -1)
+        index[keep] = np.arange(keep.size)
+        self.u, self.w, self.weight = index[u[useful]], index[w[useful]], weight[useful]
+        self.size = max(int(keep.size), 1)
+        self.reach = reach
+        self.start, self.goal = int(index[0]), int(index[1])
+
+    def components_along(self, path: ClassPath, k: int) -> list[int]:
+        """The components *path* bends at, in its order; then, up to *k* in all, the others nearest to it
+        (a path that bends at none, a straight one, still has classes round its neighbours)."""
+        comp = self.graph.component[path.nodes]
+        along = list(dict.fromkeys(int(c) for c in comp if c >= 0))
+        anchors = self.graph.anchors
+        if len(along) >= k or len(along) >= len(anchors):
+            return along
+        polyline = self.graph.nodes[path.nodes]
+        a, d = polyline[:-1], np.diff(polyline, axis=0)
+        near = point_segment_distance2(anchors[:, :1], anchors[:, 1:], a[:, 0], a[:, 1], d[:, 0], d[:, 1]).min(axis=1)
+        near[along] = np.inf
+        more = [int(c) for c in np.argsort(near, kind="stable")[: k - len(along)] if math.isfinite(near[c])]
+        return along + more
+
+    def solve(self, comps: tuple[int, ...]) -> list[ClassPath]:
+        """The shortest path (at most *reach* long) of every combination of signature values on the
+        components *comps* that has one: a Dijkstra over 3^|comps| layers of the cut graph."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        if self.start < 0 or self.goal < 0:
+            return []
+        m, n = len(comps), self.size
+        layers = 3 ** m
+        powers = 3 ** np.arange(m)
+        value = (np.arange(layers)[:, None] // powers) % 3 - 1  # (L, m) the signature so far of each layer
+        nodes = self.graph.nodes
+        cross = crossings(nodes[self.keep[self.u]], nodes[self.keep[self.w]], self.graph.anchors[list(comps)])
+        src, dst, weight = [], [], []
+        for layer in range(layers):
+            after = value[layer] + cross  # (E, m)
+            ok = (np.abs(after) <= 1).all(axis=1)
+            src.append(layer * n + self.u[ok])
+            dst.append(((after[ok] + 1) @ powers) * n + self.w[ok])
+            weight.append(self.weight[ok])
+        matrix = coo_matrix((np.concatenate(weight), (np.concatenate(src), np.concatenate(dst))),
+                            shape=(layers * n, layers * n)).tocsr()
+        zero = int((np.zeros(m, dtype=np.int64) + 1) @ powers)
+        dist, pred = dijkstra(matrix, directed=True, indices=zero * n + self.start,  # type: ignore[call-overload]
+                              return_predecessors=True, limit=self.reach * (1 + 1e-9))
+        out = []
+        for layer in range(layers):
+            end = layer * n + self.goal
+            if not np.isfinite(dist[end]):
+                continue
+            order = [end]
+            while order[-1] != zero * n + self.start:
+                order.append(int(pred[order[-1]]))
+            path = self.keep[np.array(order[::-1]) % n]
+            out.append(ClassPath(float(dist[end]), path, signature(nodes[path], self.graph.anchors)))
+        return out

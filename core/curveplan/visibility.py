@@ -1,0 +1,384 @@
+"""The visibility graph of a planar obstacle region, built without all-pairs arrays.
+
+Among polygonal obstacles the shortest path bends only at obstacle vertices where the obstacle's interior
+angle is below 180 degrees, and each of its edges is a free segment tangent to the obstacles at its ends: it
+is a shortest path in the *visibility graph* of start, goal and those vertices (Lozano-Perez and Wesley,
+1979). :class:`Region` is the obstacles as that graph sees them (polygons inside them, grown by the clearance,
+merged); :class:`Visibility` builds the graph's edges, of all pairs or of the pairs a route of at most a given
+length can use (:meth:`Visibility.graph`), in chunks:
+
+1. **pairs**: the nodes a route of length at most *reach* can visit lie in the ellipse ``|s - v| + |v - g| <=
+   reach``, and an edge it can use in ``|s - u| + |u - w| + |w - g| <= reach`` (either way round); rows of
+   the pairs are enumerated a chunk at a time (at most :data:`PAIRS` pairs held), never the (N, N) square;
+2. **tangents**: a segment is kept when it is tangent at its obstacle ends (both neighbours of such an end on
+   one side of its line: a shortest path cannot turn into an obstacle);
+3. **a sure block**: a disc inside each obstacle component (centred at the component's point on surface,
+   radius its distance to the boundary, less a margin), the discs in a uniform grid; points along each
+   segment, from both ends inwards in rounds of growing length, look up the discs of their cells, and a
+   segment that passes through a disc is blocked for certain and dropped. This is the occlusion test that
+   keeps the work near the edges' count in dense fields: most long segments are stopped by the first few
+   obstacles from either end;
+4. **the exact test** of the rest: shapely's STRtree of the components shrunk by a hair (1e-9 of the extent),
+   queried in bulk with the ``intersects`` predicate, each segment cut into pieces a few cells long so that a
+   long segment's box does not cover the whole map. A segment along an edge or through a vertex is free:
+   numerical doubt widens the free space, never narrows it, and the bound stays valid.
+
+The sure block only drops segments that the exact test would drop too, so the graph's edges are those of
+the all-pairs construction (Lozano-Perez and Wesley's) restricted to the ellipse: the same shortest paths.
+
+Written here rather than taken from a library: none of this project's dependencies builds visibility
+graphs; extremitypathfinder and pyvisgraph do, and are measured against this in
+``benchmarks/visibility_scale.py`` (docs/performance.md), but build the whole graph in pure Python.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterator, Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    import scipy.sparse
+    from shapely.geometry.base import BaseGeometry
+
+__all__ = ["Region", "Visibility", "VisibilityGraph", "HAIR", "PAIRS"]
+
+#: How much the obstacles are shrunk for the visibility test, relative to the extent (see the module doc).
+HAIR = 1e-9
+
+#: The most candidate pairs (or segment samples) held at once while the edges are built.
+PAIRS = 1 << 20
+
+#: The most cells per axis of the discs' grid.
+_MAX_CELLS = 2048
+
+
+@dataclasses.dataclass(frozen=True)
+class Region:
+    """The obstacles for the visibility graph: the union of *polygons* (polygons inside the obstacles, holes
+    allowed), grown by a clearance; its components and one point inside each, the *anchors* of the
+    homotopy signatures.
+
+    :ivar geometry: the union, a shapely (Multi)Polygon (empty without obstacles).
+    :ivar parts: its components, in the anchors' order: by the first of the input polygons each holds.
+    :ivar anchors: a point inside each component (C, 2).
+    """
+
+    geometry: BaseGeometry
+    parts: np.ndarray
+    anchors: np.ndarray
+
+    @classmethod
+    def of(cls, polygons: Sequence[BaseGeometry], clearance: float = 0.0, tolerance: float = 0.0) -> Region:
+        """The region of *polygons* grown by *clearance*, each grown corner's arc a polygon whose chords stray
+        at most *tolerance* inside it (shapely's ``buffer`` puts the vertices on the true arcs)."""
+        import shapely  # here, not at the top: importing curveplan should not load it
+
+        polygons = list(polygons)
+        grown = polygons
+        if clearance > 0.0:
+            grown = [shapely.buffer(p, clearance, quad_segs=quad_segments(clearance, tolerance)) for p in polygons]
+        union = shapely.union_all(grown) if grown else shapely.Polygon()
+        if union.is_empty:
+            return cls(union, np.empty(0, dtype=object), np.empty((0, 2)))
+        parts = shapely.get_parts(union)
+        probes = shapely.point_on_surface(np.asarray(polygons, dtype=object))
+        # the first polygon (in the input's order) whose probe lies in each part: a spatial join, not a square
+        probe, part = shapely.STRtree(parts).query(probes, predicate="intersects")
+        first = np.full(len(parts), len(polygons))
+        np.minimum.at(first, part, probe)
+        first[first == len(polygons)] = 0  # (a part holding no probe: as the first)
+        parts = parts[np.argsort(first, kind="stable")]
+        return cls(union, parts, shapely.get_coordinates(shapely.point_on_surface(parts)))
+
+
+def quad_segments(radius: float, tolerance: float) -> int:
+    """How many segments a quarter of a grown corner's arc of *radius* needs so that its chords stray at most
+    *tolerance* inside the arc, as the circles' polygons do (a chord of angle a strays r (1 - cos(a / 2))).
+    Every vertex of the arc's polygon is a graph node, so a finer arc than the circles' costs nodes for
+    nothing: 16 segments a quarter made 14,002 nodes of 1,000 pentagon vertices at a clearance of 0.05, and a
+    48 s graph (docs/warm-start.md)."""
+    if tolerance >= radius:
+        return 1
+    return max(1, math.ceil((math.pi / 2) / (2.0 * math.acos(1.0 - tolerance / radius))))
+
+
+@dataclasses.dataclass(frozen=True)
+class VisibilityGraph:
+    """Nodes (N, 2), start 0 and goal 1, the others the region's convex vertices; ``component`` (N,) the
+    region component of each (-1 for start and goal); undirected edges ``i < j`` with their lengths; the
+    region's anchors (C, 2)."""
+
+    nodes: np.ndarray
+    component: np.ndarray
+    i: np.ndarray
+    j: np.ndarray
+    weight: np.ndarray
+    anchors: np.ndarray
+
+    def matrix(self) -> scipy.sparse.csr_matrix:
+        """The symmetric CSR adjacency matrix (N, N) of edge lengths (sparse: memory linear in the edges)."""
+        from scipy.sparse import coo_matrix
+
+        n = len(self.nodes)
+        both = (np.concatenate([self.i, self.j]), np.concatenate([self.j, self.i]))
+        return coo_matrix((np.concatenate([self.weight, self.weight]), both), shape=(n, n)).tocsr()
+
+
+class Visibility:
+    """What the visibility graph of *region* between *start* and *goal* inside *bounds* is built from: the
+    nodes, their neighbours along their rings, the discs of the sure block and the tree of the exact test.
+
+    :param extent: the scale of the hair the obstacles are shrunk by for the exact test.
+    """
+
+    def __init__(self, region: Region, start: np.ndarray, goal: np.ndarray, bounds: Sequence[float],
+                 extent: float) -> None:
+        import shapely  # here, not at the top: importing curveplan should not load it
+
+        self.region = region
+        self.start, self.goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
+        corners, before, after, component = _convex_vertices(region.parts, bounds)
+        self.nodes = np.vstack([self.start, self.goal, corners])
+        self.component = np.concatenate([[-1, -1], component])
+        self.before = np.vstack([np.zeros((2, 2)), before])
+        self.after = np.vstack([np.zeros((2, 2)), after])
+        self.to_start = np.hypot(*(self.nodes - self.start).T)
+        self.to_goal = np.hypot(*(self.nodes - self.goal).T)
+        self.blocked_ends = False
+        hair = HAIR * extent
+        if region.geometry.is_empty:
+            self.tree = None
+            self.cell = extent
+            return
+        points = shapely.points(self.nodes[:2])
+        self.blocked_ends = bool(shapely.contains(region.geometry, points).any())
+        self.blocked = shapely.get_parts(shapely.buffer(region.geometry, -hair))
+        self.tree = shapely.STRtree(self.blocked)
+        centres = region.anchors
+        radius = shapely.distance(shapely.points(centres), shapely.boundary(region.parts)) - 4.0 * hair
+        self._discs(centres[radius > 0.0], radius[radius > 0.0], bounds)
+
+    def _discs(self, centres: np.ndarray, radius: np.ndarray, bounds: Sequence[float]) -> None:
+        """The discs of the sure block in a uniform grid over *bounds* (CSR lists of each cell's discs); the
+        cell is twice the median radius, or larger when that would make more cells than discs: a cell holds
+        about one disc, and a segment's samples, a cell apart, are as few as that allows."""
+        xmin, xmax, ymin, ymax = bounds
+        span = np.array([xmax - xmin, ymax - ymin], dtype=float)
+        h = 2.0 * float(np.median(radius)) if radius.size else float(span.max())
+        h = max(h, float(np.sqrt(span[0] * span[1] / max(radius.size, 1))), float(span.max()) / _MAX_CELLS)
+        self.cell, self.origin = h, np.array([xmin, ymin], dtype=float)
+        self.shape = np.maximum(np.ceil(span / h).astype(np.int64), 1)
+        self.centres, self.radius2 = centres, radius * radius
+        lo = self._cells(centres - radius[:, None])
+        hi = self._cells(centres + radius[:, None])
+        width = hi - lo + 1
+        disc, k = _ragged(np.zeros(len(centres), dtype=np.int64), width[:, 0] * width[:, 1])
+        cx = lo[disc, 0] + k % width[disc, 0]
+        cy = lo[disc, 1] + k // width[disc, 0]
+        cell = cx * self.shape[1] + cy
+        order = np.argsort(cell, kind="stable")
+        self.items = disc[order]
+        self.heads = np.searchsorted(cell[order], np.arange(self.shape[0] * self.shape[1] + 1))
+
+    def _cells(self, points: np.ndarray) -> np.ndarray:
+        """The (column, row) of the grid cell of each point (K, 2), clipped to the grid."""
+        cell = np.floor((points - self.origin) / self.cell).astype(np.int64)
+        return np.clip(cell, 0, self.shape - 1)
+
+    def graph(self, reach: float = math.inf) -> VisibilityGraph:
+        """The visibility graph's edges that a route from start to goal of length at most *reach* can use
+        (all of them for an infinite *reach*; see the module doc)."""
+        i_parts, j_parts = [], []
+        batch_i: list[np.ndarray] = []
+        batch_j: list[np.ndarray] = []
+        held = 0
+        for i, j in self._pairs(reach):
+            batch_i.append(i)
+            batch_j.append(j)
+            held += i.size
+            if held >= PAIRS:
+                i, j = self._free(np.concatenate(batch_i), np.concatenate(batch_j))
+                i_parts.append(i)
+                j_parts.append(j)
+                batch_i, batch_j, held = [], [], 0
+        if batch_i:
+            i, j = self._free(np.concatenate(batch_i), np.concatenate(batch_j))
+            i_parts.append(i)
+            j_parts.append(j)
+        i = np.concatenate(i_parts) if i_parts else np.empty(0, dtype=np.int64)
+        j = np.concatenate(j_parts) if j_parts else np.empty(0, dtype=np.int64)
+        weight = np.hypot(*(self.nodes[j] - self.nodes[i]).T)
+        return VisibilityGraph(self.nodes, self.component, i, j, weight, self.region.anchors)
+
+    def _pairs(self, reach: float) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """The candidate pairs ``i < j`` within *reach* (the ellipse of the module doc) that are tangent at
+        both ends, a block of rows at a time: each row against every later node of the ellipse, at most
+        :data:`PAIRS` pairs a block (dense arrays, never the (N, N) square).
+
+        Tangent at an obstacle vertex: its two ring neighbours on one side of the segment's line (or on it);
+        start and goal always are."""
+        ds, dg = self.to_start, self.to_goal
+        reach *= 1.0 + 1e-9  # (rounding must not drop an edge of a path exactly *reach* long)
+        inside = np.flatnonzero(ds + dg <= reach) if math.isfinite(reach) else np.arange(len(self.nodes))
+        m = inside.size
+        x, y = self.nodes[inside, 0], self.nodes[inside, 1]
+        bx, by = (self.before[inside] - self.nodes[inside]).T
+        ax, ay = (self.after[inside] - self.nodes[inside]).T
+        corner = inside >= 2
+        r0 = 0
+        while r0 < m - 1:
+            r1 = min(m - 1, r0 + max(1, PAIRS // (m - r0)))
+            r, c = slice(r0, r1), slice(r0 + 1, m)
+            dx = x[None, c] - x[r, None]
+            dy = y[None, c] - y[r, None]
+            # tangent at the row's node (towards the column's) and at the column's (the reverse direction:
+            # both of its cross products change sign, their product does not)
+            keep = ((dx * by[r, None] - dy * bx[r, None]) * (dx * ay[r, None] - dy * ax[r, None]) >= 0.0) | \
+                ~corner[r, None]
+            keep &= ((dx * by[None, c] - dy * bx[None, c]) * (dx * ay[None, c] - dy * ax[None, c]) >= 0.0) | \
+                ~corner[None, c]
+            keep &= np.arange(r0 + 1, m)[None, :] > np.arange(r0, r1)[:, None]
+            a, b = np.nonzero(keep)
+            a += r0
+            b += r0 + 1
+            i, j = inside[a], inside[b]
+            if math.isfinite(reach):
+                d = np.hypot(x[b] - x[a], y[b] - y[a])
+                near = d + np.minimum(ds[i] + dg[j], ds[j] + dg[i]) <= reach
+                i, j = i[near], j[near]
+            yield i, j
+            r0 = r1
+
+    def _free(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs whose segments meet no obstacle: the sure block first, then the exact test."""
+        if self.tree is None or i.size == 0:
+            return i, j
+        open_ = ~self._surely_blocked(self.nodes[i], self.nodes[j])
+        i, j = i[open_], j[open_]
+        return self._exact(i, j)
+
+    def _surely_blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Whether each segment a -> b (K, 2) passes through one of the discs (step 3 of the module doc).
+
+        Sample r of a segment is at ``(k + 0.5) / S`` of it, S = its length in cells (at least 1), k taken from
+        both ends inwards (0, S - 1, 1, S - 2, ...); round q looks at samples 2 (2^q - 1) ... 2 (2^(q+1) - 1)
+        of the segments not yet blocked, so a segment blocked near an end costs a few samples. A disc of a
+        sample's cell blocks the segment when the segment's line passes closer to its centre than its radius
+        at a point between the ends (the ends themselves are never inside a disc: they are outside the
+        obstacles' interiors)."""
+        out = np.zeros(len(a), dtype=bool)
+        if not self.centres.size:
+            return out
+        d = b - a
+        length = np.hypot(*d.T)
+        samples = np.ceil(length / self.cell).astype(np.int64)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ux, uy = d[:, 0] / length, d[:, 1] / length
+        cx, cy = self.centres[:, 0], self.centres[:, 1]
+        active = np.flatnonzero(length > 0.0)
+        lo, width = 0, 2
+        while active.size:
+            count = np.clip(samples[active] - lo, 0, width)
+            for part in _chunks(count, PAIRS):
+                seg, rank = _ragged(np.full(part.size, lo), count[part])
+                seg = active[part][seg]
+                n = samples[seg]
+                half = rank >> 1
+                k = np.where(rank & 1, n - 1 - half, half)
+                points = a[seg] + d[seg] * ((k + 0.5) / n)[:, None]
+                cell = self._cells(points)
+                cell = cell[:, 0] * self.shape[1] + cell[:, 1]
+                first = self.heads[cell]
+                pair, item = _ragged(first, self.heads[cell + 1] - first)
+                disc = self.items[item]
+                seg = seg[pair]
+                vx, vy = cx[disc] - a[seg, 0], cy[disc] - a[seg, 1]
+                along = vx * ux[seg] + vy * uy[seg]
+                across = vx * uy[seg] - vy * ux[seg]
+                hit = (across * across < self.radius2[disc]) & (along >= 0.0) & (along <= length[seg])
+                out[seg[hit]] = True
+            lo += width
+            width *= 2
+            active = active[~out[active] & (samples[active] > lo)]
+        return out
+
+    def _exact(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs whose segments miss every shrunk component (shapely's predicate, in bulk), each segment
+        tested as pieces at most 8 cells long."""
+        import shapely  # here, not at the top: importing curveplan should not load it
+
+        assert self.tree is not None
+        a, b = self.nodes[i], self.nodes[j]
+        d = b - a
+        pieces = np.maximum(np.ceil(np.hypot(*d.T) / (8.0 * self.cell)), 1).astype(np.int64)
+        hit = np.zeros(len(i), dtype=bool)
+        for part in _chunks(pieces, PAIRS // 4):
+            seg, k = _ragged(np.zeros(part.size, dtype=np.int64), pieces[part])
+            seg = part[seg]
+            n = pieces[seg][:, None]
+            ends = np.stack([a[seg] + d[seg] * (k[:, None] / n), a[seg] + d[seg] * ((k[:, None] + 1) / n)], axis=1)
+            last = k + 1 == pieces[seg]
+            ends[last, 1] = b[seg[last]]  # the last piece ends exactly at b (a + (b - a) may round)
+            # the pieces in a tree, queried with the components: each component is prepared once for all
+            # the pieces near it (the other way round, each piece would be prepared for its few components)
+            lines = np.asarray(shapely.linestrings(ends), dtype=object)
+            _, piece = shapely.STRtree(lines).query(self.blocked, predicate="intersects")
+            hit[seg[piece]] = True
+        return i[~hit], j[~hit]
+
+
+def _convex_vertices(parts: np.ndarray, bounds: Sequence[float]
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The vertices of the polygons *parts* whose interior angle is below 180 degrees and that lie strictly
+    inside *bounds*, with each one's neighbours along its ring and the index of its part: ``(vertices,
+    previous, next, part)``, the first three (V, 2). Holes' vertices count, seen from the free side."""
+    import shapely  # here, not at the top: importing curveplan should not load it
+
+    if not len(parts):
+        empty = np.empty((0, 2))
+        return empty, empty, empty, np.empty(0, dtype=np.int64)
+    rings, ring_part = shapely.get_rings(shapely.orient_polygons(parts), return_index=True)
+    coords, ring = shapely.get_coordinates(rings, return_index=True)
+    count = np.bincount(ring, minlength=len(rings))
+    last = np.cumsum(count) - 1
+    keep = np.ones(len(coords), dtype=bool)
+    keep[last] = False  # the closing vertex repeats the first
+    vertex, ring = coords[keep], ring[keep]
+    count -= 1
+    first = np.cumsum(count) - count
+    position = np.arange(len(vertex)) - first[ring]
+    before = vertex[first[ring] + (position - 1) % count[ring]]
+    after = vertex[first[ring] + (position + 1) % count[ring]]
+    # exteriors counterclockwise and holes clockwise: the obstacle is on the left, so a left turn is convex
+    turn = _cross(vertex - before, after - vertex)
+    xmin, xmax, ymin, ymax = bounds
+    inside = (vertex[:, 0] > xmin) & (vertex[:, 0] < xmax) & (vertex[:, 1] > ymin) & (vertex[:, 1] < ymax)
+    keep = (turn > 0.0) & inside
+    return vertex[keep], before[keep], after[keep], ring_part[ring[keep]]
+
+
+def _ragged(first: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Runs of consecutive integers, run r being ``first[r]`` to ``first[r] + count[r] - 1``, laid end to end:
+    ``(run, value)`` of every element."""
+    run = np.repeat(np.arange(len(count)), count)
+    return run, np.arange(run.size) - (np.cumsum(count) - count)[run] + np.asarray(first)[run]
+
+
+def _chunks(count: np.ndarray, most: int) -> Iterator[np.ndarray]:
+    """Consecutive index ranges of *count* whose sums stay near *most* (one row at least each)."""
+    total = np.cumsum(count)
+    start = 0
+    while start < len(count):
+        base = total[start - 1] if start else 0
+        stop = max(start + 1, int(np.searchsorted(total, base + most, side="right")))
+        yield np.arange(start, min(stop, len(count)))
+        start = stop
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The z-component of the cross product of 2-D vectors (N, 2) (numpy's cross deprecates 2-D vectors)."""
+    return u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
