@@ -104,23 +104,28 @@ def class_paths(graph: VisibilityGraph, first: np.ndarray, k: int, reach: float,
                 heapq.heappush(heap, (candidate.length, next(tie), comps, candidate))
         return True
 
-    # the detours round the first path's components first; a class found is detoured round in turn only
-    # when those run out (each detour search fixes one more component: 3 times the layers)
-    pending: list[tuple[ClassPath, tuple[int, ...]]] = [(start, ())]
+    # best first, as in Lawler's k shortest paths: a path popped (of a new class or not) is detoured round
+    # (one more component fixed: 3 times the layers) before any longer path is taken, since the paths of
+    # its fixed signature values may hold other, longer classes that one more fixed component tells apart;
+    # cut at MAX_CONSTRAINED fixed components and at the state cap
+    pending: list[tuple[float, int, ClassPath, tuple[int, ...]]] = [(start.length, next(tie), start, ())]
     going = True
     while len(found) < k:
-        if not heap:
-            if not pending or not going:
-                break
-            going = detour(*pending.pop(0))
+        if going and pending and (not heap or pending[0][0] <= heap[0][0]):
+            _, _, path, comps = heapq.heappop(pending)
+            going = detour(path, comps)
             continue
+        if not heap:
+            break
         _, _, comps, path = heapq.heappop(heap)
-        if path.signature in seen or len(set(path.nodes.tolist())) < len(path.nodes) or \
-                max(map(abs, path.signature), default=0) > 1:
+        if len(set(path.nodes.tolist())) < len(path.nodes) or max(map(abs, path.signature), default=0) > 1:
+            continue
+        if len(comps) < MAX_CONSTRAINED:
+            heapq.heappush(pending, (path.length, next(tie), path, comps))
+        if path.signature in seen:
             continue
         seen.add(path.signature)
         found.append(path)
-        pending.append((path, comps))
     return sorted(found, key=lambda p: p.length)
 
 
@@ -136,7 +141,7 @@ class _Detours:
         ds, dg = dijkstra(matrix, directed=True, indices=[0, 1], limit=reach * (1 + 1e-9))
         u = np.repeat(np.arange(matrix.shape[0]), np.diff(matrix.indptr))
         w, weight = matrix.indices, matrix.data
-        useful = (ds[u] + weight + dg[w] <= reach * (1 + 1e-9)) & (u != 1) & (w != 0)
+        useful = (ds[u] + weight + dg[w] <= reach * (1 + 1e-9)) & np.isfinite(ds[u] + dg[w]) & (u != 1) & (w != 0)
         keep = np.flatnonzero(np.isfinite(ds) & np.isfinite(dg) & (ds + dg <= reach * (1 + 1e-9)))
         self.keep = keep
         index = np.full(len(graph.nodes), -1)
@@ -145,20 +150,31 @@ class _Detours:
         self.size = max(int(keep.size), 1)
         self.reach = reach
         self.start, self.goal = int(index[0]), int(index[1])
+        self._cross: dict[int, np.ndarray] = {}
+
+    def _crossings(self, comp: int) -> np.ndarray:
+        """The crossings (E,) of the cut graph's edges with the ray of component *comp* (kept for the next
+        search that fixes it)."""
+        if comp not in self._cross:
+            nodes = self.graph.nodes
+            self._cross[comp] = crossings(nodes[self.keep[self.u]], nodes[self.keep[self.w]],
+                                          self.graph.anchors[[comp]])[:, 0]
+        return self._cross[comp]
 
     def components_along(self, path: ClassPath, k: int) -> list[int]:
-        """The components *path* bends at, in its order; then, up to *k* in all, the others nearest to it
-        (a path that bends at none, a straight one, still has classes round its neighbours)."""
+        """The components *path* bends at, in its order; then, up to 2 *k* in all, the others nearest to it
+        (a path that bends at none, a straight one, still has classes round its neighbours; among
+        demo/circles the fourth class passes a circle the shortest path does not touch)."""
         comp = self.graph.component[path.nodes]
         along = list(dict.fromkeys(int(c) for c in comp if c >= 0))
         anchors = self.graph.anchors
-        if len(along) >= k or len(along) >= len(anchors):
+        if len(along) >= 2 * k or len(along) >= len(anchors):
             return along
         polyline = self.graph.nodes[path.nodes]
         a, d = polyline[:-1], np.diff(polyline, axis=0)
         near = point_segment_distance2(anchors[:, :1], anchors[:, 1:], a[:, 0], a[:, 1], d[:, 0], d[:, 1]).min(axis=1)
         near[along] = np.inf
-        more = [int(c) for c in np.argsort(near, kind="stable")[: k - len(along)] if math.isfinite(near[c])]
+        more = [int(c) for c in np.argsort(near, kind="stable")[: 2 * k - len(along)] if math.isfinite(near[c])]
         return along + more
 
     def solve(self, comps: tuple[int, ...]) -> list[ClassPath]:
@@ -174,7 +190,7 @@ class _Detours:
         powers = 3 ** np.arange(m)
         value = (np.arange(layers)[:, None] // powers) % 3 - 1  # (L, m) the signature so far of each layer
         nodes = self.graph.nodes
-        cross = crossings(nodes[self.keep[self.u]], nodes[self.keep[self.w]], self.graph.anchors[list(comps)])
+        cross = np.column_stack([self._crossings(c) for c in comps])
         src, dst, weight = [], [], []
         for layer in range(layers):
             after = value[layer] + cross  # (E, m)

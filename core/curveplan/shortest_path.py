@@ -54,7 +54,11 @@ FIRST_SLACK = 0.001
 #: until *k* classes are found. Small first: among 2,000 pentagons four classes lie within 0.2% of L, and
 #: the graph of a wide reach is most of the whole one; the last, infinite, is the whole graph (scenes of
 #: few obstacles have few classes, far apart: paper/combination-1's are 1.59 and 1.76 times L).
-CLASS_SLACKS = (0.01, 0.04, 0.16, 0.64, math.inf)
+CLASS_SLACKS = (0.02, 0.16, math.inf)
+
+#: A visibility graph of at most this many nodes is built whole at once, for the shortest path and for the
+#: classes (building it for a reach costs more in repeated builds than it saves).
+SMALL = 600
 
 
 @dataclasses.dataclass(frozen=True)
@@ -129,8 +133,9 @@ def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0,
     scenario's order) each holds.
 
     The classes after the first are found by detours round the components along the shortest path and
-    along each class found (:func:`curveplan.homotopy.class_paths`), among routes at most 1.01 times the
-    shortest path's length (then 1.04 times, and so on, when fewer than *k* are found, :data:`CLASS_SLACKS`):
+    along each class found (:func:`curveplan.homotopy.class_paths`), among routes at most 1.02 times the
+    shortest path's length (then 1.16 times, then any, when fewer than *k* are found, :data:`CLASS_SLACKS`;
+    at once any in a graph of at most :data:`SMALL` nodes):
     a class found is the shortest
     path of its class, but the classes found are not always the *k* shortest. Loops (a node visited twice, a
     ray crossed twice one way) are not classes. The work is capped at *max_states* layered search states;
@@ -172,7 +177,12 @@ class _Plan:
     @functools.cached_property
     def _first(self) -> tuple[VisibilityGraph | None, float, np.ndarray | None]:
         """The graph the shortest path was found in, its length and its node indices (inf and None when
-        start and goal are not connected)."""
+        start and goal are not connected).
+
+        A graph of at most :data:`SMALL` nodes is built whole at once. A larger one is built for a reach:
+        when its shortest path is no longer than the reach, it is the shortest path of the whole graph;
+        when it is longer, it is still a collision-free path, and the next reach is its length (which then
+        holds the shortest path for certain); when there is none, the slack grows 4 times."""
         from scipy.sparse.csgraph import dijkstra
 
         vis = self.visibility
@@ -180,22 +190,26 @@ class _Plan:
             return None, math.inf, None
         straight = float(np.hypot(*(vis.goal - vis.start)))
         slack = FIRST_SLACK * max(straight, 1e-3 * self.extent)
+        reach = math.inf if len(vis.nodes) <= SMALL else straight + slack
         while True:
-            reach = straight + slack
             if reach >= 3.0 * self.extent:  # every pair of points in the bounds is within it: all the graph
                 reach = math.inf
             graph = vis.graph(reach)
             # (scipy-stubs type `indices` as an array only; scipy documents and accepts an int, giving 1-D results)
             dist, pred = dijkstra(graph.matrix(), directed=False, indices=0,  # type: ignore[call-overload]
-                                  return_predecessors=True, limit=reach)
-            if np.isfinite(dist[1]):
+                                  return_predecessors=True)
+            if np.isfinite(dist[1]) and dist[1] <= reach:
                 order = [1]
                 while order[-1] != 0:
                     order.append(int(pred[order[-1]]))
                 return graph, float(dist[1]), np.array(order[::-1])
             if reach == math.inf:
                 return graph, math.inf, None
-            slack *= 4.0
+            if np.isfinite(dist[1]):
+                reach = float(dist[1])
+            else:
+                slack *= 4.0
+                reach = straight + slack
 
     def shortest(self) -> ShortestPath:
         graph, length, order = self._first
@@ -212,10 +226,12 @@ class _Plan:
         if k == 1:
             return [first]
         found = []
-        for slack in CLASS_SLACKS:
+        # (with C components there are at most 2^C classes without loops: no wider reach finds more)
+        most = min(k, 2 ** min(len(graph.anchors), 30))
+        for slack in CLASS_SLACKS if len(graph.nodes) > SMALL else (math.inf,):
             reach = length * (1.0 + slack)
             found = class_paths(self.visibility.graph(reach), order, k, reach, max_states)
-            if len(found) >= k:
+            if len(found) >= most:
                 break
         return [first] + [ShortestPath(p.length, graph.nodes[p.nodes], p.signature) for p in found[1:]]
 

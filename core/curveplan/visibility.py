@@ -9,7 +9,7 @@ length can use (:meth:`Visibility.graph`), in chunks:
 
 1. **pairs**: the nodes a route of length at most *reach* can visit lie in the ellipse ``|s - v| + |v - g| <=
    reach``, and an edge it can use in ``|s - u| + |u - w| + |w - g| <= reach`` (either way round); rows of
-   the pairs are enumerated a chunk at a time (at most :data:`PAIRS` pairs held), never the (N, N) square;
+   the pairs are enumerated a block at a time (at most :data:`PAIRS` pairs), never the (N, N) square;
 2. **tangents**: a segment is kept when it is tangent at its obstacle ends (both neighbours of such an end on
    one side of its line: a shortest path cannot turn into an obstacle);
 3. **a sure block**: a disc inside each obstacle component (centred at the component's point on surface,
@@ -49,8 +49,13 @@ __all__ = ["Region", "Visibility", "VisibilityGraph", "HAIR", "PAIRS"]
 #: How much the obstacles are shrunk for the visibility test, relative to the extent (see the module doc).
 HAIR = 1e-9
 
-#: The most candidate pairs (or segment samples) held at once while the edges are built.
-PAIRS = 1 << 20
+#: The most candidate pairs (or segment samples, or segment pieces) one step of the edges' construction
+#: holds: small enough for its dozen temporary arrays to stay in the processor's cache (blocks of 2^20
+#: pairs took 7 times as long as blocks of 2^15 among 10 circles, in page faults).
+PAIRS = 1 << 15
+
+#: How many tangent pairs are gathered before the sure block and the exact test run on them.
+_BATCH = 1 << 18
 
 #: The most cells per axis of the discs' grid.
 _MAX_CELLS = 2048
@@ -81,10 +86,10 @@ class Region:
         grown = polygons
         if clearance > 0.0:
             grown = [shapely.buffer(p, clearance, quad_segs=quad_segments(clearance, tolerance)) for p in polygons]
-        union = shapely.union_all(grown) if grown else shapely.Polygon()
-        if union.is_empty:
-            return cls(union, np.empty(0, dtype=object), np.empty((0, 2)))
-        parts = shapely.get_parts(union)
+        parts = _merged(grown)
+        if not len(parts):
+            return cls(shapely.Polygon(), parts, np.empty((0, 2)))
+        union: BaseGeometry = parts[0] if len(parts) == 1 else shapely.multipolygons(parts)
         probes = shapely.point_on_surface(np.asarray(polygons, dtype=object))
         # the first polygon (in the input's order) whose probe lies in each part: a spatial join, not a square
         probe, part = shapely.STRtree(parts).query(probes, predicate="intersects")
@@ -93,6 +98,26 @@ class Region:
         first[first == len(polygons)] = 0  # (a part holding no probe: as the first)
         parts = parts[np.argsort(first, kind="stable")]
         return cls(union, parts, shapely.get_coordinates(shapely.point_on_surface(parts)))
+
+
+def _merged(polygons: list[BaseGeometry]) -> np.ndarray:
+    """The components of the union of *polygons*: ``shapely.union_all`` of those that meet another one (found
+    by an STRtree query of the polygons with themselves), the others as they are. Maps and generated fields
+    are mostly apart: among 2,000 pentagons the union took 1.0 s, the query 0.01 s."""
+    import shapely  # here, not at the top: importing curveplan should not load it
+
+    pieces = shapely.get_parts(np.asarray(polygons, dtype=object))
+    pieces = pieces[~shapely.is_empty(pieces)]
+    if not pieces.size:
+        return pieces
+    if not shapely.is_valid(pieces).all():
+        return shapely.get_parts(shapely.union_all(pieces))  # (GEOS's union mends what it can)
+    a, b = shapely.STRtree(pieces).query(pieces, predicate="intersects")
+    meets = np.zeros(len(pieces), dtype=bool)
+    meets[a[a != b]] = True
+    if not meets.any():
+        return pieces
+    return np.concatenate([pieces[~meets], shapely.get_parts(shapely.union_all(pieces[meets]))])
 
 
 def quad_segments(radius: float, tolerance: float) -> int:
@@ -156,7 +181,8 @@ class Visibility:
             return
         points = shapely.points(self.nodes[:2])
         self.blocked_ends = bool(shapely.contains(region.geometry, points).any())
-        self.blocked = shapely.get_parts(shapely.buffer(region.geometry, -hair))
+        blocked = shapely.get_parts(shapely.buffer(region.parts, -hair))  # (each apart: 10 times faster)
+        self.blocked = blocked[~shapely.is_empty(blocked)]
         self.tree = shapely.STRtree(self.blocked)
         centres = region.anchors
         radius = shapely.distance(shapely.points(centres), shapely.boundary(region.parts)) - 4.0 * hair
@@ -200,7 +226,7 @@ class Visibility:
             batch_i.append(i)
             batch_j.append(j)
             held += i.size
-            if held >= PAIRS:
+            if held >= _BATCH:
                 i, j = self._free(np.concatenate(batch_i), np.concatenate(batch_j))
                 i_parts.append(i)
                 j_parts.append(j)
@@ -316,7 +342,7 @@ class Visibility:
         d = b - a
         pieces = np.maximum(np.ceil(np.hypot(*d.T) / (8.0 * self.cell)), 1).astype(np.int64)
         hit = np.zeros(len(i), dtype=bool)
-        for part in _chunks(pieces, PAIRS // 4):
+        for part in _chunks(pieces, PAIRS):
             seg, k = _ragged(np.zeros(part.size, dtype=np.int64), pieces[part])
             seg = part[seg]
             n = pieces[seg][:, None]
