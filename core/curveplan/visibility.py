@@ -36,7 +36,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterator, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -89,7 +89,7 @@ class Region:
         parts = _merged(grown)
         if not len(parts):
             return cls(shapely.Polygon(), parts, np.empty((0, 2)))
-        union: BaseGeometry = parts[0] if len(parts) == 1 else shapely.multipolygons(parts)
+        union = cast("BaseGeometry", parts[0] if len(parts) == 1 else shapely.multipolygons(parts))
         probes = shapely.point_on_surface(np.asarray(polygons, dtype=object))
         # the first polygon (in the input's order) whose probe lies in each part: a spatial join, not a square
         probe, part = shapely.STRtree(parts).query(probes, predicate="intersects")
