@@ -3,7 +3,7 @@
 Scenes of m regular pentagons (5 m vertices) on a jittered grid in the 10 x 10 box, start and goal at
 opposite corners, clearance 0 and 0.05; the time of ``shortest_path`` (the visibility graph and scipy's
 Dijkstra; computed once per problem, cached per process by the engine) and of ``shortest_paths`` with the
-warm start's four homotopy classes (the h-signature Dijkstra, capped at 200,000 states). Best of --repeat
+warm start's four homotopy classes (the detours of curveplan.homotopy). Best of --repeat
 calls, each on a fresh scenario object (the engine's cache is not involved: these are the functions
 themselves).
 
@@ -22,7 +22,7 @@ import numpy as np
 
 import curveplan
 from curveplan.problem import HOMOTOPY_CLASSES
-from curveplan.shortest_path import shortest_path, shortest_paths
+from curveplan.shortest_path import clear_cache, shortest_path, shortest_paths
 
 #: Obstacle vertex counts measured, 5 per pentagon.
 VERTICES = (10, 100, 1000)
@@ -48,6 +48,7 @@ def best(call: Callable[[], Any], repeat: int) -> tuple[float, Any]:
     """The fastest of *repeat* calls, in seconds, and the last call's answer."""
     seconds, out = math.inf, None
     for _ in range(repeat):
+        clear_cache()
         started = time.perf_counter()
         out = call()
         seconds = min(seconds, time.perf_counter() - started)
@@ -79,10 +80,9 @@ def main() -> None:
 
 def _nodes(scenario: curveplan.Scenario, clearance: float) -> int:
     """How many nodes the visibility graph has (start, goal and the region's convex vertices)."""
-    from curveplan.shortest_path import _visibility_graph
+    from curveplan.shortest_path import scenario_visibility
 
-    graph = _visibility_graph(scenario, clearance)
-    return 0 if graph is None else len(graph.nodes)
+    return len(scenario_visibility(scenario, clearance).nodes)
 
 
 if __name__ == "__main__":

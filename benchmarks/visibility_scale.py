@@ -21,6 +21,7 @@ subprocess, with the old code's time for the same, against the search's own time
 ``seconds``, which leave the warm start out).
 
 Run:  python benchmarks/visibility_scale.py [scale|warm] [--cap 300] [--plot docs/figures/visibility_scale.png]
+      python benchmarks/visibility_scale.py plot OUT.png TABLE.md ...   (the figure of saved scale tables)
 (the output goes into docs/performance.md, "Issue 22: the lower bound at scale").
 """
 
@@ -293,7 +294,23 @@ def warm(cap: float) -> None:
               f"{'/'.join(map(str, new['classes']))} | {new['search_seconds']:.3f} | {old_cell} |", flush=True)
 
 
+def plot_tables(paths: list[str], out: str) -> None:
+    """The figure of the scale tables printed (by one or several runs) into the files *paths*."""
+    rows = []
+    for path in paths:
+        with open(path) as f:
+            for line in f:
+                cells = [c.strip() for c in line.strip().strip("|").split("|")]
+                if len(cells) == 6 and cells[2] in METHODS and cells[1].isdigit():
+                    rows.append({"kind": cells[0], "vertices": int(cells[1]), "method": cells[2],
+                                 "seconds": float(cells[3]), "memory_mb": float(cells[4])})
+    _plot(rows, out)
+
+
 def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "plot":  # plot OUT TABLE.md ...
+        plot_tables(sys.argv[3:], sys.argv[2])
+        return
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         if sys.argv[2] == "warm":
             print(json.dumps(warm_child(sys.argv[3], sys.argv[4])))

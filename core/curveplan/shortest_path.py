@@ -41,7 +41,7 @@ if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
 
 __all__ = ["ShortestPath", "shortest_path", "shortest_paths", "shortest_path_among", "signature",
-           "obstacle_region"]
+           "obstacle_region", "scenario_visibility", "clear_cache"]
 
 #: How far the polygon of a circle or curve-bounded kind may stray inside the obstacle, relative to the
 #: scenario's extent: the bound is looser by at most about this much per obstacle passed.
@@ -51,10 +51,11 @@ OUTLINE_TOLERANCE = 1e-4
 FIRST_SLACK = 0.001
 
 #: The reaches of the classes' search after the shortest path's length L: L (1 + s) for each s in turn,
-#: until *k* classes are found. Small first: among 2,000 pentagons four classes lie within 0.2% of L, and
-#: the graph of a wide reach is most of the whole one; the last, infinite, is the whole graph (scenes of
-#: few obstacles have few classes, far apart: paper/combination-1's are 1.59 and 1.76 times L).
-CLASS_SLACKS = (0.02, 0.16, math.inf)
+#: until *k* classes are found. Small first: among 2,000 pentagons four classes lie within 0.1% of L, and
+#: the graph of a wide reach is most of the whole one (0.005 first instead of 0.02: a fifth less time
+#: there); the last, infinite, is the whole graph (scenes of few obstacles have few classes, far apart:
+#: paper/combination-1's are 1.59 and 1.76 times L).
+CLASS_SLACKS = (0.005, 0.04, 0.32, math.inf)
 
 #: A visibility graph of at most this many nodes is built whole at once, for the shortest path and for the
 #: classes (building it for a reach costs more in repeated builds than it saves).
@@ -115,6 +116,17 @@ def shortest_path_among(obstacles: BaseGeometry | Sequence[Any], start: Sequence
                  extent).shortest()
 
 
+def scenario_visibility(scenario: Scenario, clearance: float = 0.0) -> Visibility:
+    """What :func:`shortest_path` builds the visibility graph of *scenario* from (its nodes, region, and
+    :meth:`~curveplan.visibility.Visibility.graph`), for the same *clearance*; shared with the next call."""
+    return _plan(scenario, clearance).visibility
+
+
+def clear_cache() -> None:
+    """Forget the visibility kept from the last calls (benchmarks timing fresh calls on equal scenarios)."""
+    _plan.cache_clear()
+
+
 def _straight(scenario: Scenario) -> ShortestPath:
     """The segment from start to goal: the lower bound used outside the plane."""
     line = np.array([scenario.start, scenario.goal], dtype=float)
@@ -133,8 +145,8 @@ def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0,
     scenario's order) each holds.
 
     The classes after the first are found by detours round the components along the shortest path and
-    along each class found (:func:`curveplan.homotopy.class_paths`), among routes at most 1.02 times the
-    shortest path's length (then 1.16 times, then any, when fewer than *k* are found, :data:`CLASS_SLACKS`;
+    along each class found (:func:`curveplan.homotopy.class_paths`), among routes at most 1.005 times the
+    shortest path's length (then 1.04, 1.32 times, then any, when fewer than *k* are found, :data:`CLASS_SLACKS`;
     at once any in a graph of at most :data:`SMALL` nodes):
     a class found is the shortest
     path of its class, but the classes found are not always the *k* shortest. Loops (a node visited twice, a
@@ -228,9 +240,10 @@ class _Plan:
         found = []
         # (with C components there are at most 2^C classes without loops: no wider reach finds more)
         most = min(k, 2 ** min(len(graph.anchors), 30))
-        for slack in CLASS_SLACKS if len(graph.nodes) > SMALL else (math.inf,):
+        whole = len(graph.nodes) <= SMALL  # (then the first path's graph is the whole graph)
+        for slack in CLASS_SLACKS if not whole else (math.inf,):
             reach = length * (1.0 + slack)
-            found = class_paths(self.visibility.graph(reach), order, k, reach, max_states)
+            found = class_paths(graph if whole else self.visibility.graph(reach), order, k, reach, max_states)
             if len(found) >= most:
                 break
         return [first] + [ShortestPath(p.length, graph.nodes[p.nodes], p.signature) for p in found[1:]]
