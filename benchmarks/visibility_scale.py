@@ -276,14 +276,14 @@ def warm_child(scene: str, code: str) -> dict[str, Any]:
     return out
 
 
-def warm(cap: float) -> None:
+def warm(cap: float, scenes: tuple[str, ...] = WARM_SCENES) -> None:
     print(f"Made by `python benchmarks/visibility_scale.py warm --cap {cap:g}`: lower bound + the warm start's "
           "classes (4 margins x 4 classes), fresh process; the search at 20 x 25 (GWO, cubic Bezier, 700 "
           "samples, init shortest-path).\n")
     print("| scene | obstacles | lower bound s | bound + classes s | classes found | search s (20 x 25) | "
           "before issue 22: bound + classes s |")
     print("|---|---:|---:|---:|---|---:|---:|")
-    for scene in WARM_SCENES:
+    for scene in scenes:
         new = _run_child(["warm", scene, "new"], cap)
         old = _run_child(["warm", scene, "old"], cap)
         if new is None:
@@ -323,11 +323,12 @@ def main() -> None:
     parser.add_argument("--plot", default=None, help="where to save the figure of the scale table")
     parser.add_argument("--methods", default=",".join(METHODS))
     parser.add_argument("--sizes", default=",".join(map(str, SIZES)))
+    parser.add_argument("--scenes", default=",".join(WARM_SCENES), help="the warm mode's scenes")
     args = parser.parse_args()
     if args.mode == "scale":
         scale(args.cap, args.plot, tuple(args.methods.split(",")), tuple(int(s) for s in args.sizes.split(",")))
     else:
-        warm(args.cap)
+        warm(args.cap, tuple(args.scenes.split(",")))
 
 
 if __name__ == "__main__":

@@ -55,7 +55,7 @@ FIRST_SLACK = 0.001
 #: the graph of a wide reach is most of the whole one (0.005 first instead of 0.02: a fifth less time
 #: there); the last, infinite, is the whole graph (scenes of few obstacles have few classes, far apart:
 #: paper/combination-1's are 1.59 and 1.76 times L).
-CLASS_SLACKS = (0.005, 0.04, 0.32, math.inf)
+CLASS_SLACKS = (0.005, 0.015, 0.05, 0.32, math.inf)
 
 #: A visibility graph of at most this many nodes is built whole at once, for the shortest path and for the
 #: classes (building it for a reach costs more in repeated builds than it saves).
@@ -134,7 +134,7 @@ def _straight(scenario: Scenario) -> ShortestPath:
 
 
 def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0,
-                   max_states: int = 1_000_000) -> list[ShortestPath]:
+                   max_states: int = 200_000) -> list[ShortestPath]:
     """The shortest collision-free polylines from start to goal of up to *k* distinct homotopy classes
     (routes that pass the obstacles on different sides), shortest first; the first is :func:`shortest_path`.
 
@@ -146,7 +146,7 @@ def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0,
 
     The classes after the first are found by detours round the components along the shortest path and
     along each class found (:func:`curveplan.homotopy.class_paths`), among routes at most 1.005 times the
-    shortest path's length (then 1.04, 1.32 times, then any, when fewer than *k* are found, :data:`CLASS_SLACKS`;
+    shortest path's length (then 1.015, 1.05, 1.32 times, then any, when fewer than *k* are found, :data:`CLASS_SLACKS`;
     at once any in a graph of at most :data:`SMALL` nodes):
     a class found is the shortest
     path of its class, but the classes found are not always the *k* shortest. Loops (a node visited twice, a
