@@ -276,7 +276,7 @@ def warm_child(scene: str, code: str) -> dict[str, Any]:
     return out
 
 
-def warm(cap: float, scenes: tuple[str, ...] = WARM_SCENES) -> None:
+def warm(cap: float, scenes: tuple[str, ...] = WARM_SCENES, codes: tuple[str, ...] = ("new", "old")) -> None:
     print(f"Made by `python benchmarks/visibility_scale.py warm --cap {cap:g}`: lower bound + the warm start's "
           "classes (4 margins x 4 classes), fresh process; the search at 20 x 25 (GWO, cubic Bezier, 700 "
           "samples, init shortest-path).\n")
@@ -284,8 +284,12 @@ def warm(cap: float, scenes: tuple[str, ...] = WARM_SCENES) -> None:
           "before issue 22: bound + classes s |")
     print("|---|---:|---:|---:|---|---:|---:|")
     for scene in scenes:
-        new = _run_child(["warm", scene, "new"], cap)
-        old = _run_child(["warm", scene, "old"], cap)
+        new = _run_child(["warm", scene, "new"], cap) if "new" in codes else None
+        old = _run_child(["warm", scene, "old"], cap) if "old" in codes else None
+        if "new" not in codes:
+            print(f"| {scene} | before issue 22 only | | {old['total_seconds']:.2f} |" if old else
+                  f"| {scene} | before issue 22 only | | > {cap:g} |", flush=True)
+            continue
         if new is None:
             print(f"| {scene} | - | - | > {cap:g} | - | - | - |", flush=True)
             continue
@@ -324,11 +328,12 @@ def main() -> None:
     parser.add_argument("--methods", default=",".join(METHODS))
     parser.add_argument("--sizes", default=",".join(map(str, SIZES)))
     parser.add_argument("--scenes", default=",".join(WARM_SCENES), help="the warm mode's scenes")
+    parser.add_argument("--codes", default="new,old", help="the warm mode's code: new, old (before issue 22)")
     args = parser.parse_args()
     if args.mode == "scale":
         scale(args.cap, args.plot, tuple(args.methods.split(",")), tuple(int(s) for s in args.sizes.split(",")))
     else:
-        warm(args.cap, tuple(args.scenes.split(",")))
+        warm(args.cap, tuple(args.scenes.split(",")), tuple(args.codes.split(",")))
 
 
 if __name__ == "__main__":
