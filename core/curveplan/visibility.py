@@ -18,10 +18,11 @@ length can use (:meth:`Visibility.graph`), in chunks:
    segment that passes through a disc is blocked for certain and dropped. This is the occlusion test that
    keeps the work near the edges' count in dense fields: most long segments are stopped by the first few
    obstacles from either end;
-4. **the exact test** of the rest: shapely's STRtree of the components shrunk by a hair (1e-9 of the extent),
-   queried in bulk with the ``intersects`` predicate, each segment cut into pieces a few cells long so that a
-   long segment's box does not cover the whole map. A segment along an edge or through a vertex is free:
-   numerical doubt widens the free space, never narrows it, and the bound stays valid.
+4. **the exact test** of the rest: shapely's ``intersects`` of the segments and the components shrunk by a
+   hair (1e-9 of the extent), in bulk: each segment cut into pieces a few cells long (so that a long
+   segment's box does not cover the whole map), the pieces in an STRtree queried with the components. A
+   segment along an edge or through a vertex is free: numerical doubt widens the free space, never narrows
+   it, and the bound stays valid.
 
 The sure block only drops segments that the exact test would drop too, so the graph's edges are those of
 the all-pairs construction (Lozano-Perez and Wesley's) restricted to the ellipse: the same shortest paths.
