@@ -241,7 +241,6 @@ def test_lower_bound_lies_between_the_straight_line_and_the_grid_optimum(plugins
     assert bound < data.queries[700].length - 1.0  # a long query: any-angle is strictly shorter
 
 
-@pytest.mark.xfail(strict=True, reason="shortest_path.py reads outline() only; branch visgraph adds interiors()")
 def test_lower_bound_inside_a_courtyard_is_the_straight_line() -> None:
     scenario = Scenario(name="t", bounds=(-1, 11, -1, 11), start=(2.5, 2.5), goal=(4.5, 5.5),
                         obstacles=(Polygon(vertices=OUTER, holes=HOLES),))
