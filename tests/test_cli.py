@@ -7,6 +7,7 @@ import copy
 import io
 import json
 import pathlib
+import re
 import subprocess
 import sys
 
@@ -327,3 +328,140 @@ def test_every_example_config_loads(path) -> None:
         assert load_study(path).cells
     else:
         assert curveplan.load_config(path).optimizers
+
+
+# -- what a new user hit (issue 23) ---------------------------------------------------------------------------
+
+SMALL = """
+[scenario]
+name = "demo/five-obstacles"
+[path]
+samples = 50
+[[optimizer]]
+name = "gwo"
+population = 6
+iterations = 3
+seed = 1
+[[optimizer]]
+name = "ga"
+population = 6
+iterations = 3
+seed = 1
+"""
+
+
+SMALL_STUDY = """
+[scenario]
+name = "demo/five-obstacles"
+[path]
+samples = 50
+[optimizer]
+name = "gwo"
+population = 6
+iterations = 3
+[study]
+seeds = 1
+"""
+
+
+class _Terminal(io.StringIO):
+    """A standard error that says it is a terminal."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+def _cli_on(argv: list[str], err: io.StringIO) -> tuple[int, str, str]:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        status = main(argv)
+    return status, out.getvalue(), err.getvalue()
+
+
+@pytest.mark.parametrize("terminal, quiet", [(True, False), (True, True), (False, False)])
+def test_run_shows_progress_on_a_terminal_only_and_prints_what_runs_first(terminal, quiet, tmp_path) -> None:
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL)
+    folder = tmp_path / "out"
+    argv = ["run", str(path), "--out", str(folder), *(["--quiet"] if quiet else [])]
+    status, out, err = _cli_on(argv, _Terminal() if terminal else io.StringIO())
+    assert status == 0
+    if terminal and not quiet:  # a bar per optimizer, counting evaluations; the first one names its setup
+        assert "gwo (building the problem, the lower bound)" in err and "ga" in err and "ev/s" in err
+        assert "24/24" in err  # 6 x (3 + 1) evaluations, the budget
+    else:
+        assert err == ""
+    if not quiet:
+        first = out.splitlines()[0]
+        assert first == "demo/five-obstacles: bezier path, analytic checker, death constraint; running gwo, ga"
+    reference = curveplan.run(curveplan.load_config(path))
+    assert _without_timings(json.loads((folder / "result.json").read_text())) == \
+        _without_timings(json.loads(curveplan.output.dumps(reference.to_dict())))
+
+
+def test_help_names_every_command_without_markup(capsys) -> None:
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = capsys.readouterr().out
+    assert "`" not in text
+    description = text.split("\n\n")[1]
+    for command in ("run", "evaluate", "study", "plugins", "schema", "paper"):
+        assert command in description
+
+
+def test_plugins_columns_fit_long_distribution_names(install_plugin, capsys) -> None:
+    install_plugin("a_very_long_distribution_name_for_curveplan", "import curveplan\n"
+                   "from curveplan_builtins.gwo import GreyWolf\n"
+                   "class Wolf(GreyWolf):\n    name = 'long-wolf'\n"
+                   "@curveplan.hookimpl\ndef curveplan_register_optimizers():\n    return [Wolf]\n")
+    assert main(["plugins"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    version = re.compile(rf" ({re.escape(curveplan.__version__)}|1\.2) ")
+    starts = {version.search(line).start() for line in lines}
+    assert len(starts) == 1  # the version column starts at one place on every line
+    assert any("a-very-long-distribution-name-for-curveplan  1.2" in line for line in lines)
+
+
+def test_run_on_a_study_file_says_to_use_curveplan_study(rejects) -> None:
+    rejects(SMALL + "[study]\nseeds = 2\n", "study: ", "curveplan study")
+
+
+def test_output_folders_follow_the_umask(tmp_path) -> None:
+    import os
+    import stat
+
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL)
+    old = os.umask(0o027)
+    try:
+        assert main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "out").stat().st_mode) == 0o750
+
+
+def test_out_may_be_a_link_to_a_folder_and_stays_one(tmp_path) -> None:
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL)
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    for force in ([], ["--force"]):  # into the empty target, then replacing what it holds
+        assert main(["run", str(path), "--out", str(tmp_path / "link"), "--quiet", *force]) == 0
+        assert (tmp_path / "link").is_symlink() and (tmp_path / "real" / "result.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "real", "small.toml"]  # nothing left aside
+
+
+@pytest.mark.parametrize("command", ["run", "study"])
+def test_an_empty_out_is_refused(command, tmp_path, monkeypatch) -> None:
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL if command == "run" else SMALL_STUDY)
+    monkeypatch.chdir(tmp_path)
+    status, out, err = _cli([command, str(path), "--out", ""])
+    assert status == 2 and err.count("\n") == 1 and "--out" in err and "empty" in err
+    assert not (tmp_path / "results").exists()
+
+
+def test_paper_prints_its_results_on_stdout(tmp_path) -> None:
+    status, out, err = _cli(["paper", "--seeds", "1", "--cases", "rectangle", "--out", str(tmp_path / "p")])
+    assert status == 0 and "paper/rectangle (bezier): " in out and "wrote " in out.splitlines()[-1]
+    assert "paper/rectangle" not in err and "wrote" not in err

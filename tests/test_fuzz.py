@@ -236,7 +236,7 @@ def test_bad_out_folders_are_refused_before_any_work(out, tmp_path, capsys, monk
               "file": path}[out]
     if out == "dangling":
         target.symlink_to(tmp_path / "nowhere")
-    monkeypatch.setattr("curveplan.cli.run", lambda *a, **k: pytest.fail("the run started"))
+    monkeypatch.setattr("curveplan.cli.run_one", lambda *a, **k: pytest.fail("the run started"))
     status, _, err = cli(["run", str(path), "--out", str(target)], capsys)
     assert_one_line_error(status, err, "--out")
 

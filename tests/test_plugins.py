@@ -661,3 +661,32 @@ def test_a_hookwrapper_sees_every_registration_call() -> None:
 
     plugins = get_plugin_manager(autoload=False, extra=[Wrapper()])
     assert len(seen) == 6 and "gwo" in plugins.optimizers  # one call per built-in optimizer module
+
+
+def test_a_misspelt_name_in_plugins_disable_is_one_warning_line(mixed, caplog) -> None:
+    mixed["plugins"] = {"disable": ["gwoo"]}
+    with caplog.at_level("WARNING", logger="curveplan"):
+        config = curveplan.load_config(mixed)
+    assert "gwo" in config.plugins.optimizers  # not an error: a shared config may name a plugin not installed
+    (record,) = [r for r in caplog.records if "disable" in r.getMessage()]
+    message = record.getMessage()
+    assert message.startswith("<dict>: plugins.disable: no installed plugin is named 'gwoo'")
+    assert "did you mean 'gwo'?" in message and "Known plugins: " in message and "'ga'" not in message
+    assert "\n" not in message and ", gwo, " in message
+    caplog.clear()
+    mixed["plugins"] = {"disable": ["ga"]}
+    with caplog.at_level("WARNING", logger="curveplan"):
+        curveplan.load_config(mixed)
+    assert not caplog.records  # a name that exists (and is now blocked) is no mistake
+
+
+def test_a_plugin_that_prints_while_loading_leaves_plugins_json_valid(install_plugin, capsys) -> None:
+    install_plugin("chatty_curveplan", "import curveplan\nprint('hello from import')\n"
+                   "@curveplan.hookimpl\ndef curveplan_register_scenarios():\n    print('hello from a hook')\n"
+                   "    return []\n")
+    from curveplan.cli import main
+
+    assert main(["plugins", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["plugins"]
+    assert "hello from import" in captured.err and "hello from a hook" in captured.err

@@ -244,7 +244,7 @@ def test_cli_study_prints_a_summary(tmp_path, capsys) -> None:
     out = tmp_path / "out"
     assert main(["study", str(write(tmp_path)), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "4 cells x 2 seeds = 8 runs; 8 run now" in printed and "bspline-5/gwo" in printed
+    assert "4 cells x 2 seeds = 8 runs\n  8 run now" in printed and "bspline-5/gwo" in printed
     assert main(["study", str(write(tmp_path)), "--out", str(out), "--quiet"]) == 0
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == ""
@@ -338,7 +338,9 @@ def test_sigterm_then_rerun_does_only_the_missing_runs(tmp_path, install_plugin)
 
     path, out = write(tmp_path, _GATED), tmp_path / "out"
     status, err, finished = _interrupted_study(install_plugin("study_gate", _GATE), path, out, [], 5, signal.SIGTERM)
-    assert status == 130 and err.strip().splitlines()[-1] == "curveplan: error: interrupted"
+    assert status == 130 and err.strip().splitlines()[-1] == (
+        f"curveplan: error: interrupted: 5 of 12 runs are saved in {out}; run the same command again to do the "
+        "other 7")
     assert finished == 5
     resumed = curveplan.study(path, out, report=False)
     assert resumed.ran == 12 - 5 and len(resumed.records) == 12
@@ -471,7 +473,33 @@ def test_sigint_on_dask_local_then_rerun_does_only_the_missing_runs(tmp_path, in
     path, out = write(tmp_path, _GATED), tmp_path / "out"
     status, err, finished = _interrupted_study(install_plugin("study_gate", _GATE), path, out, ["--dask", "local"],
                                                4, signal.SIGINT)
-    assert status == 130 and err.strip().splitlines()[-1] == "curveplan: error: interrupted"
+    assert status == 130 and err.strip().splitlines()[-1] == (
+        f"curveplan: error: interrupted: {finished} of 12 runs are saved in {out}; run the same command again to "
+        f"do the other {12 - finished}")
     assert finished in (4, 5)  # the other worker's run may finish before the client stops
     resumed = curveplan.study(path, out, report=False)
     assert resumed.ran == 12 - finished and len(resumed.records) == 12
+
+
+def test_a_study_says_what_runs_before_the_runs(tmp_path, monkeypatch, capsys) -> None:
+    from curveplan.studies import runner
+
+    real, printed = runner.execute, []
+
+    def execute(task):
+        printed.append(capsys.readouterr().out)
+        return real(task)
+
+    monkeypatch.setattr(runner, "execute", execute)
+    assert main(["study", str(write(tmp_path)), "--out", str(tmp_path / "out")]) == 0
+    assert printed[0].endswith("study.toml: 4 cells x 2 seeds = 8 runs\n") and printed[1:] == [""] * 7
+
+
+def test_a_family_options_key_crossed_with_a_grid_of_families_hints_at_variants(tmp_path, capsys) -> None:
+    text = STUDY.replace("[path]\n", "[path]\ncontrol_points = 5\n").replace(
+        '[study.grid]\n"optimizer.name" = ["ga", "gwo"]', '[study.grid]\n"path.family" = ["bspline", "bezier"]')
+    text = text.split("[[study.variants]]")[0]
+    assert main(["study", str(write(tmp_path, text)), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "path.control_points: unknown key" in err and "cell 'bezier'" in err
+    assert "[[study.variants]]" in err and "path.family" in err.split("(in ")[1]

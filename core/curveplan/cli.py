@@ -1,4 +1,8 @@
-"""The ``curveplan`` command line: ``run``, ``evaluate``, ``plugins`` and the commands plugins add.
+"""The ``curveplan`` command line: ``run``, ``evaluate``, ``study``, ``plugins``, ``schema`` and the commands
+plugins add (``paper``).
+
+While ``run`` works, a progress bar per optimizer (tqdm) shows on stderr when stderr is a terminal, unless
+``--quiet``; what runs is printed before the runs.
 
 Results go to standard output; warnings and progress go to standard error through the ``curveplan`` logger
 (``-q`` keeps only warnings and errors, ``-v`` adds debug lines). A user's mistake (a bad config, an unknown
@@ -13,23 +17,25 @@ only once, by :func:`load_config` (which honours the config's ``[plugins] disabl
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import errno
 import logging
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from . import __version__
-from .config import load_config
+from .config import OptimizerSpec, load_config
 from .errors import ConfigError, CurveplanError
 from .interfaces import Command
 from .manager import get_plugin_manager
 from .options import MAX_MAGNITUDE
 from .output import dumps, output_folder
-from .run import build_problem, run
+from .result import OptimizeResult
+from .run import Report, build_problem, problem_for, run_one, versions
 from .studies import add_parallel_arguments, load_study, study
 
 __all__ = ["main"]
@@ -48,7 +54,9 @@ _log = logging.getLogger("curveplan")
 
 
 def _parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="curveplan", description=__doc__.splitlines()[0])
+    names = [*_CORE_COMMANDS, *(c.name for c in commands if c.name not in _CORE_COMMANDS)]
+    parser = argparse.ArgumentParser(prog="curveplan", description="Plan collision-free routes as parametric "
+                                     f"curves searched by meta-heuristics. Commands: {', '.join(names)}.")
     parser.add_argument("--version", action="version", version=f"curveplan {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks for errors")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="also print debug lines on stderr")
@@ -118,10 +126,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_BROKEN_PIPE
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:  # a study says what it saved (the message), a run keeps its old folder
         if debug:
             raise
-        _error("interrupted")
+        _error(f"interrupted: {err}" if str(err) else "interrupted")
         return EXIT_INTERRUPTED
     except OSError as err:
         if debug or err.errno not in (errno.ENOSPC, errno.EIO, errno.EDQUOT):
@@ -198,11 +206,24 @@ def _run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     config = load_config(args.config, seed=args.seed)
     loaded = time.perf_counter()
-    folder = output_folder(args.out if args.out else Path("results") / Path(args.config).stem, force=args.force)
+    folder = output_folder(_out(args), force=args.force)
     out = folder.path
     quiet = args.quiet or args.less > 0
+    if not quiet:  # what runs, before the runs: a long run is not silent
+        labels = ", ".join(_printable(spec.label or spec.name) for spec in config.optimizers)
+        print(_printable(f"{config.scenario.name}: {config.path.name} path, {config.checker.name} checker, "
+                         f"{config.constraint.name} constraint; running {labels}"), flush=True)
     _log.debug("running %d optimizer(s) of %s", len(config.optimizers), config.source)
-    report = run(config)
+    bars = not quiet and sys.stderr.isatty()
+    runs, warm = [], False
+    for i, spec in enumerate(config.optimizers):
+        setup = ["the problem", "the lower bound"] if i == 0 else []
+        if spec.init == "shortest-path" and not warm:  # computed once, by the first run that starts from it
+            setup.append("the warm start")
+            warm = True
+        with _progress(spec, setup, show=bars) as callback:
+            runs.append(run_one(config, spec, callback=callback))
+    report = Report(config=config.resolved, versions=versions(config), runs=tuple(runs), problem=problem_for(config))
     ran = time.perf_counter()
     data = report.to_dict()
 
@@ -218,9 +239,7 @@ def _run(args: argparse.Namespace) -> int:
     if not quiet:
         bound = report.problem.lower_bound
         what = "shortest collision-free polyline" if config.scenario.dim == 2 else "straight start-goal distance"
-        print(f"{_printable(config.scenario.name)}: lower bound {bound:.6g}, the {what} (the ratio's denominator)")
-        print(f"  {config.path.name} path, {config.checker.name} checker, "
-              f"{config.constraint.name} constraint")
+        print(f"  lower bound {bound:.6g}, the {what} (the ratio's denominator)")
         for r, d in zip(report.runs, data["runs"]):
             length = "-" if d["length"] is None else f"{d['length']:.6g}"
             found = d["first_feasible_iteration"]
@@ -246,11 +265,46 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+@contextlib.contextmanager
+def _progress(spec: OptimizerSpec, setup: Sequence[str], *,
+              show: bool) -> Iterator[Callable[[OptimizeResult], None] | None]:
+    """A progress bar on stderr for one optimizer's run, counting its evaluations (tqdm), or None when not
+    *show*. Until the first iteration the bar names what the run's *setup* builds (the problem and its lower
+    bound for the first run, the warm start for the first that starts from it), which may take a while."""
+    if not show:
+        yield None
+        return
+    from tqdm import tqdm
+
+    label = _printable(spec.label or spec.name)
+    total = spec.budget.evaluations
+    desc = f"{label} (building {', '.join(setup)})" if setup else label
+    with tqdm(total=total, unit="ev", desc=desc, file=sys.stderr, dynamic_ncols=True) as bar:
+        bar.refresh()
+
+        def callback(result: OptimizeResult) -> None:
+            if bar.desc != label:
+                bar.set_description(label, refresh=False)
+            bar.update(min(result.nfev, total) - bar.n)
+
+        yield callback
+
+
+def _out(args: argparse.Namespace) -> Path:
+    """The output folder: ``--out``, or ``results/<config name>``; an empty ``--out`` is refused (it would
+    silently mean the default)."""
+    if args.out is None:
+        return Path("results") / Path(args.config).stem
+    if not args.out:
+        raise ConfigError("--out", "expected a folder name, got an empty string")
+    return Path(args.out)
+
+
 def _study(args: argparse.Namespace) -> int:
     import signal
 
     checked = load_study(args.config)
-    out = Path(args.out) if args.out else Path("results") / Path(args.config).stem
+    out = _out(args)
     quiet = args.quiet or args.less > 0
     runs = len(checked.cells) * len(checked.seeds)
     _log.debug("study %s: %d cells x %d seeds", checked.source, len(checked.cells), len(checked.seeds))
@@ -258,14 +312,20 @@ def _study(args: argparse.Namespace) -> int:
     def terminate(signum: int, frame: object) -> None:
         raise KeyboardInterrupt  # finished runs are on disk already; the rerun does the rest
 
+    if not quiet:  # what runs, before the runs
+        print(f"{_printable(checked.source)}: {len(checked.cells)} cells x {len(checked.seeds)} seeds = {runs} runs",
+              flush=True)
     previous = signal.signal(signal.SIGTERM, terminate)
     try:
         result = study(checked, out, jobs=args.jobs, dask=args.dask, progress=not quiet)
+    except KeyboardInterrupt:
+        saved = _saved_runs(out, {cell.key(seed) for cell, seed in checked.runs()})
+        raise KeyboardInterrupt(f"{saved} of {runs} runs are saved in {out}; run the same command again to do "
+                                f"the other {runs - saved}") from None
     finally:
         signal.signal(signal.SIGTERM, previous)
     if not quiet:
-        print(f"{_printable(checked.source)}: {len(checked.cells)} cells x {len(checked.seeds)} seeds = {runs} runs; "
-              f"{result.ran} run now, {runs - result.ran} found finished; {result.seconds:.1f} s wall time "
+        print(f"  {result.ran} run now, {runs - result.ran} found finished; {result.seconds:.1f} s wall time "
               f"(loading {checked.seconds:.1f} s), the runs' own time {result.run_seconds:.1f} s")
         width = max((len(c.scenario) for c in checked.cells), default=0)
         for row in result.summary():
@@ -275,6 +335,22 @@ def _study(args: argparse.Namespace) -> int:
         written = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
         print(_printable(f"wrote {out}: {', '.join(written)}"))
     return 0
+
+
+def _saved_runs(out: Path, keys: set[str]) -> int:
+    """How many of the runs *keys* the study's runs.jsonl in *out* holds (complete lines; what a rerun
+    reuses)."""
+    import json
+
+    try:
+        lines = (out / "runs.jsonl").read_text(encoding="utf-8").splitlines()
+    except OSError:
+        return 0
+    found = set()
+    for line in lines:
+        with contextlib.suppress(ValueError, TypeError, AttributeError):
+            found.add(json.loads(line).get("key"))
+    return len(found & keys)
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -298,10 +374,13 @@ def _plugins(args: argparse.Namespace) -> int:
         print(dumps({"plugins": [vars(i) for i in infos],
                      "broken": [dataclasses.asdict(b) for b in plugins.broken]}, indent=2))
         return 0
-    for i in infos:
-        print(f"{i.kind:<19} {i.name:<22} {i.distribution} {i.version:<8} {i.plugin}")
-    for b in plugins.broken:
-        print(f"{'broken plugin':<19} {b.plugin:<22} {b.distribution} {b.version:<8} {b.entry_point}: {b.error}")
+    rows = [[i.kind, i.name, i.distribution, i.version, i.plugin] for i in infos]
+    rows += [["broken plugin", b.plugin, b.distribution, b.version, f"{b.entry_point}: {b.error}"]
+             for b in plugins.broken]
+    rows = [[_printable(cell) for cell in row] for row in rows]
+    widths = [max((len(row[c]) for row in rows), default=0) for c in range(4)]  # columns sized to content
+    for row in rows:
+        print("  ".join(cell.ljust(w) for cell, w in zip(row, widths)) + "  " + row[4])
     return 0
 
 

@@ -184,6 +184,9 @@ def _check_nesting(data: Any, source: str) -> None:
 
 def _load(data: dict[str, Any], source: str, seed: int | None, plugins: Plugins | None, base: str | None) -> Config:
     for key in data:
+        if key == "study" and key not in TABLES:
+            raise ConfigError(key, "this is a study file (a run config plus [study]): run it with `curveplan "
+                              f"study FILE`; a run config's tables are {', '.join(TABLES)}")
         if key not in TABLES:
             raise ConfigError(key, f"unknown table; valid tables: {', '.join(TABLES)}")
     for key in ("scenario", "optimizer"):
@@ -191,7 +194,7 @@ def _load(data: dict[str, Any], source: str, seed: int | None, plugins: Plugins 
             raise ConfigError(key, "missing required table")
     plugin_table = parse_options(PluginsTable, _table(data.get("plugins", {}), "plugins"), "plugins")
     if plugins is None:
-        plugins = get_plugin_manager(blocked=plugin_table.disable)
+        plugins = get_plugin_manager(blocked=plugin_table.disable, source=source)
 
     scenario, scenario_dict = _scenario(_table(data["scenario"], "scenario"), plugins, base)
 

@@ -17,11 +17,16 @@ Environment:
 - ``CURVEPLAN_DISABLE_PLUGINS=a,b``: block these plugin names (the module's last name for built-ins,
   ``gwo``; entry-point names for others), as ``[plugins] disable`` does in a config.
 - ``CURVEPLAN_TRACE_PLUGINS=1``: print every hook call to standard error (pluggy's tracing).
+
+What a plugin prints while it loads (on import or in a registration hook) goes to standard error, so that
+standard output holds only a command's results (``curveplan plugins --json`` stays valid JSON).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import difflib
 import importlib
 import importlib.metadata
 import logging
@@ -108,6 +113,7 @@ class Plugins:
 
     :param sources: plugin name -> where it came from, for every plugin registered by name.
     :param broken: the plugins that already failed to load (registration is not undone for them).
+    :param known: every plugin name installed here, registered or blocked (:attr:`known`).
     """
 
     obstacle_kinds: Registry[type[Obstacle]]
@@ -119,11 +125,14 @@ class Plugins:
     commands: Registry[Command]
 
     def __init__(self, pm: pluggy.PluginManager, sources: dict[str, _Source] | None = None,
-                 broken: Iterable[BrokenPlugin] = ()) -> None:
+                 broken: Iterable[BrokenPlugin] = (), known: Iterable[str] = ()) -> None:
         self.pm = pm
         self._sources = dict(sources or {})
         self.broken: list[BrokenPlugin] = list(broken)
-        contributions = self._collect()
+        #: The plugin names installed here, registered or blocked: what ``[plugins] disable`` may name.
+        self.known: frozenset[str] = frozenset(known) | {n for n, p in pm.list_name_plugin() if p is not None}
+        with contextlib.redirect_stdout(sys.stderr):  # a plugin's prints must not mix with the results
+            contributions = self._collect()
         notes = tuple(str(b) for b in self.broken)
         for attr, (_, kind, plural) in _KINDS.items():
             registry: Registry[Any] = Registry(kind, plural, notes=notes)
@@ -274,19 +283,43 @@ def _load_entry_points(pm: pluggy.PluginManager, sources: dict[str, _Source], br
 
 
 def get_plugin_manager(*, autoload: bool | None = None, extra: Iterable[object] = (),
-                       blocked: Iterable[str] = ()) -> Plugins:
+                       blocked: Iterable[str] = (), source: str | None = None) -> Plugins:
     """Build a plugin manager with the built-ins, entry-point plugins and *extra*, and its registries.
 
     A plugin that fails to load is skipped and listed in :attr:`Plugins.broken` (see the module docstring).
 
     :param autoload: load entry-point plugins; default: unless ``CURVEPLAN_DISABLE_PLUGIN_AUTOLOAD`` is set.
     :param extra: plugin objects (modules, classes, instances) to register as well, e.g. in tests.
-    :param blocked: plugin names not to register, added to ``CURVEPLAN_DISABLE_PLUGINS``.
+    :param blocked: plugin names not to register, added to ``CURVEPLAN_DISABLE_PLUGINS`` (a config's
+        ``[plugins] disable``). A name no installed plugin has is reported in one warning line (naming
+        *source*, the key, the known plugin names and the closest one), not refused: a config shared between
+        machines may disable a plugin that is not installed on this one.
     :raises pluggy.PluginValidationError: a plugin of *extra* implements a hook that does not exist or with
         arguments its spec does not have.
     Two plugins that provide one name of one kind are reported in one warning line each; the name is then
     ambiguous (:meth:`Registry.get` raises :class:`DuplicatePluginError`) and everything else works.
     """
+    with contextlib.redirect_stdout(sys.stderr):  # a plugin that prints on import must not mix with the results
+        plugins = _build(autoload, extra, blocked := list(blocked))
+    env = os.environ.get("CURVEPLAN_DISABLE_PLUGINS", "")
+    for key, names in (("CURVEPLAN_DISABLE_PLUGINS", env.split(",")), ("plugins.disable", blocked)):
+        for name in (n.strip() for n in names):
+            if name and name not in plugins.known:
+                _warn_unknown(name, key, source, plugins.known)
+    return plugins
+
+
+def _warn_unknown(name: str, key: str, source: str | None, known: Iterable[str]) -> None:
+    """One warning line: *key* disables *name*, which no installed plugin has."""
+    known = sorted(known)
+    close = difflib.get_close_matches(name, known, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    where = f"{source}: " if source else ""
+    _log.warning("%s%s: no installed plugin is named %r, so disabling it does nothing%s Known plugins: %s",
+                 where, key, name, hint or ".", ", ".join(known))
+
+
+def _build(autoload: bool | None, extra: Iterable[object], blocked: Iterable[str]) -> Plugins:
     pm = pluggy.PluginManager(PROJECT)
     pm.add_hookspecs(hookspecs)
     if os.environ.get("CURVEPLAN_TRACE_PLUGINS"):
@@ -297,16 +330,19 @@ def get_plugin_manager(*, autoload: bool | None = None, extra: Iterable[object] 
         pm.set_blocked(name)
     sources: dict[str, _Source] = {}
     broken: list[BrokenPlugin] = []
+    known: set[str] = set()
     for module in importlib.import_module(BUILTINS).PLUGINS:
         name = module.rsplit(".", 1)[-1]
+        known.add(name)
         if not pm.is_blocked(name):
             _register(pm, name, lambda m=module: importlib.import_module(m), _curveplan_source(module), sources,
                       broken)
     if autoload is None:
         autoload = not os.environ.get("CURVEPLAN_DISABLE_PLUGIN_AUTOLOAD")
     if autoload:
+        known.update(ep.name for ep in importlib.metadata.entry_points(group=PROJECT))
         _load_entry_points(pm, sources, broken)
     for plugin in extra:
         pm.register(plugin)
     pm.check_pending()
-    return Plugins(pm, sources, broken)
+    return Plugins(pm, sources, broken, known)

@@ -51,23 +51,31 @@ class OutputFolder:
         :raises ConfigError: on ``--out`` when writing fails (the previous content is kept) or when another
             run filled the folder meanwhile and *force* is not set.
         """
-        parent = self.path.parent
+        target = self._target()
+        parent = target.parent
         try:
             parent.mkdir(parents=True, exist_ok=True)
-            staging = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=parent))
+            staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))
         except OSError as err:
             raise _unwritable(self.path, err) from None
         try:
             files(staging)
-            self._replace(staging)
+            _chmod_per_umask(staging)
+            self._replace(staging, target)
         except OSError as err:
             raise _unwritable(self.path, err) from None
         finally:
             shutil.rmtree(staging, ignore_errors=True)
 
-    def _replace(self, staging: Path) -> None:
+    def _target(self) -> Path:
+        """The folder the staging folder replaces: :attr:`path`, or the folder it links to when it is a
+        symbolic link (the link stays; its target gets the new content, as ``cp`` or ``tar`` would write
+        through it)."""
+        return Path(os.path.realpath(self.path)) if self.path.is_symlink() else self.path
+
+    def _replace(self, staging: Path, target: Path) -> None:
         try:
-            staging.rename(self.path)  # atomic; replaces a missing or empty folder
+            staging.rename(target)  # atomic; replaces a missing or empty folder
             return
         except OSError as err:
             if err.errno not in (errno.ENOTEMPTY, errno.EEXIST):
@@ -75,20 +83,33 @@ class OutputFolder:
         if not self.force:
             raise ConfigError("--out", f"{str(self.path)!r} was filled by another run meanwhile; pass --force to "
                               "replace it")
-        aside = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".old", dir=self.path.parent))
+        aside = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
         aside.rmdir()
-        self.path.rename(aside)
-        staging.rename(self.path)
+        target.rename(aside)
+        staging.rename(target)
         shutil.rmtree(aside, ignore_errors=True)
+
+
+def _chmod_per_umask(folder: Path) -> None:
+    """Give *folder* the mode ``mkdir`` would (0777 less the umask): ``tempfile.mkdtemp`` makes it 0700,
+    private, which a results folder is not. What is in it was made by ``open`` and ``mkdir`` and follows the
+    umask already."""
+    umask = os.umask(0)  # the only way to read it; set back at once
+    os.umask(umask)
+    folder.chmod(0o777 & ~umask)
 
 
 def output_folder(path: str | os.PathLike[str], *, force: bool = False) -> OutputFolder:
     """Check, before any work is done, that results can go to the folder *path*; nothing is created yet.
 
     :param force: replace a folder that already holds files (without it, such a folder is refused).
-    :raises ConfigError: on ``--out`` when *path* is a file or a dangling link, holds files and *force* is not
+    A symbolic link to a folder is followed (:meth:`OutputFolder.write` fills its target).
+
+    :raises ConfigError: on ``--out`` when *path* is empty, is a file or a dangling link, holds files and *force* is not
         set, has a name too long for its file system, or its nearest existing parent is not a writable folder.
     """
+    if not os.fspath(path):
+        raise ConfigError("--out", "expected a folder name, got an empty string")
     out = Path(path)
     shown = repr(str(out)) if len(str(out)) <= 80 else repr(str(out)[:77] + "...")
     parent = out

@@ -22,7 +22,6 @@ like Figs. 12a-17), and the scene with the published routes (``<case>-published.
 from __future__ import annotations
 
 import argparse
-import logging
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from importlib.resources import files
@@ -300,7 +299,7 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cases", metavar="A,B", help="comma-separated subset of the cases, e.g. "
                         "triangle,combination-1 (default: all seven)")
     add_parallel_arguments(parser)
-    parser.add_argument("--quiet", action="store_true", help="no progress on standard error (as the global -q)")
+    parser.add_argument("--quiet", action="store_true", help="no progress and no results printed (as the global -q)")
     parser.add_argument("--force", action="store_true", help="replace what a previous run left in --out")
 
 
@@ -323,8 +322,9 @@ def _run(args: argparse.Namespace) -> int:
         len(checked[0].seeds), f" --cases {args.cases}" if args.cases else "", args.out)
 
     def progress(line: str) -> None:
+        """A result line (a case's figures, the files written) on standard output, as the README says."""
         if not quiet:
-            logging.getLogger("curveplan.paper").info(line)
+            print(line, flush=True)
 
     folder = output_folder(args.out, force=args.force)
     written: list[Path] = []

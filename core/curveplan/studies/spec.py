@@ -116,6 +116,21 @@ def load_study(study: str | os.PathLike[str] | Mapping[str, Any], *, plugins: Pl
     return dataclasses.replace(checked, seconds=time.perf_counter() - start)
 
 
+#: The key of each table that names its plugin; that plugin's options are the table's other keys.
+_NAMING_KEYS = {"path": "family", "checker": "backend", "optimizer": "name"}
+
+
+def _variants_hint(err: ConfigError, grid: Mapping[str, Any]) -> str:
+    """A hint for a cell's unknown key in a table whose plugin the grid varies (``[path] control_points``
+    with ``"path.family" = ["bspline", "bezier"]``): such options go in ``[[study.variants]]``."""
+    table = (err.key or "").split(".")[0].split("[")[0]
+    naming = f"{table}.{_NAMING_KEYS.get(table, '')}"
+    if not err.message.startswith("unknown key") or naming not in grid:
+        return ""
+    return (f"; the grid varies {naming}, and this key belongs to another {table} plugin: set it in a "
+            f"[[study.variants]] table together with the {naming} it belongs to (docs/studies.md)")
+
+
 def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> Study:
     study_table, base = parse_study(data)
     grid, variants, scenarios, seeds = (study_table.grid, study_table.variants, study_table.scenarios,
@@ -148,14 +163,14 @@ def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> S
                 manager_key = tuple(disable) if isinstance(disable, (list, tuple)) else ()
                 if plugins is None and manager_key not in managers:
                     try:
-                        managers[manager_key] = get_plugin_manager(blocked=manager_key)
+                        managers[manager_key] = get_plugin_manager(blocked=manager_key, source=source)
                     except CurveplanError as err:
                         raise ConfigError("plugins.disable", f"{err} (in {where})") from None
                 try:
                     loaded = load_config(config, plugins=plugins or managers[manager_key])
                     problem_for(loaded)
                 except ConfigError as err:
-                    raise ConfigError(err.key, f"{err.message} (in {where})") from None
+                    raise ConfigError(err.key, f"{err.message} (in {where}){_variants_hint(err, grid)}") from None
                 resolved = copy.deepcopy(loaded.resolved)
                 name = loaded.scenario.name
                 label = label or loaded.optimizers[0].name
