@@ -150,8 +150,8 @@ TABLE_3_SEEDS = """\
 def test_the_paper_command_makes_todays_table(tmp_path, capsys) -> None:
     out = tmp_path / "paper"
     assert main(["paper", "--seeds", "3", "--cases", "triangle,combination-1", "--out", str(out)]) == 0
-    err = capsys.readouterr().err
-    assert "[1/4] paper/triangle (bezier)" in err and "[4/4] paper/triangle (polynomial)" in err
+    printed = capsys.readouterr().out  # results on stdout
+    assert "[1/4] paper/triangle (bezier)" in printed and "[4/4] paper/triangle (polynomial)" in printed
     md = (out / "paper.md").read_text()
     table = [line.replace("| paper/", "| ").removesuffix(" |") for line in md.splitlines()
              if line.startswith(("| paper/", "- paper/"))]

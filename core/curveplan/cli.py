@@ -312,12 +312,14 @@ def _study(args: argparse.Namespace) -> int:
     def terminate(signum: int, frame: object) -> None:
         raise KeyboardInterrupt  # finished runs are on disk already; the rerun does the rest
 
-    if not quiet:  # what runs, before the runs
-        print(f"{_printable(checked.source)}: {len(checked.cells)} cells x {len(checked.seeds)} seeds = {runs} runs",
-              flush=True)
+    def started(todo: int) -> None:  # what runs, before the runs
+        if not quiet:
+            print(f"{_printable(checked.source)}: {len(checked.cells)} cells x {len(checked.seeds)} seeds = {runs} "
+                  "runs", flush=True)
+
     previous = signal.signal(signal.SIGTERM, terminate)
     try:
-        result = study(checked, out, jobs=args.jobs, dask=args.dask, progress=not quiet)
+        result = study(checked, out, jobs=args.jobs, dask=args.dask, progress=not quiet, started=started)
     except KeyboardInterrupt:
         saved = _saved_runs(out, {cell.key(seed) for cell, seed in checked.runs()})
         raise KeyboardInterrupt(f"{saved} of {runs} runs are saved in {out}; run the same command again to do "

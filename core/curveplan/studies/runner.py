@@ -8,7 +8,7 @@ import logging
 import os
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from ..errors import ConfigError
@@ -27,13 +27,16 @@ _log = logging.getLogger("curveplan")
 
 
 def study(study: str | os.PathLike[str] | Mapping[str, Any] | Study, out: str | os.PathLike[str], *,
-          jobs: int = 1, dask: str | None = None, progress: bool = False, report: bool = True) -> StudyResult:
+          jobs: int = 1, dask: str | None = None, progress: bool = False, report: bool = True,
+          started: Callable[[int], None] | None = None) -> StudyResult:
     """Run a study file into the folder *out*: every run not already finished there, then the tables (and,
     with *report*, tests.csv, report.md and its figures).
 
     :param jobs: worker processes (1: in this process).
     :param dask: ``"local"`` for a local Dask cluster of two single-threaded workers, or a scheduler's address.
     :param progress: a progress bar with ETA on stderr.
+    :param started: called with the number of runs to do once they are about to start (after the folder is
+        checked and a Dask scheduler answered), e.g. to say what runs.
     :raises ConfigError: a mistake in the study (before anything runs) or an unusable *out*.
     """
     checked = study if isinstance(study, Study) else load_study(study)
@@ -58,6 +61,8 @@ def study(study: str | os.PathLike[str] | Mapping[str, Any] | Study, out: str | 
         with contextlib.ExitStack() as stack:
             # connect first: an unreachable scheduler is one error line, not a progress bar stuck at 0
             client = stack.enter_context(dask_client(dask)) if dask is not None and todo else None
+            if started is not None:
+                started(len(todo))
             bar = None
             if progress and todo:
                 from tqdm import tqdm
