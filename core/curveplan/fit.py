@@ -16,14 +16,10 @@ import numpy as np
 if TYPE_CHECKING:
     from .interfaces import PathFamily
 
-__all__ = ["fit", "least_squares_at", "fit_control_points", "arc_length_points", "shifted_copies", "FIT_POINTS",
-           "REFINE_EVALUATIONS"]
+__all__ = ["fit", "least_squares_at", "fit_control_points", "arc_length_points", "shifted_copies", "FIT_POINTS"]
 
 #: How many points of a polyline :func:`fit` fits the curve to.
 FIT_POINTS = 101
-
-#: The most steps (tried or taken) of one joint refinement in :func:`fit` (:func:`_refine`).
-REFINE_EVALUATIONS = 100
 
 
 def fit(family: PathFamily, polyline: Any) -> np.ndarray:
@@ -31,91 +27,64 @@ def fit(family: PathFamily, polyline: Any) -> np.ndarray:
     to the goal, in the least-squares sense; within the bounds.
 
     The targets Q_i are the polyline's points at :data:`FIT_POINTS` equal shares of its arc length. First
-    ``family.fit_at`` matches the curve's points at as many equally spaced parameters t to them: linear least
-    squares at fixed parameters, an exact solve for the linear families. :func:`_start` then re-parameterizes
-    a few times (each target's nearest point on the curve, and the targets' arc-length shares of the curve),
-    solving at fixed parameters again each time. Last the decision variables x and one curve parameter u_i per
-    target are refined together, minimizing sum_i |C_x(u_i) - Q_i|^2 (x within the bounds, u in [0, 1]) by
-    :func:`_refine`, from that start and, unless it fits every target, also from u = t; the better end is
-    kept. Refining u makes the fit independent of how the family parametrizes its curves, so a curve of the
-    family sampled as a polyline is fitted back to itself; re-parameterizing alone (Hoschek's parameter
-    correction) converges far more slowly: on demo/circles its sum of squares stalled 300 times above the
-    joint minimum after 30 rounds (docs/warm-start.md, 2026-12-21).
+    ``family.fit_at`` matches the curve's points at as many equally spaced parameters t to them (an exact
+    linear solve for the linear families); then the decision variables x and one curve parameter u_i per
+    target are refined together, minimizing sum_i |C_x(u_i) - Q_i|^2 by scipy.optimize.least_squares (x within
+    the bounds, u in [0, 1]; in the Jacobian residual i depends on x and u_i alone, by dC/du; at most 300
+    evaluations), from the start of :func:`_start` and, unless that fits every target, also from u = t; the
+    better end is kept. Refining u makes the fit independent of how the family parametrizes its curves, so a
+    curve of the family sampled as a polyline is fitted back to itself; fitting x alone, alternating with
+    moving each u_i to its target's foot (Hoschek's parameter correction), converges far more slowly.
 
     :raises ValueError: *polyline* is not (V, d) with V >= 2 finite points and a positive length.
     """
+    from scipy.optimize import least_squares
+
     n = FIT_POINTS
     t = np.linspace(0.0, 1.0, n)
     target = arc_length_points(polyline, t, family.scenario.dim)
+    d = target.shape[1]
+    inner = slice(1, -1)  # u_0 = 0 and u_(n-1) = 1: the curve's ends are the polyline's
     lower, upper = family.lower, family.upper
-    free = lower < upper  # a variable with lower == upper stays there
+    free = lower < upper  # least_squares wants lower < upper; a variable with lower == upper stays there
     x0 = np.where(free, np.clip(family.fit_at(t, target), lower, upper), lower)
+    m = int(free.sum())
+    bounds = (np.concatenate([lower[free], np.zeros(n - 2)]), np.concatenate([upper[free], np.ones(n - 2)]))
+
+    def refine(x: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
+        x, u = x.copy(), u.copy()
+
+        def unpack(z: np.ndarray) -> None:
+            x[free], u[inner] = z[:m], z[m:]
+
+        def residuals(z: np.ndarray) -> np.ndarray:
+            unpack(z)
+            return (family.points(x[None], u)[0] - target).ravel()
+
+        def jacobian(z: np.ndarray) -> Any:
+            # residuals (d n,) as x0, y0, x1, y1, ...: each depends on x, by forward differences (one
+            # population of m shifted copies of x); rows d i ... d i + d - 1 on u_i alone, by dC/du
+            unpack(z)
+            shifted, h = shifted_copies(x, free)
+            by_x = ((family.points(shifted, u) - family.points(x[None], u)) / h[:, None, None]).reshape(m, -1).T
+            by_u = np.zeros((n, d, n - 2))
+            by_u[np.arange(1, n - 1), :, np.arange(n - 2)] = family.derivative(x[None], u, 1)[0][inner]
+            return np.hstack([by_x, by_u.reshape(d * n, n - 2)])
+
+        z0 = np.clip(np.concatenate([x[free], u[inner]]), *bounds)
+        solved = least_squares(residuals, z0, jac=jacobian, bounds=bounds, xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                               max_nfev=300)
+        unpack(solved.x)
+        return float(np.abs(solved.fun).max()), x
+
     # from the corrected start (_start) and, unless that fits every target to 1e-5 of the extent, also from
     # the plain one (targets at equal arc-length shares matched to equal steps of t); the better end wins:
     # each start alone has cases where it ends in a poor local minimum at the bounds
-    best = _refine(family, *_start(family, x0, t.copy(), target, free), target, free)
+    best = refine(*_start(family, x0, t.copy(), target, free))
     if best[0] > 1e-5 * family.scenario.extent:
-        best = min(best, _refine(family, x0, t, target, free), key=lambda r: r[0])
-    return np.clip(best[1], lower, upper)
-
-
-def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray,
-            free: np.ndarray) -> tuple[float, np.ndarray]:
-    """x and the inner u_i of *u* refined together from *x*, *u* by Levenberg-Marquardt on the residuals
-    C_x(u_i) - Q_i: ``(largest residual, x)``.
-
-    Each step is a linear least-squares problem in the free decision variables and the parameters. Residual i
-    depends on x and on u_i alone, so the parameters' block of the normal equations is diagonal and is
-    eliminated (the Schur complement): each step solves m x m equations (m free variables) instead of a
-    factorization of the whole (d n) x (m + n - 2) Jacobian, which is what scipy.optimize.least_squares does
-    (trf takes an SVD of it every iteration: 1,427 SVDs for the 16 fits of demo/circles, most of their 11 s;
-    its lsmr solver on the sparse Jacobian took four times longer still, measured here). x's columns come
-    from forward differences (one population of m shifted copies, :func:`shifted_copies`), u's from dC/du.
-    A step is clipped to the bounds and taken when it lowers the sum of squares (then the damping falls,
-    else it grows and the step is tried again); the refinement ends when a step lowers it by less than 1e-6
-    of itself (the largest residual then moves by less than 1e-4 of itself: on demo/circles it was the same to
-    four digits after 20 trials as after 300), when no step does, or after :data:`REFINE_EVALUATIONS` trials."""
-    lower, upper = family.lower, family.upper
-    free_at = np.flatnonzero(free)
-    x, u = x.copy(), u.copy()
-    at = family.points(x[None], u)  # (1, n, d)
-    r = at[0] - target
-    error = float((r * r).sum())
-    damping = 1e-3
-    trials = 0
-    while trials < REFINE_EVALUATIONS:
-        shifted, h = shifted_copies(x, free)
-        by_x = ((family.points(shifted, u) - at) / h[:, None, None]).transpose(1, 2, 0)  # (n, d, m)
-        by_u = family.derivative(x[None], u, 1)[0]  # (n, d): residual i's derivative by u_i
-        by_u[[0, -1]] = 0.0  # u_0 = 0 and u_(n-1) = 1: the curve's ends are the polyline's
-        xx = np.einsum("nda,ndb->ab", by_x, by_x)
-        xu = np.einsum("nda,nd->an", by_x, by_u)  # (m, n)
-        uu = (by_u * by_u).sum(axis=1)
-        gx, gu = np.einsum("nda,nd->a", by_x, r), (by_u * r).sum(axis=1)
-        improved = False
-        while trials < REFINE_EVALUATIONS and damping < 1e12:
-            trials += 1
-            uu_damped = uu * (1.0 + damping) + 1e-300
-            schur = xx + damping * np.diag(np.diag(xx)) - (xu / uu_damped) @ xu.T
-            dx = np.linalg.lstsq(schur, xu @ (gu / uu_damped) - gx, rcond=None)[0]
-            du = -(gu + xu.T @ dx) / uu_damped
-            x_new, u_new = x.copy(), np.clip(u + du, 0.0, 1.0)
-            x_new[free_at] = np.clip(x[free_at] + dx, lower[free_at], upper[free_at])
-            u_new[[0, -1]] = 0.0, 1.0
-            at_new = family.points(x_new[None], u_new)
-            r_new = at_new[0] - target
-            error_new = float((r_new * r_new).sum())
-            if error_new < error:
-                damping, improved = max(damping / 3.0, 1e-12), True
-                break
-            damping *= 4.0
-        if not improved:
-            break
-        done = error - error_new <= 1e-6 * error
-        x, u, at, r, error = x_new, u_new, at_new, r_new, error_new
-        if done:
-            break
-    return float(np.abs(r).max()), x
+        best = min(best, refine(x0, t), key=lambda r: r[0])
+    x = best[1]
+    return np.clip(x, lower, upper)
 
 
 def _start(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray,
