@@ -370,3 +370,11 @@ def test_expand_queries_makes_one_scenario_per_query(plugins, tmp_path) -> None:
                                 ({"map": "nowhere.map", "queries": "1"}, "study.scenarios[0].map", "No such file")):
         with pytest.raises(curveplan.ConfigError, match=f"{re.escape(key)}: .*{message}"):
             expand_queries([entry], plugins.map_readers, base=str(tmp_path))
+
+
+def test_a_study_takes_its_scenarios_from_a_maps_queries(tmp_path) -> None:
+    study = tmp_path / "study.toml"
+    study.write_text(f'[[study.scenarios]]\nmap = "{DATA / "Denver_1_256.map"}"\nqueries = "600:660:30"\n'
+                     '[study]\nseeds = [0]\n[path]\nfamily = "bezier"\n[[optimizer]]\nname = "ga"\n')
+    loaded = curveplan.studies.load_study(study)
+    assert [c.scenario for c in loaded.cells] == ["Denver_1_256/query-600", "Denver_1_256/query-630"]

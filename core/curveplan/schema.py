@@ -146,11 +146,20 @@ def _scenario(plugins: Plugins) -> dict[str, Any]:
                                          "description": schema["properties"]["obstacles"].get("description", "")}
     schema["properties"]["name"]["description"] = ("a built-in scenario's name (`curveplan plugins` lists them), "
                                                    "or an inline scenario's label (default \"inline\")")
+    schema["properties"].update({
+        "map": {"type": "string", "description": "a map file (relative to the config): its obstacles and bounds"},
+        "map_format": {"enum": plugins.map_readers.names(),
+                       "description": "the map reader (default: chosen by the file's suffix)"},
+        "map_options": {"type": "object", "description": "the map reader's options"},
+        "query": {"type": "integer", "minimum": 0, "description": "the start and goal of query N of the map's "
+                                                                  "queries (a Moving AI .scen file)"},
+    })
     schema.update({
-        "description": "A built-in scenario by its name alone, or an inline one: bounds, start, goal and obstacles.",
+        "description": "A built-in scenario by its name alone, an inline one (bounds, start, goal and obstacles), "
+                       "or a map file with a start and goal or a query.",
         "if": {"propertyNames": {"enum": ["name", "description"]}},
         "then": {"required": ["name"], "properties": {"name": {"enum": plugins.scenarios.names()}}},
-        "else": {"required": ["bounds", "start", "goal"]},
+        "else": {"if": {"required": ["map"]}, "then": {}, "else": {"required": ["bounds", "start", "goal"]}},
         "additionalProperties": False,
     })
     return schema

@@ -16,6 +16,7 @@ from typing import Any
 from ..config import Config, load_config, read_toml
 from ..errors import ConfigError, CurveplanError
 from ..manager import Plugins, get_plugin_manager
+from ..maps import expand_queries
 from ..output import finite
 from ..problem import RouteProblem
 from ..run import problem_for, versions
@@ -135,6 +136,8 @@ def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> S
     study_table, base = parse_study(data)
     grid, variants, scenarios, seeds = (study_table.grid, study_table.variants, study_table.scenarios,
                                         study_table.seed_values)
+    folder = None if source == "<dict>" else os.path.dirname(os.path.abspath(source))
+    scenarios = tuple(expand_queries(scenarios, (plugins or get_plugin_manager()).map_readers, folder))
     points = list(itertools.product(*grid.values())) if grid else [()]
 
     managers: dict[tuple[str, ...], Plugins] = {}

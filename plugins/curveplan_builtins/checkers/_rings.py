@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from curveplan.geometry import crossing_step
+from curveplan.plugin import crossing_step
 
 from ._broad import Outlines, ragged, ring_sides
 

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from curveplan.errors import ConfigError
+from curveplan import ConfigError
 
 if TYPE_CHECKING:
     import yourdfpy

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from curveplan.errors import ConfigError
+from curveplan import ConfigError
 
 __all__ = ["SceneShape", "MoveItScene", "MotionPlanRequest", "read_scene", "read_request", "quaternion_matrix"]
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from curveplan.errors import ConfigError
+from curveplan import ConfigError
 
 from .kinematics import Kinematics, load_urdf, resolve_mesh_path
 from .srdf import Srdf, group_joints, read_srdf

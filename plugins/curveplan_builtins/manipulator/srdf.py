@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from curveplan.errors import ConfigError
+from curveplan import ConfigError
 
 if TYPE_CHECKING:
     import yourdfpy
