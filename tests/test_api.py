@@ -62,3 +62,16 @@ def test_bounds_too_narrow_to_compute_in_are_refused(width) -> None:
               "optimizer": {"name": "ga", "iterations": 2}}
     with pytest.raises(curveplan.ConfigError, match="scenario.bounds: the box is .* wide in x, too narrow"):
         curveplan.load_config(config)
+
+
+def test_evaluate_says_when_the_bounds_are_why_a_route_is_infeasible() -> None:
+    config = {"scenario": {"bounds": [0, 10, 0, 10], "control_bounds": [-10, 20, -10, 20], "start": [1, 5],
+                           "goal": [9, 5], "obstacles": [{"kind": "circle", "center": [5, 9], "radius": 0.5}]},
+              "optimizer": {"name": "ga", "iterations": 2}}
+    row = curveplan.evaluate(config, [[4.0, -8.0, 6.0, -8.0], [4.0, 3.0, 6.0, 3.0]])
+    dips, stays = row.row(0), row.row(1)
+    assert dips["feasible"] is False and dips["per_obstacle"] == [1] and dips["in_bounds"] is False
+    assert stays["feasible"] is True and stays["in_bounds"] is True
+    assert "within_curvature" not in dips  # no curvature limit configured
+    config["objective"] = {"max_curvature": 1e-6}
+    assert curveplan.evaluate(config, [4.0, 3.0, 6.0, 3.0]).row(0)["within_curvature"] is False

@@ -70,6 +70,10 @@ class RouteEvaluation:
     :ivar per_obstacle: True where route p keeps clear of obstacle i by the configured test (P, m); for the
         samples test, the paper's F_obs.
     :ivar test: the configured test, ``"continuous"`` or ``"samples"``.
+    :ivar in_bounds: True where route p stays inside the bounds by the continuous test (P,); None for the
+        samples test, which does not check them. With :attr:`per_obstacle` it says why a route is infeasible.
+    :ivar within_curvature: True where route p never bends more sharply than ``max_curvature`` (P,); None
+        without that limit.
     :ivar samples_feasible: the samples test's verdict (P,): no sample closer than the clearance to an
         obstacle (bounds not checked); None unless computed (:meth:`RouteProblem.assess` computes both).
     :ivar continuous_feasible: the continuous test's verdict (P,): the whole curve keeps the clearance and
@@ -87,6 +91,8 @@ class RouteEvaluation:
     feasible: np.ndarray
     per_obstacle: np.ndarray
     test: str = "continuous"
+    in_bounds: np.ndarray | None = None
+    within_curvature: np.ndarray | None = None
     samples_feasible: np.ndarray | None = None
     continuous_feasible: np.ndarray | None = None
     verified: np.ndarray | None = None
@@ -104,7 +110,7 @@ class RouteEvaluation:
         out: dict[str, object] = {"length": float(self.length[p]), "fitness": float(self.fitness[p]),
                                   "feasible": bool(self.feasible[p]), "test": self.test,
                                   "per_obstacle": [int(v) for v in self.per_obstacle[p]]}
-        for key in ("samples_feasible", "continuous_feasible"):
+        for key in ("in_bounds", "within_curvature", "samples_feasible", "continuous_feasible"):
             value = getattr(self, key)
             if value is not None:
                 out[key] = bool(value[p])
@@ -382,8 +388,11 @@ class RouteProblem:
             fitness[invalid] = -np.inf
             for verdict in (*verdicts.values(), *(() if verified is None else (verified,))):  # feasible among them
                 verdict[invalid] = False
+        in_bounds = ~rows[:, m] if self.test == "continuous" else None
+        within_curvature = ~rows[:, -1] if self.max_curvature is not None else None
         return RouteEvaluation(length=length, fitness=fitness, feasible=feasible,
-                               per_obstacle=~rows[:, :m], test=self.test,
+                               per_obstacle=~rows[:, :m], test=self.test, in_bounds=in_bounds,
+                               within_curvature=within_curvature,
                                samples_feasible=verdicts.get("samples"),
                                continuous_feasible=verdicts.get("continuous"), verified=verified,
                                clearance=clearance)
