@@ -39,6 +39,7 @@ import time
 from typing import Any
 
 import numpy as np
+from shortest_path import pentagons  # the sibling benchmark's scene generator
 
 SIZES = (100, 1_000, 10_000, 100_000)
 METHODS = ("curveplan", "curveplan-4-classes", "before-issue-22", "extremitypathfinder", "pyvisgraph")
@@ -63,6 +64,8 @@ def field(kind: str, vertices: int, seed: int = 0, count: int | None = None) -> 
         for _ in range(6):  # the vertices per circle depend on the radius, which depends on the count
             radius = 0.3 * 9.0 / math.ceil(math.sqrt(count))
             count = max(1, round(vertices / _circle_vertices(radius, tolerance)))
+    if kind != "circles":
+        return pentagons(count, seed)  # the sibling benchmark's field, the same draws
     rng = np.random.default_rng(seed)
     side = math.ceil(math.sqrt(count))
     cell = 9.0 / side
@@ -70,12 +73,7 @@ def field(kind: str, vertices: int, seed: int = 0, count: int | None = None) -> 
     for index in range(count):
         row, col = divmod(index, side)
         centre = 0.5 + cell * (np.array([col, row]) + 0.5) + rng.uniform(-0.15, 0.15, 2) * cell
-        if kind == "circles":
-            obstacles.append({"kind": "circle", "center": centre.round(6).tolist(), "radius": 0.3 * cell})
-        else:
-            angles = rng.uniform(0, 2 * np.pi) + np.arange(5) * 2 * np.pi / 5
-            ring = centre + 0.3 * cell * np.column_stack([np.cos(angles), np.sin(angles)])
-            obstacles.append({"kind": "polygon", "vertices": ring.round(6).tolist()})
+        obstacles.append({"kind": "circle", "center": centre.round(6).tolist(), "radius": 0.3 * cell})
     return {"bounds": [0, 10, 0, 10], "start": [0.1, 0.1], "goal": [9.9, 9.9], "obstacles": obstacles}
 
 
