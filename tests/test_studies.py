@@ -411,24 +411,6 @@ def test_dask_local_gives_the_same_runs_as_serial(tmp_path) -> None:
     assert again.ran == 0  # resumable there too: nothing left to do, no cluster needed
 
 
-def test_iohprofiler_export(tmp_path) -> None:
-    out = tmp_path / "out"
-    result = curveplan.study(write(tmp_path), out)
-    algorithm = out / "ioh" / "bspline-5-gwo"
-    info = (algorithm / "IOHprofiler_f1_test-mixed.info").read_text().splitlines()
-    assert info[0].startswith("suite = 'curveplan', funcId = 1, funcName = 'test-mixed', DIM = 10,")
-    assert "algId = 'bspline-5/gwo'" in info[0] and info[1] == "%"
-    dat_name, *runs = info[2].split(", ")
-    assert dat_name == "data_f1_test-mixed/IOHprofiler_f1_DIM10.dat" and len(runs) == 2
-    records = [r for r in result.records if r["label"] == "bspline-5/gwo"]
-    blocks = (algorithm / dat_name).read_text().split('"function evaluation"')[1:]
-    assert len(blocks) == 2
-    for block, record, run in zip(blocks, records, runs):
-        last = block.strip().splitlines()[-1].split()
-        assert int(last[0]) == record["evaluations"] and float(last[2]) == pytest.approx(record["fitness"])
-        assert run == f"1:{record['evaluations']}|{record['fitness']:.10e}"
-
-
 def test_the_worked_example_expands_as_documented() -> None:
     example = Path(__file__).parent.parent / "examples" / "study-families.toml"
     checked = curveplan.load_study(example)

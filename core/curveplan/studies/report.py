@@ -1,10 +1,10 @@
-"""A study's report: report.md with its figures, tests.csv and ranks.csv (the statistics of
-:mod:`curveplan.studies.stats`) and an IOHprofiler export."""
+"""A study's report: report.md with its figures and report.html, tests.csv and ranks.csv (the statistics of
+:mod:`curveplan.studies.stats`), an IOHprofiler export (:mod:`curveplan.studies.ioh`) and OMPL benchmark logs
+for Planner Arena (:mod:`curveplan.planner_arena`)."""
 
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -12,13 +12,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..output import csv_text, write_atomic
+from ..planner_arena import write_benchmark_logs
+from .html import write_html
+from .ioh import write_ioh
+from .names import slug as _slug
 from .result import StudyResult
+from .routes import routes_markdown, write_route_figures
 from .stats import RANK_COLUMNS, TEST_COLUMNS, friedman, groups, pairwise_tests, success
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["write_report", "write_ioh", "curves", "ratio_figure"]
+__all__ = ["write_report", "write_ioh", "write_planner_arena", "curves", "ratio_figure"]
 
 
 def curves(runs: Sequence[Mapping[str, Any]], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -53,10 +58,6 @@ def ratio_figure(scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]]]
     ax.set_title(f"{scenario}: ratio of the successful runs")
     ax.tick_params(axis="x", labelrotation=30)
     return fig
-
-
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9._-]+", "-", text).strip("-") or "scenario"
 
 
 def _figures(result: StudyResult, folder: Path) -> dict[str, list[str]]:
@@ -121,7 +122,8 @@ def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Se
              "route is feasible by the configured test and passes verification. Ratio = length / the lower bound, "
              "the shortest collision-free polyline (in 3-D the straight start-goal distance; lower is better, 1 is "
              "the bound). Files: runs.csv, runs.jsonl, "
-             "summary.csv, tests.csv, ranks.csv, study.json.", "",
+             "summary.csv, tests.csv, ranks.csv, study.json, report.html, ioh/ (IOHanalyzer), planner-arena/ "
+             "(OMPL's Planner Arena).", "",
              f"Time: {result.seconds:.1f} s wall time for {result.ran} runs now ({len(result.records) - result.ran} "
              f"found finished), {study.seconds:.1f} s of it loading the study; the runs' own time sums to "
              f"{result.run_seconds:.1f} s (each run's setup, search, polish and verify seconds are in runs.csv).", "",
@@ -167,44 +169,9 @@ def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Se
     return "\n".join(lines) + "\n"
 
 
-def write_ioh(result: StudyResult, folder: Path) -> list[Path]:
-    """Export the runs in the IOHprofiler format (IOHanalyzer reads it): per cell (the algorithm) a folder
-    ``ioh/<label>/`` with, per scenario (the function, numbered in the study's order), a meta-data file
-    ``IOHprofiler_f<i>_<scenario>.info`` and the raw data ``data_f<i>_<scenario>/IOHprofiler_f<i>_DIM<k>.dat``
-    (k: the number of decision variables). Each run (one per seed, instance 1) is a block headed by
-    ``"function evaluation" ...`` whose rows are the evaluations at which the best fitness (maximized: 1/length
-    for a collision-free route) improved, and the last evaluation."""
-    root = folder / "ioh"
-    written: list[Path] = []
-    functions = {scenario: i + 1 for i, scenario in enumerate(groups(result.records))}
-    for scenario, cells in groups(result.records).items():
-        fid, name = functions[scenario], _slug(scenario)
-        for label, runs in cells.items():
-            algorithm = root / _slug(label)
-            data = algorithm / f"data_f{fid}_{name}"
-            data.mkdir(parents=True, exist_ok=True)
-            dim = next((len(r["params"]) for r in runs if r["params"] is not None), 0)
-            dat = data / f"IOHprofiler_f{fid}_DIM{dim}.dat"
-            blocks, summaries = [], []
-            for r in runs:
-                rows = ['"function evaluation" "current f(x)" "best-so-far f(x)" "current af(x)+b" "best af(x)+b"']
-                for nfev, fitness, _ in r["evaluation_history"]:
-                    if fitness is not None:
-                        rows.append(f"{nfev} {fitness:+.10e} {fitness:+.10e} {fitness:+.10e} {fitness:+.10e}")
-                blocks.append("\n".join(rows))
-                best = r["fitness"] if r["fitness"] is not None else float("nan")
-                summaries.append(f"1:{r['evaluations']}|{best:.10e}")
-            write_atomic(dat, "\n".join(blocks) + "\n")
-            info = algorithm / f"IOHprofiler_f{fid}_{name}.info"
-            write_atomic(info, f"suite = 'curveplan', funcId = {fid}, funcName = '{name}', DIM = {dim}, "
-                         f"maximization = 'T', algId = '{label}', algInfo = 'curveplan study'\n%\n"
-                         f"{dat.relative_to(algorithm)}, {', '.join(summaries)}\n")
-            written += [info, dat]
-    return written
-
-
 def write_report(result: StudyResult) -> None:
-    """Write tests.csv, ranks.csv, report.md, the figures and the IOHprofiler export into the study's folder."""
+    """Write tests.csv, ranks.csv, report.md, the figures, report.html (report.md as one page), the
+    IOHprofiler export and the Planner Arena logs into the study's folder."""
     folder = Path(result.folder)
     tests = pairwise_tests(result.records)
     overall, ranks = friedman(result.records)
@@ -213,5 +180,17 @@ def write_report(result: StudyResult) -> None:
     write_atomic(folder / "tests.csv", csv_text(tests, TEST_COLUMNS))
     write_atomic(folder / "ranks.csv", csv_text(ranks, RANK_COLUMNS))
     figures = _figures(result, folder)
+    routes = write_route_figures(result, folder)
     write_ioh(result, folder)
-    write_atomic(folder / "report.md", _markdown(result, tests, ranks, figures))
+    write_planner_arena(result, folder)
+    write_atomic(folder / "report.md", _markdown(result, tests, ranks, figures) + routes_markdown(routes))
+    write_html(folder)
+
+
+def write_planner_arena(result: StudyResult, folder: Path) -> list[Path]:
+    """Write the runs as OMPL benchmark logs into *folder*/planner-arena, one ``<scenario>.log`` per scenario
+    (:func:`curveplan.planner_arena.write_benchmark_logs`), the logs an earlier report left there removed."""
+    logs = folder / "planner-arena"
+    for old in logs.glob("*.log"):
+        old.unlink()
+    return write_benchmark_logs(result.records, logs)
