@@ -126,3 +126,16 @@ def test_a_missing_value_is_an_empty_datum(records) -> None:
     line = next(s for s in benchmark_logs([record])["test/circle"].splitlines() if s.endswith("; "))
     values = line.split("; ")[:-1]
     assert values[2] == "" and values[4] == ""  # correct solution, solution clearance: NULL in the database
+
+
+def test_curveplan_study_writes_the_logs_beside_its_report(tmp_path) -> None:
+    done = curveplan.study(STUDY, tmp_path / "study")
+    logs = sorted((tmp_path / "study" / "planner-arena").glob("*.log"))
+    assert [p.name for p in logs] == ["test_circle.log"]
+    db = str(tmp_path / "study.db")
+    _parser().readBenchmarkLog(db, [str(p) for p in logs], False)
+    rows = sqlite3.connect(db).execute(
+        "SELECT experiments.name, plannerConfigs.name, runs.seed, solved, evaluations FROM runs "
+        "JOIN experiments ON runs.experimentid = experiments.id "
+        "JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id ORDER BY runs.id").fetchall()
+    assert rows == [(r["scenario"], r["label"], r["seed"], int(success(r)), r["evaluations"]) for r in done.records]

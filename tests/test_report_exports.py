@@ -1,13 +1,11 @@
 """What a study's report writes beside report.md: the IOHprofiler export (read back as IOHanalyzer reads it),
-the OMPL benchmark logs for Planner Arena (read back by OMPL's own parser) and the figures of each cell's best
-and median route."""
+the OMPL benchmark logs for Planner Arena (OMPL's parser reads them in tests/test_planner_arena.py) and the
+figures of each cell's best and median route."""
 
 from __future__ import annotations
 
 import csv
 import dataclasses
-import importlib.util
-import sqlite3
 from pathlib import Path
 from typing import Any
 
@@ -18,8 +16,6 @@ import curveplan
 from curveplan.studies import success
 from curveplan.studies.ioh import IOH_HEADER, write_ioh
 from curveplan.studies.routes import picks, routes_figure
-
-DATA = Path(__file__).parent / "data" / "ompl"
 
 #: Two families whose numbers of decision variables differ (4 and 10 in 2-D, 6 and 15 in 3-D) on a 2-D and a
 #: 3-D scenario, three seeds (about 5 s with the report).
@@ -119,29 +115,6 @@ def test_ioh_export_replaces_the_last_one_and_keeps_labels_apart(done, tmp_path)
 
 
 # -- Planner Arena -----------------------------------------------------------------------------------------------
-
-def _parser() -> Any:
-    spec = importlib.util.spec_from_file_location("ompl_benchmark_statistics", DATA / "benchmark_statistics.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_the_study_writes_planner_arena_logs_ompl_reads(done, tmp_path) -> None:
-    logs = sorted((done.folder / "planner-arena").glob("*.log"))
-    assert [p.name for p in logs] == ["test_circle.log", "test_small_3d.log"]
-    db = str(tmp_path / "study.db")
-    parser = _parser()
-    parser.readBenchmarkLog(db, [str(p) for p in logs], False)
-    con = sqlite3.connect(db)
-    assert sorted(n for (n,) in con.execute("SELECT name FROM experiments")) == ["test/circle", "test/small_3d"]
-    rows = con.execute("SELECT experiments.name, plannerConfigs.name, runs.seed, solved, evaluations FROM runs "
-                       "JOIN experiments ON runs.experimentid = experiments.id "
-                       "JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id ORDER BY runs.id").fetchall()
-    assert rows == [(r["scenario"].replace(" ", "_"), r["label"], r["seed"], int(success(r)), r["evaluations"])
-                    for r in done.records]
-
 
 def test_a_report_again_leaves_no_stale_log(done, tmp_path) -> None:
     from curveplan.studies.report import write_planner_arena
