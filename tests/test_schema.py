@@ -314,7 +314,8 @@ def _without(data: dict[str, Any], key: str) -> dict[str, Any]:
     ({**STUDY, "study": 3},
      'study: expected a table, got 3'),
     (_set(STUDY, "study.repeats", 3),
-     'study.repeats: unknown key; valid keys here: seeds, grid, variants, scenarios, ratio_target'),
+     'study.repeats: unknown key; valid keys here: seeds, grid, variants, scenarios, ratio_target, posthoc, '
+     'control'),
     ({**STUDY, "runs": {}},
      'runs: unknown table; valid tables: study, scenario, path, checker, optimizer, objective, plugins'),
     (_set(STUDY, "study.seeds", 0),

@@ -24,7 +24,7 @@ from .search import Budget
 
 __all__ = ["PathTable", "CheckerTable", "ObjectiveTable", "OptimizerTable", "PluginsTable", "StudyTable",
            "parse_study", "TABLES", "INITS", "MAX_SAMPLES", "MAX_POPULATION", "MAX_ITERATIONS", "MAX_SEEDS",
-           "MAX_CELLS", "MAX_RUNS"]
+           "MAX_CELLS", "MAX_RUNS", "POSTHOCS"]
 
 #: The top-level tables of a run config.
 TABLES = ("scenario", "path", "checker", "optimizer", "objective", "plugins")
@@ -44,6 +44,11 @@ Init = Literal["random", "shortest-path"]
 
 #: The values of ``[optimizer] init``: how the initial population is drawn (see :class:`~curveplan.Search`).
 INITS: tuple[str, ...] = Init.__args__  # type: ignore[attr-defined]
+
+Posthoc = Literal["all", "control"]
+
+#: The values of ``[study] posthoc``: the comparisons after the Friedman test across scenes.
+POSTHOCS: tuple[str, ...] = Posthoc.__args__  # type: ignore[attr-defined]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,11 +150,20 @@ class StudyTable:
     scenarios: tuple[dict[str, Any], ...] = ()
     #: the ratio the fixed-target ECDF counts as reached.
     ratio_target: float = ranged(1.1, 1)
+    #: the post-hoc test after the Friedman test across scenes: every pair of cells, or each against control.
+    posthoc: Posthoc = "all"
+    #: the label of the control cell (posthoc = "control"): a cell's label, without its scenario.
+    control: str | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.seeds, int):  # a list of seeds is checked by parse_study
             require_range(self.seeds, "seeds", 1, MAX_SEEDS, what="a number of seeds")
         check_ranges(self)
+        if self.posthoc == "control" and (self.control is None or not self.control.strip()):
+            raise ConfigError("control", 'missing: posthoc = "control" compares every cell with the cell this '
+                              "key labels")
+        if self.posthoc != "control" and self.control is not None:
+            raise ConfigError("control", f'is read only with posthoc = "control", not {self.posthoc!r}')
         count, seeds = self.cell_count, len(self.seed_values)
         if count > MAX_CELLS or count * seeds > MAX_RUNS:
             raise ConfigError("", f"{count} cells x {seeds} seeds; at most {MAX_CELLS} cells and {MAX_RUNS} runs")
@@ -190,7 +204,9 @@ def parse_study(data: Mapping[str, Any]) -> tuple[StudyTable, dict[str, Any]]:
         if key not in TABLES:
             raise ConfigError(key, f"unknown table; valid tables: study, {', '.join(TABLES)}")
     ratio_target = check_value(table.get("ratio_target", 1.1), float, "study.ratio_target")
-    study = _study_table(seeds=_seeds(table.get("seeds", 30)), ratio_target=ratio_target)
+    posthoc = {"posthoc": check_value(table.get("posthoc", "all"), Posthoc, "study.posthoc"),
+               "control": check_value(table.get("control"), str | None, "study.control")}
+    study = _study_table(seeds=_seeds(table.get("seeds", 30)), ratio_target=ratio_target, **posthoc)
 
     optimizer = base.get("optimizer")
     if isinstance(optimizer, list):
@@ -209,7 +225,7 @@ def parse_study(data: Mapping[str, Any]) -> tuple[StudyTable, dict[str, Any]]:
     variants = _variants(table.get("variants", []), grid)
     scenarios = _scenarios(table, base)
     return _study_table(seeds=study.seeds, grid=grid, variants=variants, scenarios=scenarios,
-                        ratio_target=ratio_target), base
+                        ratio_target=ratio_target, **posthoc), base
 
 
 def _study_table(**fields: Any) -> StudyTable:

@@ -1,5 +1,6 @@
 """A study's report: report.md with its figures, tests.csv and ranks.csv (the statistics of
-:mod:`curveplan.studies.stats`) and an IOHprofiler export."""
+:mod:`curveplan.studies.stats`), with more than one scenario the comparison across scenes
+(:mod:`curveplan.studies.across`), and an IOHprofiler export."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..output import csv_text, write_atomic
+from .across import write_across
 from .result import StudyResult
 from .stats import RANK_COLUMNS, TEST_COLUMNS, friedman, groups, pairwise_tests, success
 
@@ -114,7 +116,7 @@ def _fmt(value: Any, digits: int = 4) -> str:
 
 
 def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Sequence[Mapping[str, Any]],
-              figures: Mapping[str, Sequence[str]]) -> str:
+              figures: Mapping[str, Sequence[str]], across: Sequence[str] = ()) -> str:
     study = result.study
     lines = [f"# Study {Path(study.source).name}", "",
              f"{len(study.cells)} cells x {len(study.seeds)} seeds = {len(result.records)} runs. Success: the best "
@@ -158,7 +160,7 @@ def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Se
     if ranks:
         lines += ["", "| cell | average rank |", "|---|---|"]
         lines += [f"| {r['label']} | {r['average_rank']:.2f} |" for r in sorted(ranks, key=lambda r: r["average_rank"])]
-    lines += ["", "## Figures", ""]
+    lines += ["", *across, "## Figures", ""]
     for scenario, names in figures.items():
         lines.append(f"### {scenario}")
         lines.append("")
@@ -214,4 +216,9 @@ def write_report(result: StudyResult) -> None:
     write_atomic(folder / "ranks.csv", csv_text(ranks, RANK_COLUMNS))
     figures = _figures(result, folder)
     write_ioh(result, folder)
-    write_atomic(folder / "report.md", _markdown(result, tests, ranks, figures))
+    across: list[str] = []
+    if len(groups(result.records)) > 1:  # the cells compared across scenes: one figure per question
+        study = result.study
+        targets = getattr(study, "targets", None) or (study.ratio_target,)  # [study] targets, when it is merged
+        across = write_across(result.records, folder, targets=targets, posthoc=study.posthoc, control=study.control)
+    write_atomic(folder / "report.md", _markdown(result, tests, ranks, figures, across))

@@ -11,7 +11,7 @@ import json
 import os
 import time
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Literal
 
 from ..config import Config, load_config, read_toml
 from ..errors import ConfigError, CurveplanError
@@ -72,6 +72,9 @@ class Study:
     :ivar source: the file it came from (or ``"<dict>"``).
     :ivar table: the ``[study]`` table as given.
     :ivar ratio_target: the ratio the fixed-target ECDF counts as reached (``[study] ratio_target``).
+    :ivar posthoc: the post-hoc test across scenes, ``"all"`` pairs or against ``"control"`` (``[study]
+        posthoc``, docs/studies.md "Across scenes").
+    :ivar control: the control cell's label (``[study] control``), one of the cells' labels.
     :ivar seconds: the time :func:`load_study` took (it loads every cell and builds its problem).
     """
 
@@ -80,6 +83,8 @@ class Study:
     cells: tuple[Cell, ...]
     table: dict[str, Any]
     ratio_target: float = 1.1
+    posthoc: Literal["all", "control"] = "all"
+    control: str | None = None
     seconds: float = 0.0
 
     def runs(self) -> list[tuple[Cell, int]]:
@@ -183,8 +188,12 @@ def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> S
                                       "a unique name and each variant a unique label")
                 seen[(name, label)] = s
                 cells.append(Cell(scenario=name, label=label, overrides=overrides, config=resolved, loaded=loaded))
+    labels = list(dict.fromkeys(cell.label for cell in cells))
+    if study_table.control is not None and study_table.control not in labels:
+        raise ConfigError("study.control", f"{study_table.control!r} is not a cell's label; the labels: "
+                          f"{', '.join(labels)}")
     return Study(source=source, seeds=seeds, cells=tuple(cells), table=copy.deepcopy(dict(data["study"])),
-                 ratio_target=study_table.ratio_target)
+                 ratio_target=study_table.ratio_target, posthoc=study_table.posthoc, control=study_table.control)
 
 
 def _set(config: dict[str, Any], dotted: str, value: Any, where: str) -> None:
