@@ -15,6 +15,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy import stats
+from test_studies import STUDY as BASE
 
 import curveplan
 from curveplan.cli import main
@@ -186,30 +187,8 @@ def test_a_cell_best_everywhere_has_profile_one_at_tau_one(records, best) -> Non
 
 # --- [study] keys and the report ----------------------------------------------------------------------------------
 
-STUDY = """
-[path]
-samples = 100
-
-[optimizer]
-name = "ga"
-population = 10
-iterations = 4
-
-[study]
-seeds = 2
-
-[study.grid]
-"optimizer.name" = ["ga", "gwo"]
-
-[[study.variants]]
-label = "bezier"
-"path.family" = "bezier"
-
-[[study.variants]]
-label = "bspline-5"
-"path.family" = "bspline"
-"path.control_points" = 5
-""" + "".join(f"""
+#: test_studies.py's study (two variants x two optimizers x two seeds) on three inline scenes instead of one.
+STUDY = BASE[:BASE.index("[scenario]")] + BASE[BASE.index("[path]"):] + "".join(f"""
 [[study.scenarios]]
 name = "test/circle-{i}"
 bounds = [0.0, 10.0, 0.0, 10.0]

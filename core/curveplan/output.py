@@ -30,7 +30,7 @@ from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["OutputFolder", "output_folder", "write_atomic", "csv_text", "dumps", "finite"]
+__all__ = ["OutputFolder", "output_folder", "write_atomic", "csv_text", "cell_text", "dumps", "finite"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,6 +164,15 @@ def _cell(value: Any) -> str:
         return "true" if value else "false"
     if isinstance(value, float):
         return "" if not math.isfinite(value) else repr(value)
+    return str(value)
+
+
+def cell_text(value: Any, digits: int = 4) -> str:
+    """*value* for a Markdown table: a float to *digits* significant digits, None or non-finite as ``-``."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
     return str(value)
 
 

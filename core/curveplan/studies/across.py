@@ -43,6 +43,8 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from ..output import cell_text as _fmt
+from ..output import csv_text, write_atomic
 from .stats import groups, holm, success, wilson
 
 if TYPE_CHECKING:
@@ -342,12 +344,6 @@ def ranks_figure(table: SceneTable, tests: Sequence[Mapping[str, Any]], friedman
     return fig
 
 
-def _fmt(value: Any, digits: int = 4) -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    return f"{value:.{digits}g}" if isinstance(value, float) else str(value)
-
-
 def _markdown(table: SceneTable, summary: Sequence[Mapping[str, Any]], friedman: Mapping[str, Any] | None,
               tests: Sequence[Mapping[str, Any]], mode: str, control: str | None, figures: Sequence[str],
               timed: bool) -> list[str]:
@@ -393,8 +389,6 @@ def write_across(records: Sequence[Mapping[str, Any]], folder: Path, *, targets:
     removed otherwise) and across-ranks.png into *folder*, once for the study.
 
     :returns: report.md's "Across scenes" section, as lines."""
-    from ..output import csv_text, write_atomic
-
     table = scene_table(records)
     summary = summary_across(records, table)
     friedman = friedman_across(table)

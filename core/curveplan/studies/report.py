@@ -4,7 +4,6 @@
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -12,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..output import cell_text as _fmt
 from ..output import csv_text, write_atomic
 from .across import write_across
 from .result import StudyResult
@@ -105,14 +105,6 @@ def _figures(result: StudyResult, folder: Path) -> dict[str, list[str]]:
         ecdf_fig.savefig(folder / names[-1], dpi=110)
         out[scenario] = names
     return out
-
-
-def _fmt(value: Any, digits: int = 4) -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    if isinstance(value, float):
-        return f"{value:.{digits}g}"
-    return str(value)
 
 
 def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Sequence[Mapping[str, Any]],
