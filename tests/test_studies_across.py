@@ -289,3 +289,10 @@ def test_write_across_draws_time_only_from_times(tmp_path) -> None:
     lines = write_across(records, tmp_path, targets=[1.05, 1.2])
     assert (tmp_path / "across-ecdf-seconds.png").stat().st_size > 1000
     assert "![across-ecdf-seconds.png](across-ecdf-seconds.png)" in lines
+
+
+def test_the_scenes_example_expands_as_documented() -> None:
+    checked = curveplan.load_study(Path(__file__).parent.parent / "examples" / "study-scenes.toml")
+    assert len(checked.cells) == 28 and len(checked.runs()) == 280
+    assert len({c.scenario for c in checked.cells}) == 7 and (checked.posthoc, checked.control) == ("control",
+                                                                                                    "bezier/ga")
