@@ -161,7 +161,20 @@ def test_profile_properties(records, taus) -> None:
     ranks = table.average_ranks()
     k = len(table.labels)
     assert ranks.sum() == pytest.approx(k * (k + 1) / 2) and np.all((ranks >= 1) & (ranks <= k))
+    row = friedman_across(table)
+    if len(table.scenes) >= 2 and k >= 3:  # scipy on the medians, a failure any length above every success
+        medians = np.where(np.isfinite(table.measure), table.measure, 1e6)
+        tied = np.all(medians == medians[:, :1])
+        expected = (0.0, 1.0) if tied else tuple(stats.friedmanchisquare(*medians.T))
+        assert row is not None and (row["statistic"], row["p"]) == pytest.approx(expected)
+    else:
+        assert row is None
     curves = ecdfs(records, [1.1, 2.0])
+    tight, loose = ecdfs(records, [1.1]), ecdfs(records, [2.0])
+    for label in curves:  # a looser target is reached no later; the pairs' ECDF is the targets' mean
+        budgets = np.array([0.0, 100.0, 1e9])
+        assert np.all(tight[label](budgets) <= loose[label](budgets))
+        assert curves[label](budgets) == pytest.approx((tight[label](budgets) + loose[label](budgets)) / 2)
     for label, curve in curves.items():
         values = curve(np.array([0.0, 50.0, 100.0, 1e9]))
         assert np.all(np.diff(values) >= 0) and values[-1] == pytest.approx(curve.final)

@@ -363,8 +363,10 @@ def _markdown(table: SceneTable, summary: Sequence[Mapping[str, Any]], friedman:
     if friedman is None:
         lines.append("No Friedman test across scenes: it needs at least three cells and two scenes.")
     else:
+        rough = (" With fewer than 10 scenes that p is a rough guide: scipy's chi-squared approximation needs more "
+                 "blocks (scipy.stats.friedmanchisquare's documentation).") if friedman["scenes"] < 10 else ""
         lines.append(f"Friedman test over {friedman['scenes']} scenes and {friedman['cells']} cells: chi-squared "
-                     f"{_fmt(friedman['statistic'])}, p = {_fmt(friedman['p'], 3)}.")
+                     f"{_fmt(friedman['statistic'])}, p = {_fmt(friedman['p'], 3)}.{rough}")
     if tests:
         against = f"each cell against the control {control!r}" if mode == "control" else "every pair of cells"
         lines += ["", f"Post-hoc: Demsar's z-test on the average ranks (2006), {against}, Holm-adjusted "
