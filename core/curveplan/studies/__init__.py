@@ -5,7 +5,9 @@ variant x grid point, :mod:`.spec`), each run for every seed (:mod:`.execute`, t
 :func:`curveplan.run.run_one` as ``curveplan run``) in this process, in worker processes or on a Dask cluster
 (:mod:`.backends`); finished runs are kept in ``runs.jsonl`` as they finish, so an interrupted study resumes
 where it stopped (:mod:`.store`). The tables' statistics are in :mod:`.stats`, report.md and its figures in
-:mod:`.report`. :func:`run_seeds` and :func:`summarize` are the minimal helpers for one problem.
+:mod:`.report`, the cells compared across a study's scenes (performance profile, ECDF of (scene, target)
+pairs, ranks and their tests) in :mod:`.across`. :func:`run_seeds` and :func:`summarize` are the minimal
+helpers for one problem.
 """
 
 from __future__ import annotations

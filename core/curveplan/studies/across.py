@@ -296,19 +296,21 @@ def profile_figure(table: SceneTable) -> Figure:
     return fig
 
 
-def ecdf_figure(curves: Mapping[str, Ecdf], targets: Sequence[float], axis: Axis, scenes: int) -> Figure:
-    """The ECDF of (scene, target) pairs of every cell against evaluations or seconds, on a log axis."""
+def ecdf_figure(curves: Mapping[str, Ecdf], targets: Sequence[float], axis: Axis, scenes: int,
+                end: float | None = None) -> Figure:
+    """The ECDF of (scene, target) pairs of every cell against evaluations or seconds, on a log axis drawn to
+    *end* (the runs' largest budget; default past the last point reached)."""
     from ..plotting import figure  # here: matplotlib costs about a second to import
 
     reached = [e.points for e in curves.values() if e.points.size]
     low = min(float(p[0]) for p in reached) if reached else 1.0
     high = max(float(p[-1]) for p in reached) if reached else 10.0
     low = low if low > 0 else min((float(p[p > 0][0]) for p in reached if np.any(p > 0)), default=1e-3)
-    grid = np.geomspace(low / 1.5, high * 1.5, 400)
     fig = figure(8.5, 4.5)
     ax = fig.add_subplot()
-    for c, (label, curve) in enumerate(curves.items()):
-        ax.step(grid, curve(grid), where="post", color=f"C{c % 10}", label=label)
+    for c, (label, curve) in enumerate(curves.items()):  # exact steps: the curve at each of its points
+        xs = np.unique(np.concatenate([[low / 1.5], curve.points[curve.points > 0], [max(end or 0.0, high * 1.05)]]))
+        ax.step(xs, curve(xs), where="post", color=f"C{c % 10}", label=label)
     shown = ", ".join(f"{t:g}" for t in targets)
     ax.set_ylabel("share of (scene, target) pairs reached")
     _step_axes(ax, "evaluations" if axis == "evaluations" else "seconds since the run started",
@@ -400,13 +402,15 @@ def write_across(records: Sequence[Mapping[str, Any]], folder: Path, *, targets:
         [{"label": r["label"], "average_rank": r["average_rank"], "scenes": r["scenes"]} for r in summary],
         ACROSS_RANK_COLUMNS))
     write_atomic(folder / "across-tests.csv", csv_text(([friedman] if friedman else []) + tests, ACROSS_TEST_COLUMNS))
+    budget = max(float(r["evaluations"]) for r in records)
     figures = {"across-profile.png": profile_figure(table),
                "across-ecdf-evaluations.png": ecdf_figure(ecdfs(records, targets), targets, "evaluations",
-                                                          len(table.scenes))}
+                                                          len(table.scenes), budget)}
     timed = has_times(records)
     if timed:
+        seconds = max(float(r["seconds"]) for r in records)
         figures["across-ecdf-seconds.png"] = ecdf_figure(ecdfs(records, targets, "seconds"), targets, "seconds",
-                                                         len(table.scenes))
+                                                         len(table.scenes), seconds)
     else:
         (folder / "across-ecdf-seconds.png").unlink(missing_ok=True)
     figures["across-ranks.png"] = ranks_figure(table, tests, friedman, posthoc, control)
