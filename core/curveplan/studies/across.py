@@ -52,8 +52,7 @@ if TYPE_CHECKING:
 
 __all__ = ["SceneTable", "scene_table", "performance_profile", "Ecdf", "ecdfs", "has_times", "hit",
            "friedman_across", "posthoc_tests", "summary_across", "profile_figure", "ecdf_figure", "ranks_figure",
-           "write_across", "ACROSS_SUMMARY_COLUMNS", "ACROSS_TEST_COLUMNS",
-           "ACROSS_RANK_COLUMNS"]
+           "write_across", "ACROSS_SUMMARY_COLUMNS", "ACROSS_TEST_COLUMNS", "ACROSS_RANK_COLUMNS"]
 
 Axis = Literal["evaluations", "seconds"]
 
