@@ -1,18 +1,20 @@
 """A study's report: report.md with its figures and report.html, tests.csv and ranks.csv (the statistics of
-:mod:`curveplan.studies.stats`), an IOHprofiler export (:mod:`curveplan.studies.ioh`) and OMPL benchmark logs
-for Planner Arena (:mod:`curveplan.planner_arena`)."""
+:mod:`curveplan.studies.stats`), with more than one scenario the comparison across scenes
+(:mod:`curveplan.studies.across`), an IOHprofiler export (:mod:`curveplan.studies.ioh`) and OMPL benchmark
+logs for Planner Arena (:mod:`curveplan.planner_arena`)."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..output import cell_text as _fmt
 from ..output import csv_text, write_atomic
 from ..planner_arena import write_benchmark_logs
+from .across import write_across
 from .html import write_html
 from .ioh import write_ioh
 from .names import slug as _slug
@@ -106,16 +108,8 @@ def _figures(result: StudyResult, folder: Path) -> dict[str, list[str]]:
     return out
 
 
-def _fmt(value: Any, digits: int = 4) -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    if isinstance(value, float):
-        return f"{value:.{digits}g}"
-    return str(value)
-
-
 def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Sequence[Mapping[str, Any]],
-              figures: Mapping[str, Sequence[str]]) -> str:
+              figures: Mapping[str, Sequence[str]], across: Sequence[str] = ()) -> str:
     study = result.study
     lines = [f"# Study {Path(study.source).name}", "",
              f"{len(study.cells)} cells x {len(study.seeds)} seeds = {len(result.records)} runs. Success: the best "
@@ -160,7 +154,7 @@ def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Se
     if ranks:
         lines += ["", "| cell | average rank |", "|---|---|"]
         lines += [f"| {r['label']} | {r['average_rank']:.2f} |" for r in sorted(ranks, key=lambda r: r["average_rank"])]
-    lines += ["", "## Figures", ""]
+    lines += ["", *across, "## Figures", ""]
     for scenario, names in figures.items():
         lines.append(f"### {scenario}")
         lines.append("")
@@ -183,7 +177,12 @@ def write_report(result: StudyResult) -> None:
     routes = write_route_figures(result, folder)
     write_ioh(result, folder)
     write_planner_arena(result, folder)
-    write_atomic(folder / "report.md", _markdown(result, tests, ranks, figures) + routes_markdown(routes))
+    across: list[str] = []
+    if len(groups(result.records)) > 1:  # the cells compared across scenes: one figure per question
+        study = result.study
+        targets = getattr(study, "targets", None) or (study.ratio_target,)  # [study] targets, when it is merged
+        across = write_across(result.records, folder, targets=targets, posthoc=study.posthoc, control=study.control)
+    write_atomic(folder / "report.md", _markdown(result, tests, ranks, figures, across) + routes_markdown(routes))
     write_html(folder)
 
 
