@@ -64,7 +64,14 @@ def study_schema(plugins: Plugins | None = None) -> dict[str, Any]:
     study = {**options_schema(StudyTable), "additionalProperties": False}
     study["properties"]["variants"]["items"] = {**study["properties"]["variants"]["items"], "required": ["label"],
                                                 "properties": {"label": {"type": "string", "minLength": 1}}}
-    study["properties"]["scenarios"]["items"] = {"$ref": "#/$defs/scenario"}
+    # a study's scenario may also be a map's queries, one scenario each (curveplan.maps.expand_queries)
+    entry = {**schema["$defs"]["scenario"], "properties": {**schema["$defs"]["scenario"]["properties"], "queries": {
+        "type": "string", "description": "queries \"start:stop:step\" (or \"N\") of the map's queries, one "
+                                         "scenario each (a Moving AI .scen file)"}}}
+    entry.update(dependentRequired={"queries": ["map"]},
+                 **{"not": {"anyOf": [{"required": ["queries", other]} for other in ("query", "start", "goal")]}})
+    schema["$defs"]["study_scenario"] = entry
+    study["properties"]["scenarios"]["items"] = {"$ref": "#/$defs/study_scenario"}
     study["properties"]["scenarios"]["minItems"] = 1
     optimizer = {"$ref": "#/$defs/optimizer", "not": {"required": ["seed"]}}
     schema.update(title="curveplan study file",
