@@ -248,23 +248,18 @@ def tables(rows: list[dict[str, Any]], ladder_top: float) -> str:
             lines.append(_scene_row(label, mine))
             label = ""
     lines += ["", "| map or field | queries | method | verified | median ratio | median whole run s (CPU s) | "
-              "to 1.05 | to 1.01 | to 1.005 | BIT* s to curveplan's ratio | factor |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
+              "to 1.05 | to 1.01 | to 1.005 | BIT* s to curveplan's ratio | factor (wall) | factor (CPU) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     groups: dict[str, list[dict[str, Any]]] = {}
     for row in rows:
         groups.setdefault(group_of(row["scene"]), []).append(row)
     for group, runs in groups.items():
-        cp = [r for r in runs if r["method"] != BIT]
         bit = [r for r in runs if r["method"] == BIT]
         label = group
-        for method, mine in (("curveplan", cp), (BIT, bit)):
-            if not mine:
-                continue
-            cells = [label, str(len({r["scene"] for r in mine})), mine[0]["method"], *_summary(mine)]
-            if method == "curveplan":
-                cells += list(_versus(cp, bit, ladder_top))
-            else:
-                cells += ["", ""]
+        for method in sorted({r["method"] for r in runs}, key=lambda m: m == BIT):
+            mine = [r for r in runs if r["method"] == method]
+            cells = [label, str(len({r["scene"] for r in mine})), method, *_summary(mine)]
+            cells += list(_versus(mine, bit, ladder_top)) if method != BIT else ["", "", ""]
             lines.append("| " + " | ".join(cells) + " |")
             label = ""
     return "\n".join(lines)
@@ -298,32 +293,37 @@ def _scene_row(label: str, runs: list[dict[str, Any]]) -> str:
     return "| " + " | ".join([label, size, first["method"], *cells[:3], phases, *cells[3:]]) + " |"
 
 
-def _versus(cp: list[dict[str, Any]], bit: list[dict[str, Any]], ladder_top: float) -> tuple[str, str]:
-    """Per curveplan run, BIT*'s shortest time (same scene, any seed's ladder, median over its seeds) to reach
-    that run's ratio, and the median factor BIT* time / curveplan's whole run (">" where BIT* did not reach it
-    within the ladder: its longest run counted, a lower bound of the factor)."""
-    needs, factors, beyond = [], [], 0
+def _versus(cp: list[dict[str, Any]], bit: list[dict[str, Any]], ladder_top: float) -> tuple[str, str, str]:
+    """Per verified curveplan run, BIT*'s shortest run (same scene; median over its seeds) that reaches that run's
+    ratio (within 1e-9: a straight route is 1 either way) with a verified path; the median of those times, and
+    the median factors BIT* time / curveplan's whole run, by wall time and by CPU time. Where BIT* did not
+    reach the ratio within the ladder its longest run is counted (the factor is then a lower bound)."""
+    needs, walls, cpus, beyond = [], [], [], 0
     for run in cp:
         if not run["verified"] or run["ratio"] is None:
             continue
         mine = [b for b in bit if b["scene"] == run["scene"]]
         if not mine:
             continue
-        times = []
+        wall, cpu = [], []
         for b in mine:
-            hits = [p["seconds"] for p in b["ladder"] if p["verified"] and p["ratio"] is not None
-                    and p["ratio"] <= run["ratio"]]
-            times.append(min(hits) if hits else math.inf)
-        need = statistics.median(times)
+            hits = [p for p in b["ladder"] if p["verified"] and p["ratio"] is not None
+                    and p["ratio"] <= run["ratio"] + 1e-9]
+            first = min(hits, key=lambda p: p["seconds"]) if hits else None
+            wall.append(first["seconds"] if first else math.inf)
+            cpu.append(first.get("cpu_seconds", math.nan) if first else b["ladder"][-1].get("cpu_seconds", math.nan))
+        need = statistics.median(wall)
         if need == math.inf:
             beyond += 1
             need = ladder_top
         needs.append(need)
-        factors.append(need / run["seconds"])
+        walls.append(need / run["seconds"])
+        cpus.append(statistics.median(cpu) / run["cpu_seconds"] if run.get("cpu_seconds") else math.nan)
     if not needs:
-        return "-", "-"
-    note = f" ({beyond} not reached within {ladder_top:g} s)" if beyond else ""
-    return f"{statistics.median(needs):.2f}{note}", f"{statistics.median(factors):.3f}"
+        return "-", "-", "-"
+    note = f" ({beyond} of {len(needs)} not reached within {ladder_top:g} s)" if beyond else ""
+    return (f"{statistics.median(needs):.2f}{note}", f"{statistics.median(walls):.3f}",
+            f"{statistics.median(cpus):.3f}")
 
 
 def main() -> None:
