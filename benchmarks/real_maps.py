@@ -35,8 +35,10 @@ the OMPL runs, they run alone in a second child and the curveplan row says "over
 Output: the tables in Markdown on stdout, one JSON line per run in ``--raw`` (default
 docs/real-maps-runs.jsonl; ``--append`` to add to it); ``--tables-from FILE`` prints the tables of saved runs.
 
-    OPENBLAS_NUM_THREADS=1 python benchmarks/real_maps.py > docs/real-maps-output.md
-    OPENBLAS_NUM_THREADS=1 python benchmarks/real_maps.py --maps "" --fields 100,1000,10000 --append
+    OPENBLAS_NUM_THREADS=1 python benchmarks/real_maps.py --cap 1200 > real-maps.md     # maps and fields
+    OPENBLAS_NUM_THREADS=1 python benchmarks/real_maps.py --maps "" --fields 100 --path bspline:8 \
+        --raw docs/real-maps-runs-bspline.jsonl                                         # another family
+    python benchmarks/real_maps.py --tables-from docs/real-maps-runs*.jsonl           # saved runs' tables
 
 (docs/real-maps.md has the results and the goals.)
 """
@@ -56,11 +58,11 @@ from typing import Any
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from _ompl_peer import TARGETS, ompl_ladder, problem_for, time_to  # noqa: E402
+from ompl_peer import LADDER  # noqa: E402 - BIT*'s ladder of time limits, as benchmarks/ompl_peer.py runs it
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 MAPS = os.path.join(HERE, os.pardir, "tests", "data", "maps")
 DEFAULT_MAPS = ("Berlin_0_256.map", "Denver_1_256.map")
-LADDER = (0.1, 0.3, 1.0, 3.0)
 BIT = "BIT* + simplifyMax"
 
 
