@@ -6,7 +6,8 @@ Each contract is an abstract base class. A plugin subclass sets the class attrib
 shapes and call those, as pymoo's ``evaluate`` calls ``_evaluate``.
 
 Array layout, everywhere: rows are individuals. Decision variables are ``(P, k)`` for a population of P,
-curve points ``(P, n, d)`` for n samples in d = 2 or 3 dimensions (the scenario's ``dim``), collision answers
+curve points ``(P, n, d)`` for n samples in d dimensions (the scenario's ``dim``: 2 or 3, or the joints of a
+robot's configuration space), collision answers
 ``(P, m, n)`` for m obstacles.
 (scipy's vectorized ``differential_evolution`` uses the transposed ``(k, P)``; wrappers convert.)
 """
@@ -79,7 +80,8 @@ class PathFamily(_Plugin, abc.ABC):
     :cvar has_acceleration_bound: whether the family implements :meth:`_acceleration_bound`, which
         :meth:`polyline` and so the verification of its routes need; set by the class itself.
     :cvar dims: the scenario dimensions the family handles, ``(2,)`` by default; ``(2, 3)`` for a family
-        whose points have the scenario's ``dim`` coordinates.
+        whose points have the scenario's ``dim`` coordinates; :data:`curveplan.plugin.ANY_DIMS` for one that
+        also works in an arm's configuration space (one coordinate per joint).
     """
 
     has_acceleration_bound: ClassVar[bool] = False
@@ -143,8 +145,11 @@ class PathFamily(_Plugin, abc.ABC):
         d1, d2 = self.derivative(params, t, 1), self.derivative(params, t, 2)
         if d1.shape[-1] == 2:
             cross = np.abs(d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0])
-        else:
+        elif d1.shape[-1] == 3:
             cross = np.sqrt((np.cross(d1, d2) ** 2).sum(axis=-1))
+        else:  # |P' x P''| in any dimension, by Lagrange's identity |a|^2 |b|^2 - (a . b)^2
+            gram = (d1**2).sum(axis=-1) * (d2**2).sum(axis=-1) - (d1 * d2).sum(axis=-1) ** 2
+            cross = np.sqrt(np.maximum(gram, 0.0))
         speed3 = (d1**2).sum(axis=-1) ** 1.5
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(speed3 > 0.0, cross / np.where(speed3 > 0.0, speed3, 1.0), np.inf)

@@ -29,7 +29,11 @@ T = typing.TypeVar("T")
 
 __all__ = ["NoOptions", "ToleranceOptions", "parse_options", "split_options", "check_value", "option_fields",
            "check_option_types", "require_range", "Range", "ranged", "check_ranges", "require_dims",
-           "check_point", "check_positive", "check_interval", "MAX_MAGNITUDE", "MAX_INTEGER"]
+           "check_point", "check_positive", "check_interval", "axis_names", "ANY_DIMS", "MAX_MAGNITUDE", "MAX_INTEGER"]
+
+#: The ``dims`` of a plugin that works in any dimension from 2 up (a path family whose curves live in an arm's
+#: configuration space, one coordinate per joint): 2 to 64.
+ANY_DIMS: tuple[int, ...] = tuple(range(2, 65))
 
 #: The largest magnitude of a number in a config: coordinates, radii and their squares and products stay
 #: finite and keep about four significant digits after the differences a route's geometry takes.
@@ -245,7 +249,7 @@ def check_point(values: tuple[float, ...], key: str, dim: int = 2) -> tuple[floa
     """*values* as a point ``(x, y)`` (or ``(x, y, z)`` for *dim* 3), or ConfigError naming *key* unless it
     has *dim* coordinates."""
     if len(values) != dim:
-        raise ConfigError(key, f"expected a point [{', '.join('xyz'[:dim])}], got {list(values)}")
+        raise ConfigError(key, f"expected a point [{', '.join(axis_names(dim))}], got {list(values)}")
     return tuple(float(v) for v in values)
 
 
@@ -278,8 +282,15 @@ def require_dims(what: str, name: str, dims: tuple[int, ...], dim: int) -> None:
     """Raise InapplicableError unless a plugin handling scenarios of the dimensions *dims* (a path family's
     or a checker's ``dims``) takes a *dim*-D scenario; *what* and *name* name the plugin."""
     if dim not in dims:
-        raise InapplicableError(f"{what} {name!r} handles {' and '.join(f'{d}-D' for d in dims)} scenarios "
-                                f"only; this one is {dim}-D")
+        contiguous = len(dims) > 2 and tuple(dims) == tuple(range(dims[0], dims[-1] + 1))
+        handled = f"{dims[0]}-D to {dims[-1]}-D" if contiguous else " and ".join(f"{d}-D" for d in dims)
+        raise InapplicableError(f"{what} {name!r} handles {handled} scenarios only; this one is {dim}-D")
+
+
+def axis_names(dim: int) -> tuple[str, ...]:
+    """The names of a *dim*-D scenario's coordinates in variable names and messages: x, y (and z) up to 3-D,
+    q0 ... q(d-1) beyond (the joints of a configuration space)."""
+    return tuple("xyz"[:dim]) if dim <= 3 else tuple(f"q{j}" for j in range(dim))
 
 
 def parse_options(options_cls: type, table: Mapping[str, Any], prefix: str = "",

@@ -17,7 +17,8 @@ Groups of names:
   :class:`Polygon`), :class:`Scenario` and :class:`ScenarioEntry`, :class:`Search`, :class:`Budget`,
   :class:`OptimizeResult`, :class:`RouteProblem`;
 - errors: :class:`CurveplanError`, :class:`ConfigError`, :class:`InapplicableError`;
-- options: :class:`NoOptions`, :class:`ToleranceOptions` and the checks of an ``Options.__post_init__``
+- options: :class:`NoOptions`, :class:`ToleranceOptions`, :data:`ANY_DIMS` and :func:`axis_names` (a
+  family of any dimension) and the checks of an ``Options.__post_init__``
   (:func:`require_range`, :func:`check_point`, :func:`check_positive`, :func:`check_interval`);
 - :class:`Expression`, the safe expressions of curve obstacles;
 - the planar distance kernels of :mod:`curveplan.geometry` (on split coordinate arrays);
@@ -47,7 +48,16 @@ from .hookspecs import hookimpl
 from .interfaces import Checker, CollisionModel, Command, ConstraintHandler, Optimizer, PathFamily
 from .maps import MapData, MapFileError, MapQuery, MapReader, grid_obstacles
 from .obstacles import Circle, Obstacle, Polygon, Rectangle, Solid
-from .options import NoOptions, ToleranceOptions, check_interval, check_point, check_positive, require_range
+from .options import (
+    ANY_DIMS,
+    NoOptions,
+    ToleranceOptions,
+    axis_names,
+    check_interval,
+    check_point,
+    check_positive,
+    require_range,
+)
 from .output import dumps, output_folder
 from .plotting import draw_route, draw_scene, figure
 from .problem import RouteProblem
@@ -89,6 +99,8 @@ __all__ = [
     "check_point",
     "check_positive",
     "check_interval",
+    "axis_names",
+    "ANY_DIMS",
     # map readers
     "MapReader",
     "MapData",

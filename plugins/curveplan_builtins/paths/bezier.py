@@ -1,9 +1,8 @@
 """Plugin: the Bezier path family (the paper's Eqs. 1 and 2), cubic by default, any degree n >= 2.
 
 Decision variables are the free control points B1 ... B(n-1), x then y (then z, in 3-D) of each (B1x, B1y,
-B2x, B2y for the cubic, as the paper's tables print them), each bounded by the scenario's control-point search
-box. B0 is the
-start and Bn the goal.
+B2x, B2y for the cubic, as the paper's tables print them; B1q0 ... B1q6 in the 7-D configuration space of an
+arm), each bounded by the scenario's control-point search box. B0 is the start and Bn the goal.
 """
 
 from __future__ import annotations
@@ -16,7 +15,7 @@ import numpy as np
 
 import curveplan
 from curveplan import PathFamily
-from curveplan.plugin import fit_control_points, require_range
+from curveplan.plugin import ANY_DIMS, axis_names, fit_control_points, require_range
 
 
 @lru_cache(maxsize=32)
@@ -36,7 +35,7 @@ class Bezier(PathFamily):
     """Bezier curve from start to goal whose inner control points are the decision variables."""
 
     name = "bezier"
-    dims = (2, 3)
+    dims = ANY_DIMS  # the plane, space and the configuration space of an arm (one coordinate per joint)
     description = "Bezier curve (cubic by default) whose free control points are searched"
 
     @dataclasses.dataclass(frozen=True)
@@ -50,7 +49,7 @@ class Bezier(PathFamily):
 
     def _variables(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         free, box, d = self.options.degree - 1, self.scenario.search_box, self.scenario.dim
-        names = [f"B{i}{axis}" for i in range(1, free + 1) for axis in "xyz"[:d]]
+        names = [f"B{i}{axis}" for i in range(1, free + 1) for axis in axis_names(d)]
         return names, np.tile(box[0::2], free), np.tile(box[1::2], free)
 
     def _control_points(self, params: np.ndarray) -> np.ndarray:

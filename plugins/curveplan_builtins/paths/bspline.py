@@ -1,8 +1,9 @@
 """Plugin: the clamped B-spline path family, from the scenario's start to its goal.
 
 A B-spline of degree p with m + 2 control points C0 ... C(m+1): C0 is the start, C(m+1) the goal and the
-m = ``control_points`` inner ones are the decision variables, x then y (then z) of each (C1x, C1y, C2x, ...), each
-bounded by the scenario's control-point search box. The knot vector is clamped (p + 1 zeros and p + 1 ones,
+m = ``control_points`` inner ones are the decision variables, x then y (then z; q0 ... q(d-1) in a d-D
+configuration space) of each (C1x, C1y, C2x, ...), each bounded by the scenario's control-point search box.
+The knot vector is clamped (p + 1 zeros and p + 1 ones,
 so the curve starts at C0 and ends at C(m+1)) with m + 1 - p equally spaced interior knots. Unlike a Bezier
 curve of high degree, a B-spline keeps the degree low and each control point moves the curve only over
 p + 1 knot spans, which is what a route through several passages (``demo/slalom``) needs.
@@ -28,7 +29,7 @@ import numpy as np
 
 import curveplan
 from curveplan import ConfigError, PathFamily
-from curveplan.plugin import fit_control_points, require_range
+from curveplan.plugin import ANY_DIMS, axis_names, fit_control_points, require_range
 
 
 def clamped_knots(n_control: int, degree: int) -> np.ndarray:
@@ -58,7 +59,7 @@ class BSplinePath(PathFamily):
     """Clamped B-spline from start to goal whose inner control points are the decision variables."""
 
     name = "bspline"
-    dims = (2, 3)
+    dims = ANY_DIMS  # the plane, space and the configuration space of an arm (one coordinate per joint)
     description = "clamped uniform B-spline (cubic, 4 free control points by default) whose control points are searched"
 
     @dataclasses.dataclass(frozen=True)
@@ -85,7 +86,8 @@ class BSplinePath(PathFamily):
     def _variables(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         box, d = self.scenario.search_box, self.scenario.dim
         count = self.options.control_points
-        names = [f"C{1 + j // d}{'xyz'[j % d]}" for j in range(d * count)]
+        axes = axis_names(d)
+        names = [f"C{1 + j // d}{axes[j % d]}" for j in range(d * count)]
         return names, np.tile(box[0::2], count), np.tile(box[1::2], count)
 
     def _control_points(self, params: np.ndarray) -> np.ndarray:
