@@ -16,6 +16,7 @@ from .manager import get_plugin_manager
 from .obstacles import Circle, Obstacle, Polygon, Rectangle, Solid
 from .problem import RouteEvaluation, RouteProblem
 from .result import OptimizeResult
+from .robots import Robot, RobotSpec, RobotWorld
 from .run import Report, RunResult, build_problem, evaluate, run
 from .scenario import Scenario, ScenarioEntry
 from .search import Budget, Search
@@ -45,6 +46,9 @@ __all__ = [
     "Search",
     "Scenario",
     "ScenarioEntry",
+    "Robot",
+    "RobotSpec",
+    "RobotWorld",
     "Obstacle",
     "Rectangle",
     "Circle",

@@ -300,7 +300,8 @@ def load_scenario(name: str, *, plugins: Plugins | None = None) -> Scenario:
 def _scenario(table: Mapping[str, Any], plugins: Plugins, base: str | None) -> tuple[Scenario, dict[str, Any]]:
     geometric = set(table) - {"name", "description"}
     if geometric:
-        scenario = Scenario.from_table(table, plugins.obstacle_kinds, base=base, map_readers=plugins.map_readers)
+        scenario = Scenario.from_table(table, plugins.obstacle_kinds, base=base, map_readers=plugins.map_readers,
+                                       robots=plugins.robots)
     else:
         if "name" not in table:
             raise ConfigError("scenario.name", "missing: give a built-in scenario's name or an inline scenario "
@@ -313,7 +314,8 @@ def _scenario(table: Mapping[str, Any], plugins: Plugins, base: str | None) -> t
             raise ConfigError("scenario.name", str(err)) from None
         try:
             scenario = Scenario.from_table({"name": name, **entry.table}, plugins.obstacle_kinds,
-                                           base=entry.base or None, map_readers=plugins.map_readers)
+                                           base=entry.base or None, map_readers=plugins.map_readers,
+                                           robots=plugins.robots)
         except ConfigError as err:
             raise ConfigError(err.key, f"{err.message} (in built-in scenario {name!r}, {entry.source})") from None
     return scenario, scenario.to_dict()

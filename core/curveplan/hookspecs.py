@@ -24,6 +24,7 @@ if TYPE_CHECKING:
     from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
     from .maps import MapReader
     from .obstacles import Obstacle
+    from .robots import Robot
     from .scenario import ScenarioEntry
 
 __all__ = [
@@ -37,6 +38,7 @@ __all__ = [
     "curveplan_register_constraints",
     "curveplan_register_scenarios",
     "curveplan_register_map_readers",
+    "curveplan_register_robots",
     "curveplan_register_commands",
 ]
 
@@ -137,6 +139,34 @@ def curveplan_register_map_readers() -> list[type[MapReader]]:
     :returns: a list of map-reader classes.
 
     .. versionadded:: 0.1
+    """
+
+
+@hookspec
+def curveplan_register_robots() -> list[type[Robot]]:
+    """Contribute robot kinds: subclasses of :class:`curveplan.Robot`, selected by ``[scenario] robot``.
+
+    ``robot = "NAME"`` picks the kind whose ``name`` it is (a robot of its own, such as the built-in
+    ``"panda"``); ``robot = "path/to/arm.urdf"`` picks the kind whose ``suffixes`` end the file's name (the
+    longest match), which reads that file. curveplan parses the scenario's robot keys (``robot``, ``srdf``,
+    ``group``, ``spherized_urdf``, ``moveit_scene``, ``moveit_request``, ``problem``; files relative to the
+    config's folder, made absolute, ``problem`` one of the kind's ``problems``) into a
+    :class:`curveplan.RobotSpec` and calls the class method ``world(spec, prefix) -> RobotWorld``, which reads
+    the robot and its problem: the planning group's joint names and limits (the scenario's bounds), the start
+    and goal configurations, the scene, and ``model``, anything the plugin's own checker needs to compile the
+    world into a :class:`curveplan.CollisionModel` (curveplan never looks inside it). A missing or malformed
+    file or key raises :class:`curveplan.ConfigError` naming the file (``source``) and the key: the user sees
+    one line, exit status 2.
+
+    The scenario is d-dimensional, d the number of joints: path families with ``dims = ANY_DIMS`` (the
+    built-in Bezier and B-spline) plan in it, and a checker whose ``dims`` include d compiles it (reading
+    ``scenario.world``). The collision model's optional hooks (``verify_polylines``, ``plan_polylines``,
+    ``describe_route``, ``draw_routes``) give such a world its own verification, warm start, result fields and
+    figure.
+
+    :returns: a list of robot classes.
+
+    .. versionadded:: 0.2
     """
 
 

@@ -382,6 +382,38 @@ class CollisionModel(abc.ABC):
         p, i, j = np.nonzero(hit)
         return p * hit.shape[2] + j, i
 
+    def verify_polylines(self, polylines: np.ndarray, tolerance: float, clearance: float
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """The independent verification of routes given as polylines (P, N, d) that stray at most *tolerance*
+        from their curves: ``(verified (P,), clearance (P,))``, verified where the route keeps more than
+        *clearance* from every obstacle (:meth:`~curveplan.RouteProblem.verify` adds the bounds).
+
+        The default measures :meth:`clearance` and verifies where it exceeds *clearance* + *tolerance*. A
+        model whose world has a stricter test of its own overrides it (a robot's collision meshes through
+        fcl, where the search checks spheres); its clearance is then in that test's units, which it
+        documents. Conservative: a route that touches an obstacle is never verified."""
+        gaps = self.clearance(polylines)
+        return gaps - tolerance > clearance, gaps
+
+    def plan_polylines(self, scenario: Scenario) -> list[np.ndarray] | None:
+        """Polylines (V, d) from the scenario's start to its goal that the warm start fits
+        (``[optimizer] init = "shortest-path"``), or None (the default) for the shortest paths of
+        :mod:`curveplan.shortest_path`. A model of a space without a visibility graph (a robot's joint
+        space) plans them itself, with a sampling planner; deterministically (its own fixed seed), since the
+        warm start is computed once per problem."""
+        return None
+
+    def describe_route(self, points: np.ndarray) -> dict[str, Any]:
+        """Extra fields of a run's record for its best route, given as points (T, d) along the curve (T >=
+        200): plain data (a robot's configurations, its end effector's path length). None by default."""
+        return {}
+
+    def draw_routes(self, scenario: Scenario, routes: list[tuple[str, np.ndarray, bool]]) -> Any:
+        """A matplotlib Figure of the scenario with the runs' routes, each ``(label, points (T, d),
+        verified)``, for a world curveplan cannot draw itself (beyond 3-D); None (the default) for
+        curveplan's own figure (in more than three dimensions, each coordinate against the curve parameter)."""
+        return None
+
     def within(self, points: np.ndarray, margin: float) -> np.ndarray:
         """Like :meth:`inside`, for the obstacles grown by *margin* >= 0: True where a point (P, n, d) lies
         closer than or at *margin* to obstacle i, shape (P, m, n)."""

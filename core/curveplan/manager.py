@@ -47,6 +47,7 @@ if TYPE_CHECKING:
     from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
     from .maps import MapReader
     from .obstacles import Obstacle
+    from .robots import Robot
     from .scenario import ScenarioEntry
 
 __all__ = ["BUILTINS", "Plugins", "PluginInfo", "BrokenPlugin", "get_plugin_manager"]
@@ -63,6 +64,7 @@ _KINDS = {
     "constraints": ("curveplan_register_constraints", "constraint handler", None),
     "scenarios": ("curveplan_register_scenarios", "scenario", None),
     "map_readers": ("curveplan_register_map_readers", "map reader", None),
+    "robots": ("curveplan_register_robots", "robot", None),
     "commands": ("curveplan_register_commands", "command", None),
 }
 
@@ -125,6 +127,7 @@ class Plugins:
     constraints: Registry[type[ConstraintHandler]]
     scenarios: Registry[ScenarioEntry]
     map_readers: Registry[type[MapReader]]
+    robots: Registry[type[Robot]]
     commands: Registry[Command]
 
     def __init__(self, pm: pluggy.PluginManager, sources: dict[str, _Source] | None = None,
@@ -234,11 +237,12 @@ def _bases() -> dict[str, tuple[type, bool]]:
     from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
     from .maps import MapReader
     from .obstacles import Obstacle
+    from .robots import Robot
     from .scenario import ScenarioEntry
 
     return {"obstacle_kinds": (Obstacle, True), "path_families": (PathFamily, True), "checkers": (Checker, True),
             "optimizers": (Optimizer, True), "constraints": (ConstraintHandler, True),
-            "scenarios": (ScenarioEntry, False), "map_readers": (MapReader, True), "commands": (Command, False)}
+            "scenarios": (ScenarioEntry, False), "map_readers": (MapReader, True), "robots": (Robot, True), "commands": (Command, False)}
 
 
 def _one_line(err: BaseException) -> str:

@@ -104,6 +104,8 @@ def routes_figure(problem: RouteProblem, runs: Sequence[RunResult]) -> Figure:
     """
     if problem.scenario.dim == 3:
         return _routes_figure_3d(problem, runs)
+    if problem.scenario.dim > 3:
+        return _routes_figure_nd(problem, runs)
     fig = figure(6.4, 6.0)
     ax = fig.add_subplot()
     draw_scene(ax, problem.scenario)
@@ -138,6 +140,38 @@ def _labelled(problem: RouteProblem, runs: Sequence[RunResult]) -> list[tuple[Ru
             label = f"{run.display_label}: L = {1.0 / run.result.fun:.4f} ({problem.test} test only, NOT verified)"
         out.append((run, label, verified))
     return out
+
+
+def _routes_figure_nd(problem: RouteProblem, runs: Sequence[RunResult]) -> Figure:
+    """Beyond 3-D: the collision model's own figure (:meth:`~curveplan.CollisionModel.draw_routes`, a robot
+    drawn along its route), else each route's coordinates against the curve parameter, one panel each."""
+    t = np.linspace(0.0, 1.0, 200)
+    routes = [(label, problem.family.points(run.result.x, t)[0], verified)
+              for run, label, verified in _labelled(problem, runs) if run is not None and run.result.x is not None]
+    drawn = problem.model.draw_routes(problem.scenario, routes)
+    if drawn is not None:
+        return cast(Figure, drawn)
+    d = problem.scenario.dim
+    columns = 4 if d > 6 else 3
+    rows = -(-d // columns)
+    fig = figure(2.6 * columns, 2.0 * rows + 0.8)
+    axes = fig.subplots(rows, columns, squeeze=False).ravel()
+    lower, upper = problem.scenario.lower, problem.scenario.upper
+    for j, ax in enumerate(axes):
+        if j >= d:
+            ax.set_visible(False)
+            continue
+        for k, (label, points, verified) in enumerate(routes):
+            ax.plot(t, points[:, j], color=f"C{k}", ls="-" if verified else "--", lw=1.2,
+                    label=label if j == 0 else None)
+        ax.axhline(lower[j], color="0.6", lw=0.8, ls=":")
+        ax.axhline(upper[j], color="0.6", lw=0.8, ls=":")
+        ax.set_title(f"coordinate {j}", fontsize="small")
+        ax.tick_params(labelsize="x-small")
+    fig.suptitle(f"{problem.scenario.name}: {problem.family.name} routes, each coordinate against t")
+    if routes:
+        fig.legend(loc="lower center", fontsize="small", ncol=min(len(routes), 3))
+    return fig
 
 
 def _routes_figure_3d(problem: RouteProblem, runs: Sequence[RunResult]) -> Figure:

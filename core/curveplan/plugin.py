@@ -14,7 +14,8 @@ Groups of names:
 - the marker and the contracts: :data:`hookimpl`, :class:`PathFamily`, :class:`Checker`,
   :class:`CollisionModel`, :class:`Optimizer`, :class:`ConstraintHandler`, :class:`Command`;
 - records: the obstacles (:class:`Obstacle`, :class:`Solid`, :class:`Rectangle`, :class:`Circle`,
-  :class:`Polygon`), :class:`Scenario` and :class:`ScenarioEntry`, :class:`Search`, :class:`Budget`,
+  :class:`Polygon`), :class:`Scenario` and :class:`ScenarioEntry`, the robots' :class:`Robot`,
+  :class:`RobotSpec` and :class:`RobotWorld`, :class:`Search`, :class:`Budget`,
   :class:`OptimizeResult`, :class:`RouteProblem`;
 - errors: :class:`CurveplanError`, :class:`ConfigError`, :class:`InapplicableError`;
 - options: :class:`NoOptions`, :class:`ToleranceOptions`, :data:`ANY_DIMS` and :func:`axis_names` (a
@@ -62,6 +63,7 @@ from .output import dumps, output_folder
 from .plotting import draw_route, draw_scene, figure
 from .problem import RouteProblem
 from .result import OptimizeResult
+from .robots import Robot, RobotSpec, RobotWorld
 from .run import run
 from .scenario import Scenario, ScenarioEntry
 from .search import Budget, Search
@@ -84,6 +86,9 @@ __all__ = [
     "Polygon",
     "Scenario",
     "ScenarioEntry",
+    "Robot",
+    "RobotSpec",
+    "RobotWorld",
     "Search",
     "Budget",
     "OptimizeResult",

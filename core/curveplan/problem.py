@@ -426,7 +426,8 @@ class RouteProblem:
 
         Each curve is replaced by a polyline that strays from it by at most epsilon (``tolerance``,
         :meth:`PathFamily.polyline`); the checker's segment distances (exact, or lower bounds) to the obstacles
-        give its clearance, within epsilon of the curve's. A route is verified only if that clearance, less
+        give its clearance, within epsilon of the curve's (:meth:`CollisionModel.verify_polylines`, which a
+        model with a stricter test of its own, such as a robot's meshes, replaces). A route is verified only if that clearance, less
         epsilon, exceeds the required clearance and every polyline vertex keeps more than epsilon inside the
         bounds: conservative, never optimistic. (A curvature limit is checked on the samples only.) A curve
         that needs more than :data:`MAX_POLYLINE` points for that is not verified and its clearance is NaN.
@@ -444,9 +445,9 @@ class RouteProblem:
         for part in _chunks(order.size, per_row):
             rows = order[part]
             polyline = self.family.polyline(X[rows], eps)
-            clearance[rows] = self.model.clearance(polyline)
+            free, clearance[rows] = self.model.verify_polylines(polyline, eps, self.clearance)
             inside = ((polyline > low) & (polyline < high)).all(axis=(1, 2))
-            verified[rows] = (clearance[rows] - eps > self.clearance) & inside
+            verified[rows] = free & inside
         return verified, clearance
 
     def objective(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -55,6 +55,11 @@ TIME_FIELDS = ("seconds", "setup_seconds", "search_seconds", "polish_seconds", "
 #: The distributions whose versions every result records.
 _BASE_DEPENDENCIES = ("curveplan", "numpy", "scipy", "shapely", "pluggy", "matplotlib")
 
+#: How many points along the best route :meth:`~curveplan.CollisionModel.describe_route` is given (a robot's
+#: ``joint_path``), equally spaced in the curve parameter.
+ROUTE_POINTS = 200
+ROUTE_T = np.linspace(0.0, 1.0, ROUTE_POINTS)
+
 ConfigLike = Config | str | os.PathLike[str] | Mapping[str, Any]
 
 
@@ -133,14 +138,14 @@ def build_problem(config: ConfigLike) -> RouteProblem:
         hit = np.flatnonzero(ends[:, j])
         if hit.size:
             i = int(hit[0])
-            raise ConfigError(f"scenario.{key}", f"the {key} {list(getattr(scenario, key))} lies inside obstacle "
-                              f"scenario.obstacles[{i}] ({scenario.obstacles[i].name})", config.source)
+            raise ConfigError(f"scenario.{key}", f"the {key} {list(getattr(scenario, key))} lies inside "
+                              f"{_obstacle_label(scenario, i)}", config.source)
         hit = np.flatnonzero(near[:, j])
         if hit.size:  # every route starts (or ends) there: none can keep the clearance
             i = int(hit[0])
             raise ConfigError(f"scenario.{key}", f"the {key} {list(getattr(scenario, key))} lies within the "
-                              f"clearance {config.clearance:g} (objective.clearance) of obstacle "
-                              f"scenario.obstacles[{i}] ({scenario.obstacles[i].name}), so no route can keep it: "
+                              f"clearance {config.clearance:g} (objective.clearance) of "
+                              f"{_obstacle_label(scenario, i)}, so no route can keep it: "
                               "move the point or lower the clearance", config.source)
     try:
         problem = RouteProblem(scenario, family, model, config.constraint.build(), clearance=config.clearance,
@@ -157,6 +162,14 @@ def build_problem(config: ConfigLike) -> RouteProblem:
                                   "test treats as a wall: move it inside, or set checker.test = \"samples\"",
                                   config.source)
     return problem
+
+
+def _obstacle_label(scenario: Any, i: int) -> str:
+    """Obstacle *i* of the collision model as a message names it: the scenario's record, or (a world the
+    model compiled, a robot's scene) the model's obstacle i."""
+    if i < len(scenario.obstacles):
+        return f"obstacle scenario.obstacles[{i}] ({scenario.obstacles[i].name})"
+    return f"the collision model's obstacle {i} (the world's {'scene and robot' if scenario.world else 'obstacles'})"
 
 
 #: The most entries (samples x basis width) of a family's basis, and (population x decision variables) of an
@@ -213,6 +226,9 @@ class RunResult:
     :ivar polish_seconds: the local refinement's (``[optimizer] polish``).
     :ivar verify_seconds: assessing and verifying the best route, its control points and the samples mode's
         search for a verified route.
+    :ivar route: the collision model's extra fields for the best route
+        (:meth:`~curveplan.CollisionModel.describe_route` of :data:`ROUTE_POINTS` points along it; a robot's
+        ``joint_path``), written into the record beside ``control_points``; empty by default.
     """
 
     scenario: str
@@ -235,6 +251,7 @@ class RunResult:
     search_seconds: float = 0.0
     polish_seconds: float = 0.0
     verify_seconds: float = 0.0
+    route: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     @property
     def display_label(self) -> str:
@@ -273,6 +290,7 @@ class RunResult:
             "constraint": self.constraint, "optimizer": self.optimizer, "label": self.display_label, "seed": self.seed,
             "params": None if res.x is None else res.x.tolist(),
             "control_points": None if self.control_points is None else self.control_points.tolist(),
+            **self.route,
             **row,
             "evaluations": res.nfev, "iterations": res.nit, "fun": res.fun,
             "first_feasible_iteration": res.first_feasible_iteration,
@@ -433,10 +451,12 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
         search, result, search_seconds, polish_seconds = _search(problem, spec, tracker.watch(callback), tracker)
         verify_start = time.perf_counter()
         evaluation = control = fallback = fallback_ev = None
+        route: dict[str, Any] = {}
         if result.x is not None:
             evaluation = problem.assess(result.x)
             cps = problem.family.control_points(result.x)
             control = None if cps is None else cps[0]
+            route = problem.model.describe_route(problem.family.points(result.x, ROUTE_T)[0])
             if problem.test == "samples" and _tunnels(evaluation):
                 fallback = _best_verified(problem, search, result.x)
                 if fallback is not None:
@@ -450,7 +470,8 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
                      verified_evaluation=fallback_ev, evaluation_history=tracker.close(),
                      first_feasible_evaluation=tracker.first_feasible, length_history=tuple(tracker.lengths),
                      setup_seconds=seconds - search_seconds - polish_seconds - verify_seconds,
-                     search_seconds=search_seconds, polish_seconds=polish_seconds, verify_seconds=verify_seconds)
+                     search_seconds=search_seconds, polish_seconds=polish_seconds, verify_seconds=verify_seconds,
+                     route=route)
 
 
 def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None = None) -> Report:

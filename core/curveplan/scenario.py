@@ -14,15 +14,21 @@ from .errors import ConfigError
 from .obstacles import Obstacle
 from .options import check_point, check_value, parse_options
 from .registry import Registry
+from .robots import ROBOT_KEYS, RobotWorld, robot_world
 
 if TYPE_CHECKING:
     from .maps import MapData, MapReader
+    from .robots import Robot
 
 __all__ = ["Scenario", "ScenarioEntry", "MapSource", "SCENARIO_KEYS"]
 
 #: The keys of an inline ``[scenario]`` table.
 SCENARIO_KEYS = ("name", "description", "bounds", "start", "goal", "control_bounds", "obstacles", "map", "map_format",
-                 "map_options", "query")
+                 "map_options", "query", *ROBOT_KEYS)
+
+#: The keys a robot scenario takes besides :data:`~curveplan.robots.ROBOT_KEYS`: its bounds are the joint
+#: limits, its start and goal the request's, its obstacles the scene's.
+_ROBOT_ALSO = ("name", "description")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,6 +66,9 @@ class Scenario:
     :param control_bounds: the box the optimizer searches control points in, laid out as *bounds*; defaults
         to *bounds*.
     :param map: the map file the first obstacles came from, if any.
+    :param world: a robot's world (``[scenario] robot = ...``, :mod:`curveplan.robots`): the scenario is then
+        the joint space of the robot's planning group, its bounds the joint limits, and its obstacles are in
+        the world, which the robot's checker compiles; None for a 2-D or 3-D scenario.
     """
 
     name: str
@@ -70,6 +79,7 @@ class Scenario:
     control_bounds: tuple[float, ...] | None = None
     description: str = ""
     map: MapSource | None = None
+    world: RobotWorld | None = None
 
     @property
     def search_box(self) -> tuple[float, ...]:
@@ -78,7 +88,7 @@ class Scenario:
 
     @property
     def dim(self) -> int:
-        """Number of spatial dimensions d: 2 or 3."""
+        """Number of dimensions d: 2 or 3, or a robot's joints (:attr:`world`)."""
         return len(self.start)
 
     @property
@@ -99,7 +109,8 @@ class Scenario:
     @classmethod
     def from_table(cls, table: Mapping[str, Any], obstacle_kinds: Registry[type[Obstacle]],
                    prefix: str = "scenario", base: str | os.PathLike[str] | None = None,
-                   map_readers: Registry[type[MapReader]] | None = None) -> Scenario:
+                   map_readers: Registry[type[MapReader]] | None = None,
+                   robots: Registry[type[Robot]] | None = None) -> Scenario:
         """Parse an inline ``[scenario]`` table; errors name the dotted key under *prefix*. Relative file
         names in obstacles (a mesh's ``file``) and the ``map`` file are taken relative to the folder *base*
         (default: the current one).
@@ -108,10 +119,19 @@ class Scenario:
         ``map_format`` names, with ``map_options``) comes first among the obstacles, then the table's own;
         ``bounds`` default to the map's, and ``query = N`` takes start and goal from the file's N-th query
         (0 is the first) instead of ``start`` and ``goal``. A start or goal inside an obstacle of the map is
-        an error."""
+        an error.
+
+        With ``robot = ...`` the scenario is a robot's joint space (:func:`curveplan.robots.robot_world`, the
+        robot kinds of *robots* reading the files)."""
         for key in table:
             if key not in SCENARIO_KEYS:
                 raise ConfigError(f"{prefix}.{key}", f"unknown key; valid keys here: {', '.join(SCENARIO_KEYS)}")
+        if "robot" in table:
+            return cls._of_robot(table, robots, prefix, base)
+        for key in ROBOT_KEYS[1:]:
+            if key in table:
+                raise ConfigError(f"{prefix}.{key}", "only in a robot scenario: give robot = \"NAME\" (or a robot "
+                                  "file) too")
         source, data = _map(table, prefix, base, map_readers)
         required = ("bounds", "start", "goal") if source is None else ("start", "goal") if source.query is None else ()
         for key in required:
@@ -154,10 +174,34 @@ class Scenario:
         return cls(name=name, bounds=bounds, start=start, goal=goal, obstacles=obstacles,
                    control_bounds=control, description=description, map=source)
 
+    @classmethod
+    def _of_robot(cls, table: Mapping[str, Any], robots: Registry[type[Robot]] | None, prefix: str,
+                  base: str | os.PathLike[str] | None) -> Scenario:
+        for key in table:
+            if key not in (*ROBOT_KEYS, *_ROBOT_ALSO):
+                raise ConfigError(f"{prefix}.{key}", "not in a robot scenario: its bounds are the joint limits, its "
+                                  "start and goal the request's and its obstacles the scene's; keys here: "
+                                  f"{', '.join((*_ROBOT_ALSO, *ROBOT_KEYS))}")
+        world = robot_world(table, robots, prefix, base)
+        bounds = tuple(float(v) for pair in zip(world.lower, world.upper) for v in pair)
+        where = f"{prefix}.problem" if world.spec.problem is not None else f"{prefix}.moveit_request"
+        if len(world.start) != len(world.lower) or len(world.goal) != len(world.lower):
+            raise ConfigError(where, f"start and goal need {len(world.lower)} joint values each")
+        start = _point_in(world.start, bounds, where)
+        goal = _point_in(world.goal, bounds, where)
+        if start == goal:
+            raise ConfigError(where, "the goal configuration equals the start")
+        name = check_value(table.get("name", world.label or world.robot), str, f"{prefix}.name")
+        description = check_value(table.get("description", ""), str, f"{prefix}.description")
+        return cls(name=name, bounds=bounds, start=start, goal=goal, description=description, world=world)
+
     def to_dict(self) -> dict[str, Any]:
         """Plain data that :meth:`from_table` reads back (obstacles as tables with their ``kind``; a map's
-        obstacles as the map file, its reader and options, so that the data stays small). Fields left at an
-        empty default (a polygon's ``holes = []``) are left out."""
+        obstacles as the map file, its reader and options, so that the data stays small; a robot's world as
+        its keys). Fields left at an empty default (a polygon's ``holes = []``) are left out."""
+        if self.world is not None:
+            robot: dict[str, Any] = {"name": self.name, **self.world.spec.to_dict()}
+            return {**robot, "description": self.description} if self.description else robot
         out: dict[str, Any] = {"name": self.name, "bounds": list(self.bounds)}
         if self.map is not None:
             out.update({"map": self.map.file, "map_format": self.map.format})

@@ -576,9 +576,11 @@ def check_scenario(entry: ScenarioEntry, plugins: Plugins | None = None) -> Scen
         _fail(who, "must be a curveplan.ScenarioEntry")
     if entry.table.get("name", entry.name) != entry.name:
         _fail(who, f"its table names it {entry.table['name']!r}")
-    kinds = (plugins or get_plugin_manager()).obstacle_kinds
+    plugins = plugins or get_plugin_manager()
     try:
-        scenario = Scenario.from_table({"name": entry.name, **entry.table}, kinds, base=entry.base or None)
+        scenario = Scenario.from_table({"name": entry.name, **entry.table}, plugins.obstacle_kinds,
+                                       base=entry.base or None, map_readers=plugins.map_readers,
+                                       robots=plugins.robots)
     except ConfigError as err:
         _fail(who, f"does not parse as a config would: {err}")
     for key in ("start", "goal"):

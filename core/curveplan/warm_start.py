@@ -71,6 +71,9 @@ def starts(problem: RouteProblem) -> np.ndarray:
     overshoot the goal, 25% above the bound, and every optimizer ended in the other class 6.2% above it; from
     the wraps they end 4.2% above it (docs/warm-start.md).
 
+    A collision model that plans its own polylines (:meth:`~curveplan.CollisionModel.plan_polylines`, a
+    robot's sampling planner) replaces the shortest paths; its polylines are fitted and repaired, not wrapped.
+
     The margins are there because a fitted curve cuts the corners its polyline bends at: the fits of the
     polylines that hug the obstacles collide at their corners, and under the death penalty a colliding start
     is no better than a uniform one. Several margins, because one margin wide enough to keep every fit clear
@@ -83,9 +86,11 @@ def starts(problem: RouteProblem) -> np.ndarray:
     if problem in _STARTS:
         return _STARTS[problem]
     family = problem.family
-    paths = start_paths(problem)
-    fits = [fit(family, p.polyline) for p in paths]
-    found = [repair(problem, x) for p, x0 in zip(paths, fits) for x in (x0, wrap(family, p.polyline, x0))]
+    planned = problem.model.plan_polylines(problem.scenario)  # a model's own planner (a robot's joint space)
+    lines = [p.polyline for p in start_paths(problem)] if planned is None else planned
+    fits = [fit(family, line) for line in lines]
+    found = [repair(problem, x) for line, x0 in zip(lines, fits)
+             for x in ((x0, wrap(family, line, x0)) if planned is None else (x0,))]
     out = np.array(found).reshape(len(found), problem.n_var)
     out = out[np.sort(np.unique(out, axis=0, return_index=True)[1])]
     ev = problem.evaluate(out)

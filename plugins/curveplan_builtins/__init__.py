@@ -12,6 +12,7 @@ PLUGINS = (
     "curveplan_builtins.solids",
     "curveplan_builtins.scenarios",
     "curveplan_builtins.maps",
+    "curveplan_builtins.manipulator",
     "curveplan_builtins.paths.bezier",
     "curveplan_builtins.paths.bspline",
     "curveplan_builtins.paths.polynomial",

@@ -92,6 +92,11 @@ class SphereCollisionModel:
         keep = np.array([(link[i], link[j]) in pairs or (link[j], link[i]) in pairs for i, j in zip(ia, ib)],
                         dtype=bool)
         self._self_a, self._self_b = ia[keep], ib[keep]
+        #: (S,) how far each sphere centre moves at most per radian of joint-space (Euclidean) step, from any
+        #: configuration: the 2-norm of its column of ``robot.sphere_reach`` (Cauchy-Schwarz on the motion bound)
+        self.sphere_speed = np.linalg.norm(robot.sphere_reach, axis=0)
+        #: (pairs,) the same for the self-collision sphere pairs: how fast their gap can shrink
+        self.pair_speed = self.sphere_speed[self._self_a] + self.sphere_speed[self._self_b]
 
     def _world_distance(self, centers: np.ndarray) -> np.ndarray:
         """(N, S, 3) sphere centres -> (N, S) distance of each sphere's surface to the nearest obstacle."""
@@ -144,30 +149,45 @@ class SphereCollisionModel:
         return self.distance(q) < self.clearance
 
     def segment_free(self, q_a: np.ndarray, q_b: np.ndarray, tau: float = 1e-3,
-                     max_depth: int | None = None) -> np.ndarray:
+                     max_depth: int | None = None, margin: np.ndarray | None = None,
+                     gaps: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """Whether each straight joint-space segment q_a -> q_b keeps the clearance everywhere, (M, n) pairs ->
         (M,) bool; conservative (see the module docstring), rejecting within *tau* (metres) of a collision.
 
         :param max_depth: also reject a segment not proven free after this many halvings (still conservative;
             it bounds the cost of segments that graze the clearance, at most 2**max_depth pieces each).
+        :param margin: a joint-space radius (M,) per segment (radians, Euclidean): every configuration within it
+            of the segment must keep the clearance too. A sphere moves at most ``margin * sphere_speed`` that
+            far away, so its clearance is raised by that much (and a pair's by both of its spheres').
+        :param gaps: the endpoints' :meth:`sphere_distances`, ``(world_a, own_a, world_b, own_b)``, when the
+            caller has them (consecutive pieces of a curve share their endpoints).
         """
         q_a, q_b = np.atleast_2d(np.asarray(q_a, dtype=float)), np.atleast_2d(np.asarray(q_b, dtype=float))
-        ok = np.ones(len(q_a), dtype=bool)
-        world_a, own_a = self.sphere_distances(q_a)
-        world_b, own_b = self.sphere_distances(q_b)
-        ok &= (world_a.min(-1) >= self.clearance) & (world_b.min(-1) >= self.clearance)
-        ok &= (own_a.min(-1, initial=np.inf) >= self.clearance) & (own_b.min(-1, initial=np.inf) >= self.clearance)
-        # pending segments: (segment id, a, b, the endpoints' distances)
+        if gaps is None:
+            world_a, own_a = self.sphere_distances(q_a)
+            world_b, own_b = self.sphere_distances(q_b)
+        else:
+            world_a, own_a, world_b, own_b = gaps
+        if margin is None:
+            cw_all = np.full((len(q_a), 1), self.clearance)
+            co_all = cw_all
+        else:
+            extra = np.asarray(margin, dtype=float).reshape(-1, 1)
+            cw_all = self.clearance + extra * self.sphere_speed
+            co_all = self.clearance + extra * self.pair_speed
+        ok = ((world_a >= cw_all).all(-1) & (world_b >= cw_all).all(-1)
+              & (own_a >= co_all).all(-1) & (own_b >= co_all).all(-1))
+        # pending segments: (segment id, a, b, the endpoints' distances, the clearances)
         ids = np.flatnonzero(ok)
         a, b = q_a[ids], q_b[ids]
         wa, wb, oa, ob = world_a[ids], world_b[ids], own_a[ids], own_b[ids]
+        cw, co = cw_all[ids], co_all[ids]
         depth = 0
         while len(ids):
             bound = self.robot.sphere_motion_bound(a, b)
-            c = self.clearance
-            safe_world = (wa - c + wb - c >= bound).all(-1)
+            safe_world = (wa - cw + wb - cw >= bound).all(-1)
             pair_bound = bound[:, self._self_a] + bound[:, self._self_b]
-            safe_self = (oa - c + ob - c >= pair_bound).all(-1)
+            safe_self = (oa - co + ob - co >= pair_bound).all(-1)
             done = safe_world & safe_self
             too_fine = ~done & ((bound.max(-1) < tau) | (max_depth is not None and depth >= max_depth))
             depth += 1
@@ -177,14 +197,16 @@ class SphereCollisionModel:
                 break
             mid = (a[split] + b[split]) / 2
             wm, om = self.sphere_distances(mid)
-            free = (wm.min(-1) >= c) & (om.min(-1, initial=np.inf) >= c)
+            free = (wm >= cw[split]).all(-1) & (om >= co[split]).all(-1)
             ok[ids[split][~free]] = False
             keep = free
             # each split segment becomes two halves sharing the midpoint
             s_ids, s_a, s_b = ids[split][keep], a[split][keep], b[split][keep]
+            s_cw, s_co = cw[split][keep], co[split][keep]
             mid, wm, om = mid[keep], wm[keep], om[keep]
             ids = np.concatenate([s_ids, s_ids])
             a, b = np.concatenate([s_a, mid]), np.concatenate([mid, s_b])
+            cw, co = np.concatenate([s_cw, s_cw]), np.concatenate([s_co, s_co])
             wa = np.concatenate([wa[split][keep], wm])
             wb = np.concatenate([wm, wb[split][keep]])
             oa = np.concatenate([oa[split][keep], om])
@@ -192,4 +214,5 @@ class SphereCollisionModel:
             # a segment already rejected through one half need not be refined through the other
             alive = ok[ids]
             ids, a, b, wa, wb, oa, ob = ids[alive], a[alive], b[alive], wa[alive], wb[alive], oa[alive], ob[alive]
+            cw, co = cw[alive], co[alive]
         return ok

@@ -1,0 +1,188 @@
+"""Plugin checker ``arm``: a robot scenario's collision model, spheres in the search and meshes in verification.
+
+The scenario's points are joint configurations (d = the planning group's joints). The model has one obstacle,
+the configuration-space obstacle: every configuration where a collision sphere of the robot comes closer than
+``clearance`` (metres) to the scene, or to a sphere of a link it may collide with (the SRDF's and the scene's
+allowed pairs excepted).
+
+- **The search's test** (:meth:`ArmCollisionModel.pieces_violate`, the continuous test's primitive) asks whether
+  every configuration within a joint-space radius r of a straight joint-space piece a -> b is free: the
+  conservative segment test of :meth:`.SphereCollisionModel.segment_free` with each sphere's clearance raised
+  by r times the most it moves per radian (``sphere_speed``), vectorized over all pieces of a population.
+- **The samples test** (:meth:`inside`) is the spheres' gaps at the configurations.
+- **Verification** (:meth:`ArmCollisionModel.verify_polylines`) is independent: the URDF's collision meshes
+  through fcl (:class:`.MeshVerifier`), along the verification polyline, continuously against the scene grown
+  by ``verify_tau`` and at the same spacing for self-collision (discrete there; see :mod:`.mesh_verifier`).
+  The polyline strays from the curve by the verification tolerance epsilon (radians), which moves a mesh by at
+  most epsilon times its reach (about 1e-5 m at the default tolerances): within ``verify_tau``'s slack but not
+  added to it. The clearance reported is the spheres' smallest gap (metres) at the polyline's vertices.
+- **The warm start** (:meth:`ArmCollisionModel.plan_polylines`) is the batched RRT-Connect and shortcutting of
+  :mod:`.rrt_connect`, from the checker's own seed (a problem's warm start is computed once).
+- **Result fields** (:meth:`ArmCollisionModel.describe_route`): ``joint_names``, ``joint_path`` (the
+  configurations at the points given, >= 200 along the curve) and ``end_effector_length`` (metres, the tip
+  link's path through those points).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from curveplan.plugin import ANY_DIMS, Checker, CollisionModel, InapplicableError, Scenario, require_range
+
+from .robot_kinds import ArmWorld
+
+if TYPE_CHECKING:
+    from .mesh_verifier import MeshVerifier
+
+__all__ = ["ArmChecker", "ArmCollisionModel"]
+
+
+class ArmCollisionModel(CollisionModel):
+    """The collision model of a robot scenario (module docstring); built by :class:`ArmChecker`."""
+
+    n_obstacles = 1
+
+    def __init__(self, scenario: Scenario, world: ArmWorld, options: ArmChecker.Options) -> None:
+        from .sphere_model import SphereCollisionModel  # (numpy kinematics: imported when a robot is planned for)
+
+        self.scenario = scenario
+        self.world = world
+        self.options = options
+        self.robot = world.robot
+        self.spheres = SphereCollisionModel(world.robot, world.scene.shapes, world.scene.allowed_pairs,
+                                            clearance=options.clearance)
+        self._verifier: MeshVerifier | None = None  # fcl's BVH models, built when first verifying
+
+    @property
+    def verifier(self) -> MeshVerifier:
+        """The mesh verifier (fcl objects), built once, when first needed."""
+        if self._verifier is None:
+            from .mesh_verifier import MeshVerifier
+
+            scene = self.world.scene
+            self._verifier = MeshVerifier(self.robot, scene.shapes, tau=self.options.verify_tau,
+                                          allowed_pairs=scene.allowed_pairs)
+        return self._verifier
+
+    def _gaps(self, q: np.ndarray) -> np.ndarray:
+        """How far (radians, joint-space Euclidean) each configuration (..., d) is at least from the obstacle:
+        the smallest of each sphere's gap beyond the clearance over the most it moves per radian; 0 inside."""
+        world, own = self.spheres.sphere_distances(q)
+        c, speed = self.options.clearance, self.spheres.sphere_speed
+        reach = (world - c) / speed
+        if own.shape[-1]:
+            pair = self.spheres.pair_speed
+            reach = np.minimum(reach.min(axis=-1), ((own - c) / pair).min(axis=-1))
+        else:
+            reach = reach.min(axis=-1)
+        return np.maximum(reach, 0.0)
+
+    def inside(self, points: np.ndarray) -> np.ndarray:
+        return self.spheres.in_collision(points)[:, None, :]
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """A lower bound of the joint-space distance (P, 1, N) from each piece a -> b to the obstacle: every
+        point of a piece is within half its length of an endpoint, each endpoint at least :meth:`_gaps` away."""
+        gap = np.minimum(self._gaps(a), self._gaps(b)) - np.linalg.norm(b - a, axis=-1) / 2.0
+        return np.maximum(gap, 0.0)[:, None, :]
+
+    def pieces_violate(self, a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> np.ndarray:
+        P, N, d = a.shape
+        r = np.repeat(np.asarray(radius, dtype=float).reshape(-1), N)
+        flat_a, flat_b = a.reshape(-1, d), b.reshape(-1, d)
+        gaps = None
+        if N > 1 and np.array_equal(a[:, 1:], b[:, :-1]):  # a curve's consecutive pieces: each point once
+            points = np.concatenate([a, b[:, -1:]], axis=1)
+            world, own = self.spheres.sphere_distances(points)
+            gaps = (world[:, :-1].reshape(P * N, -1), own[:, :-1].reshape(P * N, -1),
+                    world[:, 1:].reshape(P * N, -1), own[:, 1:].reshape(P * N, -1))
+        free = self.spheres.segment_free(flat_a, flat_b, self.options.tau, self.options.max_depth, margin=r,
+                                         gaps=gaps)
+        return ~free.reshape(P, 1, N)
+
+    def verify_polylines(self, polylines: np.ndarray, tolerance: float, clearance: float
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """The collision meshes through fcl along each polyline (P, N, d) (module docstring): ``(verified,
+        clearance)``, the clearance the spheres' smallest gap at the vertices (metres). One polyline at a
+        time: fcl poses one configuration per call, and verification is for a run's best routes."""
+        verified = np.array([self.verifier.verify(line).ok for line in polylines], dtype=bool)
+        gaps = self.spheres.distance(polylines).min(axis=-1)
+        if clearance > 0.0:  # a joint-space clearance (objective.clearance) on top: the samples' lower bound
+            verified &= self._gaps(polylines).min(axis=-1) > clearance + tolerance
+        return verified, gaps
+
+    def plan_polylines(self, scenario: Scenario) -> list[np.ndarray]:
+        """The warm start's polylines: ``planner_starts`` runs of RRT-Connect (seeds ``planner_seed``, +1, ...)
+        and shortcutting, each within ``planner_seconds``; the straight start-goal line when one finds none
+        (then the search starts from it, fitted, and the repair moves it)."""
+        from .rrt_connect import rrt_connect, shortcut
+
+        start, goal = np.asarray(scenario.start), np.asarray(scenario.goal)
+        o = self.options
+        out = []
+        for k in range(o.planner_starts):
+            rng = np.random.default_rng(o.planner_seed + k)
+            deadline = time.perf_counter() + o.planner_seconds
+            found = rrt_connect(self.spheres, start, goal, rng, tau=o.tau, max_depth=o.max_depth, deadline=deadline)
+            if found.path is not None:
+                out.append(shortcut(found.path, self.spheres, rng, tau=o.tau, max_depth=o.max_depth,
+                                    deadline=deadline))
+        return out or [np.stack([start, goal])]
+
+    def describe_route(self, points: np.ndarray) -> dict[str, Any]:
+        tip = self.robot.end_effector(points)
+        return {"joint_names": list(self.world.robot.kinematics.joint_names), "joint_path": points.tolist(),
+                "end_effector_length": float(np.linalg.norm(np.diff(tip, axis=0), axis=1).sum())}
+
+    def draw_routes(self, scenario: Scenario, routes: list[tuple[str, np.ndarray, bool]]) -> Any:
+        # TODO(lead): return curveplan_builtins.manipulator.drawing.draw_arm_route(self.robot,
+        # self.world.scene.shapes, routes[0][1], ...) here (the armplot helper's figure of the arm along its
+        # route); None keeps curveplan's joint-against-t figure.
+        return None
+
+
+class ArmChecker(Checker):
+    """Robot scenarios: the arm as collision spheres in the search, its meshes (fcl) in verification."""
+
+    name = "arm"
+    description = "robot scenarios: the arm's collision spheres in the search, its meshes (fcl) in verification"
+    dims = ANY_DIMS
+    dependencies = ("python-fcl", "trimesh")
+
+    @dataclasses.dataclass(frozen=True)
+    class Options:
+        #: the distance (metres) every collision sphere keeps from the scene and from the other links.
+        clearance: float = 0.005
+        #: the segment test's tolerance (metres): a piece passing within about this of the clearance is rejected.
+        tau: float = 0.002
+        #: the segment test's halvings before a piece not proven free counts as colliding (conservative).
+        max_depth: int = 8
+        #: the mesh verification's tolerance (metres): the scene is grown by it, poses checked at 2 x it.
+        verify_tau: float = 0.002
+        #: the warm start: how many RRT-Connect runs (seeds planner_seed, planner_seed + 1, ...).
+        planner_starts: int = 1
+        #: the warm start's seed (a problem's warm start is the same whatever the optimizer's seed).
+        planner_seed: int = 0
+        #: the most seconds each warm-start planning run (RRT-Connect, then shortcutting) takes.
+        planner_seconds: float = 30.0
+
+        def __post_init__(self) -> None:
+            require_range(self.clearance, "clearance", 0.0, 1.0)
+            require_range(self.tau, "tau", 1e-6, 1.0)
+            require_range(self.max_depth, "max_depth", 0, 30)
+            require_range(self.verify_tau, "verify_tau", 1e-6, 1.0)
+            require_range(self.planner_starts, "planner_starts", 0, 64)
+            require_range(self.planner_seed, "planner_seed", 0)
+            require_range(self.planner_seconds, "planner_seconds", 0.0, 86400.0)
+
+    def _compile(self, scenario: Scenario) -> CollisionModel:
+        world = scenario.world
+        model = None if world is None else world.model
+        if not isinstance(model, ArmWorld):
+            raise InapplicableError("checker 'arm' compiles robot scenarios only ([scenario] robot = \"panda\", or a "
+                                    "URDF file)")
+        return ArmCollisionModel(scenario, model, self.options)
