@@ -511,6 +511,36 @@ def test_hook_curveplan_register_map_readers(tmp_path) -> None:
         curveplan.load_config({"scenario": table, "optimizer": {"name": "ga"}}, plugins=plugins, base=tmp_path)
 
 
+def test_hook_curveplan_register_robots(tmp_path) -> None:
+    from curveplan.plugin import Robot, RobotWorld
+
+    class TwoLink(Robot):  # a made-up planar arm without scene files (docs/writing_plugins.md)
+        name = "two-link"
+        description = "a planar two-link arm"
+        problems = ("reach",)
+
+        @classmethod
+        def world(cls, spec, prefix="scenario"):
+            return RobotWorld(spec=spec, robot=cls.name, joint_names=("shoulder", "elbow"), lower=(-3.0, -3.0),
+                              upper=(3.0, 3.0), start=(0.0, 0.0), goal=(1.5, -1.0), label="two-link/reach")
+
+    plugins = _register(curveplan_register_robots=lambda: [TwoLink])
+    assert "two-link" in plugins.robots.names() and "panda" in plugins.robots.names()
+    config = curveplan.load_config({"scenario": {"robot": "two-link", "problem": "reach"}, "optimizer": {"name": "ga"}},
+                                   plugins=plugins)
+    scenario = config.scenario
+    assert (scenario.name, scenario.bounds, scenario.goal) == ("two-link/reach", (-3.0, 3.0, -3.0, 3.0), (1.5, -1.0))
+    assert scenario.world is not None and scenario.world.joint_names == ("shoulder", "elbow")
+    assert scenario.to_dict() == {"name": "two-link/reach", "robot": "two-link", "problem": "reach"}
+    with pytest.raises(curveplan.ConfigError, match=r"scenario\.robot: unknown robot 'two-lnk'; did you mean "
+                       r"'two-link'\?.*'panda'.*or a robot file ending in \.urdf"):
+        curveplan.load_config({"scenario": {"robot": "two-lnk"}, "optimizer": {"name": "ga"}}, plugins=plugins)
+    with pytest.raises(curveplan.ConfigError, match=r"scenario\.problem: robot 'two-link' has no built-in problem "
+                       r"'grasp'; known: reach"):
+        curveplan.load_config({"scenario": {"robot": "two-link", "problem": "grasp"}, "optimizer": {"name": "ga"}},
+                              plugins=plugins)
+
+
 _COMMAND = '''
 import curveplan
 from curveplan import Command

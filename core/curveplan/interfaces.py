@@ -448,6 +448,10 @@ class Checker(_Plugin, abc.ABC):
     #: in 3-D, whether the backend takes every :class:`~curveplan.Solid` (through its ``mesh()``), or only
     #: those with exact ``contains`` and ``signed_distance`` (``Solid.has_exact``), besides its :attr:`kinds`.
     accepts_meshes: ClassVar[bool] = False
+    #: whether the backend compiles a plugin's world (``scenario.world``, a robot's scene) rather than the
+    #: scenario's obstacle records; such a backend raises InapplicableError for a scenario without one, and the
+    #: contract kit checks that instead of its answers among obstacle records.
+    compiles_worlds: ClassVar[bool] = False
 
     def compile(self, scenario: Scenario) -> CollisionModel:
         """The collision model of *scenario*'s obstacles."""

@@ -242,7 +242,8 @@ def _bases() -> dict[str, tuple[type, bool]]:
 
     return {"obstacle_kinds": (Obstacle, True), "path_families": (PathFamily, True), "checkers": (Checker, True),
             "optimizers": (Optimizer, True), "constraints": (ConstraintHandler, True),
-            "scenarios": (ScenarioEntry, False), "map_readers": (MapReader, True), "robots": (Robot, True), "commands": (Command, False)}
+            "scenarios": (ScenarioEntry, False), "map_readers": (MapReader, True), "robots": (Robot, True),
+            "commands": (Command, False)}
 
 
 def _one_line(err: BaseException) -> str:

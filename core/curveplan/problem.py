@@ -427,10 +427,11 @@ class RouteProblem:
         Each curve is replaced by a polyline that strays from it by at most epsilon (``tolerance``,
         :meth:`PathFamily.polyline`); the checker's segment distances (exact, or lower bounds) to the obstacles
         give its clearance, within epsilon of the curve's (:meth:`CollisionModel.verify_polylines`, which a
-        model with a stricter test of its own, such as a robot's meshes, replaces). A route is verified only if that clearance, less
-        epsilon, exceeds the required clearance and every polyline vertex keeps more than epsilon inside the
-        bounds: conservative, never optimistic. (A curvature limit is checked on the samples only.) A curve
-        that needs more than :data:`MAX_POLYLINE` points for that is not verified and its clearance is NaN.
+        model with a stricter test of its own, such as a robot's meshes, replaces). A route is verified only if
+        that clearance, less epsilon, exceeds the required clearance and every polyline vertex keeps more than
+        epsilon inside the bounds: conservative, never optimistic. (A curvature limit is checked on the samples
+        only.) A curve that needs more than :data:`MAX_POLYLINE` points for that is not verified and its
+        clearance is NaN.
         Routes are done in chunks of similar polyline sizes, so that one wild curve does not make every other
         one dense.
         """

@@ -21,6 +21,7 @@ from typing import Any, Literal
 
 from .manager import Plugins, get_plugin_manager
 from .options import option_fields
+from .robots import ROBOT_KEYS
 from .scenario import Scenario
 from .tables import CheckerTable, ObjectiveTable, OptimizerTable, PathTable, PluginsTable, StudyTable
 
@@ -153,13 +154,33 @@ def _scenario(plugins: Plugins) -> dict[str, Any]:
         "map_options": {"type": "object", "description": "the map reader's options"},
         "query": {"type": "integer", "minimum": 0, "description": "the start and goal of query N of the map's "
                                                                   "queries (a Moving AI .scen file)"},
+        "robot": {"type": "string", "description": "a robot scenario: a registered robot "
+                  f"({', '.join(plugins.robots.names()) or 'none'}) or a robot file (a URDF) a robot kind reads; "
+                  "its bounds are the joint limits, its start and goal the request's"},
+        "srdf": {"type": "string", "description": "the robot file's SRDF (planning groups, disabled collision "
+                                                  "pairs), relative to the config"},
+        "group": {"type": "string", "description": "the SRDF's planning group (default: its first)"},
+        "spherized_urdf": {"type": "string", "description": "the robot's collision spheres as a URDF (default: "
+                                                            "the robot file's own sphere elements)"},
+        "moveit_scene": {"type": "string", "description": "a MoveIt planning-scene YAML file (MotionBenchMaker's "
+                                                          "format), relative to the config"},
+        "moveit_request": {"type": "string", "description": "a MoveIt motion-plan-request YAML file: the start "
+                                                            "state and the goal's joint constraints"},
+        "problem": {"type": "string", "description": "one of the robot's built-in problems (\"box/0001\"), "
+                                                     "instead of moveit_scene and moveit_request"},
     })
+    schema["properties"].pop("world", None)  # Scenario.world is built from the robot keys, not written
     schema.update({
         "description": "A built-in scenario by its name alone, an inline one (bounds, start, goal and obstacles), "
-                       "or a map file with a start and goal or a query.",
+                       "a map file with a start and goal or a query, or a robot with its problem.",
         "if": {"propertyNames": {"enum": ["name", "description"]}},
         "then": {"required": ["name"], "properties": {"name": {"enum": plugins.scenarios.names()}}},
-        "else": {"if": {"required": ["map"]}, "then": {}, "else": {"required": ["bounds", "start", "goal"]}},
+        "else": {"if": {"required": ["map"]}, "then": {},
+                 "else": {"if": {"required": ["robot"]},
+                          "then": {"propertyNames": {"enum": ["name", "description", *ROBOT_KEYS]},
+                                   "oneOf": [{"required": ["problem"]},
+                                             {"required": ["moveit_scene", "moveit_request"]}]},
+                          "else": {"required": ["bounds", "start", "goal"]}}},
         "additionalProperties": False,
     })
     return schema

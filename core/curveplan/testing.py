@@ -25,7 +25,7 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from .errors import ConfigError
+from .errors import ConfigError, InapplicableError
 from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
 from .manager import Plugins, get_plugin_manager
 from .obstacles import Circle, Obstacle, Polygon, Rectangle, Solid
@@ -216,6 +216,12 @@ def check_checker(cls: type[Checker], scenario: Scenario = CONTRACT_SCENARIO, po
     against a 3-D contract scenario (a rotated box, a ball, a cylinder, an L-shaped prism), with the solids'
     exact formulas as the reference (:func:`_check_checker_3d`)."""
     who = _check_identity(cls, "checker")
+    if cls.compiles_worlds:  # a robot's scene: its plugin's own tests check the answers
+        try:
+            cls(cls.Options()).compile(scenario)
+        except InapplicableError:
+            return
+        _fail(who, "compiles_worlds is set, but it compiled a scenario without a world (scenario.world None)")
     if scenario.dim == 3 or 3 in cls.dims:
         _check_checker_3d(who, cls, scenario if scenario.dim == 3 else _contract_scenario_3d(), points // 20,
                           tolerance)

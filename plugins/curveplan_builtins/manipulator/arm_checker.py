@@ -151,6 +151,7 @@ class ArmChecker(Checker):
     name = "arm"
     description = "robot scenarios: the arm's collision spheres in the search, its meshes (fcl) in verification"
     dims = ANY_DIMS
+    compiles_worlds = True
     dependencies = ("python-fcl", "trimesh")
 
     @dataclasses.dataclass(frozen=True)

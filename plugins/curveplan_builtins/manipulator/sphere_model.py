@@ -175,8 +175,8 @@ class SphereCollisionModel:
             extra = np.asarray(margin, dtype=float).reshape(-1, 1)
             cw_all = self.clearance + extra * self.sphere_speed
             co_all = self.clearance + extra * self.pair_speed
-        ok = ((world_a >= cw_all).all(-1) & (world_b >= cw_all).all(-1)
-              & (own_a >= co_all).all(-1) & (own_b >= co_all).all(-1))
+        ok: np.ndarray = np.asarray((world_a >= cw_all).all(-1) & (world_b >= cw_all).all(-1)
+                                    & (own_a >= co_all).all(-1) & (own_b >= co_all).all(-1))
         # pending segments: (segment id, a, b, the endpoints' distances, the clearances)
         ids = np.flatnonzero(ok)
         a, b = q_a[ids], q_b[ids]
