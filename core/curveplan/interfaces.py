@@ -456,6 +456,9 @@ class Checker(_Plugin, abc.ABC):
     def compile(self, scenario: Scenario) -> CollisionModel:
         """The collision model of *scenario*'s obstacles."""
         require_dims("checker", self.name, self.dims, scenario.dim)
+        if self.compiles_worlds and scenario.world is None:
+            raise InapplicableError(f"checker {self.name!r} compiles robot scenarios only ([scenario] robot = ...); "
+                                    f"scenario {scenario.name!r} has none")
         for i, ob in enumerate(scenario.obstacles):
             if ob.name in self.kinds or self._takes(ob):
                 continue
