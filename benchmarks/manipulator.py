@@ -1,5 +1,11 @@
-"""Manipulator warm starts on the shipped MotionBenchMaker problems: curveplan's batched RRT-Connect + shortcuts
-against OMPL's RRTConnect + PathSimplifier.simplifyMax, in one process, on the same collision model.
+"""Manipulator runs on the shipped MotionBenchMaker problems: whole curveplan runs of the Bezier and B-spline
+families (the `arm` checker: warm start, DE on the joint-space length, mesh verification), curveplan's batched
+RRT-Connect + shortcuts alone, and OMPL's RRTConnect + PathSimplifier.simplifyMax, in one process, on the same
+collision model.
+
+The curve rows (``--planners bezier bspline``) are `curveplan.run` of a config like examples/panda-box.toml
+(CURVE_BUDGET, CURVE_PATHS), timed from the config to the verified route; their warm-start planner has
+``--limit`` seconds.
 
 Both planners see the Panda as its 59 spheres (curveplan_builtins.manipulator.sphere_model) with the same
 clearance: curveplan's planner checks edges with the model's conservative continuous segment test in batches;
@@ -96,6 +102,37 @@ def plan_ompl(model: SphereCollisionModel, start: np.ndarray, goal: np.ndarray, 
     return np.array([[path.getState(i)[j] for j in range(n)] for i in range(path.getStateCount())])
 
 
+#: The curve runs' budget: a small DE run around the warm start's fit (the whole curveplan run, as `curveplan
+#: run` does it: warm start, search, polish off, verification with the meshes).
+CURVE_BUDGET = {"name": "de", "population": 16, "iterations": 10, "init": "shortest-path", "polish": False}
+CURVE_PATHS = {"bezier": {"family": "bezier", "degree": 5, "samples": 64},
+               "bspline": {"family": "bspline", "control_points": 5, "samples": 64}}
+
+
+def run_curve(label: str, family: str, robot: RobotModel, seed: int, limit: float) -> dict:
+    """A whole curveplan run of *family* on the problem (config as examples/panda-box.toml, the warm start's
+    planner given *limit* seconds and seed *seed*), timed from the config to the verified route."""
+    import curveplan
+
+    config = {"scenario": {"robot": "panda", "problem": label}, "path": CURVE_PATHS[family],
+              "checker": {"backend": "arm", "clearance": CLEARANCE, "verify_tau": TAU, "planner_seconds": limit,
+                          "planner_seed": seed},
+              "objective": {"constraint": "graded"}, "optimizer": {**CURVE_BUDGET, "seed": seed}}
+    t0 = time.perf_counter()
+    report = curveplan.run(config)
+    seconds = time.perf_counter() - t0
+    record = report.runs[0].to_dict()
+    row: dict = {"problem": label, "planner": family, "seed": seed, "seconds": round(seconds, 3),
+                 "found": bool(record["feasible"]), "verified": bool(record["verified"])}
+    if not record["feasible"]:
+        return row
+    path = np.array(record["joint_path"])
+    return row | {"joint_length": round(record["length"], 4), "ee_length": round(end_effector_length(robot, path), 4),
+                  "verify_seconds": round(record["verify_seconds"], 3),
+                  "search_seconds": round(record["search_seconds"], 3),
+                  "setup_seconds": round(record["setup_seconds"], 3)}
+
+
 def run(label: str, planner: str, plan: Callable, robot: RobotModel, seed: int, limit: float) -> dict:
     problem = {p.label: p for p in builtin_problems("panda")}[label]
     scene, request = read_scene(problem.scene), read_request(problem.request)
@@ -185,7 +222,9 @@ def main() -> None:
     parser.add_argument("--problems", nargs="*", default=[p.label for p in builtin_problems("panda")])
     parser.add_argument("--seeds", nargs="*", type=int, default=[0])
     parser.add_argument("--limit", type=float, default=60.0, help="seconds per planning attempt")
-    parser.add_argument("--planners", nargs="*", default=["curveplan", "ompl"])
+    parser.add_argument("--planners", nargs="*", default=["curveplan", "ompl", "bezier", "bspline"],
+                        help="curveplan (its RRT-Connect + shortcuts alone), ompl (RRTConnect + simplifyMax), "
+                             "bezier and bspline (whole curveplan runs: warm start, DE, mesh verification)")
     parser.add_argument("--jsonl", help="append the runs to this file")
     parser.add_argument("--throughput", action="store_true", help="time the collision models instead")
     parser.add_argument("--agreement", action="store_true", help="compare the spheres with the meshes instead")
@@ -207,9 +246,12 @@ def main() -> None:
         for label in args.problems:
             for seed in args.seeds:
                 for name in args.planners:
-                    if name not in planners:
+                    if name in CURVE_PATHS:
+                        row = run_curve(label, name, robot, seed, args.limit)
+                    elif name in planners:
+                        row = run(label, name, planners[name], robot, seed, args.limit)
+                    else:
                         continue
-                    row = run(label, name, planners[name], robot, seed, args.limit)
                     print(json.dumps(row), flush=True)
                     rows.append(row)
                     if args.jsonl:

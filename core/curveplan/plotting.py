@@ -157,6 +157,7 @@ def _routes_figure_nd(problem: RouteProblem, runs: Sequence[RunResult]) -> Figur
     fig = figure(2.6 * columns, 2.0 * rows + 0.8)
     axes = fig.subplots(rows, columns, squeeze=False).ravel()
     lower, upper = problem.scenario.lower, problem.scenario.upper
+    names = problem.scenario.world.joint_names if problem.scenario.world is not None else ()
     for j, ax in enumerate(axes):
         if j >= d:
             ax.set_visible(False)
@@ -166,11 +167,11 @@ def _routes_figure_nd(problem: RouteProblem, runs: Sequence[RunResult]) -> Figur
                     label=label if j == 0 else None)
         ax.axhline(lower[j], color="0.6", lw=0.8, ls=":")
         ax.axhline(upper[j], color="0.6", lw=0.8, ls=":")
-        ax.set_title(f"coordinate {j}", fontsize="small")
+        ax.set_title(names[j] if names else f"coordinate {j}", fontsize="small")
         ax.tick_params(labelsize="x-small")
     fig.suptitle(f"{problem.scenario.name}: {problem.family.name} routes, each coordinate against t")
     if routes:
-        fig.legend(loc="lower center", fontsize="small", ncol=min(len(routes), 3))
+        fig.legend(loc="outside lower center", fontsize="small", ncol=min(len(routes), 3))
     return fig
 
 
