@@ -145,3 +145,22 @@ def test_mesh_verifier_rejects_a_path_through_an_obstacle(panda: RobotModel) -> 
     verdict = verifier.verify(np.stack([q0, q1]))
     assert not verdict.ok and verdict.reason == "scene" and 0 < (verdict.where or 0) < 1
     assert MeshVerifier(panda, [], tau=1e-3).verify(np.stack([q0, q1])).ok
+
+
+def test_self_pair_gaps_change_no_faster_than_their_bound(panda: RobotModel) -> None:
+    """Along 100 random joint-space segments the gap of every self-collision sphere pair, sampled at 33 points,
+    changes by at most the pair's bound (only the joints that move one of the two spheres count; a joint moving
+    both moves them rigidly), and that bound is tighter than the two spheres' own bounds summed."""
+    model = SphereCollisionModel(panda, ())
+    rng = np.random.default_rng(4)
+    a = rng.uniform(panda.lower, panda.upper, (100, panda.n))
+    b = a + rng.uniform(-0.6, 0.6, a.shape)
+    s = np.linspace(0.0, 1.0, 33)[:, None, None]
+    _, own = model.sphere_distances(a + s * (b - a))  # (33, 100, pairs)
+    change = np.abs(own - own[0]).max(axis=0)
+    bound = model.segment_pair_bound(a, b)
+    assert (change <= bound + 1e-12).all()
+    assert (change[bound > 0] / bound[bound > 0]).max() > 0.5  # some pair comes near it: the test can fail
+    summed = panda.sphere_motion_bound(a, b)
+    looser = summed[:, model.self_pairs[0]] + summed[:, model.self_pairs[1]]
+    assert (bound <= looser + 1e-12).all() and bound.sum() < 0.8 * looser.sum()
