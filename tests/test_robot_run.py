@@ -191,3 +191,12 @@ def test_a_study_runs_unchanged_on_a_robot_problem(tmp_path) -> None:
     assert sorted(r["family"] for r in rows) == ["bezier", "bspline"] and result is not None
     assert all(r["scenario"] == "panda/box/0001" and len(r["joint_path"]) == 200 for r in rows)
     assert all(r["verified"] is not None for r in rows)
+
+
+def test_ompl_can_give_the_warm_start() -> None:
+    pytest.importorskip("ompl")  # the optional extra
+    config = curveplan.load_config({**TINY, "checker": {"backend": "arm", "planner": "ompl", "planner_seconds": 10.0}})
+    problem = problem_for(config)
+    [path] = problem.model.plan_polylines(problem.scenario)
+    np.testing.assert_allclose(path[[0, -1]], [problem.scenario.start, problem.scenario.goal], atol=1e-9)
+    assert not problem.model.spheres.in_collision(path).any()  # its states are valid (its edges checked discretely)

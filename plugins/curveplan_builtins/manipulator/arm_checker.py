@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -117,7 +117,8 @@ class ArmCollisionModel(CollisionModel):
 
     def plan_polylines(self, scenario: Scenario) -> list[np.ndarray]:
         """The warm start's polylines: ``planner_starts`` runs of RRT-Connect (seeds ``planner_seed``, +1, ...)
-        and shortcutting, each within ``planner_seconds``; the straight start-goal line when one finds none
+        and shortcutting, or of OMPL's RRTConnect and simplifyMax (``planner = "ompl"``), each within
+        ``planner_seconds``; the straight start-goal line when one finds none
         (then the search starts from it, fitted, and the repair moves it)."""
         from .rrt_connect import rrt_connect, shortcut
 
@@ -125,6 +126,12 @@ class ArmCollisionModel(CollisionModel):
         o = self.options
         out = []
         for k in range(o.planner_starts):
+            if o.planner == "ompl":
+                from .ompl_start import ompl_rrt_connect
+
+                path = ompl_rrt_connect(self.spheres, start, goal, o.planner_seed + k, o.planner_seconds)
+                out.extend([] if path is None else [path])
+                continue
             rng = np.random.default_rng(o.planner_seed + k)
             deadline = time.perf_counter() + o.planner_seconds
             found = rrt_connect(self.spheres, start, goal, rng, tau=o.tau, max_depth=o.max_depth, deadline=deadline)
@@ -164,7 +171,10 @@ class ArmChecker(Checker):
         max_depth: int = 8
         #: the mesh verification's tolerance (metres): the scene is grown by it, poses checked at 2 x it.
         verify_tau: float = 0.002
-        #: the warm start: how many RRT-Connect runs (seeds planner_seed, planner_seed + 1, ...).
+        #: the warm start's planner: curveplan's batched RRT-Connect + shortcuts (its edges proven free by the
+        #: continuous segment test), or OMPL's RRTConnect + simplifyMax (the optional ompl extra; discrete edges).
+        planner: Literal["rrt-connect", "ompl"] = "rrt-connect"
+        #: the warm start: how many planning runs (seeds planner_seed, planner_seed + 1, ...).
         planner_starts: int = 1
         #: the warm start's seed (a problem's warm start is the same whatever the optimizer's seed).
         planner_seed: int = 0
@@ -181,6 +191,12 @@ class ArmChecker(Checker):
             require_range(self.planner_seconds, "planner_seconds", 0.0, 86400.0)
 
     def _compile(self, scenario: Scenario) -> CollisionModel:
+        if self.options.planner == "ompl":
+            try:
+                import ompl  # noqa: F401
+            except ImportError:
+                raise InapplicableError("planner = \"ompl\" needs the optional ompl package (pip install "
+                                        "curveplan[ompl])") from None
         world = scenario.world
         model = None if world is None else world.model
         if not isinstance(model, ArmWorld):
