@@ -40,6 +40,7 @@ from threadpoolctl import threadpool_limits
 
 from curveplan_builtins.manipulator.mesh_verifier import MeshVerifier
 from curveplan_builtins.manipulator.moveit_scene import read_request, read_scene
+from curveplan_builtins.manipulator.ompl_start import ompl_rrt_connect
 from curveplan_builtins.manipulator.robot import RobotModel
 from curveplan_builtins.manipulator.rrt_connect import joint_path_length, rrt_connect, shortcut
 from curveplan_builtins.manipulator.sphere_model import SphereCollisionModel
@@ -70,36 +71,9 @@ def plan_curveplan(model: SphereCollisionModel, start: np.ndarray, goal: np.ndar
 
 def plan_ompl(model: SphereCollisionModel, start: np.ndarray, goal: np.ndarray, seed: int,
               limit: float) -> np.ndarray | None:
-    from ompl import base as ob
-    from ompl import geometric as og
-    from ompl import util as ou
-
-    ou.setLogLevel(ou.LogLevel.LOG_WARN)
-    ou.RNG.setSeed(seed + 1)
-    robot = model.robot
-    space = ob.RealVectorStateSpace(robot.n)
-    bounds = ob.RealVectorBounds(robot.n)
-    for j in range(robot.n):
-        bounds.setLow(j, float(robot.lower[j]))
-        bounds.setHigh(j, float(robot.upper[j]))
-    space.setBounds(bounds)
-    setup = og.SimpleSetup(space)
-    n = robot.n
-
-    def valid(state) -> bool:
-        return not bool(model.in_collision(np.array([state[j] for j in range(n)])))
-
-    setup.setStateValidityChecker(valid)
-    a, b = space.allocState(), space.allocState()
-    for j in range(n):
-        a[j], b[j] = float(start[j]), float(goal[j])
-    setup.setStartAndGoalStates(a, b)
-    setup.setPlanner(og.RRTConnect(setup.getSpaceInformation()))
-    if not setup.solve(limit) or not setup.haveExactSolutionPath():
-        return None
-    path = setup.getSolutionPath()
-    og.PathSimplifier(setup.getSpaceInformation()).simplifyMax(path)
-    return np.array([[path.getState(i)[j] for j in range(n)] for i in range(path.getStateCount())])
+    """OMPL's RRTConnect + simplifyMax on *model* (a Python validity checker, discrete edges): the arm
+    checker's ``planner = "ompl"`` warm start."""
+    return ompl_rrt_connect(model, start, goal, seed, limit)
 
 
 #: The curve runs' budget: a small DE run around the warm start's fit (the whole curveplan run, as `curveplan

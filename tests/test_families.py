@@ -141,7 +141,7 @@ def test_bspline_options_through_config():
 
 
 def de_casteljau(control: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Points (n_t, 2) of the Bezier curve with *control* (n + 1, 2), by repeated linear interpolation."""
+    """Points (n_t, d) of the Bezier curve with *control* (n + 1, d), by repeated linear interpolation."""
     pts = np.repeat(control[None], len(t), axis=0)
     tt = t[:, None, None]
     while pts.shape[1] > 1:

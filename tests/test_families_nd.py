@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.interpolate import BSpline
+from test_families import de_casteljau
 
 from curveplan import InapplicableError, Scenario
 from curveplan_builtins.paths.bezier import Bezier
@@ -24,15 +25,6 @@ ARM = Scenario(name="arm", bounds=(LOW, HIGH) * D, start=(0.1, -0.5, 0.2, -2.0, 
 
 def coordinates(shape: tuple[int, ...]) -> st.SearchStrategy[np.ndarray]:
     return hnp.arrays(float, shape, elements=st.floats(LOW, HIGH))
-
-
-def de_casteljau(control: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Points (n_t, d) of the Bezier curve with *control* (n + 1, d), by repeated linear interpolation."""
-    pts = np.repeat(control[None], len(t), axis=0)
-    tt = t[:, None, None]
-    while pts.shape[1] > 1:
-        pts = (1.0 - tt) * pts[:, :-1] + tt * pts[:, 1:]
-    return pts[:, 0]
 
 
 @settings(max_examples=20, deadline=None)
