@@ -6,7 +6,8 @@ Each contract is an abstract base class. A plugin subclass sets the class attrib
 shapes and call those, as pymoo's ``evaluate`` calls ``_evaluate``.
 
 Array layout, everywhere: rows are individuals. Decision variables are ``(P, k)`` for a population of P,
-curve points ``(P, n, d)`` for n samples in d = 2 or 3 dimensions (the scenario's ``dim``), collision answers
+curve points ``(P, n, d)`` for n samples in d dimensions (the scenario's ``dim``: 2 or 3, or the joints of a
+robot's configuration space), collision answers
 ``(P, m, n)`` for m obstacles.
 (scipy's vectorized ``differential_evolution`` uses the transposed ``(k, P)``; wrappers convert.)
 """
@@ -79,7 +80,8 @@ class PathFamily(_Plugin, abc.ABC):
     :cvar has_acceleration_bound: whether the family implements :meth:`_acceleration_bound`, which
         :meth:`polyline` and so the verification of its routes need; set by the class itself.
     :cvar dims: the scenario dimensions the family handles, ``(2,)`` by default; ``(2, 3)`` for a family
-        whose points have the scenario's ``dim`` coordinates.
+        whose points have the scenario's ``dim`` coordinates; :data:`curveplan.plugin.ANY_DIMS` for one that
+        also works in an arm's configuration space (one coordinate per joint).
     """
 
     has_acceleration_bound: ClassVar[bool] = False
@@ -143,8 +145,11 @@ class PathFamily(_Plugin, abc.ABC):
         d1, d2 = self.derivative(params, t, 1), self.derivative(params, t, 2)
         if d1.shape[-1] == 2:
             cross = np.abs(d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0])
-        else:
+        elif d1.shape[-1] == 3:
             cross = np.sqrt((np.cross(d1, d2) ** 2).sum(axis=-1))
+        else:  # |P' x P''| in any dimension, by Lagrange's identity |a|^2 |b|^2 - (a . b)^2
+            gram = (d1**2).sum(axis=-1) * (d2**2).sum(axis=-1) - (d1 * d2).sum(axis=-1) ** 2
+            cross = np.sqrt(np.maximum(gram, 0.0))
         speed3 = (d1**2).sum(axis=-1) ** 1.5
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(speed3 > 0.0, cross / np.where(speed3 > 0.0, speed3, 1.0), np.inf)
@@ -377,6 +382,38 @@ class CollisionModel(abc.ABC):
         p, i, j = np.nonzero(hit)
         return p * hit.shape[2] + j, i
 
+    def verify_polylines(self, polylines: np.ndarray, tolerance: float, clearance: float
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """The independent verification of routes given as polylines (P, N, d) that stray at most *tolerance*
+        from their curves: ``(verified (P,), clearance (P,))``, verified where the route keeps more than
+        *clearance* from every obstacle (:meth:`~curveplan.RouteProblem.verify` adds the bounds).
+
+        The default measures :meth:`clearance` and verifies where it exceeds *clearance* + *tolerance*. A
+        model whose world has a stricter test of its own overrides it (a robot's collision meshes through
+        fcl, where the search checks spheres); its clearance is then in that test's units, which it
+        documents. Conservative: a route that touches an obstacle is never verified."""
+        gaps = self.clearance(polylines)
+        return gaps - tolerance > clearance, gaps
+
+    def plan_polylines(self, scenario: Scenario) -> list[np.ndarray] | None:
+        """Polylines (V, d) from the scenario's start to its goal that the warm start fits
+        (``[optimizer] init = "shortest-path"``), or None (the default) for the shortest paths of
+        :mod:`curveplan.shortest_path`. A model of a space without a visibility graph (a robot's joint
+        space) plans them itself, with a sampling planner; deterministically (its own fixed seed), since the
+        warm start is computed once per problem."""
+        return None
+
+    def describe_route(self, points: np.ndarray) -> dict[str, Any]:
+        """Extra fields of a run's record for its best route, given as points (T, d) along the curve (T >=
+        200): plain data (a robot's configurations, its end effector's path length). None by default."""
+        return {}
+
+    def draw_routes(self, scenario: Scenario, routes: list[tuple[str, np.ndarray, bool]]) -> Any:
+        """A matplotlib Figure of the scenario with the runs' routes, each ``(label, points (T, d),
+        verified)``, for a world curveplan cannot draw itself (beyond 3-D); None (the default) for
+        curveplan's own figure (in more than three dimensions, each coordinate against the curve parameter)."""
+        return None
+
     def within(self, points: np.ndarray, margin: float) -> np.ndarray:
         """Like :meth:`inside`, for the obstacles grown by *margin* >= 0: True where a point (P, n, d) lies
         closer than or at *margin* to obstacle i, shape (P, m, n)."""
@@ -411,10 +448,17 @@ class Checker(_Plugin, abc.ABC):
     #: in 3-D, whether the backend takes every :class:`~curveplan.Solid` (through its ``mesh()``), or only
     #: those with exact ``contains`` and ``signed_distance`` (``Solid.has_exact``), besides its :attr:`kinds`.
     accepts_meshes: ClassVar[bool] = False
+    #: whether the backend compiles a plugin's world (``scenario.world``, a robot's scene) rather than the
+    #: scenario's obstacle records; such a backend raises InapplicableError for a scenario without one, and the
+    #: contract kit checks that instead of its answers among obstacle records.
+    compiles_worlds: ClassVar[bool] = False
 
     def compile(self, scenario: Scenario) -> CollisionModel:
         """The collision model of *scenario*'s obstacles."""
         require_dims("checker", self.name, self.dims, scenario.dim)
+        if self.compiles_worlds and scenario.world is None:
+            raise InapplicableError(f"checker {self.name!r} compiles robot scenarios only ([scenario] robot = ...); "
+                                    f"scenario {scenario.name!r} has none")
         for i, ob in enumerate(scenario.obstacles):
             if ob.name in self.kinds or self._takes(ob):
                 continue

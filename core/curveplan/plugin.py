@@ -14,10 +14,12 @@ Groups of names:
 - the marker and the contracts: :data:`hookimpl`, :class:`PathFamily`, :class:`Checker`,
   :class:`CollisionModel`, :class:`Optimizer`, :class:`ConstraintHandler`, :class:`Command`;
 - records: the obstacles (:class:`Obstacle`, :class:`Solid`, :class:`Rectangle`, :class:`Circle`,
-  :class:`Polygon`), :class:`Scenario` and :class:`ScenarioEntry`, :class:`Search`, :class:`Budget`,
+  :class:`Polygon`), :class:`Scenario` and :class:`ScenarioEntry`, the robots' :class:`Robot`,
+  :class:`RobotSpec` and :class:`RobotWorld`, :class:`Search`, :class:`Budget`,
   :class:`OptimizeResult`, :class:`RouteProblem`;
 - errors: :class:`CurveplanError`, :class:`ConfigError`, :class:`InapplicableError`;
-- options: :class:`NoOptions`, :class:`ToleranceOptions` and the checks of an ``Options.__post_init__``
+- options: :class:`NoOptions`, :class:`ToleranceOptions`, :data:`ANY_DIMS` and :func:`axis_names` (a
+  family of any dimension) and the checks of an ``Options.__post_init__``
   (:func:`require_range`, :func:`check_point`, :func:`check_positive`, :func:`check_interval`);
 - :class:`Expression`, the safe expressions of curve obstacles;
 - the planar distance kernels of :mod:`curveplan.geometry` (on split coordinate arrays);
@@ -47,11 +49,21 @@ from .hookspecs import hookimpl
 from .interfaces import Checker, CollisionModel, Command, ConstraintHandler, Optimizer, PathFamily
 from .maps import MapData, MapFileError, MapQuery, MapReader, grid_obstacles
 from .obstacles import Circle, Obstacle, Polygon, Rectangle, Solid
-from .options import NoOptions, ToleranceOptions, check_interval, check_point, check_positive, require_range
+from .options import (
+    ANY_DIMS,
+    NoOptions,
+    ToleranceOptions,
+    axis_names,
+    check_interval,
+    check_point,
+    check_positive,
+    require_range,
+)
 from .output import dumps, output_folder
 from .plotting import draw_route, draw_scene, figure
 from .problem import RouteProblem
 from .result import OptimizeResult
+from .robots import Robot, RobotSpec, RobotWorld
 from .run import run
 from .scenario import Scenario, ScenarioEntry
 from .search import Budget, Search
@@ -74,6 +86,9 @@ __all__ = [
     "Polygon",
     "Scenario",
     "ScenarioEntry",
+    "Robot",
+    "RobotSpec",
+    "RobotWorld",
     "Search",
     "Budget",
     "OptimizeResult",
@@ -89,6 +104,8 @@ __all__ = [
     "check_point",
     "check_positive",
     "check_interval",
+    "axis_names",
+    "ANY_DIMS",
     # map readers
     "MapReader",
     "MapData",
