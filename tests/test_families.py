@@ -94,6 +94,19 @@ def test_bspline_length_matches_quadrature(degree, params):
     assert family.length(params)[0] == pytest.approx(want, rel=1e-4)
 
 
+@settings(max_examples=15, deadline=None)
+@given(st.integers(1, 6), st.sampled_from([50, 700]), st.data())
+def test_degree_one_length_is_the_polygons(free, samples, data):
+    # a degree-1 B-spline's speed jumps at its knots, which these sample counts miss: the length is the
+    # quadrature of each piece (one per knot span), to rounding, not Simpson's rule across the jumps
+    params = data.draw(coordinates((2 * free,)))
+    family = BSplinePath(SCENE, BSplinePath.Options(control_points=free, degree=1), samples=samples)
+    speed = reference_spline(params, 1).derivative()
+    knots = np.unique(reference_knots(free + 2, 1))
+    want = sum(quad(lambda t: np.hypot(*speed(t)), a, b, epsabs=1e-12)[0] for a, b in zip(knots[:-1], knots[1:]))
+    assert family.length(params)[0] == pytest.approx(want, rel=1e-12, abs=1e-12)
+
+
 @settings(max_examples=20, deadline=None)
 @given(spline_cases())
 def test_bspline_acceleration_bound_holds(case):

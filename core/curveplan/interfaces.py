@@ -119,18 +119,9 @@ class PathFamily(_Plugin, abc.ABC):
         return self._derivative(as_population(params, self.n_var, self.name), t, order)
 
     def length(self, params: Any) -> np.ndarray:
-        """Arc length of each curve, shape (P,): Simpson's rule over |P'(t)| at the ``samples`` points.
-
-        The rule is scipy.integrate.simpson's (Cartwright's correction for an even count), applied as a
-        fixed weight vector so that a population costs one matrix product. The speed is summed per
-        coordinate rather than with ``np.linalg.norm`` or ``np.hypot``, which are several times slower
-        on these shapes here (benchmarks/), from one array of squares.
-        """
-        squares = np.square(self.derivative(params))  # (P, n, d), d >= 2; each plane contiguous from _combine
-        speed = squares[..., 0] + squares[..., 1]
-        for j in range(2, squares.shape[-1]):
-            speed += squares[..., j]
-        return np.sqrt(speed, out=speed) @ self._simpson_weights
+        """Arc length of each curve, shape (P,): by default Simpson's rule over |P'(t)| at the ``samples``
+        points (a family with kinks between its samples gives its exact length instead: :meth:`_length`)."""
+        return self._length(as_population(params, self.n_var, self.name))
 
     def control_points(self, params: Any) -> np.ndarray | None:
         """The control polygon of each curve, shape (P, m, d), for plots; None when the family has none."""
@@ -232,7 +223,7 @@ class PathFamily(_Plugin, abc.ABC):
         return self._points(X, None if n == self.samples else np.linspace(0.0, 1.0, n))  # None: the samples' t
 
     # -- to override ----------------------------------------------------------------------------------------
-    # Required: _variables, _points, _derivative. Optional, with the defaults below: _control_points,
+    # Required: _variables, _points, _derivative. Optional, with the defaults below: _length, _control_points,
     # _acceleration_bound, _chord_issue, _chord_breaks, _fit. Called only through the public methods above;
     # _combine is a helper for families linear in their control points.
 
@@ -247,6 +238,21 @@ class PathFamily(_Plugin, abc.ABC):
     @abc.abstractmethod
     def _derivative(self, params: np.ndarray, t: np.ndarray | None, order: int) -> np.ndarray:
         """(P, k) -> (P, n, d), the *order*-th derivative with respect to t."""
+
+    def _length(self, params: np.ndarray) -> np.ndarray:
+        """(P, k) -> arc lengths (P,). The default is Simpson's rule over |P'(t)| at the samples.
+
+        The rule is scipy.integrate.simpson's (Cartwright's correction for an even count), applied as a
+        fixed weight vector so that a population costs one matrix product. The speed is summed per
+        coordinate rather than with ``np.linalg.norm`` or ``np.hypot``, which are several times slower
+        on these shapes here (benchmarks/), from one array of squares. It is exact to the rule's order only
+        where |P'| is smooth; a family whose speed jumps between samples (a polyline) overrides it.
+        """
+        squares = np.square(self._derivative(params, None, 1))  # (P, n, d), d >= 2; each plane contiguous
+        speed = squares[..., 0] + squares[..., 1]
+        for j in range(2, squares.shape[-1]):
+            speed += squares[..., j]
+        return np.sqrt(speed, out=speed) @ self._simpson_weights
 
     def _control_points(self, params: np.ndarray) -> np.ndarray | None:
         """(P, k) -> the control polygons (P, m, d) for plots; None (the default) when the family has none."""

@@ -124,6 +124,13 @@ class BSplinePath(PathFamily):
             return np.zeros((params.shape[0], self.samples if t is None else len(t), self.scenario.dim))
         return self._combine(self.basis(t, order), self._control_points(params))
 
+    def _length(self, params: np.ndarray) -> np.ndarray:
+        if self.options.degree > 1:
+            return super()._length(params)
+        # a degree-1 spline is its control polygon: its speed jumps at the knots, where Simpson's rule over
+        # the samples errs by up to 1e-3 of the length; the sum of the segments is exact
+        return np.linalg.norm(np.diff(self._control_points(params), axis=1), axis=-1).sum(axis=1)
+
     def _acceleration_bound(self, params: np.ndarray) -> np.ndarray:
         if self.options.degree < 2:
             return np.zeros(params.shape[0])  # straight pieces; polyline() samples every kink
