@@ -69,7 +69,7 @@ def test_run_example_end_to_end(example_run) -> None:
     assert "ga " in out and "gwo " in out and "feasible yes" in out
     assert out.count(", search ") == 2 and " s in all: loading the config " in out
     data = json.loads((folder / "result.json").read_text())
-    assert set(data) == {"schema_version", "config", "versions", "runs"} and data["schema_version"] == 2
+    assert set(data) == {"schema_version", "config", "versions", "runs"} and data["schema_version"] == 3
     assert [r["optimizer"] for r in data["runs"]] == [r["label"] for r in data["runs"]] == ["ga", "gwo"]
     for run in data["runs"]:
         assert {"scenario", "family", "optimizer", "params", "control_points", "length", "fitness", "feasible",

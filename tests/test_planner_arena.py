@@ -90,8 +90,10 @@ def _check(con: sqlite3.Connection, records: list[dict[str, Any]]) -> None:
         progress = con.execute("SELECT time, evaluations, best_cost, ratio FROM progress WHERE runid = ? "
                                "ORDER BY time", (row[11],)).fetchall()
         assert [p[1] for p in progress] == [h[0] for h in record["evaluation_history"]]
-        for p, (nfev, _, ratio) in zip(progress, record["evaluation_history"]):
-            assert p[0] == pytest.approx(record["seconds"] * nfev / record["evaluations"])
+        for p, (nfev, _, ratio, *clock) in zip(progress, record["evaluation_history"]):
+            # the history's own seconds; a schema-2 row (no clock) gets the run's seconds pro rata
+            expected = clock[0] if clock else record["seconds"] * nfev / record["evaluations"]
+            assert p[0] == pytest.approx(expected)
             assert (p[2], p[3]) == ((None, None) if ratio is None else (pytest.approx(ratio * bound),
                                                                           pytest.approx(ratio)))
     best = con.execute("SELECT COUNT(*) FROM bestPlannerConfigs").fetchone()[0]

@@ -161,7 +161,7 @@ def test_result_json_has_a_schema_version_and_every_default_used(mixed) -> None:
     mixed["checker"] = {"backend": "shapely"}
     report = curveplan.run(mixed)
     data = report.to_dict()
-    assert data["schema_version"] == 2 == run_module.SCHEMA_VERSION
+    assert data["schema_version"] == 3 == run_module.SCHEMA_VERSION
     extent = float(np.hypot(10.0, 10.0))  # the diagonal of MIXED's bounds
     assert data["config"]["checker"]["tolerance"] == pytest.approx(1e-4 * extent)
     assert data["config"]["objective"]["verification_tolerance"] == pytest.approx(1e-6 * extent)

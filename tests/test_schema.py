@@ -297,7 +297,7 @@ STUDY = {"scenario": {"name": "demo/slalom"}, "path": {"samples": 100},
 def test_parse_study_reads_the_table() -> None:
     table, base = parse_study(STUDY)
     assert table.seed_values == (0, 1) and table.grid == {"optimizer.name": ("ga", "gwo")}
-    assert table.scenarios == (STUDY["scenario"],) and table.cell_count == 4 and table.ratio_target == 1.1
+    assert table.scenarios == (STUDY["scenario"],) and table.cell_count == 4 and table.targets == (1.05, 1.01)
     assert base == {k: v for k, v in STUDY.items() if k != "study"} and "study" in STUDY
     listed, _ = parse_study({**_without(STUDY, "scenario"), "optimizer": [STUDY["optimizer"]],
                              "study": {"seeds": [5, 3], "scenarios": [STUDY["scenario"]] * 2}})
@@ -314,7 +314,7 @@ def _without(data: dict[str, Any], key: str) -> dict[str, Any]:
     ({**STUDY, "study": 3},
      'study: expected a table, got 3'),
     (_set(STUDY, "study.repeats", 3),
-     'study.repeats: unknown key; valid keys here: seeds, grid, variants, scenarios, ratio_target'),
+     'study.repeats: unknown key; valid keys here: seeds, grid, variants, scenarios, targets'),
     ({**STUDY, "runs": {}},
      'runs: unknown table; valid tables: study, scenario, path, checker, optimizer, objective, plugins'),
     (_set(STUDY, "study.seeds", 0),
@@ -329,10 +329,16 @@ def _without(data: dict[str, Any], key: str) -> dict[str, Any]:
      'study.seeds[1]: expected an integer >= 0, got -2'),
     (_set(STUDY, "study.seeds", 200_000),
      'study.seeds: expected a number of seeds in [1, 100000], got 200000'),
-    (_set(STUDY, "study.ratio_target", 0.5),
-     'study.ratio_target: expected a number >= 1, got 0.5'),
-    (_set(STUDY, "study.ratio_target", "high"),
-     "study.ratio_target: expected a number, got 'high'"),
+    (_set(STUDY, "study.targets", [1.1, 1.0]),
+     'study.targets[1]: expected a number > 1, got 1.0'),
+    (_set(STUDY, "study.targets", [1.1, "high"]),
+     "study.targets[1]: expected a number, got 'high'"),
+    (_set(STUDY, "study.targets", 1.05),
+     'study.targets: expected an array of numbers, got 1.05'),
+    (_set(STUDY, "study.targets", []),
+     'study.targets: expected at least one target ratio'),
+    (_set(STUDY, "study.targets", [1.05, 1.05]),
+     'study.targets: a target appears twice in [1.05, 1.05]'),
     ({**STUDY, "optimizer": [STUDY["optimizer"]] * 2},
      'optimizer: a study file has a single [optimizer] table; vary the optimizer with [study.grid] '
      '("optimizer.name" = [...]) or [[study.variants]]'),

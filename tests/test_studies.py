@@ -432,7 +432,7 @@ def test_iohprofiler_export(tmp_path) -> None:
 def test_the_worked_example_expands_as_documented() -> None:
     example = Path(__file__).parent.parent / "examples" / "study-families.toml"
     checked = curveplan.load_study(example)
-    assert len(checked.cells) == 6 and len(checked.runs()) == 30 and checked.ratio_target == 1.05
+    assert len(checked.cells) == 6 and len(checked.runs()) == 30 and checked.targets == (1.1, 1.05)
     assert {c.config["path"]["family"] for c in checked.cells} == {"bezier", "bspline"}
     assert [c.label for c in checked.cells][:2] == ["bezier/ga", "bezier/gwo"]
 

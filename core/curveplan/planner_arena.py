@@ -18,8 +18,9 @@ What each run records, as the columns of the database's ``runs`` table (names as
 
 Progress (the ``progress`` table, Planner Arena's convergence plots): the run's ``evaluation_history`` (best fitness and
 ratio by evaluations) as ``time`` (REAL), ``evaluations`` (INTEGER), ``best_cost`` (REAL, the best feasible
-length so far) and ``ratio`` (REAL). The records hold no clock per evaluation, so ``time`` there is the run's
-seconds times the share of its evaluations done: an estimate that assumes evaluations cost the same.
+length so far) and ``ratio`` (REAL); ``time`` is the history's seconds since the run started (a record of
+schema 2, whose rows hold no clock, gets the run's seconds times the share of its evaluations done: an
+estimate that assumes evaluations cost the same).
 
 The experiment's ``lower_bound`` (REAL) is an experiment property; its seed is 0 (each run's is in ``seed``),
 its time limit the longest run's seconds unless given, its memory limit 0 (not measured).
@@ -87,8 +88,9 @@ def _progress(record: Mapping[str, Any]) -> str:
     seconds = record.get("seconds") or 0.0
     bound = record.get("lower_bound")
     samples = []
-    for nfev, _fitness, ratio in record.get("evaluation_history") or ():
-        t = seconds * nfev / total if total else 0.0
+    for row in record.get("evaluation_history") or ():
+        nfev, ratio = row[0], row[2]
+        t = row[3] if len(row) > 3 else seconds * nfev / total if total else 0.0
         cost = ratio * bound if ratio is not None and bound is not None else None
         samples.append(",".join(_value(v) for v in (float(t), int(nfev), cost, ratio)) + ",")
     return "".join(s + ";" for s in samples)

@@ -45,8 +45,9 @@ __all__ = ["build_problem", "problem_for", "loaded_config", "run", "run_one", "r
 
 #: The version of result.json's layout (its top-level ``schema_version``); raised when a key changes meaning
 #: or goes away, not when one is added. 2: ``history`` became ``iteration_history`` (and
-#: ``evaluation_history`` was added), the records a study writes.
-SCHEMA_VERSION = 2
+#: ``evaluation_history`` was added), the records a study writes. 3: each ``evaluation_history`` row gained a
+#: fourth entry, the seconds since the run started.
+SCHEMA_VERSION = 3
 
 #: A run record's time fields (result.json, runs.jsonl, runs.csv): what differs between two runs of the same
 #: config and seed.
@@ -199,9 +200,13 @@ class RunResult:
     :ivar verified_evaluation: that route's evaluation.
     :ivar label: the run's name in summaries, plots and JSON (``[[optimizer]] label``, a study's cell label;
         default the optimizer).
-    :ivar evaluation_history: ``(evaluations, best fitness, best ratio)`` after every batch of evaluations
-        where either improved, and after the last one (the ratio None before a feasible route or without a
-        bound).
+    :ivar evaluation_history: ``(evaluations, best fitness, best ratio, seconds)`` after every batch of
+        evaluations where either improved, and after the last one (the ratio None before a feasible route or
+        without a bound); seconds since the run started, on the clock of :attr:`seconds` (setup included), when
+        that batch's evaluation ended, so non-decreasing and at most :attr:`seconds`. The ratio is the search's
+        best route feasible by the configured test, not verified: with the samples test a route of the history
+        may cross an obstacle between samples (a study's anytime curves count no ratio for a run whose final
+        route failed verification, :mod:`curveplan.studies.anytime`).
     :ivar first_feasible_evaluation: the evaluation (counted from 1) that first found a feasible route, or
         None.
     :ivar length_history: the length of the shortest feasible route seen after the initial population and
@@ -228,7 +233,7 @@ class RunResult:
     verified_x: np.ndarray | None = None
     verified_evaluation: RouteEvaluation | None = None
     label: str = ""
-    evaluation_history: tuple[tuple[int, float, float | None], ...] = ()
+    evaluation_history: tuple[tuple[int, float, float | None, float], ...] = ()
     first_feasible_evaluation: int | None = None
     length_history: tuple[float | None, ...] = ()
     setup_seconds: float = 0.0
@@ -343,17 +348,20 @@ def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[Opti
 
 class _Tracker:
     """The problem's objective, watched: the evaluation at which a feasible route first appeared, and the
-    best fitness and best feasible ratio after each batch where either improved."""
+    best fitness and best feasible ratio after each batch where either improved, with the seconds since
+    *origin* (a :func:`time.perf_counter` reading: the run's start) when the batch was evaluated."""
 
-    def __init__(self, problem: RouteProblem) -> None:
+    def __init__(self, problem: RouteProblem, origin: float) -> None:
         self.problem = problem
+        self.origin = origin
+        self.seconds = 0.0
         bound = problem.lower_bound
         self.bound = bound if 0.0 < bound < math.inf else None
         self.nfev = 0
         self.first_feasible: int | None = None
         self.best_fitness = -math.inf
         self.best_length = math.inf
-        self.history: list[tuple[int, float, float | None]] = []
+        self.history: list[tuple[int, float, float | None, float]] = []
         self.lengths: list[float | None] = []
 
     def watch(self, callback: Callable[[OptimizeResult], Any] | None) -> Callable[[OptimizeResult], Any]:
@@ -376,8 +384,9 @@ class _Tracker:
         if ev.fitness.size and float(ev.fitness.max()) > self.best_fitness:
             self.best_fitness, improved = float(ev.fitness.max()), True
         self.nfev += X.shape[0]
+        self.seconds = time.perf_counter() - self.origin
         if improved or not self.history:
-            self.history.append((self.nfev, self.best_fitness, self._ratio()))
+            self.history.append((self.nfev, self.best_fitness, self._ratio(), self.seconds))
         return ev.fitness, ev.feasible
 
     def _ratio(self) -> float | None:
@@ -385,9 +394,10 @@ class _Tracker:
             return None
         return self.best_length / self.bound
 
-    def close(self) -> tuple[tuple[int, float, float | None], ...]:
+    def close(self) -> tuple[tuple[int, float, float | None, float], ...]:
+        """The history, ending at the last evaluation (at the time it ended)."""
         if self.history and self.history[-1][0] != self.nfev:
-            self.history.append((self.nfev, self.best_fitness, self._ratio()))
+            self.history.append((self.nfev, self.best_fitness, self._ratio(), self.seconds))
         return tuple(self.history)
 
 
@@ -426,7 +436,7 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
     start = time.perf_counter()
     with threadpool_limits(1):  # the BLAS libraries loaded so far
         problem = problem_for(config)
-        tracker = _Tracker(problem)  # the lower bound, computed once per problem
+        tracker = _Tracker(problem, start - setup_seconds)  # the lower bound, computed once per problem
         if spec.init == "shortest-path":
             warm_start.starts(problem)  # the warm start, computed once per problem, is setup
     with threadpool_limits(1):  # and the ones the setup loaded (scipy's, for the warm start's fits)

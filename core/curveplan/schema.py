@@ -66,6 +66,8 @@ def study_schema(plugins: Plugins | None = None) -> dict[str, Any]:
                                                 "properties": {"label": {"type": "string", "minLength": 1}}}
     study["properties"]["scenarios"]["items"] = {"$ref": "#/$defs/scenario"}
     study["properties"]["scenarios"]["minItems"] = 1
+    study["properties"]["targets"].update(minItems=1, uniqueItems=True)
+    study["properties"]["targets"]["items"]["exclusiveMinimum"] = 1
     optimizer = {"$ref": "#/$defs/optimizer", "not": {"required": ["seed"]}}
     schema.update(title="curveplan study file",
                   description="A study (docs/studies.md): a run config's tables plus [study], which says which "

@@ -143,13 +143,20 @@ class StudyTable:
     variants: tuple[dict[str, Any], ...] = ()
     #: [[study.scenarios]]: the scenario tables the cells run on, instead of the file's [scenario].
     scenarios: tuple[dict[str, Any], ...] = ()
-    #: the ratio the fixed-target ECDF counts as reached.
-    ratio_target: float = ranged(1.1, 1)
+    #: the ratios (each > 1, length / lower bound) a run counts as reached when its best verified route is
+    #: at most that long: the fixed-target ECDFs and the time to each target (targets.csv).
+    targets: tuple[float, ...] = (1.05, 1.01)
 
     def __post_init__(self) -> None:
         if isinstance(self.seeds, int):  # a list of seeds is checked by parse_study
             require_range(self.seeds, "seeds", 1, MAX_SEEDS, what="a number of seeds")
         check_ranges(self)
+        if not self.targets:
+            raise ConfigError("targets", "expected at least one target ratio")
+        for i, target in enumerate(self.targets):
+            require_range(target, f"targets[{i}]", 1, low_open=True)
+        if len(set(self.targets)) != len(self.targets):
+            raise ConfigError("targets", f"a target appears twice in {list(self.targets)}")
         count, seeds = self.cell_count, len(self.seed_values)
         if count > MAX_CELLS or count * seeds > MAX_RUNS:
             raise ConfigError("", f"{count} cells x {seeds} seeds; at most {MAX_CELLS} cells and {MAX_RUNS} runs")
@@ -189,8 +196,8 @@ def parse_study(data: Mapping[str, Any]) -> tuple[StudyTable, dict[str, Any]]:
     for key in base:
         if key not in TABLES:
             raise ConfigError(key, f"unknown table; valid tables: study, {', '.join(TABLES)}")
-    ratio_target = check_value(table.get("ratio_target", 1.1), float, "study.ratio_target")
-    study = _study_table(seeds=_seeds(table.get("seeds", 30)), ratio_target=ratio_target)
+    targets = check_value(table.get("targets", [1.05, 1.01]), tuple[float, ...], "study.targets")
+    study = _study_table(seeds=_seeds(table.get("seeds", 30)), targets=targets)
 
     optimizer = base.get("optimizer")
     if isinstance(optimizer, list):
@@ -209,7 +216,7 @@ def parse_study(data: Mapping[str, Any]) -> tuple[StudyTable, dict[str, Any]]:
     variants = _variants(table.get("variants", []), grid)
     scenarios = _scenarios(table, base)
     return _study_table(seeds=study.seeds, grid=grid, variants=variants, scenarios=scenarios,
-                        ratio_target=ratio_target), base
+                        targets=targets), base
 
 
 def _study_table(**fields: Any) -> StudyTable:

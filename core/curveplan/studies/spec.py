@@ -71,7 +71,8 @@ class Study:
 
     :ivar source: the file it came from (or ``"<dict>"``).
     :ivar table: the ``[study]`` table as given.
-    :ivar ratio_target: the ratio the fixed-target ECDF counts as reached (``[study] ratio_target``).
+    :ivar targets: the ratios a run counts as reached (``[study] targets``): the fixed-target ECDFs and the
+        time to each target.
     :ivar seconds: the time :func:`load_study` took (it loads every cell and builds its problem).
     """
 
@@ -79,7 +80,7 @@ class Study:
     seeds: tuple[int, ...]
     cells: tuple[Cell, ...]
     table: dict[str, Any]
-    ratio_target: float = 1.1
+    targets: tuple[float, ...] = (1.05, 1.01)
     seconds: float = 0.0
 
     def runs(self) -> list[tuple[Cell, int]]:
@@ -89,7 +90,7 @@ class Study:
     def to_dict(self) -> dict[str, Any]:
         """study.json: the resolved study, every cell's resolved config and the versions in use."""
         return finite({"schema_version": 1, "source": self.source, "seeds": list(self.seeds),
-                       "ratio_target": self.ratio_target, "study": self.table,
+                       "targets": list(self.targets), "study": self.table,
                        "cells": [{"scenario": c.scenario, "label": c.label, "overrides": c.overrides,
                                   "config": c.config} for c in self.cells],
                        "versions": versions(self.cells[0].loaded)})
@@ -184,7 +185,7 @@ def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> S
                 seen[(name, label)] = s
                 cells.append(Cell(scenario=name, label=label, overrides=overrides, config=resolved, loaded=loaded))
     return Study(source=source, seeds=seeds, cells=tuple(cells), table=copy.deepcopy(dict(data["study"])),
-                 ratio_target=study_table.ratio_target)
+                 targets=study_table.targets)
 
 
 def _set(config: dict[str, Any], dotted: str, value: Any, where: str) -> None:
