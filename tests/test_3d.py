@@ -15,7 +15,7 @@ from scipy.interpolate import BSpline
 
 import curveplan
 from curveplan.cli import main
-from curveplan.run import TIME_FIELDS
+from curveplan.run import timeless
 
 CITY = """
 [scenario]
@@ -346,9 +346,7 @@ def test_a_3d_run_is_reproducible_and_reaches_a_verified_route() -> None:
     config = _config(optimizer={"name": "gwo", "population": 20, "iterations": 25, "seed": 7})
     first, second = curveplan.run(config), curveplan.run(_config(optimizer={"name": "gwo", "population": 20,
                                                                             "iterations": 25, "seed": 7}))
-    a, b = first.runs[0].to_dict(), second.runs[0].to_dict()
-    for key in TIME_FIELDS:
-        a.pop(key), b.pop(key)
+    a, b = timeless(first.runs[0].to_dict()), timeless(second.runs[0].to_dict())
     assert a == b
     assert a["feasible"] and a["verified"]
 

@@ -16,7 +16,7 @@ import pytest
 
 import curveplan
 from curveplan.cli import main
-from curveplan.run import TIME_FIELDS
+from curveplan.run import TIME_FIELDS, timeless
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples" / "five-obstacles.toml"
@@ -25,9 +25,7 @@ EXAMPLE = ROOT / "examples" / "five-obstacles.toml"
 def _without_timings(data: dict) -> dict:
     """A copy of a result.json's data without the runs' wall times (the fixtures' data is shared)."""
     data = copy.deepcopy(data)
-    for run in data["runs"]:
-        for key in TIME_FIELDS:
-            run.pop(key)
+    data["runs"] = [timeless(run) for run in data["runs"]]
     return data
 
 

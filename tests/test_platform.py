@@ -88,7 +88,7 @@ def test_a_config_builds_its_problem_once(monkeypatch) -> None:
     assert len(built) == 1 and first.problem is second.problem is fresh.problem
 
     def rows(report):
-        return [{k: v for k, v in row.items() if k not in run_module.TIME_FIELDS} for row in report.to_dict()["runs"]]
+        return [run_module.timeless(row) for row in report.to_dict()["runs"]]
 
     assert rows(first) == rows(second) == rows(fresh)
     assert ev.row(0) == fresh.problem.assess([1.3488, 0.9339, 3.5406, 0.8569]).row(0)

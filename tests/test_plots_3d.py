@@ -175,7 +175,7 @@ def test_a_3d_study_writes_its_report(tmp_path) -> None:
     assert len(result.records) == 4
     report = (tmp_path / "out" / "report.md").read_text()
     assert "| test/small-3d | bspline-4 |" in report
-    for suffix in ("ratio", "convergence", "ecdf"):
+    for suffix in ("ratio", "anytime", "ecdf"):
         assert (tmp_path / "out" / f"test-small-3d-{suffix}.png").exists()
     assert (tmp_path / "out" / "summary.csv").exists()
 

@@ -15,7 +15,7 @@ import curveplan
 import curveplan.studies as studies
 from curveplan.cli import main
 from curveplan.errors import ConfigError
-from curveplan.run import TIME_FIELDS
+from curveplan.run import TIME_FIELDS, timeless
 from curveplan.studies import runner
 
 #: A small study: the mixed scenario, two variants x two optimizers x two seeds (8 runs, about a second).
@@ -152,8 +152,7 @@ def test_a_run_equals_curveplan_run_of_its_config(tmp_path) -> None:
     for key in ("length", "fitness", "feasible", "verified", "ratio", "params", "evaluations", "samples_feasible",
                 "continuous_feasible"):
         assert record[key] == alone[key], key
-    same = {k: v for k, v in alone.items() if k not in TIME_FIELDS}
-    assert {k: v for k, v in record.items() if k not in TIME_FIELDS} == {**same, "key": "k", "label": "bezier/gwo"}
+    assert timeless(record) == {**timeless(alone), "key": "k", "label": "bezier/gwo"}
     assert record["fun"] == run.result.fun and record["iteration_history"] == list(run.result.history)
     assert record["evaluation_history"][-1][0] == record["evaluations"]
     assert record["evaluation_history"][-1][1] == pytest.approx(max(run.result.history))
@@ -165,11 +164,20 @@ def test_study_writes_tables(tmp_path) -> None:
     assert result.ran == 8 and len(result.records) == 8
     assert {p.name for p in out.iterdir()} >= {"runs.csv", "runs.jsonl", "study.json", "summary.csv"}
     table = rows(out / "runs.csv", drop=())
-    assert list(table[0]) == list(studies.RUN_COLUMNS) and len(table) == 8
+    # the variant's label and what the cells set, as columns beside the label
+    design = ["variant", "path.family", "optimizer.name", "path.control_points"]  # in the order cells set them
+    assert list(table[0]) == [*studies.RUN_COLUMNS[:2], *design, *studies.RUN_COLUMNS[2:]] and len(table) == 8
+    assert [(t["label"], t["variant"], t["path.family"], t["path.control_points"], t["optimizer.name"])
+            for t in table[::2]] == [("bezier/ga", "bezier", "bezier", "", "ga"),
+                                     ("bezier/gwo", "bezier", "bezier", "", "gwo"),
+                                     ("bspline-5/ga", "bspline-5", "bspline", "5", "ga"),
+                                     ("bspline-5/gwo", "bspline-5", "bspline", "5", "gwo")]
     lines = (out / "runs.jsonl").read_text().splitlines()
     assert len(lines) == 8 and all(json.loads(line)["evaluation_history"] for line in lines)
     summary = rows(out / "summary.csv", drop=())
     assert [s["label"] for s in summary] == ["bezier/ga", "bezier/gwo", "bspline-5/ga", "bspline-5/gwo"]
+    assert list(summary[0]) == [*studies.SUMMARY_COLUMNS[:2], *design, *studies.SUMMARY_COLUMNS[2:]]
+    assert [s["path.control_points"] for s in summary] == ["", "", "5", "5"]
     for s in summary:
         runs = [r for r in result.records if r["label"] == s["label"]]
         ok = [r for r in runs if studies.success(r)]
@@ -270,8 +278,7 @@ def test_jobs_give_the_same_runs_as_serial(tmp_path) -> None:
     pooled = curveplan.study(path, tmp_path / "pooled", jobs=2, report=False)
     assert pooled.ran == 8
     assert rows(tmp_path / "pooled" / "runs.csv") == rows(tmp_path / "serial" / "runs.csv")
-    strip = [{k: v for k, v in r.items() if k not in TIME_FIELDS} for r in serial.records]
-    assert [{k: v for k, v in r.items() if k not in TIME_FIELDS} for r in pooled.records] == strip
+    assert [timeless(r) for r in pooled.records] == [timeless(r) for r in serial.records]
 
 
 #: A plugin for the interruption tests: optimizer ``gate``, the built-in GWO, except where the environment has
@@ -383,9 +390,9 @@ def test_tests_csv_matches_scipy(tmp_path) -> None:
     assert float(ranks[0]["average_rank"]) == pytest.approx(np.apply_along_axis(stats.rankdata, 1, matrix).mean(0)[0])
     report = (out / "report.md").read_text()
     for fragment in ("## Summary", "## Pairwise tests", "Friedman test", "test-mixed-ratio.png",
-                     "test-mixed-convergence.png", "test-mixed-ecdf.png"):
+                     "test-mixed-anytime.png", "test-mixed-ecdf.png"):
         assert fragment in report
-    for name in ("test-mixed-ratio.png", "test-mixed-convergence.png", "test-mixed-ecdf.png"):
+    for name in ("test-mixed-ratio.png", "test-mixed-anytime.png", "test-mixed-ecdf.png"):
         assert (out / name).stat().st_size > 1000
 
 

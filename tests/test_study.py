@@ -11,7 +11,7 @@ import pytest
 from threadpoolctl import threadpool_info, threadpool_limits
 
 import curveplan
-from curveplan.run import TIME_FIELDS
+from curveplan.run import timeless
 from curveplan.studies import RECORD_FIELDS, RUN_COLUMNS, run_seeds, summarize
 
 run_module = importlib.import_module("curveplan.run")  # curveplan.run is the function
@@ -52,8 +52,7 @@ def test_a_study_run_is_the_record_of_curveplan_run(tmp_path) -> None:
     (record,) = result.records
     alone = curveplan.run(WALL).to_dict()["runs"][0]
     assert alone["verified"] is False and alone["feasible"]
-    assert {k: v for k, v in record.items() if k not in TIME_FIELDS} == {
-        "key": record["key"], **{k: v for k, v in alone.items() if k not in TIME_FIELDS}}
+    assert timeless(record) == {"key": record["key"], **timeless(alone)}
     assert set(RUN_COLUMNS) <= set(record) and RECORD_FIELDS <= set(record)
 
 

@@ -41,7 +41,8 @@ from .result import OptimizeResult
 from .search import Search
 
 __all__ = ["build_problem", "problem_for", "loaded_config", "run", "run_one", "run_optimizer", "evaluate",
-           "decision_variables", "versions", "RunResult", "Report", "SCHEMA_VERSION", "TIME_FIELDS"]
+           "decision_variables", "versions", "timeless", "RunResult", "Report", "SCHEMA_VERSION",
+           "TIME_FIELDS"]
 
 #: The version of result.json's layout (its top-level ``schema_version``); raised when a key changes meaning
 #: or goes away, not when one is added. 2: ``history`` became ``iteration_history`` (and
@@ -50,8 +51,20 @@ __all__ = ["build_problem", "problem_for", "loaded_config", "run", "run_one", "r
 SCHEMA_VERSION = 3
 
 #: A run record's time fields (result.json, runs.jsonl, runs.csv): what differs between two runs of the same
-#: config and seed.
+#: config and seed, with the seconds in ``evaluation_history`` (:func:`timeless` drops both).
 TIME_FIELDS = ("seconds", "setup_seconds", "search_seconds", "polish_seconds", "verify_seconds")
+
+
+
+def timeless(record: Mapping[str, Any]) -> dict[str, Any]:
+    """A run record (:meth:`RunResult.to_dict`, a line of runs.jsonl) without what depends on the clock: the
+    :data:`TIME_FIELDS` and the seconds of each ``evaluation_history`` row; two runs of the same config and
+    seed give the same timeless records."""
+    out = {k: v for k, v in record.items() if k not in TIME_FIELDS}
+    if "evaluation_history" in out:
+        out["evaluation_history"] = [list(row[:3]) for row in out["evaluation_history"]]
+    return out
+
 
 #: The distributions whose versions every result records.
 _BASE_DEPENDENCIES = ("curveplan", "numpy", "scipy", "shapely", "pluggy", "matplotlib")

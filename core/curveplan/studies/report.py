@@ -1,5 +1,6 @@
 """A study's report: report.md with its figures, tests.csv and ranks.csv (the statistics of
-:mod:`curveplan.studies.stats`) and an IOHprofiler export."""
+:mod:`curveplan.studies.stats`), targets.csv and the anytime figures (:mod:`curveplan.studies.anytime`) and an
+IOHprofiler export."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..output import csv_text, write_atomic
+from . import anytime, power
+from .bootstrap import study_rng
 from .result import StudyResult
 from .stats import RANK_COLUMNS, TEST_COLUMNS, friedman, groups, pairwise_tests, success
 
@@ -27,7 +30,7 @@ def curves(runs: Sequence[Mapping[str, Any]], grid: np.ndarray) -> tuple[np.ndar
     ratio = np.full((len(runs), grid.size), np.inf)
     feasible = np.zeros((len(runs), grid.size), dtype=bool)
     for i, r in enumerate(runs):
-        for nfev, _, value in r["evaluation_history"]:
+        for nfev, _, value, *_ in r["evaluation_history"]:
             if value is not None:
                 ratio[i, grid >= nfev] = np.minimum(ratio[i, grid >= nfev], value)
         first = r["first_feasible_evaluation"]
@@ -63,37 +66,32 @@ def _figures(result: StudyResult, folder: Path) -> dict[str, list[str]]:
     from ..plotting import figure  # here: matplotlib costs about a second to import
 
     out: dict[str, list[str]] = {}
-    target = result.study.ratio_target
+    targets = result.study.targets
+    rng = study_rng(result.study.seeds)
     for scenario, cells in groups(result.records).items():
         slug, names = _slug(scenario), []
         fig = ratio_figure(scenario, cells)  # box plots of the ratio of the successful runs
         names.append(f"{slug}-ratio.png")
         fig.savefig(folder / names[-1], dpi=110)
-        # convergence and fixed-target ECDFs against evaluations
+        # the anytime curves against evaluations and wall time (median, bootstrap band)
+        names.append(f"{slug}-anytime.png")
+        anytime.anytime_figure(scenario, cells, targets, rng).savefig(folder / names[-1], dpi=110)
+        # fixed-target ECDFs against evaluations: a feasible route, then each target (verified runs only)
         top = max(max(r["evaluations"] for r in runs) for runs in cells.values())
         grid = np.unique(np.linspace(1, max(top, 1), 200).round().astype(int))
-        conv_fig = figure(7.0, 4.5)
-        conv = conv_fig.add_subplot()
-        ecdf_fig = figure(11.0, 4.0)
-        feas_ax, target_ax = ecdf_fig.subplots(1, 2, sharey=True)
+        ecdf_fig = figure(5.5 * (1 + len(targets)), 4.0)
+        feas_ax, *target_axes = ecdf_fig.subplots(1, 1 + len(targets), sharey=True)
         for k, (label, runs) in enumerate(cells.items()):
-            ratio, feasible, _ = curves(runs, grid)
-            q1, median, q3 = np.quantile(ratio, [0.25, 0.5, 0.75], axis=0, method="inverted_cdf")
+            _, feasible, _ = curves(runs, grid)
+            ratio = anytime.best_ratio(runs, "evaluations", grid)
             color = f"C{k % 10}"
-            finite = lambda v: np.where(np.isfinite(v), v, np.nan)  # noqa: E731
-            conv.plot(grid, finite(median), color=color, label=label)
-            conv.fill_between(grid, finite(q1), finite(q3), color=color, alpha=0.2, linewidth=0)
             feas_ax.step(grid, feasible.mean(axis=0), where="post", color=color, label=label)
-            target_ax.step(grid, (ratio <= target).mean(axis=0), where="post", color=color, label=label)
-        conv.set_xlabel("evaluations")
-        conv.set_ylabel("best ratio so far (median, IQR band)")
-        conv.set_title(f"{scenario}: convergence")
-        conv.legend(fontsize="small")
-        names.append(f"{slug}-convergence.png")
-        conv_fig.savefig(folder / names[-1], dpi=110)
+            for ax, target in zip(target_axes, targets):
+                ax.step(grid, (ratio <= target).mean(axis=0), where="post", color=color, label=label)
         feas_ax.set_title("share of runs with a feasible route")
-        target_ax.set_title(f"share of runs with ratio <= {target:g}")
-        for ax in (feas_ax, target_ax):
+        for ax, target in zip(target_axes, targets):
+            ax.set_title(f"share of runs verified with ratio <= {target:g}")
+        for ax in (feas_ax, *target_axes):
             ax.set_xlabel("evaluations")
             ax.set_ylim(-0.02, 1.02)
         feas_ax.set_ylabel("share of runs (ECDF)")
@@ -114,36 +112,57 @@ def _fmt(value: Any, digits: int = 4) -> str:
 
 
 def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Sequence[Mapping[str, Any]],
-              figures: Mapping[str, Sequence[str]]) -> str:
+              figures: Mapping[str, Sequence[str]], targets: Sequence[Mapping[str, Any]]) -> str:
     study = result.study
     lines = [f"# Study {Path(study.source).name}", "",
              f"{len(study.cells)} cells x {len(study.seeds)} seeds = {len(result.records)} runs. Success: the best "
              "route is feasible by the configured test and passes verification. Ratio = length / the lower bound, "
              "the shortest collision-free polyline (in 3-D the straight start-goal distance; lower is better, 1 is "
              "the bound). Files: runs.csv, runs.jsonl, "
-             "summary.csv, tests.csv, ranks.csv, study.json.", "",
+             "summary.csv, targets.csv, tests.csv, ranks.csv, study.json.", "",
              f"Time: {result.seconds:.1f} s wall time for {result.ran} runs now ({len(result.records) - result.ran} "
              f"found finished), {study.seconds:.1f} s of it loading the study; the runs' own time sums to "
              f"{result.run_seconds:.1f} s (each run's setup, search, polish and verify seconds are in runs.csv).", "",
              "## Summary", "",
-             "| scenario | cell | runs | success (95% Wilson) | ratio median (IQR) | best ratio | length median "
-             "| first feasible evaluation (median) | seconds (median) |",
+             "Ratio median with its percentile bootstrap 95% interval (none below 6 successful runs), over the "
+             "successful runs; summary.csv has mean, sd and quartiles of ratio and seconds too.", "",
+             "| scenario | cell | runs | success (95% Wilson) | ratio median [95% bootstrap] (IQR) | best ratio "
+             "| length median | first feasible evaluation (median) | seconds (median) |",
              "|---|---|---|---|---|---|---|---|---|"]
     for row in result.summary():
+        band = "" if row["ratio_median_low"] is None else \
+            f" [{_fmt(row['ratio_median_low'])}, {_fmt(row['ratio_median_high'])}]"
         lines.append(f"| {row['scenario']} | {row['label']} | {row['runs']} | {row['successes']}/{row['runs']} "
                      f"[{_fmt(row['success_low'], 2)}, {_fmt(row['success_high'], 2)}] | "
-                     f"{_fmt(row['ratio_median'])} ({_fmt(row['ratio_iqr'], 2)}) | {_fmt(row['ratio_best'])} | "
+                     f"{_fmt(row['ratio_median'])}{band} ({_fmt(row['ratio_iqr'], 2)}) | {_fmt(row['ratio_best'])} | "
                      f"{_fmt(row['length_median'])} | {_fmt(row['first_feasible_median'])} | "
                      f"{_fmt(row['seconds_median'], 3)} |")
+    lines += ["", "## Time to target", "",
+              "A run reaches a target when it succeeded and its best ratio got at most the target (a run whose "
+              "final route failed verification reaches none); evaluations and seconds (the run's whole clock) "
+              "at the first such batch, medians over the runs that reached it (targets.csv).", "",
+              "| scenario | cell | target | reached | evaluations (median) | seconds (median) |",
+              "|---|---|---|---|---|---|"]
+    lines += [f"| {t['scenario']} | {t['label']} | {_fmt(t['target'])} | {t['reached']}/{t['runs']} | "
+              f"{_fmt(t['evaluations_median'])} | {_fmt(t['seconds_median'], 3)} |" for t in targets]
     lines += ["", "## Pairwise tests", "",
-              "Score: the ratio, failed runs worse than every successful one. Wilcoxon signed-rank paired by "
-              "seed (Mann-Whitney U where the seeds differ), Holm-corrected per scenario; A12 > 0.5: the first "
-              "cell tends to score better.", "",
-              "| scenario | a | b | test | p | p (Holm) | A12 | median a | median b |",
+              "Score: the ratio, failed runs worse than every successful one. Tests: the two-sided Wilcoxon "
+              "signed-rank test paired by seed (scipy.stats.wilcoxon; zero differences dropped), or the two-sided "
+              "Mann-Whitney U test where the cells' seeds differ (scipy.stats.mannwhitneyu); p-values "
+              f"Holm-corrected over each scenario's pairs (Holm-Bonferroni), ** marks p (Holm) < {power.ALPHA:g}. "
+              "A12 (Vargha-Delaney) > 0.5: the first cell tends to score better. The ranks: the Friedman test "
+              "(scipy.stats.friedmanchisquare, chi-squared approximation), no post-hoc test.", ""]
+    for w in power.powerless(tests):
+        lines.append(f"**Warning, {w['scenario']}**: with {w['n']} {'pairs' if 'wilcoxon' in w['test'] else 'runs'} "
+                     f"the smallest p the {w['test']} test can give is {_fmt(w['min_p'], 3)}, "
+                     f"{_fmt(w['min_p_holm'], 3)} after Holm over {w['comparisons']} comparison(s): no difference "
+                     f"there can be significant at {power.ALPHA:g}, whatever the runs; run more seeds.")
+        lines.append("")
+    lines += ["| scenario | a | b | test | p | p (Holm) | A12 | median a | median b |",
               "|---|---|---|---|---|---|---|---|---|"]
     for t in tests:
         if t["a"]:
-            mark = " **" if t["p_holm"] < 0.05 else ""
+            mark = " **" if t["p_holm"] < power.ALPHA else ""
             lines.append(f"| {t['scenario']} | {t['a']} | {t['b']} | {t['test']} | {_fmt(t['p'], 3)} | "
                          f"{_fmt(t['p_holm'], 3)}{mark} | {_fmt(t['a12'], 3)} | {_fmt(t['median_a'])} | "
                          f"{_fmt(t['median_b'])} |")
@@ -188,7 +207,7 @@ def write_ioh(result: StudyResult, folder: Path) -> list[Path]:
             blocks, summaries = [], []
             for r in runs:
                 rows = ['"function evaluation" "current f(x)" "best-so-far f(x)" "current af(x)+b" "best af(x)+b"']
-                for nfev, fitness, _ in r["evaluation_history"]:
+                for nfev, fitness, *_ in r["evaluation_history"]:
                     if fitness is not None:
                         rows.append(f"{nfev} {fitness:+.10e} {fitness:+.10e} {fitness:+.10e} {fitness:+.10e}")
                 blocks.append("\n".join(rows))
@@ -204,7 +223,8 @@ def write_ioh(result: StudyResult, folder: Path) -> list[Path]:
 
 
 def write_report(result: StudyResult) -> None:
-    """Write tests.csv, ranks.csv, report.md, the figures and the IOHprofiler export into the study's folder."""
+    """Write tests.csv, ranks.csv, targets.csv, report.md, the figures and the IOHprofiler export into the
+    study's folder."""
     folder = Path(result.folder)
     tests = pairwise_tests(result.records)
     overall, ranks = friedman(result.records)
@@ -212,6 +232,8 @@ def write_report(result: StudyResult) -> None:
         tests.append(overall)
     write_atomic(folder / "tests.csv", csv_text(tests, TEST_COLUMNS))
     write_atomic(folder / "ranks.csv", csv_text(ranks, RANK_COLUMNS))
+    targets = anytime.target_rows(result.records, result.study.targets)
+    write_atomic(folder / "targets.csv", csv_text(targets, anytime.TARGET_COLUMNS))
     figures = _figures(result, folder)
     write_ioh(result, folder)
-    write_atomic(folder / "report.md", _markdown(result, tests, ranks, figures))
+    write_atomic(folder / "report.md", _markdown(result, tests, ranks, figures, targets))

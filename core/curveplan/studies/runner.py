@@ -19,7 +19,7 @@ from .report import write_report
 from .result import StudyResult
 from .spec import Study, load_study
 from .stats import SUMMARY_COLUMNS, summary_rows
-from .store import RECORD_FIELDS, RUN_COLUMNS, Store, check_folder
+from .store import RUN_COLUMNS, Store, check_folder, current, design
 
 __all__ = ["study"]
 
@@ -49,7 +49,7 @@ def study(study: str | os.PathLike[str] | Mapping[str, Any] | Study, out: str | 
     try:
         plan = [(cell, seed, cell.key(seed)) for cell, seed in checked.runs()]
         keys = {key for _, _, key in plan}
-        done = {k: v for k, v in found.items() if k in keys and RECORD_FIELDS <= v.keys()}
+        done = {k: v for k, v in found.items() if k in keys and current(v)}
         discarded = len(found) - len(done)
         if discarded:
             _log.warning("%d finished run(s) in %s belong to a changed config (or an older curveplan's records); "
@@ -87,8 +87,12 @@ def study(study: str | os.PathLike[str] | Mapping[str, Any] | Study, out: str | 
         write_atomic(store.path, "".join(dumps(r, sort_keys=True) + "\n" for r in records))
     finally:
         store.close()
-    write_atomic(folder / "runs.csv", csv_text(records, RUN_COLUMNS))
-    write_atomic(folder / "summary.csv", csv_text(summary_rows(records), SUMMARY_COLUMNS))
+    columns, values = design(checked.cells)  # what each cell set, beside its label
+    write_atomic(folder / "runs.csv", csv_text([{**r, **values[(r["scenario"], r["label"])]} for r in records],
+                                               [*RUN_COLUMNS[:2], *columns, *RUN_COLUMNS[2:]]))
+    write_atomic(folder / "summary.csv", csv_text([{**r, **values[(r["scenario"], r["label"])]}
+                                                   for r in summary_rows(records)],
+                                                  [*SUMMARY_COLUMNS[:2], *columns, *SUMMARY_COLUMNS[2:]]))
     result = StudyResult(study=checked, folder=folder, records=records, ran=len(todo), discarded=discarded,
                          seconds=checked.seconds + time.perf_counter() - start)
     if report:

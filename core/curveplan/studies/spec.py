@@ -34,6 +34,7 @@ class Cell:
         the study has neither).
     :ivar overrides: the dotted keys the variant and the grid point set.
     :ivar config: the resolved run config (one optimizer, seed 0); a run sets the seed.
+    :ivar variant: the label of the cell's ``[[study.variants]]`` entry (None without variants).
     """
 
     scenario: str
@@ -41,6 +42,7 @@ class Cell:
     overrides: dict[str, Any]
     config: dict[str, Any]
     loaded: Config = dataclasses.field(repr=False, compare=False)
+    variant: str | None = None
 
     @property
     def name(self) -> str:
@@ -183,7 +185,8 @@ def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> S
                                       f"two cells are named scenario {name!r}, cell {label!r}: give each scenario "
                                       "a unique name and each variant a unique label")
                 seen[(name, label)] = s
-                cells.append(Cell(scenario=name, label=label, overrides=overrides, config=resolved, loaded=loaded))
+                cells.append(Cell(scenario=name, label=label, overrides=overrides, config=resolved, loaded=loaded,
+                                  variant=variant["label"] if variant else None))
     return Study(source=source, seeds=seeds, cells=tuple(cells), table=copy.deepcopy(dict(data["study"])),
                  targets=study_table.targets)
 

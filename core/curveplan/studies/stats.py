@@ -28,7 +28,9 @@ __all__ = ["success", "wilson", "summary_rows", "SUMMARY_COLUMNS", "SeedSummary"
 #: summary.csv's columns, in order.
 SUMMARY_COLUMNS = ("scenario", "label", "runs", "successes", "success_rate", "success_low", "success_high",
                    "length_median", "length_iqr", "length_best", "ratio_median", "ratio_iqr", "ratio_best",
-                   "first_feasible_median", "seconds_median")
+                   "ratio_mean", "ratio_sd", "ratio_q1", "ratio_q3", "ratio_median_low", "ratio_median_high",
+                   "first_feasible_median", "seconds_median", "seconds_mean", "seconds_sd", "seconds_q1",
+                   "seconds_q3")
 
 
 def success(record: Mapping[str, Any]) -> bool:
@@ -56,10 +58,28 @@ def _quartiles(values: Sequence[float]) -> tuple[float | None, float | None, flo
     return float(median), float(q3 - q1), float(min(values))
 
 
-def summary_rows(records: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+def _moments(values: Sequence[float], name: str) -> dict[str, float | None]:
+    """Mean, sample standard deviation (n - 1; None below two values) and quartiles (numpy's default linear
+    interpolation) of *values*, as ``<name>_mean`` ...; None where there are no values."""
+    x = np.asarray(values, dtype=float)
+    if not x.size:
+        return {f"{name}_{k}": None for k in ("mean", "sd", "q1", "q3")}
+    q1, q3 = np.percentile(x, [25, 75])
+    return {f"{name}_mean": float(x.mean()), f"{name}_sd": float(x.std(ddof=1)) if x.size > 1 else None,
+            f"{name}_q1": float(q1), f"{name}_q3": float(q3)}
+
+
+def summary_rows(records: Sequence[Mapping[str, Any]], rng: np.random.Generator | None = None,
+                 ) -> list[dict[str, Any]]:
     """One row per scenario x cell (in the order of first appearance): runs, success rate with its Wilson 95%
-    interval, median, IQR and best (smallest) of length and ratio over the successful runs, the median
-    evaluation at which a feasible route first appeared (over the runs that found one) and median seconds."""
+    interval, median, IQR and best (smallest) of length and ratio over the successful runs, the ratio's mean,
+    sd, quartiles and a percentile bootstrap 95% interval of its median (:mod:`.bootstrap`: None for fewer
+    than MIN_RUNS successful runs; *rng* default :func:`~.bootstrap.study_rng` of the records' seeds), the
+    median evaluation at which a feasible route first appeared (over the runs that found one) and the
+    median, mean, sd and quartiles of the seconds (every run)."""
+    from .bootstrap import median_interval, study_rng
+
+    rng = study_rng(r["seed"] for r in records) if rng is None else rng
     groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
     for record in records:
         groups.setdefault((record["scenario"], record["label"]), []).append(record)
@@ -68,14 +88,20 @@ def summary_rows(records: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         ok = [r for r in group if success(r)]
         low, high = wilson(len(ok), len(group))
         length = _quartiles([r["length"] for r in ok if r["length"] is not None])
-        ratio = _quartiles([r["ratio"] for r in ok if r["ratio"] is not None])
+        ratios = [r["ratio"] for r in ok if r["ratio"] is not None]
+        ratio = _quartiles(ratios)
+        _, low_median, high_median = median_interval(ratios, rng) if ratios else (None, None, None)
+        seconds = [r["seconds"] for r in group]
         first = [r["first_feasible_evaluation"] for r in group if r["first_feasible_evaluation"] is not None]
         rows.append({"scenario": scenario, "label": label, "runs": len(group), "successes": len(ok),
                      "success_rate": len(ok) / len(group), "success_low": low, "success_high": high,
                      "length_median": length[0], "length_iqr": length[1], "length_best": length[2],
                      "ratio_median": ratio[0], "ratio_iqr": ratio[1], "ratio_best": ratio[2],
+                     **_moments(ratios, "ratio"),
+                     "ratio_median_low": None if low_median is None else float(low_median),
+                     "ratio_median_high": None if high_median is None else float(high_median),
                      "first_feasible_median": float(np.median(first)) if first else None,
-                     "seconds_median": float(np.median([r["seconds"] for r in group]))})
+                     "seconds_median": float(np.median(seconds)), **_moments(seconds, "seconds")})
     return rows
 
 

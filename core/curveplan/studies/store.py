@@ -6,7 +6,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +14,7 @@ from ..errors import ConfigError
 from ..output import dumps
 from ..run import TIME_FIELDS
 
-__all__ = ["Store", "check_folder", "RUN_COLUMNS", "RECORD_FIELDS"]
+__all__ = ["Store", "check_folder", "current", "design", "RUN_COLUMNS", "RECORD_FIELDS"]
 
 #: runs.csv's columns, in order.
 RUN_COLUMNS = ("scenario", "label", "family", "checker", "test", "constraint", "optimizer", "seed", "feasible",
@@ -26,8 +26,30 @@ RUN_COLUMNS = ("scenario", "label", "family", "checker", "test", "constraint", "
 RECORD_FIELDS = frozenset({"key", *RUN_COLUMNS, "evaluation_history", "iteration_history", "fun"})
 
 
-#: The fields every record of runs.jsonl has (a record without them, written by an older curveplan, is rerun).
-RECORD_FIELDS = frozenset({"key", *RUN_COLUMNS, "evaluation_history", "iteration_history", "fun"})
+def current(record: Mapping[str, Any]) -> bool:
+    """Whether a finished run's record has today's layout: every field of :data:`RECORD_FIELDS` and
+    ``evaluation_history`` rows of four entries (schema 3: their seconds); an older record is rerun."""
+    history = record.get("evaluation_history")
+    return RECORD_FIELDS <= record.keys() and isinstance(history, list) and all(
+        isinstance(row, list) and len(row) == 4 for row in history)
+
+
+def design(cells: Iterable[Any]) -> tuple[list[str], dict[tuple[str, str], dict[str, Any]]]:
+    """The columns that say what each cell set, for runs.csv and summary.csv: ``variant`` (its
+    ``[[study.variants]]`` label, when the study has variants) and one per dotted key a variant or the grid
+    sets (``optimizer.population``, ``path.degree``), in the order they first appear; and each cell's values
+    by (scenario, label), as given in the study file (a list or table as JSON; empty where a cell does not
+    set the key)."""
+    cells = list(cells)
+    columns = ["variant"] if any(c.variant is not None for c in cells) else []
+    columns += list(dict.fromkeys(key for c in cells for key in c.overrides))
+    values = {}
+    for c in cells:
+        row: dict[str, Any] = {"variant": c.variant} if c.variant is not None else {}
+        for key, value in c.overrides.items():
+            row[key] = value if isinstance(value, (str, int, float, bool)) else json.dumps(value)
+        values[(c.scenario, c.label)] = row
+    return columns, values
 
 
 class Store:
