@@ -28,7 +28,7 @@ __all__ = ["AXES", "TARGET_COLUMNS", "grid", "best_ratio", "bands", "time_to_tar
            "anytime_figure"]
 
 #: The two clocks a curve runs against: the history's column of each, and how an axis names it.
-AXES = {"evaluations": (0, "evaluations"), "seconds": (3, "wall time (s, the run's whole clock)")}
+AXES = {"evaluations": (0, "evaluations"), "seconds": (3, "wall time (s since the run started, setup included)")}
 
 #: targets.csv's columns, in order.
 TARGET_COLUMNS = ("scenario", "label", "target", "runs", "reached", "reached_rate", "evaluations_median",
@@ -40,15 +40,16 @@ _POINTS = 200
 
 def grid(runs: Sequence[Mapping[str, Any]], axis: str) -> np.ndarray:
     """The common grid of *axis* for *runs* (a scenario's, so that its cells are drawn alike): 200 points
-    from the first to the last value any run's history reached (evaluations: whole numbers from 1; seconds:
-    from the earliest history time)."""
+    up to the last value any run's history reached; evaluations: whole numbers from 1, evenly spaced;
+    seconds: from the earliest history time, evenly spaced on a log scale (a run's first batch may come after
+    a second of setup, another's after milliseconds)."""
     column = AXES[axis][0]
     values = [float(row[column]) for r in runs for row in r["evaluation_history"]]
     if axis == "evaluations":
         top = max(values, default=1.0)
         return np.unique(np.linspace(1, max(top, 1.0), _POINTS).round().astype(int))
-    low, high = min(values, default=0.0), max(values, default=1.0)
-    return np.linspace(low, max(high, low), _POINTS)
+    low = max(min(values, default=1e-3), 1e-6)
+    return np.geomspace(low, max(max(values, default=1.0), low), _POINTS)
 
 
 def best_ratio(runs: Sequence[Mapping[str, Any]], axis: str, at: np.ndarray) -> np.ndarray:
@@ -134,6 +135,8 @@ def anytime_figure(scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]
         for target in targets:
             ax.axhline(target, color="0.5", linestyle=":", linewidth=1)
         ax.set_xlabel(AXES[axis][1])
+        if axis == "seconds":
+            ax.set_xscale("log")
     panels[0].set_ylabel("best verified ratio so far\n(median, bootstrap 95% band)")
     panels[0].legend(fontsize="small")
     fig.suptitle(f"{scenario}: anytime curves (runs that failed verification count as reaching no ratio; "
