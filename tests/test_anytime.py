@@ -90,9 +90,14 @@ def test_median_interval_is_scipys_percentile_bootstrap() -> None:
     assert median == pytest.approx(1.13)  # the mean of the two middle values, 1.09 and 1.17
     assert low == pytest.approx(reference.confidence_interval.low)
     assert high == pytest.approx(reference.confidence_interval.high)
-    # column by column: the same numbers as the 1-D sample's in each column
-    both, lows, highs = bootstrap.median_interval(np.stack([sample, sample], axis=1), bootstrap.study_rng([0]))
-    assert both.tolist() == pytest.approx([1.13, 1.13]) and lows[0] <= 1.13 <= highs[0]
+    # column by column (repeated columns bootstrapped once): each column's interval is scipy's of that column
+    columns = np.stack([sample, sample[::-1] + 0.5, sample, np.full(8, 1.2)], axis=1)
+    medians, lows, highs = bootstrap.median_interval(columns, bootstrap.study_rng([0]))
+    for j in range(columns.shape[1]):
+        alone = stats.bootstrap((columns[:, j],), np.median, method="percentile", n_resamples=bootstrap.RESAMPLES,
+                                rng=np.random.default_rng([0])).confidence_interval
+        assert medians[j] == pytest.approx(np.median(columns[:, j]))
+        assert (lows[j], highs[j]) == pytest.approx((alone.low, alone.high))
 
 
 def test_infinite_values_are_the_largest() -> None:

@@ -82,6 +82,12 @@ def median_interval(samples: Any, rng: np.random.Generator, *, n_resamples: int 
         return median, None, None
     if not finite.size:
         return median, median.copy(), median.copy()
-    res = stats.bootstrap((y,), np.median, n_resamples=n_resamples, batch=_BATCH, vectorized=True, axis=0,
+    # the distinct columns only (an anytime curve is flat between improvements: many columns repeat), each
+    # resampled with the same draws as every other, so a column's interval does not depend on its neighbours
+    flat = y.reshape(y.shape[0], -1)
+    distinct, inverse = np.unique(flat, axis=1, return_inverse=True)
+    res = stats.bootstrap((distinct,), np.median, n_resamples=n_resamples, batch=_BATCH, vectorized=True, axis=0,
                           confidence_level=CONFIDENCE, method="percentile", rng=rng)
-    return median, back(np.asarray(res.confidence_interval.low)), back(np.asarray(res.confidence_interval.high))
+    low, high = (np.asarray(end).reshape(-1)[inverse.reshape(-1)].reshape(x.shape[1:])
+                 for end in (res.confidence_interval.low, res.confidence_interval.high))
+    return median, back(low), back(high)
