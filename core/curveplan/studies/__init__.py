@@ -4,8 +4,10 @@
 variant x grid point, :mod:`.spec`), each run for every seed (:mod:`.execute`, through the same
 :func:`curveplan.run.run_one` as ``curveplan run``) in this process, in worker processes or on a Dask cluster
 (:mod:`.backends`); finished runs are kept in ``runs.jsonl`` as they finish, so an interrupted study resumes
-where it stopped (:mod:`.store`). The tables' statistics are in :mod:`.stats`, report.md and its figures in
-:mod:`.report`. :func:`run_seeds` and :func:`summarize` are the minimal helpers for one problem.
+where it stopped (:mod:`.store`). The tables' statistics are in :mod:`.stats` (bootstrap intervals in
+:mod:`.bootstrap`, the tests' smallest attainable p in :mod:`.power`), the curves and times against time in
+:mod:`.anytime`, report.md and its figures in :mod:`.report`. :func:`run_seeds` and :func:`summarize` are the
+minimal helpers for one problem.
 """
 
 from __future__ import annotations
