@@ -16,6 +16,7 @@ import jsonschema
 import numpy as np
 import pytest
 from scipy import stats
+from test_studies import STUDY as SMALL
 
 import curveplan
 from curveplan.cli import main
@@ -203,33 +204,10 @@ def test_the_study_schema_takes_targets() -> None:
         assert list(validator.iter_errors({**study, "study": {"targets": bad}})), bad
 
 
-STUDY = """
-[scenario]
-name = "test/mixed"
-bounds = [0.0, 10.0, 0.0, 10.0]
-start = [0.5, 0.5]
-goal = [9.5, 9.5]
-[[scenario.obstacles]]
-kind = "circle"
-center = [5.0, 5.0]
-radius = 1.5
-
-[path]
-samples = 100
-
-[optimizer]
-name = "ga"
-population = 10
-iterations = 4
-
-[study]
-seeds = 3
-targets = [1.1, 1.02]
-
-[study.grid]
-"optimizer.name" = ["ga", "gwo"]
-"optimizer.population" = [10]
-"""
+#: test_studies' small study at 3 seeds, two targets and a grid key of one value (a column all the same).
+STUDY = SMALL.replace("seeds = 2", "seeds = 3\ntargets = [1.1, 1.02]").replace(
+    '"optimizer.name" = ["ga", "gwo"]', '"optimizer.name" = ["ga", "gwo"]\n"optimizer.population" = [10]')
+STUDY = STUDY[:STUDY.index("[[study.variants]]")]  # no variants
 
 
 def _csv(path: Path) -> list[dict[str, str]]:
