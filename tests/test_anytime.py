@@ -83,6 +83,19 @@ def test_time_to_target_by_hand() -> None:
     assert none[0]["reached"] == 0 and none[0]["evaluations_median"] is None
 
 
+@pytest.mark.parametrize("runs", [RUNS[2:], [RUNS[2]] * 7, [_record([[10, 0.1, 1.2, 0.3]])], RUNS],
+                         ids=["failed", "failed-7", "one-row", "mixed"])
+def test_the_figure_draws_whatever_the_runs_reached(runs) -> None:
+    import io
+
+    fig = anytime.anytime_figure("s", {"a": runs, "b": RUNS[:2]} if len(runs) > 1 else {"a": runs}, (1.05,),
+                                 bootstrap.study_rng([0]))
+    fig.savefig(io.BytesIO(), format="png")  # drawing is where an empty log-scaled panel fails
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert legend[0] == (f"a ({len(runs)} runs)" if len(runs) >= bootstrap.MIN_RUNS
+                         else f"a ({len(runs)} runs: no band, needs {bootstrap.MIN_RUNS})")
+
+
 def test_median_interval_is_scipys_percentile_bootstrap() -> None:
     sample = np.array([1.31, 1.02, 1.17, 1.05, 1.44, 1.09, 1.21, 1.03])
     median, low, high = bootstrap.median_interval(sample, bootstrap.study_rng(range(8)))

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..output import csv_text, write_atomic
 from . import anytime, power
-from .bootstrap import study_rng
+from .bootstrap import MIN_RUNS, study_rng
 from .result import StudyResult
 from .stats import RANK_COLUMNS, TEST_COLUMNS, friedman, groups, pairwise_tests, success
 
@@ -124,8 +124,8 @@ def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Se
              f"found finished), {study.seconds:.1f} s of it loading the study; the runs' own time sums to "
              f"{result.run_seconds:.1f} s (each run's setup, search, polish and verify seconds are in runs.csv).", "",
              "## Summary", "",
-             "Ratio median with its percentile bootstrap 95% interval (none below 6 successful runs), over the "
-             "successful runs; summary.csv has mean, sd and quartiles of ratio and seconds too.", "",
+             f"Ratio median with its percentile bootstrap 95% interval (none below {MIN_RUNS} successful runs), over "
+             "the successful runs; summary.csv has mean, sd and quartiles of ratio and seconds too.", "",
              "| scenario | cell | runs | success (95% Wilson) | ratio median [95% bootstrap] (IQR) | best ratio "
              "| length median | first feasible evaluation (median) | seconds (median) |",
              "|---|---|---|---|---|---|---|---|---|"]

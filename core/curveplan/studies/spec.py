@@ -90,8 +90,9 @@ class Study:
         return [(cell, seed) for cell in self.cells for seed in self.seeds]
 
     def to_dict(self) -> dict[str, Any]:
-        """study.json: the resolved study, every cell's resolved config and the versions in use."""
-        return finite({"schema_version": 1, "source": self.source, "seeds": list(self.seeds),
+        """study.json: the resolved study, every cell's resolved config and the versions in use (schema 2:
+        ``targets`` replaced ``ratio_target``)."""
+        return finite({"schema_version": 2, "source": self.source, "seeds": list(self.seeds),
                        "targets": list(self.targets), "study": self.table,
                        "cells": [{"scenario": c.scenario, "label": c.label, "overrides": c.overrides,
                                   "config": c.config} for c in self.cells],
