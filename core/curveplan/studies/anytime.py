@@ -138,10 +138,10 @@ def anytime_figure(scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]
         if axis == "seconds":
             ax.set_xscale("log")
         # the grid's span, drawn or not (a panel of runs that reached nothing has no data to scale by)
-        low, high = float(at[0]), float(at[-1])
-        if high <= low:
-            low, high = (low / 2, low * 2) if axis == "seconds" else (low - 0.5, low + 0.5)
-        ax.set_xlim(low, high)
+        left, right = float(at[0]), float(at[-1])
+        if right <= left:
+            left, right = (left / 2, left * 2) if axis == "seconds" else (left - 0.5, left + 0.5)
+        ax.set_xlim(left, right)
     panels[0].set_ylabel("best verified ratio so far\n(median, bootstrap 95% band)")
     panels[0].legend(fontsize="small")
     fig.suptitle(f"{scenario}: anytime curves (runs that failed verification count as reaching no ratio; "
