@@ -16,7 +16,7 @@ import pytest
 
 import curveplan
 from curveplan.cli import main
-from curveplan.run import TIME_FIELDS
+from curveplan.run import TIME_FIELDS, timeless
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples" / "five-obstacles.toml"
@@ -25,9 +25,7 @@ EXAMPLE = ROOT / "examples" / "five-obstacles.toml"
 def _without_timings(data: dict) -> dict:
     """A copy of a result.json's data without the runs' wall times (the fixtures' data is shared)."""
     data = copy.deepcopy(data)
-    for run in data["runs"]:
-        for key in TIME_FIELDS:
-            run.pop(key)
+    data["runs"] = [timeless(run) for run in data["runs"]]
     return data
 
 
@@ -69,7 +67,7 @@ def test_run_example_end_to_end(example_run) -> None:
     assert "ga " in out and "gwo " in out and "feasible yes" in out
     assert out.count(", search ") == 2 and " s in all: loading the config " in out
     data = json.loads((folder / "result.json").read_text())
-    assert set(data) == {"schema_version", "config", "versions", "runs"} and data["schema_version"] == 2
+    assert set(data) == {"schema_version", "config", "versions", "runs"} and data["schema_version"] == 3
     assert [r["optimizer"] for r in data["runs"]] == [r["label"] for r in data["runs"]] == ["ga", "gwo"]
     for run in data["runs"]:
         assert {"scenario", "family", "optimizer", "params", "control_points", "length", "fitness", "feasible",

@@ -88,7 +88,7 @@ def test_a_config_builds_its_problem_once(monkeypatch) -> None:
     assert len(built) == 1 and first.problem is second.problem is fresh.problem
 
     def rows(report):
-        return [{k: v for k, v in row.items() if k not in run_module.TIME_FIELDS} for row in report.to_dict()["runs"]]
+        return [run_module.timeless(row) for row in report.to_dict()["runs"]]
 
     assert rows(first) == rows(second) == rows(fresh)
     assert ev.row(0) == fresh.problem.assess([1.3488, 0.9339, 3.5406, 0.8569]).row(0)
@@ -161,7 +161,7 @@ def test_result_json_has_a_schema_version_and_every_default_used(mixed) -> None:
     mixed["checker"] = {"backend": "shapely"}
     report = curveplan.run(mixed)
     data = report.to_dict()
-    assert data["schema_version"] == 2 == run_module.SCHEMA_VERSION
+    assert data["schema_version"] == 3 == run_module.SCHEMA_VERSION
     extent = float(np.hypot(10.0, 10.0))  # the diagonal of MIXED's bounds
     assert data["config"]["checker"]["tolerance"] == pytest.approx(1e-4 * extent)
     assert data["config"]["objective"]["verification_tolerance"] == pytest.approx(1e-6 * extent)

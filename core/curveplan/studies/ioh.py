@@ -38,7 +38,7 @@ def _block(record: Mapping[str, Any]) -> str:
     """One run's block: a row per history entry with a fitness (the evaluations at which the best fitness
     improved, and the run's last evaluation, with which the block must end)."""
     rows = [IOH_HEADER]
-    for nfev, fitness, _ in record["evaluation_history"]:
+    for nfev, fitness, *_ in record["evaluation_history"]:
         if fitness is not None:
             rows.append(f"{nfev} {fitness:+.10e} {fitness:+.10e} {fitness:+.10e} {fitness:+.10e}")
     return "\n".join(rows)

@@ -34,6 +34,7 @@ class Cell:
         the study has neither).
     :ivar overrides: the dotted keys the variant and the grid point set.
     :ivar config: the resolved run config (one optimizer, seed 0); a run sets the seed.
+    :ivar variant: the label of the cell's ``[[study.variants]]`` entry (None without variants).
     """
 
     scenario: str
@@ -41,6 +42,7 @@ class Cell:
     overrides: dict[str, Any]
     config: dict[str, Any]
     loaded: Config = dataclasses.field(repr=False, compare=False)
+    variant: str | None = None
 
     @property
     def name(self) -> str:
@@ -71,7 +73,8 @@ class Study:
 
     :ivar source: the file it came from (or ``"<dict>"``).
     :ivar table: the ``[study]`` table as given.
-    :ivar ratio_target: the ratio the fixed-target ECDF counts as reached (``[study] ratio_target``).
+    :ivar targets: the ratios a run counts as reached (``[study] targets``): the fixed-target ECDFs and the
+        time to each target.
     :ivar posthoc: the post-hoc test across scenes, ``"all"`` pairs or against ``"control"`` (``[study]
         posthoc``, docs/studies.md "Across scenes").
     :ivar control: the control cell's label (``[study] control``), one of the cells' labels.
@@ -82,7 +85,7 @@ class Study:
     seeds: tuple[int, ...]
     cells: tuple[Cell, ...]
     table: dict[str, Any]
-    ratio_target: float = 1.1
+    targets: tuple[float, ...] = (1.05, 1.01)
     posthoc: Literal["all", "control"] = "all"
     control: str | None = None
     seconds: float = 0.0
@@ -92,9 +95,10 @@ class Study:
         return [(cell, seed) for cell in self.cells for seed in self.seeds]
 
     def to_dict(self) -> dict[str, Any]:
-        """study.json: the resolved study, every cell's resolved config and the versions in use."""
-        return finite({"schema_version": 1, "source": self.source, "seeds": list(self.seeds),
-                       "ratio_target": self.ratio_target, "study": self.table,
+        """study.json: the resolved study, every cell's resolved config and the versions in use (schema 2:
+        ``targets`` replaced ``ratio_target``)."""
+        return finite({"schema_version": 2, "source": self.source, "seeds": list(self.seeds),
+                       "targets": list(self.targets), "study": self.table,
                        "cells": [{"scenario": c.scenario, "label": c.label, "overrides": c.overrides,
                                   "config": c.config} for c in self.cells],
                        "versions": versions(self.cells[0].loaded)})
@@ -187,13 +191,14 @@ def _load_study(data: dict[str, Any], source: str, plugins: Plugins | None) -> S
                                       f"two cells are named scenario {name!r}, cell {label!r}: give each scenario "
                                       "a unique name and each variant a unique label")
                 seen[(name, label)] = s
-                cells.append(Cell(scenario=name, label=label, overrides=overrides, config=resolved, loaded=loaded))
+                cells.append(Cell(scenario=name, label=label, overrides=overrides, config=resolved, loaded=loaded,
+                                  variant=variant["label"] if variant else None))
     labels = list(dict.fromkeys(cell.label for cell in cells))
     if study_table.control is not None and study_table.control not in labels:
         raise ConfigError("study.control", f"{study_table.control!r} is not a cell's label; the labels: "
                           f"{', '.join(labels)}")
     return Study(source=source, seeds=seeds, cells=tuple(cells), table=copy.deepcopy(dict(data["study"])),
-                 ratio_target=study_table.ratio_target, posthoc=study_table.posthoc, control=study_table.control)
+                 targets=study_table.targets, posthoc=study_table.posthoc, control=study_table.control)
 
 
 def _set(config: dict[str, Any], dotted: str, value: Any, where: str) -> None:
