@@ -8,7 +8,7 @@ import pytest
 
 import curveplan
 from curveplan.fit import fit
-from curveplan.run import run_optimizer
+from curveplan.run import problem_for, run_one, run_optimizer
 from curveplan.search import START_SPREAD, Budget, Search
 from curveplan.shortest_path import shortest_path
 from curveplan.warm_start import repair, start_paths, starts
@@ -73,12 +73,22 @@ def test_no_starts_means_uniform_and_a_small_share_keeps_the_first_starts() -> N
     np.testing.assert_array_equal(X[:2], starts[:2])
 
 
-@pytest.mark.parametrize("optimizer", ["ga", "gwo", "hybrid", "de", "random"])
-def test_every_optimizer_draws_around_the_warm_starts(optimizer, monkeypatch) -> None:
-    config = curveplan.load_config({"scenario": {"name": "demo/circles"}, "path": {"samples": 101},
-                                    "optimizer": {"name": optimizer, "population": 20, "iterations": 2,
-                                                  "init": "shortest-path", "seed": 1}})
-    problem = curveplan.build_problem(config)
+OPTIMIZERS = ["ga", "gwo", "hybrid", "de", "random"]
+
+
+@pytest.fixture(scope="module")
+def circles() -> curveplan.Config:
+    """demo/circles with a warm-started spec of each of OPTIMIZERS, in that order: one problem and one warm
+    start for all (computing the starts is most of the cost; their xdist group keeps the tests on one worker)."""
+    return curveplan.load_config({"scenario": {"name": "demo/circles"}, "path": {"samples": 101},
+                                  "optimizer": [{"name": name, "population": 20, "iterations": 2,
+                                                 "init": "shortest-path", "seed": 1} for name in OPTIMIZERS]})
+
+
+@pytest.mark.xdist_group("circles")
+@pytest.mark.parametrize("optimizer", OPTIMIZERS)
+def test_every_optimizer_draws_around_the_warm_starts(optimizer, circles, monkeypatch) -> None:
+    problem = problem_for(circles)
     found = starts(problem)
     first = []
     evaluate = Search.evaluate
@@ -89,7 +99,7 @@ def test_every_optimizer_draws_around_the_warm_starts(optimizer, monkeypatch) ->
         return evaluate(self, X)
 
     monkeypatch.setattr(Search, "evaluate", recording)
-    run_optimizer(problem, config.optimizers[0])
+    run_optimizer(problem, circles.optimizers[OPTIMIZERS.index(optimizer)])
     span = problem.upper - problem.lower
     # the GA evaluates its 10-bit codes: within half a code step of each start that has a row (init_share 0.5 of
     # 20 rows: the first ten starts, the collision-free ones first, shortest first)
@@ -99,26 +109,41 @@ def test_every_optimizer_draws_around_the_warm_starts(optimizer, monkeypatch) ->
     assert np.all(gap <= span.max() / (2**10 - 1))
 
 
-def _verified_lengths(report) -> list[float]:
-    return [route["length"] for route in map(curveplan.RunResult.verified_route, report.runs) if route]
+def _verified_lengths(runs) -> list[float]:
+    return [route["length"] for route in map(curveplan.RunResult.verified_route, runs) if route]
 
 
+def _staggered(init: str) -> dict:
+    """A 6-point B-spline through demo/staggered-walls, GWO's and DE's ten seeds at population 40 and 40
+    iterations from *init*."""
+    return {"scenario": {"name": "demo/staggered-walls"},
+            "path": {"family": "bspline", "control_points": 6, "samples": 300},
+            "optimizer": [{"name": name, "population": 40, "iterations": 40, "seed": s, "init": init,
+                           "label": f"{name}-s{s}"} for name in ("gwo", "de") for s in range(10)]}
+
+
+@pytest.fixture(scope="module")
+def staggered() -> dict[str, curveplan.Config]:
+    """:func:`_staggered`'s configs by init: both optimizers' tests run on one problem, so the warm start
+    (most of their cost) is computed once per worker (their xdist group keeps them on one)."""
+    return {init: curveplan.load_config(_staggered(init)) for init in ("shortest-path", "random")}
+
+
+@pytest.mark.xdist_group("staggered")
 @pytest.mark.parametrize("optimizer", ["gwo", "de"])
-def test_staggered_walls_are_passed_from_the_shortest_paths_not_from_uniform_starts(optimizer) -> None:
-    """A 6-point B-spline through three staggered walls at population 40 and 100 iterations: every seed of 10
+def test_staggered_walls_are_passed_from_the_shortest_paths_not_from_uniform_starts(optimizer, staggered) -> None:
+    """A 6-point B-spline through three staggered walls at population 40 and 40 iterations: every seed of 10
     finds a verified route from the shortest path's fits, at most 2 from uniform initial populations. (300
-    samples instead of the default 700: the same outcome, measured 10 and 0 for both optimizers at each, for
-    about 70-90% of the time.)"""
-    def config(init):
-        return {"scenario": {"name": "demo/staggered-walls"},
-                "path": {"family": "bspline", "control_points": 6, "samples": 300},
-                "optimizer": [{"name": optimizer, "population": 40, "iterations": 100, "seed": s, "init": init,
-                               "label": f"s{s}"} for s in range(10)]}
+    samples instead of the default 700 and 40 iterations instead of 100: the same outcome, measured 10 and 0
+    for both optimizers at each, the warm routes' median 1.2% above the bound at 40 iterations and 1.1% at
+    100, for about a third of the time.)"""
+    def lengths(init: str) -> list[float]:
+        config = staggered[init]
+        return _verified_lengths(run_one(config, spec) for spec in config.optimizers if spec.name == optimizer)
 
-    warm = _verified_lengths(curveplan.run(config("shortest-path")))
-    cold = _verified_lengths(curveplan.run(config("random")))
+    warm, cold = lengths("shortest-path"), lengths("random")
     assert len(warm) == 10 and len(cold) <= 2
-    bound = shortest_path(curveplan.load_config(config("random")).scenario).length
+    bound = shortest_path(staggered["random"].scenario).length
     assert np.median(warm) < 1.05 * bound
 
 
