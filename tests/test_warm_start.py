@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import curveplan
-from curveplan.fit import fit
+from curveplan import warm_start
 from curveplan.run import problem_for, run_one, run_optimizer
 from curveplan.search import START_SPREAD, Budget, Search
 from curveplan.shortest_path import shortest_path
@@ -162,7 +162,30 @@ def _combination_1(constraint: str) -> curveplan.RouteProblem:
                                     "optimizer": {"name": "gwo", "init": "shortest-path"}})
 
 
-def test_colliding_fits_are_moved_out_of_the_obstacles() -> None:
+@pytest.fixture
+def shared_fits(monkeypatch):
+    """The warm start's fits and wraps (:mod:`curveplan.warm_start`'s ``fit`` and ``wrap``) computed once per
+    polyline during the test, which returns that ``fit``: for the test's problems built from one ``[path]``
+    table, whose families are equal, and a fit or a wrap depends on the family and the polyline alone (the
+    repairs, which depend on the problem, are not shared)."""
+    def memo(function):
+        cache: dict = {}
+
+        def cached(family, polyline, *args, **kwargs):
+            key = (np.asarray(polyline).tobytes(), *(np.asarray(a).tobytes() for a in args),
+                   *sorted(kwargs.items()))
+            if key not in cache:
+                cache[key] = function(family, polyline, *args, **kwargs)
+            return cache[key].copy()
+
+        return cached
+
+    monkeypatch.setattr(warm_start, "fit", memo(warm_start.fit))
+    monkeypatch.setattr(warm_start, "wrap", memo(warm_start.wrap))
+    return warm_start.fit
+
+
+def test_colliding_fits_are_moved_out_of_the_obstacles(shared_fits) -> None:
     """Among the paper's combination-1 obstacles the cubic Bezier cannot follow the shortest polylines: every
     least-squares fit collides. The repaired fits include collision-free ones, verified, all within the
     bounds; under the death penalty (a flat fitness) the repair finds the same starts, its measure being the
@@ -170,7 +193,7 @@ def test_colliding_fits_are_moved_out_of_the_obstacles() -> None:
     route, 2.05% above the bound (docs/warm-start.md; from the unrepaired fits, as from uniform starts, the
     median over 100 seeds was 3.3%)."""
     problem = _combination_1("graded")
-    fits = np.array([fit(problem.family, p.polyline) for p in start_paths(problem)])
+    fits = np.array([shared_fits(problem.family, p.polyline) for p in start_paths(problem)])
     assert not problem.evaluate(fits).feasible.any()
     repaired = np.array([repair(problem, x) for x in fits])
     ev = problem.evaluate(repaired, verify=True)
