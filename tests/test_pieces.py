@@ -1,6 +1,6 @@
 """pieces_violate (the continuous test's primitive) and the grid broad phase, against independent references:
-shapely's distance from each segment, as a LineString, to each obstacle's exact geometry (a circle as a fine
-buffer, whose error is allowed for)."""
+whether shapely's distance from each segment, as a LineString, to each obstacle's exact geometry (a circle as a
+fine buffer, whose error is allowed for) is within the radius (shapely's dwithin)."""
 
 from __future__ import annotations
 
@@ -21,10 +21,8 @@ TOLERANCE = {"analytic": 1e-9, "shapely": 1e-9, "fcl": 1e-6}
 CIRCLE_ERROR = 1e-6  # buffer(quad_segs=1024) of a radius <= 1 lies within 1.2e-6 inside the circle
 
 
-def reference(obstacles: list[dict], a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distances (P, m, N) from each segment a -> b to each obstacle, by shapely on its own geometries."""
-    P, N = a.shape[:2]
-    lines = shapely.linestrings(np.stack([a, b], axis=-2).reshape(-1, 2, 2))
+def _geometries(obstacles: list[dict]) -> list[shapely.Geometry]:
+    """Each obstacle's exact geometry, a circle as a fine buffer; prepared (for dwithin)."""
     out = []
     for ob in obstacles:
         if ob["kind"] == "rectangle":
@@ -33,22 +31,35 @@ def reference(obstacles: list[dict], a: np.ndarray, b: np.ndarray) -> np.ndarray
             geom = shapely.Polygon(ob["vertices"])
         else:
             geom = shapely.Point(ob["center"]).buffer(ob["radius"], quad_segs=1024)
-        out.append(shapely.distance(geom, lines).reshape(P, N))
-    return np.stack(out, axis=1) if out else np.zeros((P, 0, N))
+        shapely.prepare(geom)
+        out.append(geom)
+    return out
+
+
+def within(geoms: list[shapely.Geometry], a: np.ndarray, b: np.ndarray, distance: np.ndarray) -> np.ndarray:
+    """Whether each segment a -> b lies within *distance* (m, P) of each geometry (P, m, N): shapely's distance
+    between the segment, as a LineString (a point where a = b), and the geometry is at most that (shapely's
+    dwithin, which on a prepared geometry searches its edges by an index: on the circles' 4096 edges, which
+    shapely.distance tries one by one, some 50 times faster). False where *distance* is negative."""
+    P, N = a.shape[:2]
+    lines = shapely.linestrings(np.stack([a, b], axis=-2).reshape(-1, 2, 2)).reshape(P, N)
+    lines = np.where(np.all(a == b, axis=-1), shapely.points(a), lines)  # dwithin is False for a degenerate line
+    out = [shapely.dwithin(geom, lines, np.maximum(d, 0.0)[:, None]) & (d >= 0.0)[:, None]
+           for geom, d in zip(geoms, distance)]
+    return np.stack(out, axis=1) if out else np.zeros((P, 0, N), dtype=bool)
 
 
 def check(obstacles: list[dict], a: np.ndarray, b: np.ndarray, radius: np.ndarray) -> None:
-    d = reference(obstacles, a, b)
-    r = radius[:, None, None]
-    circle = np.array([ob["kind"] == "circle" for ob in obstacles], dtype=bool)[None, :, None]
+    geoms = _geometries(obstacles)
+    circle = np.array([ob["kind"] == "circle" for ob in obstacles], dtype=bool)[:, None]  # (m, 1)
+    # never False within the radius (a circle's buffer lies inside it: its distances are up to the error
+    # too large, so the certain violations are those within the radius less that error)
+    must = within(geoms, a, b, radius[None] - np.where(circle, CIRCLE_ERROR, 0.0))
     for be in BACKENDS:
         got = curveplan.build_problem(config(obstacles, be)).model.pieces_violate(a, b, radius)
-        assert got.shape == d.shape and got.dtype == bool, be
-        # never False within the radius (a circle's buffer lies inside it: its distances are up to the error
-        # too large, so the certain violations are those within the radius less that error)
-        must = d <= r - np.where(circle, CIRCLE_ERROR, 0.0)
+        assert got.shape == must.shape and got.dtype == bool, be
         assert not np.any(must & ~got), f"{be}: False within the radius at {np.argwhere(must & ~got)[:3].tolist()}"
-        may = d <= r + TOLERANCE[be]
+        may = within(geoms, a, b, np.broadcast_to(radius + TOLERANCE[be], (len(geoms), len(radius))))
         assert not np.any(got & ~may), f"{be}: True beyond the radius at {np.argwhere(got & ~may)[:3].tolist()}"
 
 
