@@ -304,8 +304,9 @@ def test_a_missing_file_exits_2(tmp_path, capsys) -> None:
 
 
 @pytest.mark.parametrize("params, expected", [("1,2,x,4", "expected comma-separated numbers"),
-                                              ("1,2,3", "magnitude at most 1e+12 (B1x, B1y, B2x, B2y)"),
-                                              ("1,2,3,nan", "expected 4 numbers of magnitude at most 1e+12")])
+                                              ("1,2,3", "expected 4 numbers (B1x, B1y, B2x, B2y)"),
+                                              ("1,2,3,nan", "expected finite numbers of magnitude at most 1e+12"),
+                                              ("1e308,1,1,1", "expected finite numbers of magnitude at most 1e+12")])
 def test_bad_params_exit_2(params, expected, capsys) -> None:
     assert main(["evaluate", str(EXAMPLE), "--params", params]) == 2
     err = capsys.readouterr().err

@@ -32,10 +32,9 @@ from .config import OptimizerSpec, load_config
 from .errors import ConfigError, CurveplanError
 from .interfaces import Command
 from .manager import get_plugin_manager
-from .options import MAX_MAGNITUDE
 from .output import dumps, output_folder
 from .result import OptimizeResult
-from .run import Report, build_problem, problem_for, run_one, versions
+from .run import Report, build_problem, decision_variables, problem_for, run_one, versions
 from .studies import add_parallel_arguments, load_study, study
 
 __all__ = ["main"]
@@ -357,15 +356,11 @@ def _saved_runs(out: Path, keys: set[str]) -> int:
 
 def _evaluate(args: argparse.Namespace) -> int:
     problem = build_problem(load_config(args.config))
-    names = problem.family.variables
     try:
         params = [float(v) for v in args.params.split(",")]
     except ValueError:
-        raise ConfigError("--params", f"expected comma-separated numbers, got {args.params!r}") from None
-    if len(params) != len(names) or not all(abs(v) <= MAX_MAGNITUDE for v in params):
-        raise ConfigError("--params", f"expected {len(names)} numbers of magnitude at most {MAX_MAGNITUDE:g} "
-                          f"({', '.join(names)}), got {args.params[:200]!r}")
-    print(dumps(problem.assess(params).row(0)))
+        raise ConfigError("--params", f"expected comma-separated numbers, got {args.params[:200]!r}") from None
+    print(dumps(problem.assess(decision_variables(problem, params, "--params")).row(0)))
     return 0
 
 
