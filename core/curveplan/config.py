@@ -14,11 +14,12 @@ import os
 import stat
 import tomllib
 from collections.abc import Mapping
-from typing import Any, Literal, TypeVar, cast
+from typing import Any, Generic, Literal, TypeVar, cast
 
 import numpy as np
 
 from .errors import ConfigError, CurveplanError, InapplicableError
+from .interfaces import Checker, ConstraintHandler, Optimizer, PathFamily
 from .manager import Plugins, get_plugin_manager
 from .options import (
     ToleranceOptions,
@@ -44,25 +45,30 @@ from .tables import (
     PluginsTable,
 )
 
+#: The kind of plugin a :class:`PluginSpec` chooses.
+P = TypeVar("P")
+
 __all__ = ["Config", "OptimizerSpec", "PluginSpec", "load_config", "load_scenario", "TABLES", "INITS", "MAX_SAMPLES",
            "MAX_POPULATION", "MAX_ITERATIONS"]
 
 
 @dataclasses.dataclass(frozen=True)
-class PluginSpec:
-    """A plugin chosen by name with its checked options."""
+class PluginSpec(Generic[P]):
+    """A plugin of the kind *P* (a :class:`~curveplan.PathFamily`, :class:`~curveplan.Checker`...) chosen by
+    name with its checked options."""
 
     name: str
-    cls: type[Any]  # the plugin's class, of its kind's base (the registries hold every kind: Registry[Any])
+    cls: type[P]  # the plugin's class, of its kind's base
     options: Any
 
-    def build(self, *args: Any, **kwargs: Any) -> Any:
+    def build(self, *args: Any, **kwargs: Any) -> P:
         """An instance of the plugin class with these options."""
-        return self.cls(*args, options=self.options, **kwargs)
+        cls: Any = self.cls  # each kind's constructor takes its own arguments, options among them
+        return cast(P, cls(*args, options=self.options, **kwargs))
 
 
 @dataclasses.dataclass(frozen=True)
-class OptimizerSpec(PluginSpec):
+class OptimizerSpec(PluginSpec[Optimizer]):
     """An optimizer with its budget, seed and label (the name of its run in summaries, plots and JSON), and
     how its initial population is drawn: *init* one of :data:`INITS`, *init_share* the share of it drawn
     around the shortest paths' fits when *init* is ``"shortest-path"``; whether the best route is polished
@@ -90,11 +96,11 @@ class Config:
     resolved: dict[str, Any]
     plugins: Plugins
     scenario: Scenario
-    path: PluginSpec
+    path: PluginSpec[PathFamily]
     samples: int
-    checker: PluginSpec
+    checker: PluginSpec[Checker]
     test: Literal["continuous", "samples"]
-    constraint: PluginSpec
+    constraint: PluginSpec[ConstraintHandler]
     clearance: float
     max_curvature: float | None
     test_tolerance: float
@@ -265,7 +271,7 @@ def _table(value: Any, key: str) -> Mapping[str, Any]:
 T = TypeVar("T")
 
 
-def _selected(table_cls: type[T], value: Any, prefix: str, name_key: str, registry: Any) -> tuple[T, PluginSpec]:
+def _selected(table_cls: type[T], value: Any, prefix: str, name_key: str, registry: Any) -> tuple[T, PluginSpec[Any]]:
     """A core table (*table_cls*, at the dotted *prefix*) and the plugin it names by *name_key* in *registry*,
     with the table's other keys as that plugin's options."""
     table, rest = split_options(table_cls, _table(value, prefix), prefix)

@@ -31,7 +31,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from . import warm_start
-from .config import Config, OptimizerSpec, load_config
+from .config import Config, OptimizerSpec, PluginSpec, load_config
 from .errors import ConfigError, InapplicableError
 from .options import MAX_MAGNITUDE
 from .output import finite
@@ -333,7 +333,7 @@ def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[Opti
     start = time.perf_counter()
     result = spec.build().optimize(search, np.random.default_rng(spec.seed))
     searched = time.perf_counter()
-    if not (spec.polish and result.success):
+    if not (spec.polish and result.success) or result.x is None:
         return search, result, searched - start, 0.0
     search.budget = spec.budget
     polish(search, result.x)
@@ -505,7 +505,7 @@ def versions(config: Config) -> dict[str, str]:
     distributions the plugins in use name in their ``dependencies`` attribute (python-fcl and trimesh for the
     ``fcl`` checker)."""
     out = {"python": platform.python_version()}
-    plugins = (config.path, config.checker, config.constraint, *config.optimizers)
+    plugins: tuple[PluginSpec[Any], ...] = (config.path, config.checker, config.constraint, *config.optimizers)
     used = [d for spec in plugins for d in spec.cls.dependencies]
     for dist in (*_BASE_DEPENDENCIES, *used):
         out.setdefault(dist, _version(dist))
