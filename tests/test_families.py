@@ -237,6 +237,6 @@ def test_slalom_bspline_is_found():
                                     "optimizer": {"name": "de", "population": 40, "iterations": 200}})
     problem = curveplan.build_problem(config)
     spec = config.optimizers[0]
-    found = [run_optimizer(problem, OptimizerSpec(name=spec.name, cls=spec.cls, options=spec.options,
-                                                  budget=spec.budget, seed=seed))[0].success for seed in range(6)]
-    assert any(found)
+    # any() stops at the first seed that finds one (today the first)
+    assert any(run_optimizer(problem, OptimizerSpec(name=spec.name, cls=spec.cls, options=spec.options,
+                                                    budget=spec.budget, seed=seed))[0].success for seed in range(6))
