@@ -70,6 +70,8 @@ def _parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace what a previous run left in --out")
     p.add_argument("--seed", type=int, metavar="N", help="seed for every optimizer, replacing the config's")
     p.add_argument("--quiet", action="store_true", help="print nothing (as the global -q)")
+    p.add_argument("--animate", action="store_true", help="also write path.gif, the first verified route "
+                   "animated, where the problem draws its own routes (a robot arm's)")
 
     p = sub.add_parser("evaluate", help="evaluate given decision variables on a config's problem; print JSON")
     p.add_argument("config", metavar="FILE")
@@ -226,15 +228,25 @@ def _run(args: argparse.Namespace) -> int:
     report = Report(config=config.resolved, versions=versions(config), runs=tuple(runs), problem=problem_for(config))
     ran = time.perf_counter()
     data = report.to_dict()
+    written = ["result.json", "path.png", "convergence.png"]
 
     def files(staging: Path) -> None:
-        from .plotting import plot_convergence, plot_routes
+        from .plotting import plot_convergence, plot_routes, write_animation
 
         (staging / "result.json").write_text(dumps(data, indent=2) + "\n", encoding="utf-8")
         plot_routes(report.problem, report.runs, staging / "path.png")
         plot_convergence(report.runs, staging / "convergence.png")
+        if args.animate and write_animation(report.problem, report.runs, staging / "path.gif"):
+            written.append("path.gif")
 
     folder.write(files)
+    if args.animate and "path.gif" not in written:
+        from .plotting import RouteDrawing
+
+        _log.warning("--animate: no path.gif written: %s", "no run found a route"
+                     if isinstance(report.problem.model, RouteDrawing) else
+                     f"{_printable(config.scenario.name)}'s routes are not animated (only routes a plugin draws "
+                     "itself are, a robot arm's)")
     end = time.perf_counter()
     if not quiet:
         bound = report.problem.lower_bound
@@ -259,7 +271,7 @@ def _run(args: argparse.Namespace) -> int:
                 print(f"  {label}: best verified route seen: length {fallback['length']:.6g}, fitness "
                       f"{fallback['fitness']:.6g}, params {fallback['params']}" if fallback else
                       f"  {label}: none of the routes it evaluated passes verification.")
-        print(_printable(f"wrote {out / 'result.json'}, {out / 'path.png'}, {out / 'convergence.png'}"))
+        print(_printable(f"wrote {', '.join(str(out / name) for name in written)}"))
         print(f"{end - start:.2f} s in all: loading the config {loaded - start:.2f} s, the runs {ran - loaded:.2f} s, "
               f"writing the files and figures {end - ran:.2f} s")
     return 0
