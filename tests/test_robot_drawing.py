@@ -105,7 +105,8 @@ def test_the_end_effector_path_is_drawn_through_every_configuration(panda, box_p
     fig = draw_arm_route(panda, shapes, route, label="route")
     line = next(line for line in fig.axes[0].get_lines() if line.get_label() == "route")
     np.testing.assert_allclose(np.array(line.get_data_3d()).T, panda.end_effector(route), atol=1e-12)
-    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert len(fig.legends) == 1
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert labels == ["route", "start pose", "goal pose", "obstacles"]
 
 

@@ -253,12 +253,17 @@ def draw_arm_route(robot: RobotModel, shapes: Sequence[SceneShape], configuratio
 
 
 def _legend_patches(ax: Axes3D) -> None:
+    """The figure's one legend, below the axes: the lines drawn on *ax*, the start and goal poses, obstacles."""
     from matplotlib.patches import Patch
 
     handles, _ = ax.get_legend_handles_labels()
     handles += [Patch(color=START_COLOR, label="start pose"), Patch(color=GOAL_COLOR, label="goal pose"),
                 Patch(color="0.6", alpha=0.4, label="obstacles")]
-    ax.legend(handles=handles, loc="upper left", fontsize="small")
+    fig = ax.get_figure()
+    assert fig is not None
+    for old in list(fig.legends):
+        old.remove()
+    fig.legend(handles=handles, loc="outside lower center", ncols=2, fontsize="small")
 
 
 def write_arm_animation(robot: RobotModel, shapes: Sequence[SceneShape], configurations: Any,
@@ -290,7 +295,9 @@ def write_arm_animation(robot: RobotModel, shapes: Sequence[SceneShape], configu
     cloud = [np.concatenate([t.reshape(-1, 3) for t in triangles]), tip]
     cloud += [shape_triangles(s).reshape(-1, 3) for s in shapes]
     _frame(ax, np.concatenate(cloud), tip)
-    caption = ax.set_title("")
+    caption = ax.set_title(f"{robot.name}: configuration {len(index)} of {len(index)}")
+    fig.draw_without_rendering()  # lay the figure out once (constrained layout), then keep it: a layout per
+    fig.set_layout_engine(None)  # frame (or a placeholder engine) would draw every frame twice
 
     def update(k: int) -> list[Any]:
         for collection, tris in zip(links, triangles):
