@@ -13,7 +13,8 @@ against 1,308: 2,680 for the arm against 3,472).
 along the route (one collection per link and pose, gid ``pose<k>:<link name>``), the earlier poses lighter,
 the start green and the goal red; the end effector's path as a line. Axes have equal scale.
 
-matplotlib is imported when a figure is drawn, as in :mod:`curveplan.plotting`.
+matplotlib is imported when a figure is drawn, as in :mod:`curveplan.plotting`. :class:`ArmDrawing` has the
+two methods of ``curveplan.plotting.RouteDrawing``, a protocol checked structurally (nothing to import).
 """
 
 from __future__ import annotations
@@ -60,6 +61,14 @@ class LinkHull:
     link: int
     vertices: np.ndarray
     faces: np.ndarray
+
+
+def _figure(width: float, height: float) -> Figure:
+    """A figure of *width* x *height* inches with constrained layout, not managed by pyplot (as
+    ``curveplan.plotting.figure``, which is not in the plugin API)."""
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(width, height), layout="constrained")
 
 
 def _element_mesh(g: CollisionGeometry) -> Any:
@@ -231,9 +240,7 @@ def draw_arm_route(robot: RobotModel, shapes: Sequence[SceneShape], configuratio
     if poses < 1:
         raise CurveplanError(f"draw_arm_route: poses must be at least 1, got {poses}")
     if ax is None:
-        from curveplan.plotting import figure
-
-        fig = figure(7.0, 6.0)
+        fig = _figure(7.0, 6.0)
         ax = fig.add_subplot(projection="3d")
     draw_obstacles(ax, shapes)
     index = _pose_indices(len(q), poses)
@@ -277,15 +284,13 @@ def write_arm_animation(robot: RobotModel, shapes: Sequence[SceneShape], configu
     """
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    from curveplan.plotting import figure
-
     q = _configurations(robot, configurations, "write_arm_animation")
     if frames < 1 or fps < 1:
         raise CurveplanError(f"write_arm_animation: frames and fps must be at least 1, got {frames} and {fps}")
     index = _pose_indices(len(q), frames)
     triangles = arm_triangles(robot, q[index])
     tip = robot.end_effector(q[index])
-    fig = figure(6.0, 5.4)
+    fig = _figure(6.0, 5.4)
     ax = fig.add_subplot(projection="3d")
     draw_obstacles(ax, shapes)
     links = draw_arm(ax, robot, [t[0] for t in triangles], color="C0", alpha=0.95)
@@ -312,8 +317,8 @@ def write_arm_animation(robot: RobotModel, shapes: Sequence[SceneShape], configu
 
 
 class ArmDrawing:
-    """Draws the joint-space routes of *robot* among *shapes*: what :mod:`curveplan.plotting` asks a collision
-    model for when its routes are not points in space (:class:`curveplan.plotting.RouteDrawing`). A
+    """Draws the joint-space routes of *robot* among *shapes*: what ``curveplan.plotting`` asks a collision
+    model for when its routes are not points in space (its protocol ``RouteDrawing``). A
     manipulator collision model holds one and hands it out (or derives from it)."""
 
     def __init__(self, robot: RobotModel, shapes: Sequence[SceneShape], *, poses: int = 6, frames: int = 60,
@@ -326,9 +331,7 @@ class ArmDrawing:
                       title: str = "") -> Figure:
         """The arm at poses along the first verified route (else the first), and every route's end-effector
         path in colour Ck (dashed: not verified). With no route, the scene alone."""
-        from curveplan.plotting import figure
-
-        fig = figure(7.5, 6.4)
+        fig = _figure(7.5, 6.4)
         ax = fig.add_subplot(projection="3d")
         if not routes:
             draw_obstacles(ax, self.shapes)
