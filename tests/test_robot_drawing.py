@@ -217,6 +217,9 @@ def test_plotting_hands_the_routes_to_a_model_that_draws_them(panda, box_problem
     with Image.open(tmp_path / "path.gif") as gif:
         assert gif.n_frames == 3
     assert not write_animation(problem, runs[:1], tmp_path / "none.gif")  # type: ignore[arg-type]
+    empty = routes_figure(problem, runs[:1])  # type: ignore[arg-type]  # no run found a route: the scene alone
+    assert not _collections(empty, "pose") and len(_collections(empty, "obstacle:")) == len(shapes)
+    assert empty.axes[0].get_title() == "box: line routes: no route"
     other = SimpleNamespace(model=object(), family=problem.family, scenario=problem.scenario)
     assert not write_animation(other, runs, tmp_path / "other.gif")  # type: ignore[arg-type]
     assert not (tmp_path / "none.gif").exists() and not (tmp_path / "other.gif").exists()
