@@ -18,7 +18,8 @@ from mpl_toolkits.mplot3d import proj3d
 from PIL import Image
 
 from curveplan import CurveplanError, load_config
-from curveplan.plotting import RouteDrawing, routes_figure, write_animation
+from curveplan.plotting import write_animation
+from curveplan_builtins.checkers.analytic import AnalyticModel
 from curveplan_builtins.manipulator.drawing import (
     ArmDrawing,
     arm_triangles,
@@ -197,32 +198,35 @@ def _run(label: str, x: object, verified: bool) -> SimpleNamespace:
                            display_label=label)
 
 
-def test_plotting_hands_the_routes_to_a_model_that_draws_them(panda, box_problem, tmp_path) -> None:
+def test_the_arm_drawing_draws_the_routes_core_hands_a_model(panda, box_problem) -> None:
     shapes, route = box_problem
-    model = ArmDrawing(panda, shapes, poses=4, frames=3)
-    assert isinstance(model, RouteDrawing)
-    problem = SimpleNamespace(model=model, family=_Line(route[0], route[-1]), scenario=SimpleNamespace(name="box"),
-                              test="continuous")
-    runs = [_run("ga", None, False), _run("gwo", np.zeros(3), False), _run("de", np.ones(3), True)]
-    fig = routes_figure(problem, runs)  # type: ignore[arg-type]
+    drawing = ArmDrawing(panda, shapes, poses=4)
+    routes = [("gwo: not verified", route[::-1], False), ("de: verified", route, True)]
+    fig = drawing.draw_routes(SimpleNamespace(name="box"), routes)
     assert len(_collections(fig, "pose")) == 4 * 11
     lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
-    assert lines["de: L = 4.0000 (feasible, verified)"].get_linestyle() == "-"  # the arm is drawn on it
-    assert lines["gwo: L = 4.0000 (continuous test only, NOT verified)"].get_linestyle() == "--"
-    assert fig.axes[0].get_title() == "box: line routes"
-    ends = np.array(lines["de: L = 4.0000 (feasible, verified)"].get_data_3d()).T
-    assert len(ends) == 200  # ROUTE_SAMPLES configurations of the route
-    np.testing.assert_allclose(ends[[0, -1]], panda.end_effector(route[[0, -1]]), atol=1e-12)
+    assert lines["de: verified"].get_linestyle() == "-"  # the arm is drawn along the first verified route
+    assert lines["gwo: not verified"].get_linestyle() == "--"
+    np.testing.assert_allclose(np.array(lines["de: verified"].get_data_3d()).T, panda.end_effector(route))
+    assert fig.axes[0].get_title() == "box"
+    empty = drawing.draw_routes(SimpleNamespace(name="box"), [])  # no run found a route: the scene alone
+    assert not _collections(empty, "pose") and len(_collections(empty, "obstacle:")) == len(shapes)
+    assert empty.axes[0].get_title() == "box: no route"
+
+
+def test_write_animation_asks_the_model_for_the_routes_gif(panda, box_problem, tmp_path) -> None:
+    shapes, route = box_problem
+    problem = SimpleNamespace(model=ArmDrawing(panda, shapes, frames=3), family=_Line(route[0], route[-1]),
+                              scenario=SimpleNamespace(name="box"), test="continuous")
+    runs = [_run("ga", None, False), _run("gwo", np.zeros(3), False), _run("de", np.ones(3), True)]
     assert write_animation(problem, runs, tmp_path / "path.gif")  # type: ignore[arg-type]
     with Image.open(tmp_path / "path.gif") as gif:
         assert gif.n_frames == 3
     assert not write_animation(problem, runs[:1], tmp_path / "none.gif")  # type: ignore[arg-type]
-    empty = routes_figure(problem, runs[:1])  # type: ignore[arg-type]  # no run found a route: the scene alone
-    assert not _collections(empty, "pose") and len(_collections(empty, "obstacle:")) == len(shapes)
-    assert empty.axes[0].get_title() == "box: line routes: no route"
-    other = SimpleNamespace(model=object(), family=problem.family, scenario=problem.scenario)
-    assert not write_animation(other, runs, tmp_path / "other.gif")  # type: ignore[arg-type]
-    assert not (tmp_path / "none.gif").exists() and not (tmp_path / "other.gif").exists()
+    plain = SimpleNamespace(model=AnalyticModel(()), family=problem.family, scenario=problem.scenario,
+                            test="continuous")  # the default CollisionModel.animate_routes: nothing
+    assert not write_animation(plain, runs, tmp_path / "plain.gif")  # type: ignore[arg-type]
+    assert not (tmp_path / "none.gif").exists() and not (tmp_path / "plain.gif").exists()
 
 
 _DRAWN_CHECKER = '''
@@ -230,25 +234,18 @@ import json
 from pathlib import Path
 
 import curveplan
-from curveplan.plotting import figure
 from curveplan_builtins.checkers.analytic import Analytic, AnalyticModel
 
 
 class DrawnModel(AnalyticModel):
-    def routes_figure(self, routes, labels, verified, title=""):
-        fig = figure(3, 3)
-        ax = fig.add_subplot()
-        for route in routes:
-            ax.plot(route[:, 0], route[:, 1])
-        return fig
-
-    def write_route_animation(self, route, path):
-        Path(path).write_text(json.dumps(route.tolist()))
+    def animate_routes(self, scenario, routes, path):
+        Path(path).write_text(json.dumps([[label, points.tolist(), verified] for label, points, verified in routes]))
+        return True
 
 
 class Drawn(Analytic):
     name = "drawn"
-    description = "the analytic checker, drawing its own routes"
+    description = "the analytic checker, animating its routes"
 
     def _compile(self, scenario):
         return DrawnModel(scenario.obstacles)
@@ -286,15 +283,17 @@ def _cli(argv: list[str]) -> tuple[int, str, str]:
     return status, out.getvalue(), err.getvalue()
 
 
-def test_run_animate_asks_the_model_for_path_gif(install_plugin, tmp_path) -> None:
+def test_run_animate_asks_the_collision_model_for_path_gif(install_plugin, tmp_path) -> None:
     install_plugin("acme_drawn", _DRAWN_CHECKER)
     config = tmp_path / "drawn.toml"
     config.write_text(_CONFIG.format(backend="drawn"))
     status, out, err = _cli(["run", str(config), "--out", str(tmp_path / "out"), "--animate"])
     assert status == 0, err
     assert f"{tmp_path / 'out' / 'path.gif'}" in out and "warning" not in err
-    route = np.array(json.loads((tmp_path / "out" / "path.gif").read_text()))
-    assert route.shape == (200, 2)
+    [(label, points, verified)] = json.loads((tmp_path / "out" / "path.gif").read_text())
+    assert label.startswith("gwo: ") and isinstance(verified, bool)
+    route = np.array(points)
+    assert route.shape == (200, 2)  # as many points as a joint_path
     scenario = load_config(config).scenario
     np.testing.assert_allclose(route[[0, -1]], [scenario.start, scenario.goal], atol=1e-12)
     assert (tmp_path / "out" / "path.png").stat().st_size > 0
@@ -305,7 +304,7 @@ def test_run_animate_warns_where_nothing_draws_an_animation(tmp_path) -> None:
     config.write_text(_CONFIG.format(backend="analytic"))
     status, out, err = _cli(["run", str(config), "--out", str(tmp_path / "out"), "--animate"])
     assert status == 0
-    assert err.strip().endswith("curveplan: warning: --animate: no path.gif written: paper/triangle's routes are "
-                                "not animated (only routes a plugin draws itself are, a robot arm's)")
+    assert err.strip().endswith("curveplan: warning: --animate: no path.gif written: paper/triangle's collision "
+                                "model animates no routes (a robot arm's does)")
     assert not (tmp_path / "out" / "path.gif").exists() and "path.gif" not in out
     assert sorted(p.name for p in Path(tmp_path / "out").iterdir()) == ["convergence.png", "path.png", "result.json"]

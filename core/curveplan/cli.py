@@ -70,8 +70,8 @@ def _parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace what a previous run left in --out")
     p.add_argument("--seed", type=int, metavar="N", help="seed for every optimizer, replacing the config's")
     p.add_argument("--quiet", action="store_true", help="print nothing (as the global -q)")
-    p.add_argument("--animate", action="store_true", help="also write path.gif, the first verified route "
-                   "animated, where the problem draws its own routes (a robot arm's)")
+    p.add_argument("--animate", action="store_true", help="also write path.gif, a route animated, where the "
+                   "problem's collision model animates its routes (a robot arm's)")
 
     p = sub.add_parser("evaluate", help="evaluate given decision variables on a config's problem; print JSON")
     p.add_argument("config", metavar="FILE")
@@ -241,12 +241,9 @@ def _run(args: argparse.Namespace) -> int:
 
     folder.write(files)
     if args.animate and "path.gif" not in written:
-        from .plotting import RouteDrawing
-
         _log.warning("--animate: no path.gif written: %s", "no run found a route"
-                     if isinstance(report.problem.model, RouteDrawing) else
-                     f"{_printable(config.scenario.name)}'s routes are not animated (only routes a plugin draws "
-                     "itself are, a robot arm's)")
+                     if all(r.result.x is None for r in report.runs) else
+                     f"{_printable(config.scenario.name)}'s collision model animates no routes (a robot arm's does)")
     end = time.perf_counter()
     if not quiet:
         bound = report.problem.lower_bound

@@ -393,6 +393,12 @@ class CollisionModel(abc.ABC):
             return np.full(polylines.shape[0], np.inf)
         return self.distance(polylines[:, :-1], polylines[:, 1:]).min(axis=(1, 2))
 
+    def animate_routes(self, scenario: Scenario, routes: list[tuple[str, np.ndarray, bool]], path: str) -> bool:
+        """Write an animation (a GIF) of the runs' routes, each ``(label, points (T, d), verified)`` in run
+        order, into the file *path*, for ``curveplan run --animate``; return whether one was written. False (the
+        default): curveplan animates no route itself; a robot's model animates its arm along a route."""
+        return False
+
 
 class Checker(_Plugin, abc.ABC):
     """An obstacle-checker backend. ``Checker(options).compile(scenario)`` builds the collision model once

@@ -9,11 +9,6 @@ projected) shaded by their top height, with the routes' heights written along th
 :func:`draw_scene` and :func:`draw_route` pick the view from the axes: a 3-D axes gets the 3-D view, a plain
 one the top view.
 
-A collision model whose routes are not points in the scenario's space (a robot arm's routes in its joint
-space) draws them itself: when ``problem.model`` implements :class:`RouteDrawing`, :func:`routes_figure` hands
-it each run's route sampled at :data:`ROUTE_SAMPLES` points, and :func:`write_animation` (``curveplan run
---animate``) asks it for an animation of the first verified route.
-
 matplotlib is imported by :func:`figure` and :func:`draw_scene`, when a figure is drawn: importing it costs
 about 0.3 s, which a command that draws nothing (``curveplan plugins``, ``evaluate``) should not pay.
 """
@@ -23,7 +18,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Protocol, cast, runtime_checkable
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -41,31 +36,11 @@ if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
 
 __all__ = ["figure", "draw_scene", "draw_route", "plot_routes", "routes_figure", "plot_convergence",
-           "convergence_figure", "RouteDrawing", "ROUTE_SAMPLES", "write_animation"]
+           "convergence_figure", "write_animation"]
 
 #: A mesh with more triangles than this is drawn from a subset of them in the 3-D view (mplot3d sorts every
 #: triangle by depth, in Python), and its footprint from all of them without the union's outline.
 MAX_DRAWN_FACES = 20_000
-
-
-#: How many points of each route a :class:`RouteDrawing` is given (as many as a result's ``joint_path``).
-ROUTE_SAMPLES = 200
-
-
-@runtime_checkable
-class RouteDrawing(Protocol):
-    """What a collision model implements to draw its routes itself (routes in a robot's joint space, say).
-
-    *routes* are the runs' routes, each (ROUTE_SAMPLES, d) points of the curve from start to goal, in run order;
-    *labels* their legend labels and *verified* whether each is verified (draw an unverified one dashed).
-    """
-
-    def routes_figure(self, routes: Sequence[np.ndarray], labels: Sequence[str], verified: Sequence[bool],
-                      title: str = "") -> Figure:
-        """The figure of the routes (``path.png``)."""
-
-    def write_route_animation(self, route: np.ndarray, path: str | os.PathLike[str]) -> None:
-        """Write an animation of one route into *path* (a GIF)."""
 
 
 def figure(width: float, height: float) -> Figure:
@@ -125,13 +100,8 @@ def routes_figure(problem: RouteProblem, runs: Sequence[RunResult]) -> Figure:
     polygon; for a 3-D scenario a 3-D view and a top view side by side, with one legend below them.
 
     A route that is not verified (:meth:`RouteProblem.verify`; also when it cannot be verified) is drawn
-    dashed, and its label never says feasible. A model that draws its own routes (:class:`RouteDrawing`) makes
-    the figure.
+    dashed, and its label never says feasible.
     """
-    if isinstance(problem.model, RouteDrawing):
-        routes, labels, drawn = _sampled_routes(problem, runs)
-        return problem.model.routes_figure(routes, labels, drawn,
-                                           f"{problem.scenario.name}: {problem.family.name} routes")
     if problem.scenario.dim == 3:
         return _routes_figure_3d(problem, runs)
     fig = figure(6.4, 6.0)
@@ -151,33 +121,17 @@ def routes_figure(problem: RouteProblem, runs: Sequence[RunResult]) -> Figure:
 
 
 def write_animation(problem: RouteProblem, runs: Sequence[RunResult], path: str | os.PathLike[str]) -> bool:
-    """Write an animation of the first verified route of *runs* (else the first route) into *path*, when the
-    problem's collision model draws its own routes (:class:`RouteDrawing`).
+    """Write an animation of the runs' routes into *path* (``curveplan run --animate``'s path.gif) when the
+    problem's collision model animates its routes (:meth:`~curveplan.CollisionModel.animate_routes`, a robot
+    arm's): each route ``(label, points at 200 values of t, verified)``, as ``joint_path`` samples it.
 
-    :returns: whether a file was written: False when the model draws no animations or no run has a route.
+    :returns: whether a file was written: False when the model animates nothing (the default) or no run has a
+        route.
     """
-    if not isinstance(problem.model, RouteDrawing):
-        return False
-    routes, _, verified = _sampled_routes(problem, runs)
-    if not routes:
-        return False
-    problem.model.write_route_animation(routes[verified.index(True) if True in verified else 0], path)
-    return True
-
-
-def _sampled_routes(problem: RouteProblem, runs: Sequence[RunResult]) -> tuple[list[np.ndarray], list[str],
-                                                                                list[bool]]:
-    """The runs' routes at :data:`ROUTE_SAMPLES` points, their labels and whether each is verified (the runs
-    without a route left out)."""
-    t = np.linspace(0.0, 1.0, ROUTE_SAMPLES)
-    routes, labels, verified = [], [], []
-    for run, label, ok in _labelled(problem, runs):
-        if run is not None:
-            assert run.result.x is not None  # _labelled gives None for a run without a route
-            routes.append(problem.family.points(run.result.x, t)[0])
-            labels.append(label)
-            verified.append(ok)
-    return routes, labels, verified
+    t = np.linspace(0.0, 1.0, 200)
+    routes = [(label, problem.family.points(run.result.x, t)[0], verified)
+              for run, label, verified in _labelled(problem, runs) if run is not None and run.result.x is not None]
+    return bool(routes) and bool(problem.model.animate_routes(problem.scenario, routes, os.fspath(path)))
 
 
 def _labelled(problem: RouteProblem, runs: Sequence[RunResult]) -> list[tuple[RunResult | None, str, bool]]:

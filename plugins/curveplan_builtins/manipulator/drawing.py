@@ -13,8 +13,8 @@ against 1,308: 2,680 for the arm against 3,472).
 along the route (one collection per link and pose, gid ``pose<k>:<link name>``), the earlier poses lighter,
 the start green and the goal red; the end effector's path as a line. Axes have equal scale.
 
-matplotlib is imported when a figure is drawn, as in :mod:`curveplan.plotting`. :class:`ArmDrawing` has the
-two methods of ``curveplan.plotting.RouteDrawing``, a protocol checked structurally (nothing to import).
+matplotlib is imported when a figure is drawn, as in :mod:`curveplan.plotting`. :class:`ArmDrawing` answers a
+collision model's ``draw_routes`` and ``animate_routes`` (how ``curveplan run`` asks for path.png and path.gif).
 """
 
 from __future__ import annotations
@@ -317,9 +317,9 @@ def write_arm_animation(robot: RobotModel, shapes: Sequence[SceneShape], configu
 
 
 class ArmDrawing:
-    """Draws the joint-space routes of *robot* among *shapes*: what ``curveplan.plotting`` asks a collision
-    model for when its routes are not points in space (its protocol ``RouteDrawing``). A
-    manipulator collision model holds one and hands it out (or derives from it)."""
+    """Draws the joint-space routes of *robot* among *shapes*, for a manipulator collision model's
+    ``draw_routes`` (path.png) and ``animate_routes`` (``curveplan run --animate``): it holds one and passes
+    both calls on. Routes come as core gives them: ``(label, configurations (T, n), verified)`` in run order."""
 
     def __init__(self, robot: RobotModel, shapes: Sequence[SceneShape], *, poses: int = 6, frames: int = 60,
                  fps: int = 15) -> None:
@@ -327,28 +327,42 @@ class ArmDrawing:
         self.shapes = tuple(shapes)
         self.poses, self.frames, self.fps = poses, frames, fps
 
-    def routes_figure(self, routes: Sequence[np.ndarray], labels: Sequence[str], verified: Sequence[bool],
-                      title: str = "") -> Figure:
-        """The arm at poses along the first verified route (else the first), and every route's end-effector
-        path in colour Ck (dashed: not verified). With no route, the scene alone."""
+    def draw_routes(self, scenario: Any, routes: Sequence[tuple[str, np.ndarray, bool]]) -> Figure:
+        """The arm at poses along the first verified route (else the first), and every other route's
+        end-effector path in colour Ck (dashed: not verified); with no route, the scene alone. Titled with
+        ``scenario.name``."""
         fig = _figure(7.5, 6.4)
         ax = fig.add_subplot(projection="3d")
+        name = str(getattr(scenario, "name", ""))
         if not routes:
             draw_obstacles(ax, self.shapes)
             points = np.concatenate([shape_triangles(s).reshape(-1, 3) for s in self.shapes] or [np.zeros((1, 3))])
             _frame(ax, points, points)
-            ax.set_title(f"{title}: no route" if title else "no route")
+            ax.set_title(f"{name}: no route" if name else "no route")
             return fig
-        main = next((k for k, ok in enumerate(verified) if ok), 0)
-        draw_arm_route(self.robot, self.shapes, routes[main], poses=self.poses, ax=ax, color=f"C{main}",
-                       label=labels[main], linestyle="-" if verified[main] else "--", title=title or None)
-        for k, route in enumerate(routes):
+        main = _main_route(routes)
+        label, configurations, verified = routes[main]
+        draw_arm_route(self.robot, self.shapes, configurations, poses=self.poses, ax=ax, color=f"C{main}",
+                       label=label, linestyle="-" if verified else "--", title=name or None)
+        for k, (label, configurations, verified) in enumerate(routes):
             if k != main:
-                path = self.robot.end_effector(_configurations(self.robot, route, "routes_figure"))
-                ax.plot(*path.T, color=f"C{k}", lw=1.5, ls="-" if verified[k] else "--", label=labels[k])
+                path = self.robot.end_effector(_configurations(self.robot, configurations, "draw_routes"))
+                ax.plot(*path.T, color=f"C{k}", lw=1.5, ls="-" if verified else "--", label=label,
+                        zorder=LINE_ZORDER)
         _legend_patches(ax)
         return fig
 
-    def write_route_animation(self, route: np.ndarray, path: str | os.PathLike[str]) -> None:
-        """Write the GIF of :func:`write_arm_animation` for *route* (T, n), :attr:`frames` frames."""
-        write_arm_animation(self.robot, self.shapes, route, path, frames=self.frames, fps=self.fps)
+    def animate_routes(self, scenario: Any, routes: Sequence[tuple[str, np.ndarray, bool]],
+                       path: str | os.PathLike[str]) -> bool:
+        """Write the GIF of :func:`write_arm_animation` (:attr:`frames` frames) of the first verified route
+        (else the first) into *path*; False, writing nothing, when there is no route."""
+        if not routes:
+            return False
+        write_arm_animation(self.robot, self.shapes, routes[_main_route(routes)][1], path, frames=self.frames,
+                            fps=self.fps)
+        return True
+
+
+def _main_route(routes: Sequence[tuple[str, np.ndarray, bool]]) -> int:
+    """The index of the first verified route, else 0."""
+    return next((k for k, (_, _, verified) in enumerate(routes) if verified), 0)
