@@ -200,3 +200,17 @@ def test_ompl_can_give_the_warm_start() -> None:
     [path] = problem.model.plan_polylines(problem.scenario)
     np.testing.assert_allclose(path[[0, -1]], [problem.scenario.start, problem.scenario.goal], atol=1e-9)
     assert not problem.model.spheres.in_collision(path).any()  # its states are valid (its edges checked discretely)
+
+
+def test_path_png_draws_the_arm_along_the_route() -> None:
+    # the arm checker's model draws path.png (the arm's links at poses along the route), not the joints
+    # against t: one collection per link and pose, gid "pose<i>:<link>"
+    from curveplan.plotting import routes_figure
+
+    config = curveplan.load_config(TINY)
+    report = curveplan.run(config)
+    fig = routes_figure(problem_for(config), report.runs)
+    gids = [c.get_gid() or "" for ax in fig.axes for c in ax.collections]
+    first = [g for g in gids if g.startswith("pose0:")]
+    assert len(first) == 11  # the Panda's links with collision meshes
+    assert sum(g.startswith("pose") for g in gids) == 11 * len({g.split(":")[0] for g in gids if g.startswith("pose")})

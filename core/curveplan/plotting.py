@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
 
 __all__ = ["figure", "draw_scene", "draw_route", "plot_routes", "routes_figure", "plot_convergence",
-           "convergence_figure"]
+           "convergence_figure", "write_animation"]
 
 #: A mesh with more triangles than this is drawn from a subset of them in the 3-D view (mplot3d sorts every
 #: triangle by depth, in Python), and its footprint from all of them without the union's outline.
@@ -122,6 +122,20 @@ def routes_figure(problem: RouteProblem, runs: Sequence[RunResult]) -> Figure:
     return fig
 
 
+def write_animation(problem: RouteProblem, runs: Sequence[RunResult], path: str | os.PathLike[str]) -> bool:
+    """Write an animation of the runs' routes into *path* (``curveplan run --animate``'s path.gif) when the
+    problem's collision model animates its routes (:meth:`~curveplan.CollisionModel.animate_routes`, a robot
+    arm's): each route ``(label, points at 200 values of t, verified)``, as ``joint_path`` samples it.
+
+    :returns: whether a file was written: False when the model animates nothing (the default) or no run has a
+        route.
+    """
+    t = np.linspace(0.0, 1.0, 200)
+    routes = [(label, problem.family.points(run.result.x, t)[0], verified)
+              for run, label, verified in _labelled(problem, runs) if run is not None and run.result.x is not None]
+    return bool(routes) and bool(problem.model.animate_routes(problem.scenario, routes, os.fspath(path)))
+
+
 def _labelled(problem: RouteProblem, runs: Sequence[RunResult]) -> list[tuple[RunResult | None, str, bool]]:
     """Per run (in order, so that run k keeps colour Ck): the run (None when it has no route), its legend label
     and whether its route is verified."""
@@ -150,7 +164,7 @@ def _routes_figure_nd(problem: RouteProblem, runs: Sequence[RunResult]) -> Figur
               for run, label, verified in _labelled(problem, runs) if run is not None and run.result.x is not None]
     drawn = problem.model.draw_routes(problem.scenario, routes)
     if drawn is not None:
-        return cast(Figure, drawn)
+        return cast("Figure", drawn)
     d = problem.scenario.dim
     columns = 4 if d > 6 else 3
     rows = -(-d // columns)

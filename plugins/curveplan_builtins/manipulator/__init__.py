@@ -6,9 +6,10 @@ Registered here: the robot kinds ``panda`` (built in) and ``urdf`` (any URDF fil
 kinematics vectorized over a population), :mod:`.srdf` (the planning group and the disabled collision pairs),
 :mod:`.robot` (a robot model: kinematics, joint limits, collision spheres and meshes), :mod:`.moveit_scene`
 (MoveIt planning scenes and motion plan requests), :mod:`.sphere_model` (the vectorized collision model of the
-search), :mod:`.mesh_verifier` (the independent fcl verification with the collision meshes) and
-:mod:`.rrt_connect` (a vectorized bidirectional RRT as a warm start). yourdfpy, yaml and fcl are imported when
-a robot scenario is read, not when the plugin loads.
+search), :mod:`.mesh_verifier` (the independent fcl verification with the collision meshes),
+:mod:`.rrt_connect` (a vectorized bidirectional RRT as a warm start) and :mod:`.drawing` (the arm along a
+route in its scene: path.png and the ``--animate`` GIF). yourdfpy, yaml and fcl are imported when a robot
+scenario is read, not when the plugin loads.
 """
 
 from __future__ import annotations

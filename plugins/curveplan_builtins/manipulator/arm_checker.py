@@ -146,10 +146,16 @@ class ArmCollisionModel(CollisionModel):
                 "end_effector_length": float(np.linalg.norm(np.diff(tip, axis=0), axis=1).sum())}
 
     def draw_routes(self, scenario: Scenario, routes: list[tuple[str, np.ndarray, bool]]) -> Any:
-        # TODO(lead): return curveplan_builtins.manipulator.drawing.draw_arm_route(self.robot,
-        # self.world.scene.shapes, routes[0][1], ...) here (the armplot helper's figure of the arm along its
-        # route); None keeps curveplan's joint-against-t figure.
-        return None
+        """path.png: the arm at poses along the first verified route in its scene (:mod:`.drawing`)."""
+        from .drawing import ArmDrawing  # here: matplotlib is imported only to draw
+
+        return ArmDrawing(self.robot, self.world.scene.shapes).draw_routes(scenario, routes)
+
+    def animate_routes(self, scenario: Scenario, routes: list[tuple[str, np.ndarray, bool]], path: str) -> bool:
+        """``--animate``: the GIF of the arm along that route (:mod:`.drawing`)."""
+        from .drawing import ArmDrawing
+
+        return ArmDrawing(self.robot, self.world.scene.shapes).animate_routes(scenario, routes, path)
 
 
 class ArmChecker(Checker):
