@@ -88,10 +88,10 @@ def test_time_to_target_by_hand() -> None:
 def test_the_figure_draws_whatever_the_runs_reached(runs) -> None:
     import io
 
-    fig = anytime.anytime_figure("s", {"a": runs, "b": RUNS[:2]} if len(runs) > 1 else {"a": runs}, (1.05,),
+    fig = anytime.anytime_figure({"s": {"a": runs, "b": RUNS[:2]} if len(runs) > 1 else {"a": runs}}, (1.05,),
                                  bootstrap.study_rng([0]))
     fig.savefig(io.BytesIO(), format="png")  # drawing is where an empty log-scaled panel fails
-    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
     assert legend[0] == (f"a ({len(runs)} runs)" if len(runs) >= bootstrap.MIN_RUNS
                          else f"a ({len(runs)} runs: no band, needs {bootstrap.MIN_RUNS})")
 
@@ -262,5 +262,5 @@ def test_curveplan_study_writes_the_tables_against_time(tmp_path, capsys) -> Non
     assert "Wilcoxon signed-rank" in report and "Holm" in report
     assert ("**Warning, test/mixed**: with 3 pairs the smallest p the wilcoxon test can give is 0.25, 0.25 after "
             "Holm over 1 comparison(s)") in report
-    assert (out / "test-mixed-anytime.png").stat().st_size > 1000
+    assert (out / "anytime.png").stat().st_size > 1000
     assert json.loads((out / "study.json").read_text())["targets"] == [1.1, 1.02]

@@ -142,15 +142,15 @@ def test_picks_are_the_lowest_and_the_median_successful_ratio() -> None:
 
 def test_each_cell_s_routes_are_drawn_from_its_records(done) -> None:
     report = (done.folder / "report.md").read_text()
-    for name in ("test-circle-routes.png", "test-small-3d-routes.png"):
-        assert f"![{name}]({name})" in report and (done.folder / name).stat().st_size > 10_000
+    assert report.count("![routes.png](routes.png)") == 1 and (done.folder / "routes.png").stat().st_size > 10_000
+    assert not list(done.folder.glob("*-routes.png"))
     cells = {c.label: c for c in done.study.cells if c.scenario == "test/circle"}
     runs = {label: [r for r in done.records if r["scenario"] == "test/circle" and r["label"] == label]
             for label in cells}
-    fig = routes_figure("test/circle", runs, {label: cell.problem() for label, cell in cells.items()})
+    fig = routes_figure({"test/circle": runs}, {"test/circle": {label: cell.problem() for label, cell in cells.items()}})
     drawn = 0
     for ax, (label, cell_runs) in zip(fig.axes, runs.items()):
-        assert ax.get_title().startswith(f"{label}: {sum(success(r) for r in cell_runs)}/3 successful")
+        assert ax.get_title().startswith(f"test/circle\n{label}: {sum(success(r) for r in cell_runs)}/3 successful")
         lines = {line.get_label(): line for line in ax.get_lines()}
         for which, run in picks(cell_runs):
             line = lines[f"{which}: seed {run['seed']}, ratio {run['ratio']:.4f}"]

@@ -111,7 +111,7 @@ def test_report_html_has_report_md_s_tables_and_embeds_its_figures(folder: Path)
     assert len(expected) >= 3  # summary, pairwise tests, ranks and whatever else the report adds
     assert page.tables == expected
     names = _markdown_images(markdown)
-    assert "test-circle-routes.png" in names and len(page.images) == len(names)
+    assert "routes.png" in names and len(page.images) == len(names)
     for src, name in zip(page.images, names):
         prefix = "data:image/png;base64,"
         assert src.startswith(prefix)

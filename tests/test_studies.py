@@ -389,15 +389,14 @@ def test_tests_csv_matches_scipy(tmp_path) -> None:
     ranks = rows(out / "ranks.csv", drop=())
     assert float(ranks[0]["average_rank"]) == pytest.approx(np.apply_along_axis(stats.rankdata, 1, matrix).mean(0)[0])
     report = (out / "report.md").read_text()
-    for fragment in ("## Summary", "## Pairwise tests", "Friedman test", "test-mixed-ratio.png",
-                     "test-mixed-anytime.png", "test-mixed-ecdf.png"):
+    for fragment in ("## Summary", "## Pairwise tests", "Friedman test"):
         assert fragment in report
-    for name in ("test-mixed-ratio.png", "test-mixed-anytime.png", "test-mixed-ecdf.png"):
-        assert (out / name).stat().st_size > 1000
+    for name in ("ratio.png", "anytime.png", "ecdf.png"):
+        assert report.count(f"![{name}]({name})") == 1 and (out / name).stat().st_size > 1000
 
 
 def test_curves_follow_the_history() -> None:
-    from curveplan.studies.report import curves
+    from curveplan.studies.figures import curves
 
     run = {"evaluation_history": [[10, 0.0, None], [20, 0.5, 1.3], [30, 0.6, 1.1]], "first_feasible_evaluation": 14}
     ratio, feasible, _ = curves([run], np.array([5, 10, 14, 20, 29, 30]))
@@ -471,7 +470,7 @@ def test_sigint_on_dask_local_then_rerun_does_only_the_missing_runs(tmp_path, in
 
 
 def test_ratio_box_plot_says_how_many_runs_succeeded() -> None:
-    from curveplan.studies.report import ratio_figure
+    from curveplan.studies.figures import ratio_figure
 
     def record(feasible: bool, verified: bool | None, ratio: float | None) -> dict:
         return {"feasible": feasible, "verified": verified, "ratio": ratio}
@@ -479,7 +478,7 @@ def test_ratio_box_plot_says_how_many_runs_succeeded() -> None:
     cells = {"ga": [record(True, True, 1.2), record(False, None, None), record(True, False, 1.1)],
              "gwo": [record(True, True, 1.3), record(True, None, 1.4)],
              "de": [record(False, None, None)]}
-    ax = ratio_figure("demo/x", cells).axes[0]
+    ax = ratio_figure({"demo/x": cells}).axes[0]
     ticks = [t.get_text() for t in ax.get_xticklabels()]
     assert ticks == ["ga\n1/3 successful", "gwo\n2/2 successful", "de\n0/1 successful"]
 

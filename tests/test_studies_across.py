@@ -256,11 +256,9 @@ def _csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-def test_a_three_scenario_study_writes_one_figure_per_question(tmp_path, monkeypatch) -> None:
-    from curveplan.studies import report
+def test_a_three_scenario_study_writes_one_figure_per_question(tmp_path) -> None:
+    from PIL import Image
 
-    # the per-scenario figures (three per scene, checked in test_studies.py) are left out: most of the time
-    monkeypatch.setattr(report, "_figures", lambda result, folder: {})
     path, out = tmp_path / "study.toml", tmp_path / "out"
     path.write_text(STUDY.replace("seeds = 2", 'seeds = 2\nposthoc = "control"\ncontrol = "bezier/gwo"'))
     assert main(["study", str(path), "--out", str(out), "--quiet"]) == 0
@@ -269,10 +267,21 @@ def test_a_three_scenario_study_writes_one_figure_per_question(tmp_path, monkeyp
     across = sorted(p.name for p in out.glob("across-*.png"))
     expected = ["across-ecdf-evaluations.png", "across-profile.png", "across-ranks.png"]
     assert across == sorted(expected + (["across-ecdf-seconds.png"] if timed else []))
-    assert all((out / name).stat().st_size > 1000 for name in across)
+    per_question = ["anytime.png", "ecdf.png", "ratio.png", "routes.png"]
+    # every PNG in the folder: the four per-question figures and the across ones, none per scenario
+    assert sorted(p.name for p in out.rglob("*.png")) == sorted(per_question + across)
+    assert all((out / name).stat().st_size > 1000 for name in per_question + across)
     assert len(list(out.glob("*profile*"))) == 1 and len(list(out.glob("*ranks*.png"))) == 1
     report = (out / "report.md").read_text()
     assert report.count("## Across scenes") == 1 and all(f"![{name}]({name})" in report for name in across)
+    assert all(report.count(f"![{name}]({name})") == 1 for name in per_question)
+    # a row per scenario (figure size = panels x rows + the legend's and title's margins, at 110 dpi; 100 for
+    # routes.png): the two targets make ecdf.png three panels wide, the four cells routes.png four
+    sizes = {name: Image.open(out / name).size for name in per_question}
+    assert sizes["ratio.png"] == (round(max(5.0, 0.9 * 4 + 2) * 110), round(3 * 4.0 * 110))
+    assert sizes["anytime.png"] == (round((2 * 6.0 + 2.5) * 110), round((3 * 4.5 + 0.3) * 110))
+    assert sizes["ecdf.png"] == (round((3 * 5.5 + 2.0) * 110), round((3 * 4.0 + 0.3) * 110))
+    assert sizes["routes.png"] == (round(4 * 4.6 * 100), round((3 * 4.4 + 0.4) * 100))
     assert ("No ECDF against time" in report) is not timed
     tests = _csv(out / "across-tests.csv")
     assert tests[0]["test"] == "friedman" and [(t["a"], t["b"]) for t in tests[1:]] == \
@@ -309,3 +318,40 @@ def test_the_scenes_example_expands_as_documented() -> None:
     assert len(checked.cells) == 28 and len(checked.runs()) == 280
     assert len({c.scenario for c in checked.cells}) == 7 and (checked.posthoc, checked.control) == ("control",
                                                                                                     "bezier/ga")
+
+
+def test_a_cell_has_one_colour_in_every_row_and_the_figure_one_legend() -> None:
+    from curveplan.studies.anytime import anytime_figure
+    from curveplan.studies.bootstrap import study_rng
+    from curveplan.studies.figures import ecdf_figure
+    from curveplan.studies.stats import groups
+
+    # scene B lacks cell x and lists z first: colours by position in the row would give z x's colour there
+    records = [dict(r, first_feasible_evaluation=50 if r["feasible"] else None,
+                    evaluation_history=[[*row, 0.5] for row in r["evaluation_history"]])
+               for r in hand_records() if (r["scenario"], r["label"]) != ("B", "x")]
+    records.sort(key=lambda r: (r["scenario"], r["scenario"] == "B" and r["label"] != "z"))
+    scenarios = groups(records)
+    assert list(scenarios["B"]) == ["z", "y"]
+    for fig, columns in ((anytime_figure(scenarios, (1.05,), study_rng([0, 1])), 2),
+                         (ecdf_figure(scenarios, (1.05, 1.2)), 3)):
+        assert len(fig.axes) == 3 * columns and len(fig.legends) == 1
+        assert all(ax.get_legend() is None for ax in fig.axes)
+        legend = [t.get_text().split(" ")[0] for t in fig.legends[0].get_texts()]
+        assert legend == ["x", "y", "z"]  # each cell once, in the order the cells first appear
+        for row, scene in enumerate("ABC"):
+            ax = fig.axes[row * columns]
+            assert ax.get_title().startswith(scene)
+            colours = {line.get_label().split(" ")[0]: line.get_color() for line in ax.get_lines()
+                       if not line.get_label().startswith("_")}
+            assert colours == {label: f"C{'xyz'.index(label)}" for label in scenarios[scene]}
+
+
+def test_a_figure_grows_with_its_rows_up_to_max_rows() -> None:
+    from curveplan.studies.layout import MAX_COLUMNS, MAX_ROWS, rows_figure
+
+    fig, panels = rows_figure(3, 2, 6.0, 4.5, extra_width=1.0, extra_height=0.5)
+    assert panels.shape == (3, 2) and tuple(fig.get_size_inches()) == pytest.approx((13.0, 14.0))
+    fig, panels = rows_figure(MAX_ROWS + 10, MAX_COLUMNS + 2, 2.0, 1.0)
+    assert panels.shape == (MAX_ROWS + 10, MAX_COLUMNS + 2)
+    assert tuple(fig.get_size_inches()) == pytest.approx((2.0 * MAX_COLUMNS, 1.0 * MAX_ROWS))

@@ -19,13 +19,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .bootstrap import MIN_RUNS, median_interval
+from .layout import cell_colors, rows_figure, shared_legend
 from .stats import groups, success
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 __all__ = ["AXES", "TARGET_COLUMNS", "grid", "best_ratio", "bands", "time_to_target", "target_rows",
-           "anytime_figure"]
+           "draw_anytime", "anytime_figure"]
 
 #: The two clocks a curve runs against: the history's column of each, and how an axis names it.
 AXES = {"evaluations": (0, "evaluations"), "seconds": (3, "wall time (s since the run started, setup included)")}
@@ -105,23 +107,20 @@ def target_rows(records: Sequence[Mapping[str, Any]], targets: Sequence[float]) 
     return rows
 
 
-def anytime_figure(scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]]], targets: Sequence[float],
-                   rng: np.random.Generator) -> Figure:
-    """*scenario*'s anytime curves: a panel per axis (evaluations, wall time), a line per cell (label -> its
-    records): the median best verified ratio and its bootstrap 95% band; the targets as dotted lines. A cell
-    of fewer than :data:`~.bootstrap.MIN_RUNS` runs has no band (its legend says so); a band whose top is
-    unbounded (some resampled medians had reached no ratio yet) is drawn up to the panel's top edge."""
-    from ..plotting import figure  # here: matplotlib costs about a second to import
-
+def draw_anytime(panels: Sequence[Axes], scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]]],
+                 targets: Sequence[float], rng: np.random.Generator, colors: Mapping[str, str]) -> None:
+    """*scenario*'s anytime curves on *panels* (two axes: against evaluations, against wall time), a line per
+    cell (label -> its records) in its colour of *colors*: the median best verified ratio and its bootstrap
+    95% band; the targets as dotted lines. A cell of fewer than :data:`~.bootstrap.MIN_RUNS` runs has no band
+    (its legend label says so); a band whose top is unbounded (some resampled medians had reached no ratio
+    yet) is drawn up to the panel's top edge."""
     every = [r for runs in cells.values() for r in runs]
-    fig = figure(12.0, 4.5)
-    panels = fig.subplots(1, 2, sharey=True)
     for ax, axis in zip(panels, AXES):
         at = grid(every, axis)
         drawn = []
-        for k, (label, runs) in enumerate(cells.items()):
+        for label, runs in cells.items():
             median, low, high = bands(runs, axis, at, rng)
-            drawn.append((f"C{k % 10}", label, len(runs), median, low, high))
+            drawn.append((colors[label], label, len(runs), median, low, high))
         finite = [v for *_, m, lo, hi in drawn for part in (m, lo, hi) if part is not None
                   for v in part[np.isfinite(part)]]
         top = max(finite, default=2.0)
@@ -135,6 +134,7 @@ def anytime_figure(scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]
         for target in targets:
             ax.axhline(target, color="0.5", linestyle=":", linewidth=1)
         ax.set_xlabel(AXES[axis][1])
+        ax.set_title(scenario, fontsize="medium")
         if axis == "seconds":
             ax.set_xscale("log")
         # the grid's span, drawn or not (a panel of runs that reached nothing has no data to scale by)
@@ -143,7 +143,19 @@ def anytime_figure(scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]
             left, right = (left / 2, left * 2) if axis == "seconds" else (left - 0.5, left + 0.5)
         ax.set_xlim(left, right)
     panels[0].set_ylabel("best verified ratio so far\n(median, bootstrap 95% band)")
-    panels[0].legend(fontsize="small")
-    fig.suptitle(f"{scenario}: anytime curves (runs that failed verification count as reaching no ratio; "
-                 "dotted: targets)", fontsize="medium")
+
+
+def anytime_figure(scenarios: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]], targets: Sequence[float],
+                   rng: np.random.Generator) -> Figure:
+    """The study's anytime curves (anytime.png): a row per scenario of *scenarios* (scenario -> label -> its
+    records, :func:`~curveplan.studies.stats.groups`), its two panels :func:`draw_anytime`'s, each cell in
+    its colour throughout (:func:`~.layout.cell_colors`) and one legend. *rng* draws the bands, the
+    scenarios' in order."""
+    fig, panels = rows_figure(len(scenarios), 2, 6.0, 4.5, extra_width=2.5, extra_height=0.3, sharey="row")
+    colors = cell_colors(scenarios)
+    for row, (scenario, cells) in zip(panels, scenarios.items()):
+        draw_anytime(row, scenario, cells, targets, rng, colors)
+    shared_legend(fig, panels[:, 0], fontsize="small")
+    fig.suptitle("anytime curves (runs that failed verification count as reaching no ratio; dotted: targets)",
+                 fontsize="medium")
     return fig

@@ -1,5 +1,6 @@
-"""A study's report: report.md with its figures and report.html, tests.csv and ranks.csv (the statistics of
-:mod:`curveplan.studies.stats`), targets.csv and the anytime figures (:mod:`curveplan.studies.anytime`), with
+"""A study's report: report.md with its figures (one per question, :mod:`curveplan.studies.figures` and
+:mod:`curveplan.studies.routes`) and report.html, tests.csv and ranks.csv (the statistics of
+:mod:`curveplan.studies.stats`), targets.csv (:mod:`curveplan.studies.anytime`), with
 more than one scenario the comparison across scenes (:mod:`curveplan.studies.across`), an IOHprofiler export
 (:mod:`curveplan.studies.ioh`) and OMPL benchmark logs for Planner Arena (:mod:`curveplan.planner_arena`)."""
 
@@ -7,106 +8,26 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
-
-import numpy as np
+from typing import Any
 
 from ..output import cell_text as _fmt
 from ..output import csv_text, write_atomic
 from ..planner_arena import write_benchmark_logs
 from . import anytime, power
 from .across import write_across
-from .bootstrap import MIN_RUNS, study_rng
+from .bootstrap import MIN_RUNS
+from .figures import write_figures
 from .html import write_html
 from .ioh import write_ioh
-from .names import slug as _slug
 from .result import StudyResult
-from .routes import routes_markdown, write_route_figures
-from .stats import RANK_COLUMNS, TEST_COLUMNS, friedman, groups, pairwise_tests, success
+from .routes import routes_markdown, write_route_figure
+from .stats import RANK_COLUMNS, TEST_COLUMNS, friedman, groups, pairwise_tests
 
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
-__all__ = ["write_report", "write_ioh", "write_planner_arena", "curves", "ratio_figure"]
-
-
-def curves(runs: Sequence[Mapping[str, Any]], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per run, at each evaluation count of *grid*: the best ratio so far (inf before the first feasible
-    route), whether a feasible route was found, and that best fitness: arrays (runs, len(grid))."""
-    ratio = np.full((len(runs), grid.size), np.inf)
-    feasible = np.zeros((len(runs), grid.size), dtype=bool)
-    for i, r in enumerate(runs):
-        for nfev, _, value, *_ in r["evaluation_history"]:
-            if value is not None:
-                ratio[i, grid >= nfev] = np.minimum(ratio[i, grid >= nfev], value)
-        first = r["first_feasible_evaluation"]
-        if first is not None:
-            feasible[i, grid >= first] = True
-    return ratio, feasible, grid
-
-
-def ratio_figure(scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]]]) -> Figure:
-    """Box plots of the ratio of the successful runs of each cell (label -> its records) of *scenario*, each
-    tick labelled with its cell and "k/n successful" (as Planner Arena does): a box of 2 runs out of 10 is
-    not hidden behind one of 10 out of 10."""
-    from ..plotting import figure  # here: matplotlib costs about a second to import
-
-    labels = list(cells)
-    fig = figure(max(5.0, 0.9 * len(labels) + 2), 4.0)
-    ax = fig.add_subplot()
-    data = [[r["ratio"] for r in runs if success(r) and r["ratio"] is not None] for runs in cells.values()]
-    ticks = [f"{label}\n{sum(success(r) for r in runs)}/{len(runs)} successful"
-             for label, runs in cells.items()]
-    ax.boxplot([d if d else [np.nan] for d in data], tick_labels=ticks)
-    ax.set_ylabel("ratio = length / lower bound")
-    ax.set_title(f"{scenario}: ratio of the successful runs")
-    ax.tick_params(axis="x", labelrotation=30)
-    return fig
-
-
-def _figures(result: StudyResult, folder: Path) -> dict[str, list[str]]:
-    from ..plotting import figure  # here: matplotlib costs about a second to import
-
-    out: dict[str, list[str]] = {}
-    targets = result.study.targets
-    rng = study_rng(result.study.seeds)
-    for scenario, cells in groups(result.records).items():
-        slug, names = _slug(scenario), []
-        fig = ratio_figure(scenario, cells)  # box plots of the ratio of the successful runs
-        names.append(f"{slug}-ratio.png")
-        fig.savefig(folder / names[-1], dpi=110)
-        # the anytime curves against evaluations and wall time (median, bootstrap band)
-        names.append(f"{slug}-anytime.png")
-        anytime.anytime_figure(scenario, cells, targets, rng).savefig(folder / names[-1], dpi=110)
-        # fixed-target ECDFs against evaluations: a feasible route, then each target (verified runs only)
-        top = max(max(r["evaluations"] for r in runs) for runs in cells.values())
-        grid = np.unique(np.linspace(1, max(top, 1), 200).round().astype(int))
-        ecdf_fig = figure(5.5 * (1 + len(targets)), 4.0)
-        feas_ax, *target_axes = ecdf_fig.subplots(1, 1 + len(targets), sharey=True)
-        for k, (label, runs) in enumerate(cells.items()):
-            _, feasible, _ = curves(runs, grid)
-            ratio = anytime.best_ratio(runs, "evaluations", grid)
-            color = f"C{k % 10}"
-            feas_ax.step(grid, feasible.mean(axis=0), where="post", color=color, label=label)
-            for ax, target in zip(target_axes, targets):
-                ax.step(grid, (ratio <= target).mean(axis=0), where="post", color=color, label=label)
-        feas_ax.set_title("share of runs with a feasible route")
-        for ax, target in zip(target_axes, targets):
-            ax.set_title(f"share of runs verified with ratio <= {target:g}")
-        for ax in (feas_ax, *target_axes):
-            ax.set_xlabel("evaluations")
-            ax.set_ylim(-0.02, 1.02)
-        feas_ax.set_ylabel("share of runs (ECDF)")
-        feas_ax.legend(fontsize="small")
-        ecdf_fig.suptitle(f"{scenario}: fixed-target ECDF")
-        names.append(f"{slug}-ecdf.png")
-        ecdf_fig.savefig(folder / names[-1], dpi=110)
-        out[scenario] = names
-    return out
+__all__ = ["write_report", "write_ioh", "write_planner_arena"]
 
 
 def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Sequence[Mapping[str, Any]],
-              figures: Mapping[str, Sequence[str]], targets: Sequence[Mapping[str, Any]],
+              figures: Sequence[str], targets: Sequence[Mapping[str, Any]],
               across: Sequence[str] = ()) -> str:
     study = result.study
     lines = [f"# Study {Path(study.source).name}", "",
@@ -172,12 +93,11 @@ def _markdown(result: StudyResult, tests: Sequence[Mapping[str, Any]], ranks: Se
     if ranks:
         lines += ["", "| cell | average rank |", "|---|---|"]
         lines += [f"| {r['label']} | {r['average_rank']:.2f} |" for r in sorted(ranks, key=lambda r: r["average_rank"])]
-    lines += ["", *across, "## Figures", ""]
-    for scenario, names in figures.items():
-        lines.append(f"### {scenario}")
-        lines.append("")
-        lines += [f"![{name}]({name})" for name in names]
-        lines.append("")
+    lines += ["", *across, "## Figures", "",
+              "One figure per question, a row per scenario: the ratio of the successful runs (box plots), the "
+              "anytime curves against evaluations and wall time (median, bootstrap 95% band) and the "
+              "fixed-target ECDFs against evaluations.", ""]
+    lines += [f"![{name}]({name})\n" for name in figures]
     return "\n".join(lines) + "\n"
 
 
@@ -193,8 +113,8 @@ def write_report(result: StudyResult) -> None:
     write_atomic(folder / "ranks.csv", csv_text(ranks, RANK_COLUMNS))
     targets = anytime.target_rows(result.records, result.study.targets)
     write_atomic(folder / "targets.csv", csv_text(targets, anytime.TARGET_COLUMNS))
-    figures = _figures(result, folder)
-    routes = write_route_figures(result, folder)
+    figures = write_figures(result, folder)
+    routes = write_route_figure(result, folder)
     write_ioh(result, folder)
     write_planner_arena(result, folder)
     across: list[str] = []

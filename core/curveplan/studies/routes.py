@@ -1,5 +1,5 @@
-"""What each cell found: per scenario one figure, a panel per cell with its best and its median route drawn
-among the obstacles (report.md's "Routes").
+"""What each cell found: routes.png, a row per scenario, a panel per cell with its best and its median route
+drawn among the obstacles (report.md's "Routes").
 
 The routes are drawn from what runs.jsonl already holds: each run's decision variables (``params``), sampled
 densely through the cell's path family (the cell's problem, built from its resolved config as the run's was),
@@ -10,7 +10,6 @@ robot's joint space) is not drawn.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,17 +17,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..problem import RouteProblem
-from .names import slug
+from .layout import rows_figure
 from .result import StudyResult
 from .stats import groups, success
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["picks", "routes_figure", "write_route_figures", "routes_markdown"]
-
-#: Panels per row of a routes figure.
-COLUMNS = 3
+__all__ = ["picks", "draw_routes", "routes_figure", "write_route_figure", "routes_markdown"]
 
 
 def picks(runs: Sequence[Mapping[str, Any]]) -> list[tuple[str, Mapping[str, Any]]]:
@@ -43,18 +40,14 @@ def picks(runs: Sequence[Mapping[str, Any]]) -> list[tuple[str, Mapping[str, Any
     return [("best = median", best)] if best is median else [("best", best), ("median", median)]
 
 
-def routes_figure(scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]]],
-                  problems: Mapping[str, RouteProblem]) -> Figure:
-    """The figure of *scenario*: per cell (label -> its records, in order) a panel with the obstacles, the
+def draw_routes(axes: Sequence[Axes], scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]]],
+                problems: Mapping[str, RouteProblem]) -> None:
+    """*scenario*'s routes on *axes*, a panel per cell (label -> its records, in order): the obstacles, the
     shortest polyline (the lower bound) and the cell's :func:`picks`, each labelled with its seed and ratio;
     a route that could not be verified (``verified`` null) is drawn dashed. *problems*: each cell's problem
     (its family samples the routes)."""
-    from ..plotting import draw_route, draw_scene, figure  # here: matplotlib costs about a second to import
+    from ..plotting import draw_route, draw_scene  # here: matplotlib costs about a second to import
 
-    columns = min(COLUMNS, len(cells))
-    rows = math.ceil(len(cells) / columns)
-    fig = figure(4.6 * columns, 4.4 * rows + 0.4)
-    axes = fig.subplots(rows, columns, squeeze=False).ravel()
     for ax, (label, runs) in zip(axes, cells.items()):
         problem = problems[label]
         draw_scene(ax, problem.scenario)
@@ -68,38 +61,50 @@ def routes_figure(scenario: str, cells: Mapping[str, Sequence[Mapping[str, Any]]
             draw_route(ax, problem.family, np.asarray(run["params"], dtype=float), f"C{k}", text,
                        dashed=not verified)
         successes = sum(success(r) for r in runs)
-        ax.set_title(f"{label}: {successes}/{len(runs)} successful" + ("" if chosen else ", nothing to draw"),
-                     fontsize="medium")
+        ax.set_title(f"{scenario}\n{label}: {successes}/{len(runs)} successful"
+                     + ("" if chosen else ", nothing to draw"), fontsize="medium")
         ax.legend(loc="best", fontsize="x-small")
-    for ax in axes[len(cells):]:
-        ax.set_axis_off()
-    fig.suptitle(f"{scenario}: each cell's best and median route (by ratio, successful runs)")
+
+
+def routes_figure(scenarios: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]],
+                  problems: Mapping[str, Mapping[str, RouteProblem]]) -> Figure:
+    """routes.png: a row of :func:`draw_routes` per scenario of *scenarios* (scenario -> label -> its records),
+    a panel per cell; *problems*: scenario -> label -> the cell's problem. A row of fewer cells than the
+    widest leaves its last panels blank."""
+    columns = max((len(cells) for cells in scenarios.values()), default=1)
+    fig, axes = rows_figure(len(scenarios), columns, 4.6, 4.4, extra_height=0.4)
+    for row, (scenario, cells) in zip(axes, scenarios.items()):
+        draw_routes(row, scenario, cells, problems[scenario])
+        for ax in row[len(cells):]:
+            ax.set_axis_off()
+    fig.suptitle("each cell's best and median route (by ratio, successful runs)")
     return fig
 
 
-def write_route_figures(result: StudyResult, folder: Path) -> dict[str, str]:
-    """Draw :func:`routes_figure` of each 2-D and 3-D scenario of *result* into *folder* as
-    ``<scenario>-routes.png``; ``{scenario: file name}``."""
+def write_route_figure(result: StudyResult, folder: Path) -> str | None:
+    """Draw :func:`routes_figure` of the 2-D and 3-D scenarios of *result* into *folder* as routes.png; its
+    file name, or None when no scenario is 2-D or 3-D."""
     cells = {(cell.scenario, cell.label): cell for cell in result.study.cells}
-    out: dict[str, str] = {}
+    scenarios: dict[str, Mapping[str, Sequence[Mapping[str, Any]]]] = {}
+    problems: dict[str, dict[str, RouteProblem]] = {}
     for scenario, by_label in groups(result.records).items():
-        problems = {label: cells[(scenario, label)].problem() for label in by_label}
-        if any(p.scenario.dim not in (2, 3) for p in problems.values()):
-            continue
-        name = f"{slug(scenario)}-routes.png"
-        routes_figure(scenario, by_label, problems).savefig(folder / name, dpi=100)
-        out[scenario] = name
-    return out
+        built = {label: cells[(scenario, label)].problem() for label in by_label}
+        if all(p.scenario.dim in (2, 3) for p in built.values()):
+            scenarios[scenario], problems[scenario] = by_label, built
+    if not scenarios:
+        return None
+    routes_figure(scenarios, problems).savefig(folder / "routes.png", dpi=100)
+    return "routes.png"
 
 
-def routes_markdown(names: Mapping[str, str]) -> str:
-    """report.md's "Routes" section for the figures *names* (``{scenario: file name}``); empty without any."""
-    if not names:
+def routes_markdown(name: str | None) -> str:
+    """report.md's "Routes" section for the figure *name* (:func:`write_route_figure`'s); empty without it."""
+    if name is None:
         return ""
     lines = ["## Routes", "",
-             "Per scenario, each cell's best and median route: of its successful runs, the one of lowest ratio "
-             "and the one of median ratio (the lower median), labelled with its seed and ratio; the dotted line is "
-             "the shortest polyline, the lower bound. A route that could not be verified is dashed.", ""]
-    for scenario, name in names.items():
-        lines += [f"### {scenario}", "", f"![{name}]({name})", ""]
+             "A row per scenario, each cell's best and median route: of its successful runs, the one of lowest "
+             "ratio and the one of median ratio (the lower median), labelled with its seed and ratio; the dotted "
+             "line is the shortest polyline, the lower bound. A route that could not be verified is dashed. "
+             "Scenarios of more than three dimensions are not drawn.", "",
+             f"![{name}]({name})", ""]
     return "\n".join(lines)
