@@ -147,7 +147,8 @@ def test_each_cell_s_routes_are_drawn_from_its_records(done) -> None:
     cells = {c.label: c for c in done.study.cells if c.scenario == "test/circle"}
     runs = {label: [r for r in done.records if r["scenario"] == "test/circle" and r["label"] == label]
             for label in cells}
-    fig = routes_figure({"test/circle": runs}, {"test/circle": {label: cell.problem() for label, cell in cells.items()}})
+    problems = {label: cell.problem() for label, cell in cells.items()}
+    fig = routes_figure({"test/circle": runs}, {"test/circle": problems})
     drawn = 0
     for ax, (label, cell_runs) in zip(fig.axes, runs.items()):
         assert ax.get_title().startswith(f"test/circle\n{label}: {sum(success(r) for r in cell_runs)}/3 successful")
