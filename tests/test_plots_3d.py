@@ -175,8 +175,8 @@ def test_a_3d_study_writes_its_report(tmp_path) -> None:
     assert len(result.records) == 4
     report = (tmp_path / "out" / "report.md").read_text()
     assert "| test/small-3d | bspline-4 |" in report
-    for suffix in ("ratio", "anytime", "ecdf"):
-        assert (tmp_path / "out" / f"test-small-3d-{suffix}.png").exists()
+    for name in ("ratio.png", "anytime.png", "ecdf.png", "routes.png"):
+        assert (tmp_path / "out" / name).exists() and f"![{name}]({name})" in report
     assert (tmp_path / "out" / "summary.csv").exists()
 
 
