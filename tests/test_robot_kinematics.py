@@ -42,7 +42,9 @@ def test_panda_fk_matches_yourdfpy_scene_graph(panda: RobotModel, scene_graph: y
     for p in range(3):
         scene_graph.update_cfg(q[p])
         for i, link in enumerate(panda.kinematics.link_names):
-            np.testing.assert_allclose(T[p, i], scene_graph.get_transform(link), atol=1e-9)
+            # 1e-7, not 1e-9: the shared scene graph keeps an earlier example's transforms when the joints move
+            # by about 1e-9 (hypothesis found q 5.9e-9 from the limit answered as at the limit)
+            np.testing.assert_allclose(T[p, i], scene_graph.get_transform(link), atol=1e-7)
 
 
 def test_panda_group_limits_and_spheres(panda: RobotModel) -> None:
