@@ -16,13 +16,17 @@ import numpy as np
 if TYPE_CHECKING:
     from .interfaces import PathFamily
 
-__all__ = ["fit", "least_squares_at", "fit_control_points", "arc_length_points", "shifted_copies", "FIT_POINTS"]
+__all__ = ["fit", "least_squares_at", "fit_control_points", "arc_length_points", "shifted_copies", "FIT_POINTS",
+           "REPARAMETERIZATIONS"]
 
 #: How many points of a polyline :func:`fit` fits the curve to.
 FIT_POINTS = 101
 
+#: How many rounds of re-parameterization :func:`fit` starts from (each two linear fits).
+REPARAMETERIZATIONS = 6
 
-def fit(family: PathFamily, polyline: Any) -> np.ndarray:
+
+def fit(family: PathFamily, polyline: Any, refine: bool = True) -> np.ndarray:
     """The decision variables (k,) of *family*'s curve closest to *polyline* (V, d), a route from the start
     to the goal, in the least-squares sense; within the bounds.
 
@@ -35,6 +39,13 @@ def fit(family: PathFamily, polyline: Any) -> np.ndarray:
     better end is kept. Refining u makes the fit independent of how the family parametrizes its curves, so a
     curve of the family sampled as a polyline is fitted back to itself; fitting x alone, alternating with
     moving each u_i to its target's foot (Hoschek's parameter correction), converges far more slowly.
+
+    With ``refine=False`` the fit stops at that start: linear least squares at fixed parameters, then a few
+    re-parameterizations (:data:`REPARAMETERIZATIONS` rounds of :func:`_start`), some 5-20 ms for the linear
+    families against 0.1-1 s for the joint refinement (its dense SVD per step). That is what the warm start
+    uses (:func:`curveplan.warm_start.starts`): its fits are starting points that the repair and the search
+    move anyway (what that costs in quality: docs/warm-start.md, "At scale"). It does not always fit a curve
+    of the family back to itself.
 
     :raises ValueError: *polyline* is not (V, d) with V >= 2 finite points and a positive length.
     """
@@ -49,9 +60,11 @@ def fit(family: PathFamily, polyline: Any) -> np.ndarray:
     free = lower < upper  # least_squares wants lower < upper; a variable with lower == upper stays there
     x0 = np.where(free, np.clip(family.fit_at(t, target), lower, upper), lower)
     m = int(free.sum())
+    if not refine:
+        return np.clip(_start(family, x0, t.copy(), target, free)[0], lower, upper)
     bounds = (np.concatenate([lower[free], np.zeros(n - 2)]), np.concatenate([upper[free], np.ones(n - 2)]))
 
-    def refine(x: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
+    def joint(x: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
         x, u = x.copy(), u.copy()
 
         def unpack(z: np.ndarray) -> None:
@@ -80,9 +93,9 @@ def fit(family: PathFamily, polyline: Any) -> np.ndarray:
     # from the corrected start (_start) and, unless that fits every target to 1e-5 of the extent, also from
     # the plain one (targets at equal arc-length shares matched to equal steps of t); the better end wins:
     # each start alone has cases where it ends in a poor local minimum at the bounds
-    best = refine(*_start(family, x0, t.copy(), target, free))
+    best = joint(*_start(family, x0, t.copy(), target, free))
     if best[0] > 1e-5 * family.scenario.extent:
-        best = min(best, refine(x0, t), key=lambda r: r[0])
+        best = min(best, joint(x0, t), key=lambda r: r[0])
     x = best[1]
     return np.clip(x, lower, upper)
 
@@ -107,7 +120,7 @@ def _start(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray,
 
     shares = np.linspace(0.0, 1.0, len(target))  # the targets' arc-length shares (see fit)
     best = (error(x, u), x, u)
-    for _ in range(6):
+    for _ in range(REPARAMETERIZATIONS):
         curve = family.points(x[None], grid)[0]
         walked = np.concatenate([[0.0], np.cumsum(np.sqrt((np.diff(curve, axis=0) ** 2).sum(axis=1)))])
         candidates = [np.maximum.accumulate(grid[cKDTree(curve).query(target)[1]])]

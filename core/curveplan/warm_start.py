@@ -25,7 +25,8 @@ if TYPE_CHECKING:
     from .problem import RouteProblem
 
 __all__ = ["starts", "start_paths", "homotopy_paths", "repair", "HOMOTOPY_CLASSES", "START_MARGINS",
-           "REPAIR_EVALUATIONS"]
+           "REPAIR_EVALUATIONS", "REPAIR_BUDGET", "WRAP_GAIN",
+           "WRAP_MISSES"]
 
 #: How many homotopy classes' shortest paths :func:`starts` fits (per margin).
 HOMOTOPY_CLASSES = 4
@@ -36,6 +37,16 @@ START_MARGINS = (0.01, 0.005, 0.0025)
 
 #: The most evaluations spent on moving one warm-start fit out of the obstacles (:func:`repair`).
 REPAIR_EVALUATIONS = 100
+
+#: The most evaluations :func:`starts` spends on repairs in all (the shortest colliding starts first): each
+#: evaluation is one route's continuous test, a few milliseconds among 100 obstacles.
+REPAIR_BUDGET = 400
+
+#: A fit that violates nothing and is at most this much longer than its polyline (relative) is not wrapped.
+WRAP_GAIN = 0.005
+
+#: After this many wraps in a row that collide, :func:`starts` wraps no more polylines.
+WRAP_MISSES = 3
 
 #: :func:`starts` of each problem alive, computed once per problem (a run cache's problem serves many seeds).
 _STARTS: weakref.WeakKeyDictionary[RouteProblem, np.ndarray] = weakref.WeakKeyDictionary()
@@ -58,13 +69,14 @@ def start_paths(problem: RouteProblem) -> list[ShortestPath]:
 
 
 def starts(problem: RouteProblem) -> np.ndarray:
-    """What ``[optimizer] init = "shortest-path"`` draws around (M, k), computed once per problem: two starts
-    for each shortest polyline of :func:`start_paths` (up to :data:`HOMOTOPY_CLASSES` distinct homotopy
-    classes for the required clearance plus each of :data:`START_MARGINS` of the extent, then for the
-    clearance alone): the family's fit of the polyline (:func:`curveplan.fit.fit`, the curve closest to it) and
-    its wrap (:func:`~curveplan.wrap.wrap`, the shortest curve that passes the polyline's bends on their outer
-    side). Ordered collision-free first, shortest first; a start equal to an earlier one (the wrap of a
-    polyline without bends) is left out.
+    """What ``[optimizer] init = "shortest-path"`` draws around (M, k), computed once per problem: for each
+    shortest polyline of :func:`start_paths` (up to :data:`HOMOTOPY_CLASSES` distinct homotopy classes for the
+    required clearance plus each of :data:`START_MARGINS` of the extent, then for the clearance alone) the
+    family's fit (:func:`curveplan.fit.fit` without its joint refinement: linear least squares at fixed
+    parameters and a few re-parameterizations), and its wrap (:func:`~curveplan.wrap.wrap`, the shortest
+    curve that passes the polyline's bends on their outer side) where the wrap pays (:func:`_wraps`); the
+    colliding ones repaired, shortest first, within :data:`REPAIR_BUDGET` evaluations in all. Ordered
+    collision-free first, shortest first; a start equal to an earlier one is left out.
 
     The wraps are there because the closest curve is not the shortest one of its class where the family
     cannot follow the polyline: round the tip of paper/curve-two-lines the cubic fits of the shortest class
@@ -78,30 +90,69 @@ def starts(problem: RouteProblem) -> np.ndarray:
     demo/circles 20% above the bound; margins of 1%, 0.5% and 0.25% bring them within 0.5%:
     docs/warm-start.md). The fits without a margin keep the way through passages too narrow for any of them.
     A start that still violates a constraint is moved out of the obstacles (:func:`repair`, at most
-    :data:`REPAIR_EVALUATIONS` evaluations each, not counted in any run's budget: like the shortest paths and
-    the fits they are paid once per problem, in its warm-start time)."""
+    :data:`REPAIR_EVALUATIONS` evaluations each and :data:`REPAIR_BUDGET` in all, not counted in any run's
+    budget: like the shortest paths and the fits they are paid once per problem, in its warm-start time).
+
+    Issue 22 made the fits linear, the wraps conditional and the repairs budgeted: among 100 obstacles they
+    had cost 30-90 s per problem against a search of 0.2-2 s at 20 x 25 (docs/warm-start.md, "At scale")."""
     if problem in _STARTS:
         return _STARTS[problem]
     family = problem.family
     paths = start_paths(problem)
-    fits = [fit(family, p.polyline) for p in paths]
-    found = [repair(problem, x) for p, x0 in zip(paths, fits) for x in (x0, wrap(family, p.polyline, x0))]
-    out = np.array(found).reshape(len(found), problem.n_var)
+    fits = np.array([fit(family, p.polyline, refine=False) for p in paths]).reshape(len(paths), problem.n_var)
+    out = np.concatenate([fits, _wraps(problem, paths, fits)])
+    out = out[np.sort(np.unique(out, axis=0, return_index=True)[1])]
+    ev = problem.evaluate(out)
+    # the colliding ones moved out of the obstacles, shortest first, while the repairs' budget lasts
+    left = REPAIR_BUDGET
+    for i in np.flatnonzero(~ev.feasible)[np.argsort(ev.length[~ev.feasible], kind="stable")]:
+        if left <= 0:
+            break
+        out[i], used = _repair(problem, out[i], min(REPAIR_EVALUATIONS, left))
+        left -= used
     out = out[np.sort(np.unique(out, axis=0, return_index=True)[1])]
     ev = problem.evaluate(out)
     _STARTS[problem] = out = out[np.lexsort((ev.length, ~ev.feasible))]
     return out
 
 
+def _wraps(problem: RouteProblem, paths: list[ShortestPath], fits: np.ndarray) -> np.ndarray:
+    """The wraps (W, k) of the polylines *paths* where they pay, from their *fits* (one a polyline, shortest
+    polyline first): not where the fit violates nothing and is within :data:`WRAP_GAIN` of its polyline's
+    length, nor where the polyline is longer than the shortest collision-free start so far (the fits, and the
+    wraps before it). A wrap passes the polyline's bends on their outer side, so it is no shorter than the
+    polyline (the taut string round those bends): it would be neither much shorter than its fit nor shorter
+    than that start. After :data:`WRAP_MISSES` wraps in a row that collide the rest are left out: the family
+    does not go round these polylines' bends clear of the obstacles (a cubic among 100 circles), and each
+    wrap of a polyline with many bends costs a second or more there."""
+    family = problem.family
+    ev = problem.evaluate(fits)
+    best = float(ev.length[ev.feasible].min()) if ev.feasible.any() else np.inf
+    out = []
+    misses = 0
+    for i in np.argsort([p.length for p in paths], kind="stable"):
+        path = paths[i]
+        if (ev.feasible[i] and ev.length[i] <= (1.0 + WRAP_GAIN) * path.length) or path.length >= best:
+            continue
+        if misses >= WRAP_MISSES:
+            break
+        out.append(wrap(family, path.polyline, fits[i]))
+        wrapped = problem.evaluate(out[-1][None])
+        misses = 0 if wrapped.feasible[0] else misses + 1
+        if wrapped.feasible[0]:
+            best = min(best, float(wrapped.length[0]))
+    return np.array(out).reshape(len(out), problem.n_var)
+
+
 class _Repaired(Exception):
     """Raised inside Nelder-Mead to stop a repair at its first point that violates no constraint."""
 
 
-def repair(problem: RouteProblem, x0: np.ndarray) -> np.ndarray:
+def repair(problem: RouteProblem, x0: np.ndarray, evaluations: int = REPAIR_EVALUATIONS) -> np.ndarray:
     """A warm-start fit *x0* (k,) moved out of the obstacles: unchanged when it violates no constraint of
     *problem*; else Nelder-Mead (scipy.optimize, bounded) from it on the share of violating pieces (or
     samples) plus the share of violated constraints, stopped at the first point that violates none, within
-    :data:`REPAIR_EVALUATIONS` evaluations; the least-violating point when none is found.
+    *evaluations* evaluations; the least-violating point when none is found.
 
     A least-squares fit cuts the corners its polyline bends at, and a family with few control points (a cubic
     Bezier) may not follow the polyline at all: among the paper's combination-1 obstacles every fit collides,
@@ -109,16 +160,24 @@ def repair(problem: RouteProblem, x0: np.ndarray) -> np.ndarray:
     (docs/warm-start.md). The measure is the graded rule's, whatever the configured constraint handler, so
     that the repair has a slope to follow under the death penalty too. One fit at a time: the method is
     sequential, and the fits are a handful per problem, repaired once."""
+    return _repair(problem, x0, evaluations)[0]
+
+
+def _repair(problem: RouteProblem, x0: np.ndarray, evaluations: int) -> tuple[np.ndarray, int]:
+    """:func:`repair`, and how many evaluations it spent."""
     from scipy.optimize import minimize
 
     lower, upper = problem.lower, problem.upper
     best: list[object] = [np.inf, x0]
     first: list[float] = []  # the fit's own share, which Nelder-Mead asks for again (its simplex's vertex)
 
+    spent = [0]
+
     def violation(x: np.ndarray) -> float:
         if first and np.array_equal(x, x0):
             return first[0]
         x = np.clip(x, lower, upper)
+        spent[0] += 1
         violated = problem.violations(x[None])[0]  # (c, N)
         share = float(violated.any(axis=0).mean() + violated.any(axis=1).mean()) if violated.size else 0.0
         if share < cast(float, best[0]):
@@ -130,8 +189,8 @@ def repair(problem: RouteProblem, x0: np.ndarray) -> np.ndarray:
     try:
         first.append(violation(x0))
         minimize(violation, x0, method="Nelder-Mead", bounds=list(zip(lower, upper)),
-                 options={"maxfev": REPAIR_EVALUATIONS - 1, "initial_simplex": initial_simplex(x0, lower, upper),
+                 options={"maxfev": evaluations - 1, "initial_simplex": initial_simplex(x0, lower, upper),
                           "xatol": 0.0, "fatol": 0.0})
     except _Repaired:
         pass
-    return cast(np.ndarray, best[1])
+    return cast(np.ndarray, best[1]), spent[0]

@@ -1,0 +1,210 @@
+"""Benchmark: the warm start and the lower bound against the search's own time at the paper's budget (issue 22).
+
+``time`` (the default): per scene, in a fresh subprocess (``--child``), what ``init = "shortest-path"`` costs
+once per problem, in parts: the lower bound (``problem.lower_bound``), the homotopy classes of the four
+margins (``warm_start.start_paths``), then ``warm_start.starts``, split into its fits, wraps and repairs
+(timed by wrapping the functions ``starts`` calls; the rest of ``starts`` is its batched evaluations); then
+one run at the paper's budget (GWO, population 20, 25 iterations, seed 0, cubic Bezier or the 6-point
+B-spline, 700 samples, default checker and test) whose ``search_seconds + polish_seconds`` is the search's
+own time, and whether its route was verified and its ratio. ``--code DIR`` runs the children on another
+tree's ``core`` and ``plugins`` (``git archive COMMIT | tar -x -C DIR``: the code before this change).
+
+The scenes: the paper's seven, fields of 100 circles and of 100 pentagons (``visibility_scale.field(kind, 0,
+seed=1, count=100)``), and a 10,000-vertex field of 2,000 pentagons; each child has ``--cap`` seconds.
+
+``quality``: the 14 scenes of docs/warm-start.md (``warm_start_goals.cases()``, its graded constraint and
+continuous test) with shortest-path init, GWO and DE, ``--seeds`` seeds at population 40 x 100 iterations and
+at 20 x 25: the verified share and the median ratio against the reference docs/warm-start.md names
+(:data:`REFERENCES`).
+
+Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/warm_start_scale.py time [--code DIR] [--cap 600]
+      OPENBLAS_NUM_THREADS=1 python benchmarks/warm_start_scale.py quality [--seeds 5] [--cases a,b]
+(the output goes into docs/warm-start.md, "At scale", and docs/performance.md)
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+SCENES = ("paper/rectangle", "paper/circle", "paper/triangle", "paper/combination-1", "paper/combination-2",
+          "paper/curve-two-lines", "paper/two-curves", "gen:circles:100", "gen:pentagons:100",
+          "gen:pentagons:100@bspline", "gen:pentagons:2000")
+
+#: The reference ratio of each case of docs/warm-start.md ("Cases": the best verified ratio of 10x runs and of
+#: every 1x run, 2026-12-14), and the largest gap to it that docs/warm-start.md measured (0.19%).
+REFERENCES = {"demo/slalom": 1.0082, "paper/rectangle": 1.0016, "paper/circle": 1.0003, "paper/triangle": 1.0052,
+              "paper/combination-1": 1.0205, "paper/combination-2": 1.0118, "gen/field-4": 1.0023,
+              "gen/gaps-1": 1.0006, "gen/corridor-1": 1.0065, "paper/curve-two-lines": 1.0416,
+              "paper/two-curves": 1.0005, "gen/corridor-2": 1.0197, "gen/gaps-2": 1.0079, "gen/field-8": 1.0010}
+MEASURED_GAP = 0.0019
+
+
+def _config(scene: str) -> dict[str, Any]:
+    from visibility_scale import field
+
+    scene, _, family = scene.partition("@")
+    if scene.startswith("gen:"):
+        _, kind, count = scene.split(":")
+        table: dict[str, Any] = field(kind, 0, seed=1, count=int(count))
+    else:
+        table = {"name": scene}
+    path = {"family": "bspline", "control_points": 6} if family == "bspline" else {"family": "bezier"}
+    return {"scenario": table, "path": {**path, "samples": 700},
+            "optimizer": [{"name": "gwo", "population": 20, "iterations": 25, "seed": 0, "init": "shortest-path"}]}
+
+
+@contextlib.contextmanager
+def _timed(module: Any, names: tuple[str, ...], spent: dict[str, float]) -> Iterator[None]:
+    """Wrap *module*'s functions *names* (those it has) so that their seconds add up in *spent*."""
+    saved = {name: getattr(module, name) for name in names if hasattr(module, name)}
+
+    def timer(name: str, call: Callable[..., Any]) -> Callable[..., Any]:
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            started = time.perf_counter()
+            try:
+                return call(*args, **kwargs)
+            finally:
+                spent[name] = spent.get(name, 0.0) + time.perf_counter() - started
+        return timed
+
+    for name, call in saved.items():
+        setattr(module, name, timer(name, call))
+    try:
+        yield
+    finally:
+        for name, call in saved.items():
+            setattr(module, name, call)
+
+
+def child(scene: str) -> dict[str, Any]:
+    """One scene in this (fresh) process: the warm start's parts, then one run at 20 x 25."""
+    import scipy.optimize  # noqa: F401 (imported before the clock starts: the search needs it too)
+    import scipy.sparse.csgraph  # noqa: F401
+    import shapely  # noqa: F401
+
+    import curveplan
+    from curveplan import warm_start
+
+    config = curveplan.load_config(_config(scene))
+    problem = curveplan.build_problem(config)
+    out: dict[str, Any] = {"scene": scene, "obstacles": len(config.scenario.obstacles)}
+    started = time.perf_counter()
+    bound = problem.lower_bound
+    out["bound_s"] = time.perf_counter() - started
+    started = time.perf_counter()
+    paths = warm_start.start_paths(problem)
+    out["classes_s"] = time.perf_counter() - started
+    out["paths"] = len(paths)
+    spent: dict[str, float] = {}
+    repair = "_repair" if hasattr(warm_start, "_repair") else "repair"
+    started = time.perf_counter()
+    with _timed(warm_start, ("fit", "wrap", repair), spent):
+        found = warm_start.starts(problem)
+    out["starts_s"] = time.perf_counter() - started
+    out["fits_s"], out["wraps_s"], out["repairs_s"] = (spent.get(n, 0.0) for n in ("fit", "wrap", repair))
+    ev = problem.evaluate(found)
+    out["starts"], out["free_starts"] = len(found), int(ev.feasible.sum())
+    out["best_start"] = float(ev.length[ev.feasible].min() / bound) if ev.feasible.any() else None
+    out["warm_s"] = out["bound_s"] + out["classes_s"] + out["starts_s"]
+    run = curveplan.run(config).runs[0]
+    route = run.verified_route()
+    out["search_s"] = run.search_seconds + run.polish_seconds
+    out["ratio"] = None if route is None else route["length"] / bound
+    return out
+
+
+def _run_child(scene: str, cap: float, code: str | None) -> dict[str, Any] | None:
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    if code:
+        env["PYTHONPATH"] = os.pathsep.join([os.path.join(code, "core"), os.path.join(code, "plugins")])
+    try:
+        done = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", scene], env=env, cwd=HERE,
+                              capture_output=True, text=True, timeout=cap)
+    except subprocess.TimeoutExpired:
+        return None
+    if done.returncode != 0:
+        print(done.stderr[-2000:], file=sys.stderr)
+        return None
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def timing(cap: float, code: str | None, scenes: tuple[str, ...]) -> None:
+    print(f"Made by `python benchmarks/warm_start_scale.py time --cap {cap:g}"
+          f"{' --code ' + code if code else ''}`: one fresh process per scene; seconds.\n")
+    print("| scene | obstacles | lower bound | classes | fits | wraps | repairs | warm start + bound | "
+          "search (20 x 25) | ratio | starts (free) |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    for scene in scenes:
+        row = _run_child(scene, cap, code)
+        if row is None:
+            print(f"| {scene} | | | | | | | > {cap:g} | | | |", flush=True)
+            continue
+        ratio = "-" if row["ratio"] is None else f"{row['ratio']:.4f}"
+        print(f"| {scene} | {row['obstacles']} | {row['bound_s']:.3f} | {row['classes_s']:.3f} | "
+              f"{row['fits_s']:.3f} | {row['wraps_s']:.3f} | {row['repairs_s']:.3f} | {row['warm_s']:.3f} | "
+              f"{row['search_s']:.3f} | {ratio} | {row['starts']} ({row['free_starts']}) |", flush=True)
+
+
+def quality(seeds: int, names: str | None, budgets: tuple[tuple[int, int], ...]) -> None:
+    import warm_start_goals as goals
+
+    import curveplan
+
+    chosen = [c for c in goals.cases() if c.name in REFERENCES and (not names or c.name in names.split(","))]
+    print(f"Made by `python benchmarks/warm_start_scale.py quality --seeds {seeds}`: shortest-path init, seeds "
+          f"0 ... {seeds - 1}, {goals.CONSTRAINT} constraint, analytic checker, continuous test, 700 samples.\n")
+    print("| case | optimizer | budget | verified | median ratio | reference | gap | within 0.19% |")
+    print("|---|---|---|---:|---:|---:|---:|---|")
+    for case in chosen:
+        for optimizer in ("gwo", "de"):
+            for population, iterations in budgets:
+                config = case.config([{"name": optimizer, "population": population, "iterations": iterations,
+                                       "seed": s, "init": "shortest-path", "label": f"s{s}"} for s in range(seeds)])
+                report = curveplan.run(config)
+                ratios = [r["length"] / run.to_dict()["lower_bound"]
+                          for run in report.runs if (r := run.verified_route()) is not None]
+                reference = REFERENCES[case.name]
+                median = float(np.median(ratios)) if ratios else None
+                gap = None if median is None else median / reference - 1.0
+                shown = "-" if median is None else f"{median:.4f}"
+                gap_shown = "-" if gap is None else f"{gap:.2%}"
+                ok = "yes" if gap is not None and gap <= MEASURED_GAP and len(ratios) == seeds else "no"
+                print(f"| {case.name} | {optimizer} | {population} x {iterations} | {len(ratios) / seeds:.0%} | "
+                      f"{shown} | {reference:.4f} | {gap_shown} | {ok} |", flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("what", nargs="?", default="time", choices=("time", "quality"))
+    parser.add_argument("--child", help=argparse.SUPPRESS)
+    parser.add_argument("--cap", type=float, default=600.0)
+    parser.add_argument("--code", help="run the children on this tree's core and plugins")
+    parser.add_argument("--scenes", help="comma-separated scenes (default: all of SCENES)")
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--cases", help="comma-separated case names (quality)")
+    parser.add_argument("--budgets", default="40x100,20x25", help="population x iterations, comma-separated")
+    args = parser.parse_args()
+    sys.path.insert(0, HERE)
+    if args.child:
+        print(json.dumps(child(args.child)))
+    elif args.what == "time":
+        timing(args.cap, args.code, tuple(args.scenes.split(",")) if args.scenes else SCENES)
+    else:
+        budgets = tuple(tuple(int(v) for v in b.split("x")) for b in args.budgets.split(","))
+        quality(args.seeds, args.cases, budgets)  # type: ignore[arg-type]
+
+
+if __name__ == "__main__":
+    main()

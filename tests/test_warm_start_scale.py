@@ -1,0 +1,137 @@
+"""The warm start's cheap parts (issue 22): the linear fit without the joint refinement, the wraps only where
+they pay, the repairs within one budget, and the same starts from the same problem."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+import shapely
+
+import curveplan
+from curveplan import Scenario, warm_start
+from curveplan.fit import fit
+from curveplan_builtins.paths.bezier import Bezier
+from curveplan_builtins.paths.bspline import BSplinePath
+
+SCENE = Scenario(name="test", bounds=(0.0, 10.0, 0.0, 10.0), start=(0.5, 1.0), goal=(9.5, 8.0))
+
+
+def _combination_1() -> curveplan.RouteProblem:
+    return curveplan.build_problem({"scenario": {"name": "paper/combination-1"}, "path": {"samples": 300},
+                                    "optimizer": {"name": "gwo", "init": "shortest-path"}})
+
+
+@pytest.mark.parametrize("family", [Bezier(SCENE, Bezier.Options(degree=3), samples=201),
+                                    BSplinePath(SCENE, BSplinePath.Options(control_points=6), samples=201)],
+                         ids=["bezier", "bspline-6"])
+def test_the_linear_fit_follows_a_curve_of_the_family(family) -> None:
+    """Without the joint refinement the fit of a sampled curve of the family (its polyline's vertices equally
+    spaced in t, not in arc length) is still close to it: within 1% of the box's diagonal by shapely's
+    Hausdorff distance, and no further from it than the straight segment's fit is from a bent curve."""
+    rng = np.random.default_rng(3)
+    m = family.n_var // 2
+    start, goal = np.asarray(SCENE.start), np.asarray(SCENE.goal)
+    line = (start + np.linspace(0.0, 1.0, m + 2)[1:-1, None] * (goal - start)).ravel()
+    x = np.clip(line + rng.uniform(-1, 1, family.n_var) * (family.upper - family.lower) / 20, family.lower,
+                family.upper)
+    fine = np.linspace(0.0, 1.0, 2001)
+    polyline = family.points(x, fine)[0]
+    fitted = fit(family, polyline, refine=False)
+    assert np.all((fitted >= family.lower) & (fitted <= family.upper))
+    gap = shapely.hausdorff_distance(shapely.LineString(polyline), shapely.LineString(family.points(fitted, fine)[0]))
+    assert gap < 1e-2 * SCENE.extent
+    straight = np.array([SCENE.start, SCENE.goal])
+    flat = family.points(fit(family, straight, refine=False), fine)[0]
+    assert family.length(fit(family, straight, refine=False))[0] == pytest.approx(np.hypot(9.0, 7.0), rel=1e-6)
+    assert shapely.hausdorff_distance(shapely.LineString(flat), shapely.LineString(straight)) < 1e-6
+
+
+def test_no_wrap_where_a_free_fit_already_follows_its_polyline(monkeypatch) -> None:
+    """Without obstacles the one polyline is the straight segment, its fit the straight curve: free and as long
+    as the polyline, so it is not wrapped; the start is that curve."""
+    calls: list[Any] = []
+    monkeypatch.setattr(warm_start, "wrap", lambda *args: calls.append(args) or args[2])
+    problem = curveplan.build_problem({"scenario": {"bounds": [0, 10, 0, 10], "start": [1, 1], "goal": [9, 8],
+                                                    "obstacles": []}, "optimizer": {"name": "gwo"}})
+    found = warm_start.starts(problem)
+    assert calls == []
+    assert len(found) == 1 and problem.evaluate(found).feasible[0]
+    assert problem.family.length(found)[0] == pytest.approx(np.hypot(8.0, 7.0), rel=1e-6)
+
+
+def test_wraps_only_of_polylines_shorter_than_the_best_free_start(monkeypatch) -> None:
+    """A wrap is no shorter than its polyline, so a polyline at least as long as the shortest free start found
+    before it (the fits, the earlier wraps) is not wrapped; the polylines are wrapped shortest first."""
+    problem = _combination_1()
+    wrapped: list[float] = []
+    free: list[float] = []
+    real = warm_start.wrap
+
+    def wrap(family: Any, polyline: np.ndarray, x0: np.ndarray) -> np.ndarray:
+        length = float(np.hypot(*np.diff(polyline, axis=0).T).sum())
+        assert all(length < best for best in free)
+        wrapped.append(length)
+        out = real(family, polyline, x0)
+        ev = problem.evaluate(out[None])
+        if ev.feasible[0]:
+            free.append(float(ev.length[0]))
+        return out
+
+    monkeypatch.setattr(warm_start, "wrap", wrap)
+    paths = warm_start.start_paths(problem)
+    fits = np.array([warm_start.fit(problem.family, p.polyline, refine=False) for p in paths])
+    ev = problem.evaluate(fits)
+    free.extend(ev.length[ev.feasible].tolist())
+    warm_start.starts(problem)
+    assert wrapped and wrapped == sorted(wrapped)
+    assert len(wrapped) < len(paths)
+
+
+def test_the_repairs_keep_to_their_budget(monkeypatch) -> None:
+    """Among combination-1's obstacles every fit of the cubic collides; the repairs spend at most
+    REPAIR_BUDGET evaluations in all (counted at the problem's own violations), the colliding starts shortest
+    first, and what they return stays within the bounds."""
+    monkeypatch.setattr(warm_start, "REPAIR_BUDGET", 150)
+    problem = _combination_1()
+    warm_start.start_paths(problem)  # the classes (which evaluate nothing) before counting
+    counted, repairing = [0], [False]
+    violations, repair = problem.violations, warm_start._repair
+
+    def counting(params: Any, test: str | None = None) -> np.ndarray:
+        counted[0] += len(np.atleast_2d(params)) if repairing[0] else 0
+        return violations(params, test)
+
+    def repairs(*args: Any) -> Any:
+        repairing[0] = True
+        try:
+            return repair(*args)
+        finally:
+            repairing[0] = False
+
+    monkeypatch.setattr(problem, "violations", counting)
+    monkeypatch.setattr(warm_start, "_repair", repairs)
+    out = warm_start.starts(problem)
+    assert 0 < counted[0] <= 150
+    assert np.all((out >= problem.lower) & (out <= problem.upper))
+
+
+def test_the_same_problem_gives_the_same_starts() -> None:
+    """Two problems built from one config get equal starts (nothing drawn at random, nothing timed)."""
+    one, two = _combination_1(), _combination_1()
+    warm_start.homotopy_paths.cache_clear()
+    first = warm_start.starts(one)
+    warm_start.homotopy_paths.cache_clear()
+    np.testing.assert_array_equal(first, warm_start.starts(two))
+
+
+def test_no_more_wraps_after_a_few_that_collide(monkeypatch) -> None:
+    """Among combination-1's obstacles every fit collides; when every wrap collides too (here: the wrap
+    returns its colliding fit), only the first WRAP_MISSES polylines are wrapped."""
+    calls: list[Any] = []
+    monkeypatch.setattr(warm_start, "wrap", lambda *args: calls.append(args) or args[2])
+    problem = _combination_1()
+    assert len(warm_start.start_paths(problem)) > warm_start.WRAP_MISSES
+    warm_start.starts(problem)
+    assert len(calls) == warm_start.WRAP_MISSES
