@@ -38,13 +38,13 @@ def test_the_linear_fit_follows_a_curve_of_the_family(family) -> None:
                 family.upper)
     fine = np.linspace(0.0, 1.0, 2001)
     polyline = family.points(x, fine)[0]
-    fitted = fit(family, polyline, refine=False)
+    fitted = fit(family, polyline, evaluations=0)
     assert np.all((fitted >= family.lower) & (fitted <= family.upper))
     gap = shapely.hausdorff_distance(shapely.LineString(polyline), shapely.LineString(family.points(fitted, fine)[0]))
     assert gap < 1e-2 * SCENE.extent
     straight = np.array([SCENE.start, SCENE.goal])
-    flat = family.points(fit(family, straight, refine=False), fine)[0]
-    assert family.length(fit(family, straight, refine=False))[0] == pytest.approx(np.hypot(9.0, 7.0), rel=1e-6)
+    flat = family.points(fit(family, straight, evaluations=0), fine)[0]
+    assert family.length(fit(family, straight, evaluations=0))[0] == pytest.approx(np.hypot(9.0, 7.0), rel=1e-6)
     assert shapely.hausdorff_distance(shapely.LineString(flat), shapely.LineString(straight)) < 1e-6
 
 
@@ -81,7 +81,7 @@ def test_wraps_only_of_polylines_shorter_than_the_best_free_start(monkeypatch) -
 
     monkeypatch.setattr(warm_start, "wrap", wrap)
     paths = warm_start.start_paths(problem)
-    fits = np.array([warm_start.fit(problem.family, p.polyline, refine=False) for p in paths])
+    fits = np.array([warm_start.fit(problem.family, p.polyline, evaluations=0) for p in paths])
     ev = problem.evaluate(fits)
     free.extend(ev.length[ev.feasible].tolist())
     warm_start.starts(problem)

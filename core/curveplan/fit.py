@@ -26,7 +26,7 @@ FIT_POINTS = 101
 REPARAMETERIZATIONS = 6
 
 
-def fit(family: PathFamily, polyline: Any, refine: bool = True) -> np.ndarray:
+def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray:
     """The decision variables (k,) of *family*'s curve closest to *polyline* (V, d), a route from the start
     to the goal, in the least-squares sense; within the bounds.
 
@@ -34,18 +34,19 @@ def fit(family: PathFamily, polyline: Any, refine: bool = True) -> np.ndarray:
     ``family.fit_at`` matches the curve's points at as many equally spaced parameters t to them (an exact
     linear solve for the linear families); then the decision variables x and one curve parameter u_i per
     target are refined together, minimizing sum_i |C_x(u_i) - Q_i|^2 by scipy.optimize.least_squares (x within
-    the bounds, u in [0, 1]; in the Jacobian residual i depends on x and u_i alone, by dC/du; at most 300
-    evaluations), from the start of :func:`_start` and, unless that fits every target, also from u = t; the
-    better end is kept. Refining u makes the fit independent of how the family parametrizes its curves, so a
-    curve of the family sampled as a polyline is fitted back to itself; fitting x alone, alternating with
-    moving each u_i to its target's foot (Hoschek's parameter correction), converges far more slowly.
+    the bounds, u in [0, 1]; in the Jacobian residual i depends on x and u_i alone, by dC/du; at most
+    *evaluations* evaluations), from the start of :func:`_start` and, unless that fits every target, also
+    from u = t; the better end is kept. Refining u makes the fit independent of how the family parametrizes
+    its curves, so a curve of the family sampled as a polyline is fitted back to itself; fitting x alone,
+    alternating with moving each u_i to its target's foot (Hoschek's parameter correction), converges far more slowly.
 
-    With ``refine=False`` the fit stops at that start: linear least squares at fixed parameters, then a few
+    With ``evaluations=0`` the fit stops at that start: linear least squares at fixed parameters, then a few
     re-parameterizations (:data:`REPARAMETERIZATIONS` rounds of :func:`_start`), some 5-20 ms for the linear
-    families against 0.1-1 s for the joint refinement (its dense SVD per step). That is what the warm start
-    uses (:func:`curveplan.warm_start.starts`): its fits are starting points that the repair and the search
-    move anyway (what that costs in quality: docs/warm-start.md, "At scale"). It does not always fit a curve
-    of the family back to itself.
+    families; it does not always fit a curve of the family back to itself. The warm start
+    (:func:`curveplan.warm_start.starts`) refines its fits for :data:`curveplan.warm_start.FIT_EVALUATIONS`
+    evaluations (the refinement's dense SVD per step makes each one dear; on gen/corridor-1 the fits' lengths
+    were those of the full refinement to four decimals): fits without any refinement left the searches in
+    worse basins on gen/corridor-1 and paper/combination-1 (docs/warm-start.md, "At scale").
 
     :raises ValueError: *polyline* is not (V, d) with V >= 2 finite points and a positive length.
     """
@@ -60,7 +61,7 @@ def fit(family: PathFamily, polyline: Any, refine: bool = True) -> np.ndarray:
     free = lower < upper  # least_squares wants lower < upper; a variable with lower == upper stays there
     x0 = np.where(free, np.clip(family.fit_at(t, target), lower, upper), lower)
     m = int(free.sum())
-    if not refine:
+    if evaluations <= 0:
         return np.clip(_start(family, x0, t.copy(), target, free)[0], lower, upper)
     bounds = (np.concatenate([lower[free], np.zeros(n - 2)]), np.concatenate([upper[free], np.ones(n - 2)]))
 
@@ -86,7 +87,7 @@ def fit(family: PathFamily, polyline: Any, refine: bool = True) -> np.ndarray:
 
         z0 = np.clip(np.concatenate([x[free], u[inner]]), *bounds)
         solved = least_squares(residuals, z0, jac=jacobian, bounds=bounds, xtol=1e-12, ftol=1e-12, gtol=1e-12,
-                               max_nfev=300)
+                               max_nfev=evaluations)
         unpack(solved.x)
         return float(np.abs(solved.fun).max()), x
 

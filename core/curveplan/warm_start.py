@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
 __all__ = ["starts", "start_paths", "homotopy_paths", "repair", "HOMOTOPY_CLASSES", "START_MARGINS",
            "REPAIR_EVALUATIONS", "REPAIR_BUDGET", "WRAP_GAIN",
-           "WRAP_MISSES"]
+           "WRAP_MISSES", "FIT_EVALUATIONS"]
 
 #: How many homotopy classes' shortest paths :func:`starts` fits (per margin).
 HOMOTOPY_CLASSES = 4
@@ -41,6 +41,9 @@ REPAIR_EVALUATIONS = 100
 #: The most evaluations :func:`starts` spends on repairs in all (the shortest colliding starts first): each
 #: evaluation is one route's continuous test, a few milliseconds among 100 obstacles.
 REPAIR_BUDGET = 400
+
+#: The most evaluations of each joint refinement of a warm-start fit (:func:`curveplan.fit.fit`; 300 there).
+FIT_EVALUATIONS = 30
 
 #: A fit that violates nothing and is at most this much longer than its polyline (relative) is not wrapped.
 WRAP_GAIN = 0.005
@@ -72,11 +75,12 @@ def starts(problem: RouteProblem) -> np.ndarray:
     """What ``[optimizer] init = "shortest-path"`` draws around (M, k), computed once per problem: for each
     shortest polyline of :func:`start_paths` (up to :data:`HOMOTOPY_CLASSES` distinct homotopy classes for the
     required clearance plus each of :data:`START_MARGINS` of the extent, then for the clearance alone) the
-    family's fit (:func:`curveplan.fit.fit` without its joint refinement: linear least squares at fixed
-    parameters and a few re-parameterizations), and its wrap (:func:`~curveplan.wrap.wrap`, the shortest
-    curve that passes the polyline's bends on their outer side) where the wrap pays (:func:`_wraps`); the
-    colliding ones repaired, shortest first, within :data:`REPAIR_BUDGET` evaluations in all. Ordered
-    collision-free first, shortest first; a start equal to an earlier one is left out.
+    family's fit (:func:`curveplan.fit.fit`: linear least squares at fixed parameters, a few
+    re-parameterizations, then at most :data:`FIT_EVALUATIONS` evaluations of the joint refinement), and its
+    wrap (:func:`~curveplan.wrap.wrap`, the shortest curve that passes the polyline's bends on their outer
+    side) where the wrap pays (:func:`_wraps`); the colliding ones repaired, shortest first, within
+    :data:`REPAIR_BUDGET` evaluations in all. Ordered collision-free first, shortest first; a start equal to
+    an earlier one is left out.
 
     The wraps are there because the closest curve is not the shortest one of its class where the family
     cannot follow the polyline: round the tip of paper/curve-two-lines the cubic fits of the shortest class
@@ -93,13 +97,14 @@ def starts(problem: RouteProblem) -> np.ndarray:
     :data:`REPAIR_EVALUATIONS` evaluations each and :data:`REPAIR_BUDGET` in all, not counted in any run's
     budget: like the shortest paths and the fits they are paid once per problem, in its warm-start time).
 
-    Issue 22 made the fits linear, the wraps conditional and the repairs budgeted: among 100 obstacles they
-    had cost 30-90 s per problem against a search of 0.2-2 s at 20 x 25 (docs/warm-start.md, "At scale")."""
+    Issue 22 cut the fits' refinement short (30 evaluations instead of up to 300), made the wraps conditional
+    and the repairs budgeted: among 100 obstacles they had cost 30-90 s per problem against a search of 0.2-2
+    s at 20 x 25 (docs/warm-start.md, "At scale")."""
     if problem in _STARTS:
         return _STARTS[problem]
     family = problem.family
     paths = start_paths(problem)
-    fits = np.array([fit(family, p.polyline, refine=False) for p in paths]).reshape(len(paths), problem.n_var)
+    fits = np.array([fit(family, p.polyline, FIT_EVALUATIONS) for p in paths]).reshape(len(paths), problem.n_var)
     out = np.concatenate([fits, _wraps(problem, paths, fits)])
     out = out[np.sort(np.unique(out, axis=0, return_index=True)[1])]
     ev = problem.evaluate(out)
