@@ -125,13 +125,3 @@ def test_the_same_problem_gives_the_same_starts() -> None:
     warm_start.homotopy_paths.cache_clear()
     np.testing.assert_array_equal(first, warm_start.starts(two))
 
-
-def test_no_more_wraps_after_a_few_that_collide(monkeypatch) -> None:
-    """Among combination-1's obstacles every fit collides; when every wrap collides too (here: the wrap
-    returns its colliding fit), only the first WRAP_MISSES polylines are wrapped."""
-    calls: list[Any] = []
-    monkeypatch.setattr(warm_start, "wrap", lambda *args: calls.append(args) or args[2])
-    problem = _combination_1()
-    assert len(warm_start.start_paths(problem)) > warm_start.WRAP_MISSES
-    warm_start.starts(problem)
-    assert len(calls) == warm_start.WRAP_MISSES

@@ -42,11 +42,9 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
 
     With ``evaluations=0`` the fit stops at that start: linear least squares at fixed parameters, then a few
     re-parameterizations (:data:`REPARAMETERIZATIONS` rounds of :func:`_start`), some 5-20 ms for the linear
-    families; it does not always fit a curve of the family back to itself. The warm start
-    (:func:`curveplan.warm_start.starts`) refines its fits for :data:`curveplan.warm_start.FIT_EVALUATIONS`
-    evaluations (the refinement's dense SVD per step makes each one dear; on gen/corridor-1 the fits' lengths
-    were those of the full refinement to four decimals): fits without any refinement left the searches in
-    worse basins on gen/corridor-1 and paper/combination-1 (docs/warm-start.md, "At scale").
+    families; it does not always fit a curve of the family back to itself, and the warm start's searches
+    ended in worse basins from such fits (on gen/corridor-1 and paper/combination-1; with 10 evaluations on
+    corridor-1 too: docs/warm-start.md, "At scale"), so the warm start keeps the full refinement.
 
     :raises ValueError: *polyline* is not (V, d) with V >= 2 finite points and a positive length.
     """

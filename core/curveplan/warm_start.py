@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
 __all__ = ["starts", "start_paths", "homotopy_paths", "repair", "HOMOTOPY_CLASSES", "START_MARGINS",
            "REPAIR_EVALUATIONS", "REPAIR_BUDGET", "WRAP_GAIN",
-           "WRAP_MISSES", "FIT_EVALUATIONS"]
+           "FIT_EVALUATIONS"]
 
 #: How many homotopy classes' shortest paths :func:`starts` fits (per margin).
 HOMOTOPY_CLASSES = 4
@@ -42,14 +42,12 @@ REPAIR_EVALUATIONS = 100
 #: evaluation is one route's continuous test, a few milliseconds among 100 obstacles.
 REPAIR_BUDGET = 400
 
-#: The most evaluations of each joint refinement of a warm-start fit (:func:`curveplan.fit.fit`; 300 there).
-FIT_EVALUATIONS = 30
+#: The most evaluations of each joint refinement of a warm-start fit (:func:`curveplan.fit.fit`'s own
+#: default: a shorter refinement, or none, left the searches in worse basins; docs/warm-start.md, "At scale").
+FIT_EVALUATIONS = 300
 
 #: A fit that violates nothing and is at most this much longer than its polyline (relative) is not wrapped.
 WRAP_GAIN = 0.005
-
-#: After this many wraps in a row that collide, :func:`starts` wraps no more polylines.
-WRAP_MISSES = 3
 
 #: :func:`starts` of each problem alive, computed once per problem (a run cache's problem serves many seeds).
 _STARTS: weakref.WeakKeyDictionary[RouteProblem, np.ndarray] = weakref.WeakKeyDictionary()
@@ -97,9 +95,8 @@ def starts(problem: RouteProblem) -> np.ndarray:
     :data:`REPAIR_EVALUATIONS` evaluations each and :data:`REPAIR_BUDGET` in all, not counted in any run's
     budget: like the shortest paths and the fits they are paid once per problem, in its warm-start time).
 
-    Issue 22 cut the fits' refinement short (30 evaluations instead of up to 300), made the wraps conditional
-    and the repairs budgeted: among 100 obstacles they had cost 30-90 s per problem against a search of 0.2-2
-    s at 20 x 25 (docs/warm-start.md, "At scale")."""
+    Issue 22 made the wraps conditional and the repairs budgeted: among 100 obstacles they had cost 50 s per
+    problem and more against a search of 1-8 s at 20 x 25 (docs/warm-start.md, "At scale")."""
     if problem in _STARTS:
         return _STARTS[problem]
     family = problem.family
@@ -127,23 +124,17 @@ def _wraps(problem: RouteProblem, paths: list[ShortestPath], fits: np.ndarray) -
     length, nor where the polyline is longer than the shortest collision-free start so far (the fits, and the
     wraps before it). A wrap passes the polyline's bends on their outer side, so it is no shorter than the
     polyline (the taut string round those bends): it would be neither much shorter than its fit nor shorter
-    than that start. After :data:`WRAP_MISSES` wraps in a row that collide the rest are left out: the family
-    does not go round these polylines' bends clear of the obstacles (a cubic among 100 circles), and each
-    wrap of a polyline with many bends costs a second or more there."""
+    than that start."""
     family = problem.family
     ev = problem.evaluate(fits)
     best = float(ev.length[ev.feasible].min()) if ev.feasible.any() else np.inf
     out = []
-    misses = 0
     for i in np.argsort([p.length for p in paths], kind="stable"):
         path = paths[i]
         if (ev.feasible[i] and ev.length[i] <= (1.0 + WRAP_GAIN) * path.length) or path.length >= best:
             continue
-        if misses >= WRAP_MISSES:
-            break
         out.append(wrap(family, path.polyline, fits[i]))
         wrapped = problem.evaluate(out[-1][None])
-        misses = 0 if wrapped.feasible[0] else misses + 1
         if wrapped.feasible[0]:
             best = min(best, float(wrapped.length[0]))
     return np.array(out).reshape(len(out), problem.n_var)
