@@ -6,8 +6,9 @@ margins (``warm_start.start_paths``), then ``warm_start.starts``, split into its
 (timed by wrapping the functions ``starts`` calls; the rest of ``starts`` is its batched evaluations); then
 one run at the paper's budget (GWO, population 20, 25 iterations, seed 0, cubic Bezier or the 6-point
 B-spline, 700 samples, default checker and test) whose ``search_seconds + polish_seconds`` is the search's
-own time, and whether its route was verified and its ratio. ``--code DIR`` runs the children on another
-tree's ``core`` and ``plugins`` (``git archive COMMIT | tar -x -C DIR``: the code before this change).
+own time, and whether its route was verified and its ratio. ``--code DIR,...`` runs the children on other
+trees' ``core`` and ``plugins`` (``git archive COMMIT core plugins | tar -x -C DIR``: the code before this
+change), each scene with each tree in turn, so that the rows of one scene share the machine's load.
 
 The scenes: the paper's seven, fields of 100 circles and of 100 pentagons (``visibility_scale.field(kind, 0,
 seed=1, count=100)``), and a 10,000-vertex field of 2,000 pentagons; each child has ``--cap`` seconds.
@@ -77,6 +78,7 @@ def _timed(module: Any, names: tuple[str, ...], spent: dict[str, float]) -> Iter
                 return call(*args, **kwargs)
             finally:
                 spent[name] = spent.get(name, 0.0) + time.perf_counter() - started
+                spent[name + " calls"] = spent.get(name + " calls", 0) + 1
         return timed
 
     for name, call in saved.items():
@@ -114,6 +116,7 @@ def child(scene: str) -> dict[str, Any]:
         found = warm_start.starts(problem)
     out["starts_s"] = time.perf_counter() - started
     out["fits_s"], out["wraps_s"], out["repairs_s"] = (spent.get(n, 0.0) for n in ("fit", "wrap", repair))
+    out["wraps"] = int(spent.get("wrap calls", 0))
     ev = problem.evaluate(found)
     out["starts"], out["free_starts"] = len(found), int(ev.feasible.sum())
     out["best_start"] = float(ev.length[ev.feasible].min() / bound) if ev.feasible.any() else None
@@ -140,21 +143,26 @@ def _run_child(scene: str, cap: float, code: str | None) -> dict[str, Any] | Non
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def timing(cap: float, code: str | None, scenes: tuple[str, ...]) -> None:
+def timing(cap: float, codes: list[str | None], scenes: tuple[str, ...]) -> None:
+    """Each scene with each tree in turn (the rows of one scene run back to back, under the same load)."""
     print(f"Made by `python benchmarks/warm_start_scale.py time --cap {cap:g}"
-          f"{' --code ' + code if code else ''}`: one fresh process per scene; seconds.\n")
-    print("| scene | obstacles | lower bound | classes | fits | wraps | repairs | warm start + bound | "
-          "search (20 x 25) | ratio | starts (free) |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+          f"{' --code ' + ','.join(c or '.' for c in codes) if codes != [None] else ''}`: one fresh process per "
+          "scene and tree; seconds.\n")
+    print("| scene | code | obstacles | lower bound | classes | fits | wraps (count) | repairs | warm start + bound "
+          "| search (20 x 25) | warm start / search | ratio | starts (free) |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for scene in scenes:
-        row = _run_child(scene, cap, code)
-        if row is None:
-            print(f"| {scene} | | | | | | | > {cap:g} | | | |", flush=True)
-            continue
-        ratio = "-" if row["ratio"] is None else f"{row['ratio']:.4f}"
-        print(f"| {scene} | {row['obstacles']} | {row['bound_s']:.3f} | {row['classes_s']:.3f} | "
-              f"{row['fits_s']:.3f} | {row['wraps_s']:.3f} | {row['repairs_s']:.3f} | {row['warm_s']:.3f} | "
-              f"{row['search_s']:.3f} | {ratio} | {row['starts']} ({row['free_starts']}) |", flush=True)
+        for code in codes:
+            name = os.path.basename(code.rstrip("/")) if code else "this tree"
+            row = _run_child(scene, cap, code)
+            if row is None:
+                print(f"| {scene} | {name} | | | | | | | > {cap:g} | | | | |", flush=True)
+                continue
+            ratio = "-" if row["ratio"] is None else f"{row['ratio']:.4f}"
+            print(f"| {scene} | {name} | {row['obstacles']} | {row['bound_s']:.3f} | {row['classes_s']:.3f} | "
+                  f"{row['fits_s']:.3f} | {row['wraps_s']:.3f} ({row.get('wraps', '?')}) | {row['repairs_s']:.3f} | "
+                  f"{row['warm_s']:.3f} | {row['search_s']:.3f} | {row['warm_s'] / row['search_s']:.1f} | {ratio} | "
+                  f"{row['starts']} ({row['free_starts']}) |", flush=True)
 
 
 def quality(seeds: int, names: str | None, budgets: tuple[tuple[int, int], ...]) -> None:
@@ -190,7 +198,8 @@ def main() -> None:
     parser.add_argument("what", nargs="?", default="time", choices=("time", "quality"))
     parser.add_argument("--child", help=argparse.SUPPRESS)
     parser.add_argument("--cap", type=float, default=600.0)
-    parser.add_argument("--code", help="run the children on this tree's core and plugins")
+    parser.add_argument("--code", help="run the children on these trees' core and plugins (comma-separated; "
+                        "'.' is this tree), each scene with each in turn")
     parser.add_argument("--scenes", help="comma-separated scenes (default: all of SCENES)")
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--cases", help="comma-separated case names (quality)")
@@ -200,7 +209,8 @@ def main() -> None:
     if args.child:
         print(json.dumps(child(args.child)))
     elif args.what == "time":
-        timing(args.cap, args.code, tuple(args.scenes.split(",")) if args.scenes else SCENES)
+        codes: list[str | None] = [None if c == "." else c for c in args.code.split(",")] if args.code else [None]
+        timing(args.cap, codes, tuple(args.scenes.split(",")) if args.scenes else SCENES)
     else:
         budgets = tuple(tuple(int(v) for v in b.split("x")) for b in args.budgets.split(","))
         quality(args.seeds, args.cases, budgets)  # type: ignore[arg-type]
