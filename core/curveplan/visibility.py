@@ -262,22 +262,26 @@ class Visibility:
             r, c = slice(r0, r1), slice(r0 + 1, m)
             dx = x[None, c] - x[r, None]
             dy = y[None, c] - y[r, None]
+            upper = np.arange(r0 + 1, m)[None, :] > np.arange(r0, r1)[:, None]
+            if math.isfinite(reach):
+                # the ellipse first, on the whole block (a narrow one drops most pairs), then the tangents
+                # on the pairs left: the same pairs, in the same order, as the tangents first
+                near = np.hypot(dx, dy) + np.minimum(ds[inside[r], None] + dg[inside[c]][None, :],
+                                                     ds[inside[c]][None, :] + dg[inside[r], None]) <= reach
+                a, b = np.nonzero(near & upper)
+                pdx, pdy = dx[a, b], dy[a, b]
+                a += r0
+                b += r0 + 1
+            else:
+                a, b = np.nonzero(upper)
+                pdx, pdy = dx[a, b], dy[a, b]
+                a += r0
+                b += r0 + 1
             # tangent at the row's node (towards the column's) and at the column's (the reverse direction:
             # both of its cross products change sign, their product does not)
-            keep = ((dx * by[r, None] - dy * bx[r, None]) * (dx * ay[r, None] - dy * ax[r, None]) >= 0.0) | \
-                ~corner[r, None]
-            keep &= ((dx * by[None, c] - dy * bx[None, c]) * (dx * ay[None, c] - dy * ax[None, c]) >= 0.0) | \
-                ~corner[None, c]
-            keep &= np.arange(r0 + 1, m)[None, :] > np.arange(r0, r1)[:, None]
-            a, b = np.nonzero(keep)
-            a += r0
-            b += r0 + 1
-            i, j = inside[a], inside[b]
-            if math.isfinite(reach):
-                d = np.hypot(x[b] - x[a], y[b] - y[a])
-                near = d + np.minimum(ds[i] + dg[j], ds[j] + dg[i]) <= reach
-                i, j = i[near], j[near]
-            yield i, j
+            keep = ((pdx * by[a] - pdy * bx[a]) * (pdx * ay[a] - pdy * ax[a]) >= 0.0) | ~corner[a]
+            keep &= ((pdx * by[b] - pdy * bx[b]) * (pdx * ay[b] - pdy * ax[b]) >= 0.0) | ~corner[b]
+            yield inside[a[keep]], inside[b[keep]]
             r0 = r1
 
     def _free(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
