@@ -125,3 +125,25 @@ def test_the_same_problem_gives_the_same_starts() -> None:
     warm_start.homotopy_paths.cache_clear()
     np.testing.assert_array_equal(first, warm_start.starts(two))
 
+
+
+def test_a_free_straight_route_is_the_one_start_and_no_class_is_searched(monkeypatch) -> None:
+    """Where the straight segment keeps the clearance, no route is shorter: the warm start is the family's
+    straight curve alone, found without the homotopy classes (which would cost the most on a large map)."""
+    def no_classes(*args: Any) -> Any:
+        raise AssertionError("the classes were searched")
+
+    monkeypatch.setattr(warm_start, "homotopy_paths", no_classes)
+    scenario = {"bounds": [0, 10, 0, 10], "start": [1, 1], "goal": [9, 8],
+                "obstacles": [{"kind": "circle", "center": [2.0, 7.0], "radius": 1.0},
+                              {"kind": "rectangle", "x": [6.0, 9.0], "y": [1.0, 3.0]}]}
+    for family in ({"family": "bezier"}, {"family": "bspline", "control_points": 6}):
+        problem = curveplan.build_problem({"scenario": scenario, "path": family, "optimizer": {"name": "gwo"}})
+        found = warm_start.starts(problem)
+        assert len(found) == 1 and problem.evaluate(found).feasible[0]
+        assert problem.family.length(found)[0] == pytest.approx(np.hypot(8.0, 7.0), rel=1e-9)
+    # a circle on the segment: the classes are searched (here: refused by the stand-in)
+    scenario["obstacles"].append({"kind": "circle", "center": [5.0, 4.5], "radius": 0.5})
+    problem = curveplan.build_problem({"scenario": scenario, "optimizer": {"name": "gwo"}})
+    with pytest.raises(AssertionError, match="classes were searched"):
+        warm_start.starts(problem)

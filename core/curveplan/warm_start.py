@@ -99,11 +99,16 @@ def starts(problem: RouteProblem) -> np.ndarray:
     budget: like the shortest paths and the fits they are paid once per problem, in its warm-start time).
 
     Issue 22 made the wraps conditional and the repairs budgeted: among 100 obstacles they had cost 50 s per
-    problem and more against a search of 1-8 s at 20 x 25 (docs/warm-start.md, "At scale")."""
+    problem and more against a search of 1-8 s at 20 x 25 (docs/warm-start.md, "At scale"). Where the
+    family's straight curve is feasible it is the one start, and nothing else is computed (the optimum: no
+    route is shorter than the straight segment)."""
     if problem in _STARTS:
         return _STARTS[problem]
     family = problem.family
     planned = problem.model.plan_polylines(problem.scenario)  # a model's own planner (a robot's joint space)
+    if planned is None and (straight := _straight_start(problem)) is not None:
+        _STARTS[problem] = straight
+        return straight
     if planned is None:
         paths = start_paths(problem)
         fits = np.array([fit(family, p.polyline, FIT_EVALUATIONS) for p in paths]).reshape(len(paths), problem.n_var)
@@ -123,6 +128,20 @@ def starts(problem: RouteProblem) -> np.ndarray:
     ev = problem.evaluate(out)
     _STARTS[problem] = out = out[np.lexsort((ev.length, ~ev.feasible))]
     return out
+
+
+def _straight_start(problem: RouteProblem) -> np.ndarray | None:
+    """The family's straight curve from start to goal (1, k) when it is feasible, else None. No curve is
+    shorter than the straight segment, so where it is free it is the optimum and the one start: the classes,
+    fits, wraps and repairs are skipped (on a street map's open queries they cost 3-78 s of CPU against a
+    search of a second: docs/real-maps.md)."""
+    ends = np.array([problem.scenario.start, problem.scenario.goal], dtype=float)
+    x = fit(problem.family, ends, FIT_EVALUATIONS)[None]
+    ev = problem.evaluate(x)
+    straight = float(np.linalg.norm(ends[1] - ends[0]))
+    if ev.feasible[0] and ev.length[0] <= straight * (1.0 + 1e-9):
+        return x
+    return None
 
 
 def _wraps(problem: RouteProblem, paths: list[ShortestPath], fits: np.ndarray) -> np.ndarray:
