@@ -15,12 +15,14 @@ import html
 import mimetypes
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 from urllib.parse import unquote, urlsplit
 
-from markdown_it import MarkdownIt
-from markdown_it.token import Token
-
 from ..output import write_atomic
+
+if TYPE_CHECKING:
+    from markdown_it import MarkdownIt
+    from markdown_it.token import Token
 
 __all__ = ["render_html", "write_html"]
 
@@ -90,6 +92,8 @@ _SCRIPT = r"""
 
 def _parser() -> MarkdownIt:
     """CommonMark with pipe tables; raw HTML in the markdown is shown as text, never passed through."""
+    from markdown_it import MarkdownIt  # here, not at the top: importing curveplan should not load it
+
     return MarkdownIt("commonmark", {"html": False}).enable("table")
 
 
