@@ -147,3 +147,21 @@ def test_a_free_straight_route_is_the_one_start_and_no_class_is_searched(monkeyp
     problem = curveplan.build_problem({"scenario": scenario, "optimizer": {"name": "gwo"}})
     with pytest.raises(AssertionError, match="classes were searched"):
         warm_start.starts(problem)
+
+
+def test_a_straight_route_through_a_thin_wall_between_samples_is_not_the_start(monkeypatch) -> None:
+    """With the samples test a straight curve may slip through a thin wall between two samples: it passes that
+    test, fails the verification, and is not taken as the one start (the classes are searched)."""
+    def no_classes(*args: Any) -> Any:
+        raise AssertionError("the classes were searched")
+
+    monkeypatch.setattr(warm_start, "homotopy_paths", no_classes)
+    scenario = {"bounds": [0, 10, 0, 10], "start": [1, 1], "goal": [9, 8],
+                "obstacles": [{"kind": "rectangle", "x": [5.0, 5.001], "y": [3.0, 6.0]}]}
+    problem = curveplan.build_problem({"scenario": scenario, "path": {"samples": 20},
+                                       "checker": {"test": "samples"}, "optimizer": {"name": "gwo"}})
+    ends = np.array([scenario["start"], scenario["goal"]], dtype=float)
+    straight = warm_start.fit(problem.family, ends)[None]
+    assert problem.evaluate(straight).feasible[0] and not problem.verify(straight)[0][0]
+    with pytest.raises(AssertionError, match="classes were searched"):
+        warm_start.starts(problem)

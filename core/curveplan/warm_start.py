@@ -131,17 +131,19 @@ def starts(problem: RouteProblem) -> np.ndarray:
 
 
 def _straight_start(problem: RouteProblem) -> np.ndarray | None:
-    """The family's straight curve from start to goal (1, k) when it is feasible, else None. No curve is
-    shorter than the straight segment, so where it is free it is the optimum and the one start: the classes,
-    fits, wraps and repairs are skipped (on a street map's open queries they cost 3-78 s of CPU against a
+    """The family's straight curve from start to goal (1, k) when it is feasible (and verified), else None. No
+    curve is shorter than the straight segment, so where it is free it is the optimum and the one start: the
+    classes, fits, wraps and repairs are skipped (on a street map's open queries they cost 3-78 s of CPU against a
     search of a second: docs/real-maps.md)."""
     ends = np.array([problem.scenario.start, problem.scenario.goal], dtype=float)
     x = fit(problem.family, ends, FIT_EVALUATIONS)[None]
     ev = problem.evaluate(x)
     straight = float(np.linalg.norm(ends[1] - ends[0]))
-    if ev.feasible[0] and ev.length[0] <= straight * (1.0 + 1e-9):
-        return x
-    return None
+    if not (ev.feasible[0] and ev.length[0] <= straight * (1.0 + 1e-9)):
+        return None
+    # the samples test may pass a segment through a thin obstacle between two samples: the curve must also
+    # pass the independent verification where there is one
+    return x if not problem.can_verify or bool(problem.verify(x)[0][0]) else None
 
 
 def _wraps(problem: RouteProblem, paths: list[ShortestPath], fits: np.ndarray) -> np.ndarray:
