@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -28,16 +28,22 @@ from curveplan.warm_start import HOMOTOPY_CLASSES
 VERTICES = (10, 100, 1000)
 
 
+def grid_cells(count: int, rng: np.random.Generator) -> Iterator[tuple[np.ndarray, float]]:
+    """The centres of *count* cells of a square grid over (0.5, 9.5)^2, each moved at random within 0.15 cell
+    widths, with the cell width: drawn one at a time, so that a caller may draw more between two cells."""
+    side = math.ceil(math.sqrt(count))
+    cell = 9.0 / side
+    for index in range(count):
+        row, col = divmod(index, side)
+        yield 0.5 + cell * (np.array([col, row]) + 0.5) + rng.uniform(-0.15, 0.15, 2) * cell, cell
+
+
 def pentagons(count: int, seed: int = 0) -> dict[str, Any]:
     """A scenario table of *count* regular pentagons, one per cell of a square grid over (0.5, 9.5)^2, each
     of radius 0.3 cell widths, rotated and moved within its cell at random (so they never overlap)."""
     rng = np.random.default_rng(seed)
-    side = math.ceil(math.sqrt(count))
-    cell = 9.0 / side
     obstacles = []
-    for index in range(count):
-        row, col = divmod(index, side)
-        centre = 0.5 + cell * (np.array([col, row]) + 0.5) + rng.uniform(-0.15, 0.15, 2) * cell
+    for centre, cell in grid_cells(count, rng):
         angles = rng.uniform(0, 2 * np.pi) + np.arange(5) * 2 * np.pi / 5
         vertices = centre + 0.3 * cell * np.column_stack([np.cos(angles), np.sin(angles)])
         obstacles.append({"kind": "polygon", "vertices": vertices.round(6).tolist()})

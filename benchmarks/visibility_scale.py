@@ -39,7 +39,7 @@ import time
 from typing import Any
 
 import numpy as np
-from shortest_path import pentagons  # the sibling benchmark's scene generator
+from shortest_path import grid_cells, pentagons  # the sibling benchmark's scene generators
 
 SIZES = (100, 1_000, 10_000, 100_000)
 METHODS = ("curveplan", "curveplan-4-classes", "before-issue-22", "extremitypathfinder", "pyvisgraph")
@@ -66,14 +66,8 @@ def field(kind: str, vertices: int, seed: int = 0, count: int | None = None) -> 
             count = max(1, round(vertices / _circle_vertices(radius, tolerance)))
     if kind != "circles":
         return pentagons(count, seed)  # the sibling benchmark's field, the same draws
-    rng = np.random.default_rng(seed)
-    side = math.ceil(math.sqrt(count))
-    cell = 9.0 / side
-    obstacles = []
-    for index in range(count):
-        row, col = divmod(index, side)
-        centre = 0.5 + cell * (np.array([col, row]) + 0.5) + rng.uniform(-0.15, 0.15, 2) * cell
-        obstacles.append({"kind": "circle", "center": centre.round(6).tolist(), "radius": 0.3 * cell})
+    obstacles = [{"kind": "circle", "center": centre.round(6).tolist(), "radius": 0.3 * cell}
+                 for centre, cell in grid_cells(count, np.random.default_rng(seed))]
     return {"bounds": [0, 10, 0, 10], "start": [0.1, 0.1], "goal": [9.9, 9.9], "obstacles": obstacles}
 
 
