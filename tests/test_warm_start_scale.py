@@ -127,13 +127,15 @@ def test_the_same_problem_gives_the_same_starts() -> None:
 
 
 
+def _no_classes(*args: Any) -> Any:
+    """A stand-in for warm_start.homotopy_paths that says the classes were searched."""
+    raise AssertionError("the classes were searched")
+
+
 def test_a_free_straight_route_is_the_one_start_and_no_class_is_searched(monkeypatch) -> None:
     """Where the straight segment keeps the clearance, no route is shorter: the warm start is the family's
     straight curve alone, found without the homotopy classes (which would cost the most on a large map)."""
-    def no_classes(*args: Any) -> Any:
-        raise AssertionError("the classes were searched")
-
-    monkeypatch.setattr(warm_start, "homotopy_paths", no_classes)
+    monkeypatch.setattr(warm_start, "homotopy_paths", _no_classes)
     scenario = {"bounds": [0, 10, 0, 10], "start": [1, 1], "goal": [9, 8],
                 "obstacles": [{"kind": "circle", "center": [2.0, 7.0], "radius": 1.0},
                               {"kind": "rectangle", "x": [6.0, 9.0], "y": [1.0, 3.0]}]}
@@ -152,10 +154,7 @@ def test_a_free_straight_route_is_the_one_start_and_no_class_is_searched(monkeyp
 def test_a_straight_route_through_a_thin_wall_between_samples_is_not_the_start(monkeypatch) -> None:
     """With the samples test a straight curve may slip through a thin wall between two samples: it passes that
     test, fails the verification, and is not taken as the one start (the classes are searched)."""
-    def no_classes(*args: Any) -> Any:
-        raise AssertionError("the classes were searched")
-
-    monkeypatch.setattr(warm_start, "homotopy_paths", no_classes)
+    monkeypatch.setattr(warm_start, "homotopy_paths", _no_classes)
     scenario = {"bounds": [0, 10, 0, 10], "start": [1, 1], "goal": [9, 8],
                 "obstacles": [{"kind": "rectangle", "x": [5.0, 5.001], "y": [3.0, 6.0]}]}
     problem = curveplan.build_problem({"scenario": scenario, "path": {"samples": 20},
