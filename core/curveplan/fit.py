@@ -24,6 +24,11 @@ FIT_POINTS = 101
 
 #: How many rounds of re-parameterization :func:`fit` starts from (each two linear fits).
 REPARAMETERIZATIONS = 6
+LAMBDA0 = 1e-3
+
+#: How many times :func:`fit` restarts a joint refinement from the targets' global foot points
+#: (:func:`_recovered`) at most.
+RECOVERIES = 5
 
 
 def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray:
@@ -48,46 +53,23 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
 
     :raises ValueError: *polyline* is not (V, d) with V >= 2 finite points and a positive length.
     """
-    from scipy.optimize import least_squares
-
     n = FIT_POINTS
     t = np.linspace(0.0, 1.0, n)
     target = arc_length_points(polyline, t, family.scenario.dim)
-    d = target.shape[1]
-    inner = slice(1, -1)  # u_0 = 0 and u_(n-1) = 1: the curve's ends are the polyline's
     lower, upper = family.lower, family.upper
     free = lower < upper  # least_squares wants lower < upper; a variable with lower == upper stays there
     x0 = np.where(free, np.clip(family.fit_at(t, target), lower, upper), lower)
-    m = int(free.sum())
     if evaluations <= 0:
         return np.clip(_start(family, x0, t.copy(), target, free)[0], lower, upper)
-    bounds = (np.concatenate([lower[free], np.zeros(n - 2)]), np.concatenate([upper[free], np.ones(n - 2)]))
 
     def joint(x: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
-        x, u = x.copy(), u.copy()
-
-        def unpack(z: np.ndarray) -> None:
-            x[free], u[inner] = z[:m], z[m:]
-
-        def residuals(z: np.ndarray) -> np.ndarray:
-            unpack(z)
-            return (family.points(x[None], u)[0] - target).ravel()
-
-        def jacobian(z: np.ndarray) -> Any:
-            # residuals (d n,) as x0, y0, x1, y1, ...: each depends on x, by forward differences (one
-            # population of m shifted copies of x); rows d i ... d i + d - 1 on u_i alone, by dC/du
-            unpack(z)
-            shifted, h = shifted_copies(x, free)
-            by_x = ((family.points(shifted, u) - family.points(x[None], u)) / h[:, None, None]).reshape(m, -1).T
-            by_u = np.zeros((n, d, n - 2))
-            by_u[np.arange(1, n - 1), :, np.arange(n - 2)] = family.derivative(x[None], u, 1)[0][inner]
-            return np.hstack([by_x, by_u.reshape(d * n, n - 2)])
-
-        z0 = np.clip(np.concatenate([x[free], u[inner]]), *bounds)
-        solved = least_squares(residuals, z0, jac=jacobian, bounds=bounds, xtol=1e-12, ftol=1e-12, gtol=1e-12,
-                               max_nfev=evaluations)
-        unpack(solved.x)
-        return float(np.abs(solved.fun).max()), x
+        for _ in range(RECOVERIES + 1):
+            x, u = _refine(family, x, u, target, free, evaluations)
+            moved = _recovered(family, x, u, target)
+            if moved is None:
+                break
+            u = moved
+        return float(np.abs(family.points(x[None], u)[0] - target).max()), x
 
     # from the corrected start (_start) and, unless that fits every target to 1e-5 of the extent, also from
     # the plain one (targets at equal arc-length shares matched to equal steps of t); the better end wins:
@@ -97,6 +79,101 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
         best = min(best, joint(x0, t), key=lambda r: r[0])
     x = best[1]
     return np.clip(x, lower, upper)
+
+
+def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
+            evaluations: int) -> tuple[np.ndarray, np.ndarray]:
+    """The joint refinement of :func:`fit`: x (k,) and u (n,) minimizing sum_i |C_x(u_i) - Q_i|^2, x within
+    the bounds (the free ones moving), u_1 ... u_(n-2) in [0, 1] (u_0 = 0 and u_(n-1) = 1 stay), from *x* and
+    *u*, in at most *evaluations* evaluations of the curve's points at trial steps.
+
+    Levenberg-Marquardt steps (the damping lambda times the diagonal of J^T J, lambda divided by 3 after a
+    step that lowers the sum and multiplied by 4 after one that does not), projected onto the bounds: a
+    variable at a bound whose gradient points out of the box is held there for the step (the projected
+    Newton method's active set, Bertsekas 1982). Written here because of the Jacobian's structure, which
+    scipy.optimize.least_squares cannot use: J = [A | T], A (d n, m) the points' derivatives by the m free x
+    (forward differences, one population of shifted copies), T block-diagonal, target i's d rows depending
+    on u_i alone through the tangent C'(u_i). Its normal equations eliminate the u-block exactly (a Schur
+    complement: the diagonal |C'(u_i)|^2), leaving an m x m system, O(n m^2) a step, where least_squares'
+    trf took an SVD of the dense (d n) x (m + n - 2) Jacobian (4.7 ms at m = 4, 93% of the fits' time), and
+    its sparse variant (``tr_solver="lsmr"``) needed three times the CPU time for the same ends
+    (docs/performance.md, "Fits")."""
+    x, u = x.copy(), u.copy()
+    lower, upper = family.lower[free], family.upper[free]
+    m, inner = int(free.sum()), slice(1, -1)
+
+    def residuals(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return family.points(x[None], u)[0] - target  # (n, d)
+
+    r = residuals(x, u)
+    cost = float((r**2).sum())
+    lam, used = LAMBDA0, 1
+    while used < evaluations and cost > 0.0:
+        copies, h = shifted_copies(x, free)
+        A = (family.points(copies, u) - r - target) / h[:, None, None]  # (m, n, d): dC(u_i)/dx_j
+        tangent = family.derivative(x[None], u, 1)[0]  # (n, d)
+        tangent[0] = tangent[-1] = 0.0  # the ends' parameters stay
+        gx = np.einsum("jnd,nd->j", A, r)
+        gu = (tangent * r).sum(axis=1)
+        xf = x[free]
+        # the active set: at a bound, pushed out of the box by the gradient (the step descends along -g)
+        hold_x = ((xf <= lower) & (gx > 0.0)) | ((xf >= upper) & (gx < 0.0))
+        hold_u = ((u <= 0.0) & (gu > 0.0)) | ((u >= 1.0) & (gu < 0.0))
+        A[hold_x] = 0.0
+        tangent[hold_u] = 0.0
+        gx[hold_x], gu[hold_u] = 0.0, 0.0
+        Hxx = np.einsum("jnd,lnd->jl", A, A)
+        Hxu = np.einsum("jnd,nd->jn", A, tangent)  # (m, n)
+        Huu = (tangent**2).sum(axis=1)
+        scale_x = np.maximum(np.diag(Hxx), 1e-12 * max(1.0, float(np.diag(Hxx).max(initial=0.0))))
+        scale_u = np.maximum(Huu, 1e-12 * max(1.0, float(Huu.max())))
+        improved = False
+        while used < evaluations:
+            du_diag = Huu + lam * scale_u
+            S = Hxx + np.diag(lam * scale_x) - (Hxu / du_diag) @ Hxu.T
+            rhs = -gx + Hxu @ (gu / du_diag)
+            dx = np.linalg.lstsq(S, rhs, rcond=None)[0]
+            du = -(gu + Hxu.T @ dx) / du_diag
+            dx[hold_x], du[hold_u] = 0.0, 0.0
+            trial_x = x.copy()
+            trial_x[free] = np.clip(xf + dx, lower, upper)
+            trial_u = u.copy()
+            trial_u[inner] = np.clip(u[inner] + du[inner], 0.0, 1.0)
+            trial_r = residuals(trial_x, trial_u)
+            trial = float((trial_r**2).sum())
+            used += 1
+            if trial < cost:
+                step = max(float(np.abs(trial_x - x).max()), float(np.abs(trial_u - u).max()))
+                done = cost - trial <= 1e-12 * cost or step <= 1e-12 * (1.0 + float(np.abs(x).max()))
+                x, u, r, cost, improved = trial_x, trial_u, trial_r, trial, True
+                lam = max(lam / 3.0, 1e-12)
+                break
+            lam *= 4.0
+            if lam > 1e12:
+                break
+        if not improved or done:
+            break
+    return x, u
+
+
+def _recovered(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray) -> np.ndarray | None:
+    """The parameters *u* (n,) with each target whose nearest point on the curve of *x* (among 2,001 points at
+    equally spaced t, by a k-d tree) is nearer than its point at u_i moved there; None when there is none.
+
+    The joint refinement moves each u_i only down its own target's distance, so a u_i that starts on the wrong
+    side of a bend stays at a local foot point, and x with it (a polynomial of the paper's kind fitted 0.26
+    away from itself, a B-spline 0.14 away with a control point at the bound); restarting from the global
+    foot points leaves such minima."""
+    from scipy.spatial import cKDTree
+
+    grid = np.linspace(0.0, 1.0, 2001)
+    near, index = cKDTree(family.points(x[None], grid)[0]).query(target)
+    now = np.sqrt(((family.points(x[None], u)[0] - target) ** 2).sum(axis=1))
+    better = near < now * (1.0 - 1e-3) - 1e-9 * family.scenario.extent
+    better[0] = better[-1] = False
+    if not better.any():
+        return None
+    return np.where(better, grid[index], u)
 
 
 def _start(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray,
