@@ -76,6 +76,9 @@ def residual(family: Any, x: np.ndarray, polyline: np.ndarray) -> float:
 
 
 def timing(path: str, save: str | None, against: str | None) -> None:
+    import scipy.optimize  # noqa: F401 (imported before the clock starts: the warm start imports both anyway)
+    import scipy.spatial  # noqa: F401
+
     from curveplan.fit import fit
     from curveplan.warm_start import FIT_EVALUATIONS
 

@@ -24,7 +24,12 @@ FIT_POINTS = 101
 
 #: How many rounds of re-parameterization :func:`fit` starts from (each two linear fits).
 REPARAMETERIZATIONS = 6
-LAMBDA0 = 1e-3
+
+#: The relative decrease of the sum of squares below which :func:`_refine` adds the residuals' curvature.
+_NEWTON_FROM = 1e-4
+
+#: How many times as many points of the polyline as targets :func:`_strays` compares the curve with.
+_DENSE = 8
 
 #: How many times :func:`fit` restarts a joint refinement from the targets' global foot points
 #: (:func:`_recovered`) at most.
@@ -62,14 +67,9 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
     if evaluations <= 0:
         return np.clip(_start(family, x0, t.copy(), target, free)[0], lower, upper)
 
-    def joint(x: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
-        for _ in range(RECOVERIES + 1):
-            x, u = _refine(family, x, u, target, free, evaluations)
-            moved = _recovered(family, x, u, target)
-            if moved is None:
-                break
-            u = moved
-        return float(np.abs(family.points(x[None], u)[0] - target).max()), x
+    def joint(x: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        x, u = _descend(family, x, u, target, free, evaluations)
+        return float(np.abs(family.points(x[None], u)[0] - target).max()), x, u
 
     # from the corrected start (_start) and, unless that fits every target to 1e-5 of the extent, also from
     # the plain one (targets at equal arc-length shares matched to equal steps of t); the better end wins:
@@ -77,83 +77,199 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
     best = joint(*_start(family, x0, t.copy(), target, free))
     if best[0] > 1e-5 * family.scenario.extent:
         best = min(best, joint(x0, t), key=lambda r: r[0])
+    if best[0] > 1e-5 * family.scenario.extent and _strays(family, best[1], best[2], target, polyline):
+        # the curve leaves the polyline between two targets, unseen by them: also from the targets matched
+        # to parameters that move slowly at both ends (1 - cos(pi t)) / 2, as a clamped curve's do
+        slow = (1.0 - np.cos(np.pi * t)) / 2.0
+        start = np.where(free, np.clip(family.fit_at(slow, target), lower, upper), lower)
+        best = min(best, joint(start, slow), key=lambda r: r[0])
     x = best[1]
     return np.clip(x, lower, upper)
 
 
-def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
-            evaluations: int) -> tuple[np.ndarray, np.ndarray]:
-    """The joint refinement of :func:`fit`: x (k,) and u (n,) minimizing sum_i |C_x(u_i) - Q_i|^2, x within
-    the bounds (the free ones moving), u_1 ... u_(n-2) in [0, 1] (u_0 = 0 and u_(n-1) = 1 stay), from *x* and
-    *u*, in at most *evaluations* evaluations of the curve's points at trial steps.
+def _descend(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
+             evaluations: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_refine` from *x*, *u*, restarted from the targets' global foot points (:func:`_recovered`)
+    while some target has a nearer one, at most :data:`RECOVERIES` times."""
+    for _ in range(RECOVERIES + 1):
+        x, u = _refine(family, x, u, target, free, evaluations)
+        moved = _recovered(family, x, u, target)
+        if moved is None:
+            break
+        u = moved
+    return x, u
 
-    Levenberg-Marquardt steps (the damping lambda times the diagonal of J^T J, lambda divided by 3 after a
-    step that lowers the sum and multiplied by 4 after one that does not), projected onto the bounds: a
-    variable at a bound whose gradient points out of the box is held there for the step (the projected
-    Newton method's active set, Bertsekas 1982). Written here because of the Jacobian's structure, which
-    scipy.optimize.least_squares cannot use: J = [A | T], A (d n, m) the points' derivatives by the m free x
-    (forward differences, one population of shifted copies), T block-diagonal, target i's d rows depending
-    on u_i alone through the tangent C'(u_i). Its normal equations eliminate the u-block exactly (a Schur
-    complement: the diagonal |C'(u_i)|^2), leaving an m x m system, O(n m^2) a step, where least_squares'
-    trf took an SVD of the dense (d n) x (m + n - 2) Jacobian (4.7 ms at m = 4, 93% of the fits' time), and
-    its sparse variant (``tr_solver="lsmr"``) needed three times the CPU time for the same ends
-    (docs/performance.md, "Fits")."""
+
+def _strays(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, polyline: Any) -> bool:
+    """Whether the curve of *x* strays from *polyline* between two targets: whether one of its points at 7
+    equal steps between some u_i and u_(i+1) is farther from the polyline's points at :data:`_DENSE` times the
+    targets' density (a k-d tree) than twice the larger distance of the two targets plus those points' spacing.
+
+    Such a stray (a hook at an end, a loop between two targets) costs the sum of squares next to nothing: a
+    6-point B-spline fitted to one of the family's own curves, whose last control points were nearly in line
+    with the goal, ran on past the goal along that line and back, 0.14 beyond it, with every target within
+    2e-3 (tests/test_fit.py)."""
+    from scipy.spatial import cKDTree
+
+    n = len(target)
+    dense = arc_length_points(polyline, np.linspace(0.0, 1.0, _DENSE * (n - 1) + 1), family.scenario.dim)
+    spacing = float(np.sqrt(((dense[1] - dense[0]) ** 2).sum()))
+    between = (u[:-1, None] + np.diff(u)[:, None] * np.linspace(0.0, 1.0, 9)[1:-1]).ravel()
+    away = cKDTree(dense).query(family.points(x[None], between)[0])[0].reshape(n - 1, -1).max(axis=1)
+    near = np.sqrt(((family.points(x[None], u)[0] - target) ** 2).sum(axis=1))
+    return bool(np.any(away > 2.0 * np.maximum(near[:-1], near[1:]) + spacing))
+
+
+def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
+            evaluations: int, fixed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The joint refinement of :func:`fit`: x (k,) and u (n,) minimizing sum_i |C_x(u_i) - Q_i|^2, the free x
+    within the bounds, u_1 ... u_(n-2) in [0, 1] (u_0 = 0 and u_(n-1) = 1 stay), from *x* and *u*, in at most
+    *evaluations* evaluations of the curve at trial points.
+
+    Levenberg-Marquardt steps (the damping lambda times the diagonal of the normal matrix, lambda divided by 3
+    after a step that lowers the sum, multiplied by 4 after one that does not) projected onto the bounds, a
+    variable at a bound whose gradient points out of the box held there for the step (the active set of
+    Bertsekas' projected Newton method). Written here for the Jacobian's structure, which
+    scipy.optimize.least_squares cannot use (:func:`_normal_equations`): where its trf took an SVD of the
+    dense (d n) x (m + n - 2) Jacobian at every step (4.7 ms at m = 4 free variables, 93% of the fits'
+    time), a step here costs O(n m^2); trf with a sparse Jacobian (``tr_solver="lsmr"``) took three times
+    as long as the dense one. Stops when a step lowers the sum by at most 1e-12 of it or moves no variable
+    by more than 1e-12 of its scale, or when no damping up to 1e12 lowers it (docs/performance.md, "Fits").
+
+    The steps are Gauss-Newton's until one lowers the sum by less than :data:`_NEWTON_FROM` of it; from then on
+    (near a minimum, where Gauss-Newton converges only linearly for residuals as large as a polyline's
+    corners leave) the normal matrix takes the residuals' curvature (:func:`_normal_equations`) wherever that
+    keeps it positive definite, so that a saddle (the symmetric fit of demo/slalom's symmetric polylines) is
+    still left the way Gauss-Newton leaves it."""
     x, u = x.copy(), u.copy()
     lower, upper = family.lower[free], family.upper[free]
-    m, inner = int(free.sum()), slice(1, -1)
-
-    def residuals(x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return family.points(x[None], u)[0] - target  # (n, d)
-
-    r = residuals(x, u)
+    if fixed is None:
+        fixed = np.zeros(len(u), bool)
+    fixed[[0, -1]] = True  # u_0 = 0 and u_(n-1) = 1: the curve's ends are the polyline's
+    r = family.points(x[None], u)[0] - target  # (n, d)
     cost = float((r**2).sum())
-    lam, used = LAMBDA0, 1
+    lam, used, newton = 1e-3, 1, False
     while used < evaluations and cost > 0.0:
-        copies, h = shifted_copies(x, free)
-        A = (family.points(copies, u) - r - target) / h[:, None, None]  # (m, n, d): dC(u_i)/dx_j
-        tangent = family.derivative(x[None], u, 1)[0]  # (n, d)
-        tangent[0] = tangent[-1] = 0.0  # the ends' parameters stay
-        gx = np.einsum("jnd,nd->j", A, r)
-        gu = (tangent * r).sum(axis=1)
-        xf = x[free]
-        # the active set: at a bound, pushed out of the box by the gradient (the step descends along -g)
-        hold_x = ((xf <= lower) & (gx > 0.0)) | ((xf >= upper) & (gx < 0.0))
-        hold_u = ((u <= 0.0) & (gu > 0.0)) | ((u >= 1.0) & (gu < 0.0))
-        A[hold_x] = 0.0
-        tangent[hold_u] = 0.0
-        gx[hold_x], gu[hold_u] = 0.0, 0.0
-        Hxx = np.einsum("jnd,lnd->jl", A, A)
-        Hxu = np.einsum("jnd,nd->jn", A, tangent)  # (m, n)
-        Huu = (tangent**2).sum(axis=1)
+        gx, gu, Hxx, Hxu, Huu, descent = _normal_equations(family, x, u, r, free, (lower, upper), newton, fixed)
         scale_x = np.maximum(np.diag(Hxx), 1e-12 * max(1.0, float(np.diag(Hxx).max(initial=0.0))))
         scale_u = np.maximum(Huu, 1e-12 * max(1.0, float(Huu.max())))
-        improved = False
-        while used < evaluations:
-            du_diag = Huu + lam * scale_u
-            S = Hxx + np.diag(lam * scale_x) - (Hxu / du_diag) @ Hxu.T
-            rhs = -gx + Hxu @ (gu / du_diag)
-            dx = np.linalg.lstsq(S, rhs, rcond=None)[0]
-            du = -(gu + Hxu.T @ dx) / du_diag
-            dx[hold_x], du[hold_u] = 0.0, 0.0
-            trial_x = x.copy()
-            trial_x[free] = np.clip(xf + dx, lower, upper)
-            trial_u = u.copy()
-            trial_u[inner] = np.clip(u[inner] + du[inner], 0.0, 1.0)
-            trial_r = residuals(trial_x, trial_u)
+        improved = done = False
+        while used < evaluations and lam <= 1e12:
+            # the u-block of the damped normal matrix is diagonal: eliminated, it leaves an m x m system
+            dx, du = _step(gx, gu, Hxx, Hxu, Huu + lam * scale_u, lam * scale_x, x[free], u, (lower, upper))
+            trial_x, trial_u = x.copy(), u.copy()
+            trial_x[free] = np.clip(x[free] + dx, lower, upper)
+            trial_u = np.clip(u + du, 0.0, 1.0)  # du is 0 where u is fixed
+            trial_r = family.points(trial_x[None], trial_u)[0] - target
             trial = float((trial_r**2).sum())
             used += 1
             if trial < cost:
-                step = max(float(np.abs(trial_x - x).max()), float(np.abs(trial_u - u).max()))
-                done = cost - trial <= 1e-12 * cost or step <= 1e-12 * (1.0 + float(np.abs(x).max()))
+                moved = max(float(np.abs(trial_x - x).max()), float(np.abs(trial_u - u).max()))
+                done = cost - trial <= 1e-12 * cost or moved <= 1e-12 * (1.0 + float(np.abs(x).max()))
+                newton = newton or cost - trial <= _NEWTON_FROM * cost
                 x, u, r, cost, improved = trial_x, trial_u, trial_r, trial, True
                 lam = max(lam / 3.0, 1e-12)
                 break
             lam *= 4.0
-            if lam > 1e12:
-                break
         if not improved or done:
-            break
+            if descent is None or (left := _escaped(family, x, u, target, free, descent, cost)) is None:
+                break
+            x, u, r, cost = left
+            lam, newton = 1e-3, False
+            used += 2
     return x, u
+
+
+def _escaped(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
+             descent: tuple[np.ndarray, np.ndarray], cost: float) -> tuple[Any, ...] | None:
+    """A point (x, u, residuals, sum) lower than *cost* along the direction *descent* (dx (m,), du (n,)) of a
+    saddle's negative curvature or its opposite (the lower of the two), at the longest of the steps 1, 1/4,
+    1/16 ... 4^-8 of it that lowers the sum; None when none does. Deterministic where a saddle is left by
+    rounding otherwise (the fits of demo/slalom's symmetric polylines)."""
+    dx, du = descent
+    lower, upper = family.lower[free], family.upper[free]
+    for step in 4.0 ** -np.arange(9):
+        tried = []
+        for sign in (1.0, -1.0):
+            tx, tu = x.copy(), u.copy()
+            tx[free] = np.clip(x[free] + sign * step * dx, lower, upper)
+            tu = np.clip(u + sign * step * du, 0.0, 1.0)  # du is 0 where u is fixed
+            tr = family.points(tx[None], tu)[0] - target
+            tried.append((float((tr**2).sum()), sign, tx, tu, tr))
+        best = min(tried, key=lambda item: item[:2])
+        if best[0] < cost:
+            return best[2], best[3], best[4], best[0]
+    return None
+
+
+def _step(gx: np.ndarray, gu: np.ndarray, Hxx: np.ndarray, Hxu: np.ndarray, diagonal: np.ndarray,
+          damping: np.ndarray, x: np.ndarray, u: np.ndarray,
+          bounds: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The damped step (dx (m,), du (n,)) of :func:`_refine`: the normal equations with the u-block's diagonal
+    *diagonal* (H_uu plus its damping) eliminated, an m x m system (the Schur complement) with *damping* on
+    its diagonal. A variable at a bound that the step would push out of the box is held there and the step
+    solved again (at most three times): clipped afterwards, it would turn the step away from its descent."""
+    lower, upper = bounds
+    keep_x, keep_u = np.ones(len(x), bool), np.ones(len(u), bool)
+    for _ in range(4):
+        H, C, g, e = Hxx * np.outer(keep_x, keep_x), Hxu * np.outer(keep_x, keep_u), gx * keep_x, gu * keep_u
+        schur = H + np.diag(damping) - (C / diagonal) @ C.T
+        dx = np.linalg.lstsq(schur, C @ (e / diagonal) - g, rcond=None)[0] * keep_x
+        du = -(e + C.T @ dx) / diagonal * keep_u
+        out_x = keep_x & _pushed_out(x, dx, lower, upper)
+        out_u = keep_u & _pushed_out(u, du, 0.0, 1.0)
+        if not (out_x.any() or out_u.any()):
+            break
+        keep_x, keep_u = keep_x & ~out_x, keep_u & ~out_u
+    return dx, du
+
+
+def _pushed_out(v: np.ndarray, step: np.ndarray, lower: Any, upper: Any) -> np.ndarray:
+    """Which variables *v* a *step* pushes out of [lower, upper] from the bound or within 1e-9 of the range of
+    it (Bertsekas' epsilon-active set: without the margin a variable approaching its bound by ever smaller
+    damped steps never reaches it, and the refinement crawls through its evaluations)."""
+    margin = 1e-9 * (np.asarray(upper) - np.asarray(lower))
+    return ((v <= lower + margin) & (step < 0.0)) | ((v >= upper - margin) & (step > 0.0))
+
+
+def _normal_equations(family: PathFamily, x: np.ndarray, u: np.ndarray, r: np.ndarray, free: np.ndarray,
+                      bounds: tuple[np.ndarray, np.ndarray], newton: bool, fixed: np.ndarray) -> tuple[Any, ...]:
+    """The gradient (g_x (m,), g_u (n,)) and normal matrix (H_xx (m, m), H_xu (m, n), the diagonal H_uu (n,))
+    of sum_i |r_i|^2 / 2 at x, u with the residuals *r* (n, d), for :func:`_refine`.
+
+    The Jacobian is [A | T]: A (d n, m) the points' derivatives by the m free x (forward differences, one
+    population of shifted copies), T block-diagonal, target i's d rows depending on u_i alone through the
+    tangent t_i = C'(u_i); so H_uu is the diagonal |t_i|^2 and H_xu's column i is A_i^T t_i. The ends' u and
+    the variables held at a bound (there, with the gradient pointing out of the box) get zero rows and
+    columns. With *newton*, the residuals' curvature is added where it keeps the Schur complement of H_uu
+    positive definite: r_i . C''(u_i) to H_uu and r_i . dC'(u_i)/dx to H_xu (exact for a family linear in x,
+    whose d^2 C / dx^2 is zero: the Bezier, B-spline and polynomial; the Gauss-Newton part otherwise)."""
+    lower, upper = bounds
+    copies, h = shifted_copies(x, free)
+    A = (family.points(copies, u) - family.points(x[None], u)) / h[:, None, None]  # (m, n, d)
+    tangent = family.derivative(x[None], u, 1)[0]
+    tangent[fixed] = 0.0  # the ends' parameters (and any other *fixed* ones) stay
+    gx, gu = np.einsum("jnd,nd->j", A, r), (tangent * r).sum(axis=1)
+    hold_x, hold_u = _pushed_out(x[free], -gx, lower, upper), _pushed_out(u, -gu, 0.0, 1.0)
+    A[hold_x], tangent[hold_u], gx[hold_x], gu[hold_u] = 0.0, 0.0, 0.0, 0.0
+    Hxx, Hxu, Huu = np.einsum("jnd,lnd->jl", A, A), np.einsum("jnd,nd->jn", A, tangent), (tangent**2).sum(axis=1)
+    descent = None
+    if newton:
+        moving = Huu > 0.0
+        bent = Huu + np.where(moving, (family.derivative(x[None], u, 2)[0] * r).sum(axis=1), 0.0)
+        turned = (family.derivative(copies, u, 1) - family.derivative(x[None], u, 1)) / h[:, None, None]
+        cross = Hxu + np.where(moving & ~hold_x[:, None], np.einsum("jnd,nd->jn", turned, r), 0.0)
+        if np.all(bent[moving] > 0.0):
+            keep = np.ix_(~hold_x, ~hold_x)
+            schur = (Hxx - (cross[:, moving] / bent[moving]) @ cross[:, moving].T)[keep]
+            values, vectors = np.linalg.eigh(schur)
+            if values[0] > 0.0:
+                Hxu, Huu = cross, bent
+            elif values[0] < -1e-9 * np.abs(values).max():  # a saddle: its direction of negative curvature
+                dx = np.zeros(len(gx))
+                dx[~hold_x] = vectors[:, 0] * np.sign(vectors[np.abs(vectors[:, 0]).argmax(), 0])
+                descent = (dx, np.where(moving, -(cross.T @ dx) / np.where(moving, bent, 1.0), 0.0))
+    return gx, gu, Hxx, Hxu, Huu, descent
 
 
 def _recovered(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray) -> np.ndarray | None:
