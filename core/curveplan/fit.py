@@ -43,12 +43,19 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
     The targets Q_i are the polyline's points at :data:`FIT_POINTS` equal shares of its arc length. First
     ``family.fit_at`` matches the curve's points at as many equally spaced parameters t to them (an exact
     linear solve for the linear families); then the decision variables x and one curve parameter u_i per
-    target are refined together, minimizing sum_i |C_x(u_i) - Q_i|^2 by scipy.optimize.least_squares (x within
-    the bounds, u in [0, 1]; in the Jacobian residual i depends on x and u_i alone, by dC/du; at most
-    *evaluations* evaluations), from the start of :func:`_start` and, unless that fits every target, also
-    from u = t; the better end is kept. Refining u makes the fit independent of how the family parametrizes
-    its curves, so a curve of the family sampled as a polyline is fitted back to itself; fitting x alone,
-    alternating with moving each u_i to its target's foot (Hoschek's parameter correction), converges far more slowly.
+    target are refined together, minimizing sum_i |C_x(u_i) - Q_i|^2 (x within the bounds, u in [0, 1], at
+    most *evaluations* evaluations of the curve per refinement: :func:`_refine`, Levenberg-Marquardt on the
+    Jacobian's block structure), each refinement restarted from the targets' global foot points while some
+    target has a nearer one (:func:`_descend`); from the start of :func:`_start` and, unless that fits every
+    target, also from u = t; the better end (the smaller largest distance) is kept, and where its curve
+    strays from the polyline between two targets (:func:`_strays`) a third start is tried. Refining u makes
+    the fit independent of how the family parametrizes its curves, so a curve of the family sampled as a
+    polyline is fitted back to itself (tests/test_fit.py); fitting x alone, alternating with moving each u_i
+    to its target's foot (Hoschek's parameter correction), converges far more slowly.
+
+    On the warm start's polylines of the paper's scenes and a field of 100 circles the fits take 10-70 ms
+    (0.2-0.9 s with scipy.optimize.least_squares' trf on the dense Jacobian before, for the same or a lower
+    sum of squares: docs/performance.md, "Fits").
 
     With ``evaluations=0`` the fit stops at that start: linear least squares at fixed parameters, then a few
     re-parameterizations (:data:`REPARAMETERIZATIONS` rounds of :func:`_start`), some 5-20 ms for the linear
@@ -73,7 +80,7 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
 
     # from the corrected start (_start) and, unless that fits every target to 1e-5 of the extent, also from
     # the plain one (targets at equal arc-length shares matched to equal steps of t); the better end wins:
-    # each start alone has cases where it ends in a poor local minimum at the bounds
+    # each start alone has cases where it ends in a poor local minimum
     best = joint(*_start(family, x0, t.copy(), target, free))
     if best[0] > 1e-5 * family.scenario.extent:
         best = min(best, joint(x0, t), key=lambda r: r[0])
@@ -115,51 +122,51 @@ def _strays(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray
     dense = arc_length_points(polyline, np.linspace(0.0, 1.0, _DENSE * (n - 1) + 1), family.scenario.dim)
     spacing = float(np.sqrt(((dense[1] - dense[0]) ** 2).sum()))
     between = (u[:-1, None] + np.diff(u)[:, None] * np.linspace(0.0, 1.0, 9)[1:-1]).ravel()
-    away = cKDTree(dense).query(family.points(x[None], between)[0])[0].reshape(n - 1, -1).max(axis=1)
+    away = np.asarray(cKDTree(dense).query(family.points(x[None], between)[0])[0]).reshape(n - 1, -1).max(axis=1)
     near = np.sqrt(((family.points(x[None], u)[0] - target) ** 2).sum(axis=1))
     return bool(np.any(away > 2.0 * np.maximum(near[:-1], near[1:]) + spacing))
 
 
 def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
-            evaluations: int, fixed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+            evaluations: int) -> tuple[np.ndarray, np.ndarray]:
     """The joint refinement of :func:`fit`: x (k,) and u (n,) minimizing sum_i |C_x(u_i) - Q_i|^2, the free x
     within the bounds, u_1 ... u_(n-2) in [0, 1] (u_0 = 0 and u_(n-1) = 1 stay), from *x* and *u*, in at most
     *evaluations* evaluations of the curve at trial points.
 
     Levenberg-Marquardt steps (the damping lambda times the diagonal of the normal matrix, lambda divided by 3
     after a step that lowers the sum, multiplied by 4 after one that does not) projected onto the bounds, a
-    variable at a bound whose gradient points out of the box held there for the step (the active set of
-    Bertsekas' projected Newton method). Written here for the Jacobian's structure, which
-    scipy.optimize.least_squares cannot use (:func:`_normal_equations`): where its trf took an SVD of the
-    dense (d n) x (m + n - 2) Jacobian at every step (4.7 ms at m = 4 free variables, 93% of the fits'
-    time), a step here costs O(n m^2); trf with a sparse Jacobian (``tr_solver="lsmr"``) took three times
-    as long as the dense one. Stops when a step lowers the sum by at most 1e-12 of it or moves no variable
-    by more than 1e-12 of its scale, or when no damping up to 1e12 lowers it (docs/performance.md, "Fits").
+    variable at or within 1e-9 of a bound that the gradient or the step pushes out of the box held there
+    for the step (:func:`_step`; Bertsekas' epsilon-active set). Stops when a step lowers the sum by at most
+    1e-12 of it or moves no variable by more than 1e-12 of its scale, or when no damping up to 1e12 lowers
+    it, unless it stopped at a saddle, which it leaves along the direction of negative curvature
+    (:func:`_escaped`) and goes on.
+
+    Written here, not left to scipy.optimize.least_squares, for the Jacobian's structure, which least_squares
+    cannot use (:func:`_normal_equations`): its trf took an SVD of the dense (d n) x (m + n - 2) Jacobian at
+    every step (4.7 ms at m = 4 free variables and n = 101; 93% of the fits' time), where a step here costs
+    O(n m^2) and tens of microseconds of arithmetic; trf on the sparse Jacobian (``tr_solver="lsmr"``) took
+    three times as long as on the dense one (docs/performance.md, "Fits").
 
     The steps are Gauss-Newton's until one lowers the sum by less than :data:`_NEWTON_FROM` of it; from then on
-    (near a minimum, where Gauss-Newton converges only linearly for residuals as large as a polyline's
-    corners leave) the normal matrix takes the residuals' curvature (:func:`_normal_equations`) wherever that
-    keeps it positive definite, so that a saddle (the symmetric fit of demo/slalom's symmetric polylines) is
-    still left the way Gauss-Newton leaves it."""
+    (near a minimum, where Gauss-Newton converges only linearly for residuals as large as a polyline's corners
+    leave) the normal matrix takes the residuals' curvature where that keeps it positive definite (Newton's
+    method, which alone would be drawn to the saddle)."""
     x, u = x.copy(), u.copy()
     lower, upper = family.lower[free], family.upper[free]
-    if fixed is None:
-        fixed = np.zeros(len(u), bool)
-    fixed[[0, -1]] = True  # u_0 = 0 and u_(n-1) = 1: the curve's ends are the polyline's
     r = family.points(x[None], u)[0] - target  # (n, d)
     cost = float((r**2).sum())
     lam, used, newton = 1e-3, 1, False
     while used < evaluations and cost > 0.0:
-        gx, gu, Hxx, Hxu, Huu, descent = _normal_equations(family, x, u, r, free, (lower, upper), newton, fixed)
+        gx, gu, Hxx, Hxu, Huu, descent = _normal_equations(family, x, u, r, free, (lower, upper), newton)
         scale_x = np.maximum(np.diag(Hxx), 1e-12 * max(1.0, float(np.diag(Hxx).max(initial=0.0))))
         scale_u = np.maximum(Huu, 1e-12 * max(1.0, float(Huu.max())))
         improved = done = False
         while used < evaluations and lam <= 1e12:
             # the u-block of the damped normal matrix is diagonal: eliminated, it leaves an m x m system
             dx, du = _step(gx, gu, Hxx, Hxu, Huu + lam * scale_u, lam * scale_x, x[free], u, (lower, upper))
-            trial_x, trial_u = x.copy(), u.copy()
+            trial_x = x.copy()
             trial_x[free] = np.clip(x[free] + dx, lower, upper)
-            trial_u = np.clip(u + du, 0.0, 1.0)  # du is 0 where u is fixed
+            trial_u = np.clip(u + du, 0.0, 1.0)  # du_0 = du_(n-1) = 0
             trial_r = family.points(trial_x[None], trial_u)[0] - target
             trial = float((trial_r**2).sum())
             used += 1
@@ -172,34 +179,38 @@ def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray
                 break
             lam *= 4.0
         if not improved or done:
-            if descent is None or (left := _escaped(family, x, u, target, free, descent, cost)) is None:
+            if descent is None:
+                break
+            left, spent = _escaped(family, x, u, target, free, descent, cost)
+            used += spent
+            if left is None:
                 break
             x, u, r, cost = left
             lam, newton = 1e-3, False
-            used += 2
     return x, u
 
 
 def _escaped(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
-             descent: tuple[np.ndarray, np.ndarray], cost: float) -> tuple[Any, ...] | None:
+             descent: tuple[np.ndarray, np.ndarray], cost: float) -> tuple[tuple[Any, ...] | None, int]:
     """A point (x, u, residuals, sum) lower than *cost* along the direction *descent* (dx (m,), du (n,)) of a
-    saddle's negative curvature or its opposite (the lower of the two), at the longest of the steps 1, 1/4,
-    1/16 ... 4^-8 of it that lowers the sum; None when none does. Deterministic where a saddle is left by
-    rounding otherwise (the fits of demo/slalom's symmetric polylines)."""
+    saddle's negative curvature or its opposite (the lower of the two, + on a tie), at the longest of the
+    steps 1, 1/4, 1/16 ... 4^-8 of it that lowers the sum, or None when none does; and the evaluations spent.
+    Without it a saddle is left, or not, by rounding: the fits of demo/slalom's symmetric polylines ended at
+    the symmetric saddle or in either mirror minimum as the order of a few floating-point operations went."""
     dx, du = descent
     lower, upper = family.lower[free], family.upper[free]
-    for step in 4.0 ** -np.arange(9):
+    for k, step in enumerate(4.0 ** -np.arange(9)):
         tried = []
         for sign in (1.0, -1.0):
-            tx, tu = x.copy(), u.copy()
+            tx = x.copy()
             tx[free] = np.clip(x[free] + sign * step * dx, lower, upper)
-            tu = np.clip(u + sign * step * du, 0.0, 1.0)  # du is 0 where u is fixed
+            tu = np.clip(u + sign * step * du, 0.0, 1.0)  # du_0 = du_(n-1) = 0
             tr = family.points(tx[None], tu)[0] - target
             tried.append((float((tr**2).sum()), sign, tx, tu, tr))
-        best = min(tried, key=lambda item: item[:2])
+        best = min(tried, key=lambda item: (item[0], -item[1]))
         if best[0] < cost:
-            return best[2], best[3], best[4], best[0]
-    return None
+            return (best[2], best[3], best[4], best[0]), 2 * (k + 1)
+    return None, 18
 
 
 def _step(gx: np.ndarray, gu: np.ndarray, Hxx: np.ndarray, Hxu: np.ndarray, diagonal: np.ndarray,
@@ -214,7 +225,10 @@ def _step(gx: np.ndarray, gu: np.ndarray, Hxx: np.ndarray, Hxu: np.ndarray, diag
     for _ in range(4):
         H, C, g, e = Hxx * np.outer(keep_x, keep_x), Hxu * np.outer(keep_x, keep_u), gx * keep_x, gu * keep_u
         schur = H + np.diag(damping) - (C / diagonal) @ C.T
-        dx = np.linalg.lstsq(schur, C @ (e / diagonal) - g, rcond=None)[0] * keep_x
+        try:
+            dx = np.linalg.solve(schur, C @ (e / diagonal) - g) * keep_x
+        except np.linalg.LinAlgError:
+            dx = np.linalg.lstsq(schur, C @ (e / diagonal) - g, rcond=None)[0] * keep_x
         du = -(e + C.T @ dx) / diagonal * keep_u
         out_x = keep_x & _pushed_out(x, dx, lower, upper)
         out_u = keep_u & _pushed_out(u, du, 0.0, 1.0)
@@ -233,7 +247,7 @@ def _pushed_out(v: np.ndarray, step: np.ndarray, lower: Any, upper: Any) -> np.n
 
 
 def _normal_equations(family: PathFamily, x: np.ndarray, u: np.ndarray, r: np.ndarray, free: np.ndarray,
-                      bounds: tuple[np.ndarray, np.ndarray], newton: bool, fixed: np.ndarray) -> tuple[Any, ...]:
+                      bounds: tuple[np.ndarray, np.ndarray], newton: bool) -> tuple[Any, ...]:
     """The gradient (g_x (m,), g_u (n,)) and normal matrix (H_xx (m, m), H_xu (m, n), the diagonal H_uu (n,))
     of sum_i |r_i|^2 / 2 at x, u with the residuals *r* (n, d), for :func:`_refine`.
 
@@ -246,9 +260,12 @@ def _normal_equations(family: PathFamily, x: np.ndarray, u: np.ndarray, r: np.nd
     whose d^2 C / dx^2 is zero: the Bezier, B-spline and polynomial; the Gauss-Newton part otherwise)."""
     lower, upper = bounds
     copies, h = shifted_copies(x, free)
-    A = (family.points(copies, u) - family.points(x[None], u)) / h[:, None, None]  # (m, n, d)
-    tangent = family.derivative(x[None], u, 1)[0]
-    tangent[fixed] = 0.0  # the ends' parameters (and any other *fixed* ones) stay
+    population = np.concatenate([x[None], copies])  # x and its copies evaluated together: one basis each
+    points = family.points(population, u)
+    A = (points[1:] - points[0]) / h[:, None, None]  # (m, n, d)
+    speeds = family.derivative(population, u, 1)
+    tangent = speeds[0].copy()
+    tangent[[0, -1]] = 0.0  # u_0 = 0 and u_(n-1) = 1 stay: the curve's ends are the polyline's
     gx, gu = np.einsum("jnd,nd->j", A, r), (tangent * r).sum(axis=1)
     hold_x, hold_u = _pushed_out(x[free], -gx, lower, upper), _pushed_out(u, -gu, 0.0, 1.0)
     A[hold_x], tangent[hold_u], gx[hold_x], gu[hold_u] = 0.0, 0.0, 0.0, 0.0
@@ -257,7 +274,7 @@ def _normal_equations(family: PathFamily, x: np.ndarray, u: np.ndarray, r: np.nd
     if newton:
         moving = Huu > 0.0
         bent = Huu + np.where(moving, (family.derivative(x[None], u, 2)[0] * r).sum(axis=1), 0.0)
-        turned = (family.derivative(copies, u, 1) - family.derivative(x[None], u, 1)) / h[:, None, None]
+        turned = (speeds[1:] - speeds[0]) / h[:, None, None]
         cross = Hxu + np.where(moving & ~hold_x[:, None], np.einsum("jnd,nd->jn", turned, r), 0.0)
         if np.all(bent[moving] > 0.0):
             keep = np.ix_(~hold_x, ~hold_x)
