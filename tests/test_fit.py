@@ -74,6 +74,50 @@ def test_a_curve_of_the_family_is_fitted_back_to_itself(name, offsets) -> None:
         np.testing.assert_allclose(fitted, x, atol=1e-6 * np.max(family.upper - family.lower))
 
 
+#: Curves the fit once failed to fit back to themselves (issue 21; hypothesis found them): local minima with a
+#: control point at the bound (the B-splines, whose curves ran on past the goal and back along the line of their
+#: last control points: both with scipy's least_squares, the second also with the first version of its
+#: replacement) and parameters u stuck at local foot points (the polynomials: the first with least_squares,
+#: the second with the replacement's first version).
+FAILED_BEFORE = [("bspline-6", [-0.5, 1.0, 0.25, -0.5, 0.0, -0.5, -0.5, -0.5, -0.5, -0.5, -0.5, -0.5]),
+                 ("bspline-6", [0.0, 1.0, 0.25, -0.5, 0.0, -0.5, -0.5, -0.5, -0.5, -0.5, -0.5, -0.5]),
+                 ("polynomial", [-0.96664632, -0.50650432, 0.72252506]),
+                 ("polynomial", [-0.69730814, -0.90386067, -0.12834802])]
+
+
+@pytest.mark.parametrize(("name", "offsets"), FAILED_BEFORE)
+def test_curves_that_ended_in_local_minima_are_fitted_back_to_themselves(name, offsets) -> None:
+    test_a_curve_of_the_family_is_fitted_back_to_itself.hypothesis.inner_test(
+        name, np.pad(np.asarray(offsets, dtype=float), (0, 12 - len(offsets))))
+
+
+def _squared_distances(family: PathFamily, x: np.ndarray, targets: np.ndarray) -> float:
+    """The sum of the targets' squared distances to the curve of *x* (shapely's, to 20,001 of its points)."""
+    curve = shapely.LineString(family.points(x, np.linspace(0.0, 1.0, 20001))[0])
+    return float((shapely.distance(shapely.points(targets), curve) ** 2).sum())
+
+
+@pytest.mark.parametrize("name", ["bezier", "bspline-6", "polynomial", "generic-bezier"])
+def test_the_fit_is_a_local_minimum_of_the_targets_distances(name) -> None:
+    """Fitted to a polyline with two sharp bends (which no curve of the family follows), the fit's targets
+    (the polyline's points at equal arc-length shares) are no nearer, in the sum of squares, to any curve
+    whose decision variables differ from the fit's by 1% of their range along one of them (or along a
+    random direction): a local minimum, within the bounds, of the least-squares problem the fit solves."""
+    from curveplan.fit import FIT_POINTS, arc_length_points
+
+    family = FAMILIES[name]()
+    polyline = np.array([SCENE.start, (2.0, 7.0), (8.0, 3.0), SCENE.goal])
+    fitted = fit(family, polyline)
+    targets = arc_length_points(polyline, np.linspace(0.0, 1.0, FIT_POINTS))
+    best = _squared_distances(family, fitted, targets)
+    span = family.upper - family.lower
+    directions = np.vstack([np.eye(family.n_var), np.random.default_rng(0).normal(size=(4, family.n_var))])
+    for direction in directions:
+        for sign in (1.0, -1.0):
+            moved = np.clip(fitted + sign * 0.01 * span * direction, family.lower, family.upper)
+            assert _squared_distances(family, moved, targets) >= best * (1.0 - 1e-9)
+
+
 @pytest.mark.parametrize("name", list(FAMILIES))
 def test_a_straight_polyline_gives_the_straight_curve(name) -> None:
     family = FAMILIES[name]()
