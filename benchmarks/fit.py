@@ -29,9 +29,11 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-#: The cases: warm_start_goals' (its family and clearance) and a field of 100 circles with the cubic Bezier.
-CASES = ("demo/slalom", "paper/rectangle", "paper/combination-1", "paper/combination-2", "gen/corridor-1",
-         "gen:circles:100")
+#: The cases: the 14 of docs/warm-start.md (``warm_start_goals.cases()``, with their family and clearance) and
+#: a field of 100 circles with the cubic Bezier (``visibility_scale.field("circles", 0, seed=1, count=100)``).
+CASES = ("demo/slalom", "paper/rectangle", "paper/circle", "paper/triangle", "paper/combination-1",
+         "paper/combination-2", "paper/curve-two-lines", "paper/two-curves", "gen/field-4", "gen/field-8",
+         "gen/gaps-1", "gen/gaps-2", "gen/corridor-1", "gen/corridor-2", "gen:circles:100")
 
 
 def _problem(name: str) -> Any:

@@ -133,8 +133,11 @@ def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray
     within the bounds, u_1 ... u_(n-2) in [0, 1] (u_0 = 0 and u_(n-1) = 1 stay), from *x* and *u*, in at most
     *evaluations* evaluations of the curve at trial points.
 
-    Levenberg-Marquardt steps (the damping lambda times the diagonal of the normal matrix, lambda divided by 3
-    after a step that lowers the sum, multiplied by 4 after one that does not) projected onto the bounds, a
+    Levenberg-Marquardt steps (the damping lambda times the largest diagonal entry of the normal matrix's
+    x-block on the x and of its u-block on the u; lambda divided by 3 after a step that lowers the sum,
+    multiplied by 4 after one that does not; Marquardt's own scaling, each variable by its own diagonal entry,
+    crawled along a curved valley of one of gen/field-8's fits, 2.4% above trf's end after 3,000 evaluations,
+    where this scaling reaches trf's end in 300) projected onto the bounds, a
     variable at or within 1e-9 of a bound that the gradient or the step pushes out of the box held there
     for the step (:func:`_step`; Bertsekas' epsilon-active set). Stops when a step lowers the sum by at most
     1e-12 of it or moves no variable by more than 1e-12 of its scale, or when no damping up to 1e12 lowers
@@ -158,8 +161,9 @@ def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray
     lam, used, newton = 1e-3, 1, False
     while used < evaluations and cost > 0.0:
         gx, gu, Hxx, Hxu, Huu, descent = _normal_equations(family, x, u, r, free, (lower, upper), newton)
-        scale_x = np.maximum(np.diag(Hxx), 1e-12 * max(1.0, float(np.diag(Hxx).max(initial=0.0))))
-        scale_u = np.maximum(Huu, 1e-12 * max(1.0, float(Huu.max())))
+        # the damping's scale: the largest diagonal entry of each block, x and u (see the docstring)
+        scale_x = np.full(len(gx), max(1e-12, float(np.diag(Hxx).max(initial=0.0))))
+        scale_u = np.full(len(gu), max(1e-12, float(Huu.max())))
         improved = done = False
         while used < evaluations and lam <= 1e12:
             # the u-block of the damped normal matrix is diagonal: eliminated, it leaves an m x m system
