@@ -92,8 +92,8 @@ def test_curves_that_ended_in_local_minima_are_fitted_back_to_themselves(name, o
 
 
 def _squared_distances(family: PathFamily, x: np.ndarray, targets: np.ndarray) -> float:
-    """The sum of the targets' squared distances to the curve of *x* (shapely's, to 20,001 of its points)."""
-    curve = shapely.LineString(family.points(x, np.linspace(0.0, 1.0, 20001))[0])
+    """The sum of the targets' squared distances to the curve of *x* (shapely's, to 4,001 of its points)."""
+    curve = shapely.LineString(family.points(x, np.linspace(0.0, 1.0, 4001))[0])
     return float((shapely.distance(shapely.points(targets), curve) ** 2).sum())
 
 

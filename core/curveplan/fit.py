@@ -53,9 +53,10 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
     polyline is fitted back to itself (tests/test_fit.py); fitting x alone, alternating with moving each u_i
     to its target's foot (Hoschek's parameter correction), converges far more slowly.
 
-    On the warm start's polylines of the paper's scenes and a field of 100 circles the fits take 10-70 ms
-    (0.2-0.9 s with scipy.optimize.least_squares' trf on the dense Jacobian before, for the same or a lower
-    sum of squares: docs/performance.md, "Fits").
+    On the 132 polylines the warm start fits on docs/warm-start.md's 14 cases and among 100 circles this
+    takes 4.5x less CPU than scipy.optimize.least_squares' trf on the dense Jacobian did (3-11x per case; a
+    median fit of 0.02-0.3 s where it was 0.1-1.5 s), every fit's sum of squares the same or lower
+    (docs/performance.md, "Fits").
 
     With ``evaluations=0`` the fit stops at that start: linear least squares at fixed parameters, then a few
     re-parameterizations (:data:`REPARAMETERIZATIONS` rounds of :func:`_start`), some 5-20 ms for the linear
