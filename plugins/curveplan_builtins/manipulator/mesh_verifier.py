@@ -6,16 +6,27 @@ URDF's collision meshes as fcl BVH models, built once) and another library, so t
 **Scene collisions, continuously.** Along a joint-space polyline the configurations checked are spaced so that
 no point of any link moves more than ``2 * tau`` between neighbours (the robot's motion bound,
 :meth:`.RobotModel.point_reach`, from each link's mesh radius); every intermediate pose is then within ``tau`` of
-a checked one. The scene's boxes, cylinders and spheres are grown by ``tau`` (a box or cylinder grown on every
-side contains the shape's ``tau``-neighbourhood), and fcl's collide between the link meshes and those solids
-(solid: a mesh wholly inside a box collides) is a conservative test: it never accepts a route that touches the
-scene and rejects only routes passing within about ``tau`` of it. Scene meshes are BVH surfaces and cannot be
-grown; they are tested as given (LIBRARY-NOTES.md: a link wholly inside one would not be reported).
+a checked one; each element is checked at the poses it needs (its own motion between two of them at most
+``2 * tau``: the links near the base at fewer poses), and against the shapes whose world box its bounding ball
+meets (a broad phase in numpy for all poses at once). The scene's boxes, cylinders and spheres are grown by
+``tau`` (a box or cylinder grown on every side contains the shape's ``tau``-neighbourhood), and fcl's collide
+between the link meshes and those solids (solid: a mesh wholly inside a box collides) is a conservative test: it
+never accepts a route that touches the scene and rejects only routes passing within about ``tau`` of it. Scene
+meshes are BVH surfaces and cannot be grown; they are tested as given (LIBRARY-NOTES.md: a link wholly inside
+one would not be reported).
 
-**Self-collision** between the link pairs neither the SRDF nor the scene allows: fcl's collide between the
-two BVH models at the same poses. This part is discrete: links cannot be grown, and fcl's mesh-to-mesh distance
-would cost 26 ms a pose (measured, 21 Panda pairs) against 0.3 ms for collide; a self-contact between two
-checked poses penetrates less than ``4 * tau`` (each link moves at most ``2 * tau`` from the nearer one).
+**Self-collision, continuously**, between the link pairs neither the SRDF nor the scene allows: the two BVH
+models' distance (fcl) at some of the poses, chosen by conservative advancement. Along the poses a pair's
+distance changes by at most its relative motion bound (:meth:`.RobotModel.relative_reach`: the joints that move
+both links leave their distance unchanged); a distance d at one pose proves the pair apart at every pose and
+between poses until that bound has used up d (less ``tau / 4``), and two neighbouring poses whose distances
+(less ``tau / 4`` each) sum to at least the bound between them prove the stretch between them. A pair whose
+distance cannot be proven above ``tau / 4`` all along is rejected. The exact distance (fcl, about 0.2 ms a
+pair) is asked only where a cheaper lower bound does not advance far: the distance between the two meshes'
+bounding balls, for all poses and pairs at once in numpy.
+
+The poses' transforms are computed for the whole polyline at once (:meth:`.Kinematics.link_transforms` on
+all poses); only the fcl calls are made one pose at a time.
 
 fcl objects cannot be pickled: a worker process builds its own verifier.
 """
@@ -45,9 +56,10 @@ class Verification:
     reason: str = ""
 
 
-def _geometry_object(fcl: Any, trimesh: Any, g: CollisionGeometry) -> tuple[Any, float]:
-    """An fcl geometry of a robot collision element, and its points' largest distance from the link origin."""
-    R, t = g.origin[:3, :3], g.origin[:3, 3]
+def _geometry_object(fcl: Any, trimesh: Any, g: CollisionGeometry) -> tuple[Any, float, np.ndarray, float]:
+    """An fcl geometry of a robot collision element, its points' largest distance from the link origin, and a
+    ball containing it (centre in the element's frame, radius)."""
+    t = g.origin[:3, 3]
     if g.kind == "mesh":
         mesh = trimesh.load(g.mesh, force="mesh", process=False)
         vertices = np.asarray(mesh.vertices, dtype=float) * np.asarray(g.scale)
@@ -55,12 +67,33 @@ def _geometry_object(fcl: Any, trimesh: Any, g: CollisionGeometry) -> tuple[Any,
         model.beginModel(len(vertices), len(mesh.faces))
         model.addSubModel(vertices, np.asarray(mesh.faces, dtype=np.int32))
         model.endModel()
-        return model, float(np.linalg.norm(vertices @ R.T + t, axis=1).max())
+        center = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
+        radius = float(np.linalg.norm(vertices - center, axis=1).max())
+        return model, float(np.linalg.norm(vertices @ g.origin[:3, :3].T + t, axis=1).max()), center, radius
     if g.kind == "box":
-        return fcl.Box(*g.size), float(np.linalg.norm(t) + np.linalg.norm(g.size) / 2)
+        half = float(np.linalg.norm(g.size) / 2)
+        return fcl.Box(*g.size), float(np.linalg.norm(t)) + half, np.zeros(3), half
     if g.kind == "cylinder":
-        return fcl.Cylinder(*g.size), float(np.linalg.norm(t) + np.hypot(g.size[0], g.size[1] / 2))
-    return fcl.Sphere(g.size[0]), float(np.linalg.norm(t) + g.size[0])
+        half = float(np.hypot(g.size[0], g.size[1] / 2))
+        return fcl.Cylinder(*g.size), float(np.linalg.norm(t)) + half, np.zeros(3), half
+    return fcl.Sphere(g.size[0]), float(np.linalg.norm(t) + g.size[0]), np.zeros(3), float(g.size[0])
+
+
+def _scene_box(shape: SceneShape, grow: float) -> np.ndarray:
+    """The world axis-aligned box (2, 3) containing a scene shape grown by *grow* (a broad phase)."""
+    if shape.kind == "mesh":
+        assert shape.vertices is not None
+        points = np.asarray(shape.vertices, dtype=float)
+    else:
+        if shape.kind == "box":
+            half = np.asarray(shape.size, dtype=float) / 2 + grow
+        elif shape.kind == "cylinder":
+            half = np.array([shape.size[0] + grow, shape.size[0] + grow, shape.size[1] / 2 + grow])
+        else:
+            half = np.full(3, shape.size[0] + grow)
+        points = np.array(np.meshgrid(*[(-h, h) for h in half])).reshape(3, -1).T
+    world = points @ shape.pose[:3, :3].T + shape.pose[:3, 3]
+    return np.stack([world.min(axis=0), world.max(axis=0)])
 
 
 def _scene_object(fcl: Any, shape: SceneShape, grow: float) -> Any:
@@ -98,37 +131,139 @@ class MeshVerifier:
         built = [_geometry_object(fcl, trimesh, g) for g in robot.geometry]
         self._links = np.array([g.link for g in robot.geometry], dtype=int)
         self._origins = np.array([g.origin for g in robot.geometry]).reshape(-1, 4, 4)
-        self._objects = [fcl.CollisionObject(geom, fcl.Transform()) for geom, _ in built]
+        self._objects = [fcl.CollisionObject(geom, fcl.Transform()) for geom, *_ in built]
         # (n, G): how far each element's points can move per unit joint step
-        self._reach = robot.point_reach(self._links, np.array([r for _, r in built]))
-        self._scene = fcl.DynamicAABBTreeCollisionManager()
-        self._scene.registerObjects([_scene_object(fcl, s, self.tau) for s in shapes])
-        self._scene.setup()
+        self._reach = robot.point_reach(self._links, np.array([b[1] for b in built]))
+        self._ball_center = np.array([np.r_[b[2], 1.0] for b in built]).reshape(-1, 4)
+        self._ball_radius = np.array([b[3] for b in built])
+        # the grown scene's shapes, and the world boxes containing them: an element whose bounding ball misses a
+        # shape's box is not tested against that shape (one numpy test for all poses, elements and shapes)
+        self._scene = [_scene_object(fcl, s, self.tau) for s in shapes]
+        boxes = np.array([_scene_box(s, self.tau) for s in shapes]).reshape(-1, 2, 3)
+        self._scene_lo, self._scene_hi = boxes[:, 0], boxes[:, 1]
         names = robot.kinematics.link_names
         allowed = {frozenset(p) for p in allowed_pairs}
         pairs = {(a, b) for a, b in robot.self_pairs if frozenset((names[a], names[b])) not in allowed}
         self._self = [(i, j) for i in range(len(self._links)) for j in range(i + 1, len(self._links))
                       if (self._links[i], self._links[j]) in pairs or (self._links[j], self._links[i]) in pairs]
+        a, b = (np.array([p[k] for p in self._self], dtype=int) for k in (0, 1))
+        self._self_a, self._self_b = a, b
+        #: (n, pairs): how fast each self pair's distance can change per unit joint step
+        self._pair_reach = robot.relative_reach(self._reach, a, b)
+        #: the self pairs' distance that continuous self-collision proves everywhere (metres)
+        self.self_margin = self.tau / 4
 
-    def _pose(self, q: np.ndarray) -> None:
-        T = self.robot.kinematics.link_transforms(q)[self._links] @ self._origins
-        for obj, pose in zip(self._objects, T):
-            obj.setTransform(self._fcl.Transform(pose[:3, :3].copy(), pose[:3, 3].copy()))
+    @property
+    def self_pairs(self) -> list[tuple[int, int]]:
+        """The pairs of collision elements (indices into ``robot.geometry``) checked for self-collision."""
+        return list(self._self)
+
+    def _poses(self, q: np.ndarray) -> np.ndarray:
+        """The elements' world poses (K, G, 4, 4) at configurations (K, n)."""
+        return self.robot.kinematics.link_transforms(np.atleast_2d(q))[:, self._links] @ self._origins
+
+    def _place(self, poses: np.ndarray, elements: Any = None) -> None:
+        """Move the fcl objects (all, or those indexed by *elements*) to *poses* (G, 4, 4)."""
+        for g in range(len(self._objects)) if elements is None else elements:
+            pose = poses[g]
+            self._objects[g].setTransform(self._fcl.Transform(pose[:3, :3].copy(), pose[:3, 3].copy()))
 
     def _state(self, q: np.ndarray) -> str:
         """'' when pose *q* is clear of the grown scene and of itself, else which of the two it meets."""
         fcl = self._fcl
-        self._pose(q)
-        for obj in self._objects:
-            data = fcl.CollisionData(request=fcl.CollisionRequest())
-            self._scene.collide(obj, data, fcl.defaultCollisionCallback)
-            if data.result.is_collision:
-                return "scene"
+        poses = self._poses(q)
+        self._place(poses[0])
+        if self._scene_hit(self._near(self._ball_centers(poses))[0], range(len(self._objects))):
+            return "scene"
         for i, j in self._self:
             a, b = self._objects[i], self._objects[j]
             if fcl.collide(a, b, fcl.CollisionRequest(), fcl.CollisionResult()):
                 return "self"
         return ""
+
+    def _scene_schedule(self, q: np.ndarray) -> np.ndarray:
+        """(K, G) bool: the poses at which each element is checked against the scene, so that it moves at most
+        ``2 * tau`` between two of them (an element near the base moves slowly, and is checked at fewer poses
+        than the hand, which sets the spacing of *q*). Each element's first and last poses are checked."""
+        K, G = len(q), len(self._objects)
+        due = np.zeros((K, G), dtype=bool)
+        due[0], due[-1] = True, True
+        if K < 3:
+            return due | True
+        motion = np.zeros((K, G))
+        np.cumsum(np.abs(np.diff(q, axis=0)) @ self._reach, axis=0, out=motion[1:])
+        for g in range(G):
+            k, m = 0, motion[:, g]
+            while k < K - 1:
+                k = max(k + 1, int(np.searchsorted(m, m[k] + 2 * self.tau, side="right")) - 1)
+                due[k, g] = True
+        return due
+
+    def _ball_centers(self, poses: np.ndarray) -> np.ndarray:
+        """The world centres (K, G, 3) of the elements' bounding balls at *poses* (K, G, 4, 4)."""
+        return np.einsum("kgij,gj->kgi", poses[:, :, :3, :], self._ball_center)
+
+    def _near(self, centers: np.ndarray) -> np.ndarray:
+        """(K, G, shapes) bool: whether each element's bounding ball (world centres (K, G, 3)) meets a shape's
+        world box; only those pairs can collide."""
+        gap = np.maximum(self._scene_lo - centers[..., None, :], 0.0) + np.maximum(
+            centers[..., None, :] - self._scene_hi, 0.0)
+        return np.einsum("kgsi,kgsi->kgs", gap, gap) <= self._ball_radius[:, None] ** 2
+
+    def _scene_hit(self, near: np.ndarray, elements: Any) -> bool:
+        """Whether an element among *elements*, where it is placed now, meets the grown scene; *near* (G,
+        shapes) says which pairs the broad phase lets through."""
+        fcl = self._fcl
+        request = fcl.CollisionRequest()
+        for g in elements:
+            for s in np.flatnonzero(near[g]):
+                if fcl.collide(self._objects[g], self._scene[s], request, fcl.CollisionResult()):
+                    return True
+        return False
+
+    def _self_failure(self, poses: np.ndarray, q: np.ndarray) -> int | None:
+        """The index of the first pose (K,) from which some self pair is not proven apart (module docstring:
+        conservative advancement on the pairs' distances), or None; *poses* (K, G, 4, 4) at *q* (K, n)."""
+        K, pairs = len(q), len(self._self)
+        if not pairs:
+            return None
+        fcl, eps = self._fcl, self.self_margin
+        centers = self._ball_centers(poses)
+        a, b = self._self_a, self._self_b
+        ball = (np.linalg.norm(centers[:, a] - centers[:, b], axis=-1) - self._ball_radius[a] - self._ball_radius[b])
+        motion = np.zeros((K, pairs))
+        if K > 1:
+            np.cumsum(np.abs(np.diff(q, axis=0)) @ self._pair_reach, axis=0, out=motion[1:])
+        ahead = motion[np.minimum(np.arange(K) + 8, K - 1)] - motion  # the bound over the next 8 poses
+        first: int | None = None
+
+        def distance(k: int, p: int) -> float:
+            if ball[k, p] - eps >= ahead[k, p]:  # the balls alone prove 8 poses: no exact distance needed
+                return float(ball[k, p])
+            i, j = self._self[p]
+            self._place(poses[k], (i, j))
+            d = fcl.distance(self._objects[i], self._objects[j], fcl.DistanceRequest(), fcl.DistanceResult())
+            return max(float(d), float(ball[k, p]))
+
+        for p in range(pairs):
+            m = motion[:, p]
+            k, d = 0, distance(0, p)
+            while first is None or k < first:
+                if d <= eps:
+                    first = k if first is None else min(first, k)
+                    break
+                reach = int(np.searchsorted(m, m[k] + d - eps, side="right")) - 1
+                if reach >= K - 1:
+                    break
+                if reach > k:
+                    k, d = reach, distance(reach, p)
+                    continue
+                d_next = distance(k + 1, p)
+                if (d - eps) + (d_next - eps) < m[k + 1] - m[k]:
+                    first = k if first is None else min(first, k)
+                    break
+                k, d = k + 1, d_next
+        return first
 
     def verify(self, path: np.ndarray) -> Verification:
         """Check the joint-space polyline *path* (T, n) (its straight segments) as the module describes.
@@ -136,20 +271,27 @@ class MeshVerifier:
         :returns: the verdict; the check stops at the first offending pose.
         """
         path = np.asarray(path, dtype=float)
-        poses = 0
-        for k in range(len(path) - 1):
-            a, b = path[k], path[k + 1]
-            bound = np.abs(b - a) @ self._reach  # (G,) each element's largest motion along the segment
-            steps = max(1, int(np.ceil(bound.max() / (2 * self.tau))))
-            for s in range(steps + (k == len(path) - 2)):
-                reason = self._state(a + (b - a) * (s / steps))
-                poses += 1
-                if reason:
-                    return Verification(False, poses, k + s / steps, reason)
         if len(path) == 1:
-            reason = self._state(path[0])
-            return Verification(not reason, 1, 0.0 if reason else None, reason)
-        return Verification(True, poses)
+            q, where = path, np.zeros(1)
+        else:
+            bound = np.abs(np.diff(path, axis=0)) @ self._reach  # (T-1, G) each element's largest motion
+            steps = np.maximum(1, np.ceil(bound.max(axis=1) / (2 * self.tau)).astype(int))
+            where = np.concatenate([k + np.arange(s) / s for k, s in enumerate(steps)] + [[len(path) - 1.0]])
+            seg = np.minimum(where.astype(int), len(path) - 2)
+            q = path[seg] + (path[seg + 1] - path[seg]) * (where - seg)[:, None]
+        poses = self._poses(q)
+        self_at = self._self_failure(poses, q)
+        end = len(q) if self_at is None else self_at + 1
+        near = self._near(self._ball_centers(poses[:end]))
+        due = self._scene_schedule(q[:end]) & near.any(axis=-1)
+        for k in range(end):
+            elements = np.flatnonzero(due[k])
+            self._place(poses[k], elements)
+            if self._scene_hit(near[k], elements):
+                return Verification(False, k + 1, float(where[k]), "scene")
+        if self_at is not None:
+            return Verification(False, self_at + 1, float(where[self_at]), "self")
+        return Verification(True, len(q))
 
     def state_free(self, q: np.ndarray) -> bool:
         """Whether the single pose *q* is clear of the grown scene and of itself."""

@@ -144,6 +144,23 @@ class RobotModel:
             reach[:, k] = self.kinematics.motion_bound_matrix(radius)[:, link]
         return reach
 
+    def relative_reach(self, reach: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(n, pairs): ``abs(dq) @ result[:, p]`` bounds how much the distance between a point of element
+        ``a[p]`` and one of element ``b[p]`` changes along a straight joint-space step dq, given *reach* (n, K)
+        (:meth:`point_reach` of the K elements).
+
+        A joint that moves both elements' links (an ancestor of both: both reach columns positive) moves them as
+        one rigid body and leaves their distance as it is, so only the joints that move one of them count, each
+        by that element's reach (the two motion bounds summed over those joints). With mimic joints (one
+        variable driving several joints, one of them perhaps an ancestor of one link only) every joint counts,
+        as for two unrelated elements."""
+        variables = [source[0] for source, spec in zip(self.kinematics.sources, self.kinematics.joints)
+                     if source[0] >= 0 and spec.kind != "fixed"]
+        both = (reach[:, a] > 0) & (reach[:, b] > 0)
+        if len(variables) != len(set(variables)):
+            both[:] = False
+        return np.where(both, 0.0, reach[:, a] + reach[:, b])
+
     def sphere_motion_bound(self, q_a: np.ndarray, q_b: np.ndarray) -> np.ndarray:
         """How far each sphere centre can move between *q_a* and *q_b* along the straight joint-space segment:
         (..., n), (..., n) -> (..., S); an upper bound valid in the whole joint range."""

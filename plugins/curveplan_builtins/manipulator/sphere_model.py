@@ -60,24 +60,6 @@ def _hull_planes(shape: SceneShape) -> np.ndarray:
     return np.c_[normals, -np.einsum("fi,fi->f", normals, hull.triangles[:, 0])]
 
 
-def _pair_reach(robot: RobotModel, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(n, pairs): ``abs(dq) @ result[:, p]`` bounds how much the gap between spheres a[p] and b[p] changes
-    along a straight joint-space step dq.
-
-    A joint that moves both spheres' links (an ancestor of both: both reach columns positive) moves them as one
-    rigid body and leaves their distance as it is, so only the joints that move one of them count, each by
-    that sphere's reach (the two motion bounds summed over those joints). With mimic joints (one variable
-    driving several joints, one of them perhaps an ancestor of one link only) every joint counts, as for two
-    unrelated spheres."""
-    reach = robot.sphere_reach
-    variables = [source[0] for source, spec in zip(robot.kinematics.sources, robot.kinematics.joints)
-                 if source[0] >= 0 and spec.kind != "fixed"]
-    both = (reach[:, a] > 0) & (reach[:, b] > 0)
-    if len(variables) != len(set(variables)):
-        both[:] = False
-    return np.where(both, 0.0, reach[:, a] + reach[:, b])
-
-
 class SphereCollisionModel:
     """The robot's spheres against a scene's shapes, plus self-collision, vectorized over configurations.
 
@@ -113,7 +95,7 @@ class SphereCollisionModel:
         #: (S,) how far each sphere centre moves at most per radian of joint-space (Euclidean) step, from any
         #: configuration: the 2-norm of its column of ``robot.sphere_reach`` (Cauchy-Schwarz on the motion bound)
         self.sphere_speed = np.linalg.norm(robot.sphere_reach, axis=0)
-        self._pair_reach = _pair_reach(robot, self._self_a, self._self_b)
+        self._pair_reach = robot.relative_reach(robot.sphere_reach, self._self_a, self._self_b)
         #: (pairs,) the same for the self-collision sphere pairs: how fast their gap can shrink
         self.pair_speed = np.linalg.norm(self._pair_reach, axis=0)
 
