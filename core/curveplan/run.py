@@ -7,8 +7,8 @@ Each run's time is the whole run's (``seconds``), with its parts: ``setup_second
 load its config, build its problem, the lower bound and the warm start; a problem this process built
 before, for an earlier optimizer or seed of the same config, is reused and not paid again),
 ``search_seconds`` (the optimizer), ``polish_seconds`` (the local refinement) and ``verify_seconds`` (the
-best route's assessment and verification, its control points and, in samples mode, the search for a
-verified route). The BLAS libraries run single-threaded inside a run (``threadpoolctl``), so that a result
+best route's assessment and verification, its control points and, when that route fails verification, the
+search for a verified route). The BLAS libraries run single-threaded inside a run (``threadpoolctl``), so that a result
 does not depend on the environment's thread count (a history value differed in its 16th digit between
 thread counts) and a busy machine is not oversubscribed.
 """
@@ -220,9 +220,10 @@ class RunResult:
         the family or checker cannot verify.
     :ivar control_points: the best route's control polygon (m, 2), or None.
     :ivar seconds: the whole run's time: the sum of the four parts below (module docstring).
-    :ivar verified_x: in samples mode, when the best route passed the sampled check but failed verification,
-        the best route among those the optimizer evaluated that passes verification (k,), or None if there is
-        none. Not computed in continuous mode, where every feasible route is verified.
+    :ivar verified_x: when the best route passed the configured test but failed verification (the samples
+        test between two samples; a collision model whose search geometry does not cover the verification's,
+        as a robot's spheres and its meshes), the best route among those the optimizer evaluated that passes
+        verification (k,), or None if there is none.
     :ivar verified_evaluation: that route's evaluation.
     :ivar label: the run's name in summaries, plots and JSON (``[[optimizer]] label``, a study's cell label;
         default the optimizer).
@@ -242,8 +243,8 @@ class RunResult:
         and the warm start (nothing for what an earlier run in this process built), and to set up its search.
     :ivar search_seconds: the optimizer's time.
     :ivar polish_seconds: the local refinement's (``[optimizer] polish``).
-    :ivar verify_seconds: assessing and verifying the best route, its control points and the samples mode's
-        search for a verified route.
+    :ivar verify_seconds: assessing and verifying the best route, its control points and the search for a
+        verified route where it fails verification.
     :ivar route: the collision model's extra fields for the best route
         (:meth:`~curveplan.CollisionModel.describe_route` of :data:`ROUTE_POINTS` points along it; a robot's
         ``joint_path``), written into the record beside ``control_points``; empty by default.
@@ -285,7 +286,7 @@ class RunResult:
 
     def verified_route(self) -> dict[str, Any] | None:
         """The run's best route that passes verification, as plain data: its :meth:`to_dict` row when the
-        best route is verified, else (samples mode) ``best_verified``; None when there is none."""
+        best route is verified, else ``best_verified``; None when there is none."""
         row = self.to_dict()
         return row if row["verified"] else row["best_verified"]
 
@@ -454,8 +455,8 @@ def _best_verified(problem: RouteProblem, search: Search, failed: np.ndarray, ba
 def run_one(config: Config, spec: OptimizerSpec | None = None, *,
             callback: Callable[[OptimizeResult], Any] | None = None, setup_seconds: float = 0.0) -> RunResult:
     """Run one optimizer on *config*'s problem and record it: the search (with polishing), the best route
-    assessed and verified, its control points and, in samples mode when that route fails verification, the
-    best verified route the search saw; timed in parts (module docstring), BLAS single-threaded.
+    assessed and verified, its control points and, when that route fails verification, the best verified
+    route the search saw; timed in parts (module docstring), BLAS single-threaded.
 
     :param spec: one of ``config.optimizers`` or one made from it (another seed or label); default the first.
     :param callback: called after each iteration with an intermediate :class:`OptimizeResult`; raising
@@ -480,7 +481,7 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
             cps = problem.family.control_points(result.x)
             control = None if cps is None else cps[0]
             route = problem.model.describe_route(problem.family.points(result.x, ROUTE_T)[0])
-            if problem.test == "samples" and _tunnels(evaluation):
+            if _tunnels(evaluation):
                 fallback = _best_verified(problem, search, result.x)
                 if fallback is not None:
                     fallback_ev = problem.evaluate(fallback, verify=True)

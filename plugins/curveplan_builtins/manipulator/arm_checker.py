@@ -119,10 +119,43 @@ class ArmCollisionModel(CollisionModel):
         """The warm start's polylines: ``planner_starts`` runs of RRT-Connect (seeds ``planner_seed``, +1, ...)
         and shortcutting, or of OMPL's RRTConnect and simplifyMax (``planner = "ompl"``), each within
         ``planner_seconds``; the straight start-goal line when one finds none
-        (then the search starts from it, fitted, and the repair moves it)."""
+        (then the search starts from it, fitted, and the repair moves it).
+
+        Each polyline found is verified with the meshes; where one fails, the spheres are grown to cover the
+        mesh points that met the scene or another link there (:meth:`.MeshVerifier.witnesses`,
+        :meth:`.SphereCollisionModel.cover`, by ``verify_tau`` more), unless that would put the start or the
+        goal in collision, and the planning is done again, at most ``cover_rounds`` times (a run whose path
+        before shortcutting is still free is only shortcut again). The search then
+        works with the grown spheres, so its routes avoid what the meshes rejected."""
+        start, goal = np.asarray(scenario.start), np.asarray(scenario.goal)
+        o = self.options
+        ends = np.stack([start, goal])
+        raw: list[np.ndarray | None] = [None] * o.planner_starts
+        for _ in range(o.cover_rounds):
+            paths = self._plan(start, goal, raw)
+            grew = False
+            for path in paths:
+                verdict = self.verifier.verify(path)
+                if verdict.ok or verdict.where is None:
+                    continue
+                k = min(int(verdict.where), len(path) - 2)
+                q = path[k] + (verdict.where - k) * (path[k + 1] - path[k])
+                links, points = self.verifier.witnesses(q)
+                grown = self.spheres.cover(q, links, points, o.verify_tau)
+                if self.spheres.in_collision(ends).any():  # the ends must stay free: leave these spheres
+                    self.spheres.uncover(grown)
+                    continue
+                grew = grew or bool(grown.any())
+            if not grew:
+                return paths or [ends]
+        return self._plan(start, goal, raw) or [ends]
+
+    def _plan(self, start: np.ndarray, goal: np.ndarray, raw: list[np.ndarray | None]) -> list[np.ndarray]:
+        """The planner's polylines (none where it finds none), as :meth:`plan_polylines` describes. *raw*
+        holds each run's path before shortcutting (RRT-Connect's): a run whose raw path is still free for the
+        spheres (grown since) is only shortcut again, not planned again; the list is updated."""
         from .rrt_connect import rrt_connect, shortcut
 
-        start, goal = np.asarray(scenario.start), np.asarray(scenario.goal)
         o = self.options
         out = []
         for k in range(o.planner_starts):
@@ -134,11 +167,13 @@ class ArmCollisionModel(CollisionModel):
                 continue
             rng = np.random.default_rng(o.planner_seed + k)
             deadline = time.perf_counter() + o.planner_seconds
-            found = rrt_connect(self.spheres, start, goal, rng, tau=o.tau, max_depth=o.max_depth, deadline=deadline)
-            if found.path is not None:
-                out.append(shortcut(found.path, self.spheres, rng, tau=o.tau, max_depth=o.max_depth,
-                                    deadline=deadline))
-        return out or [np.stack([start, goal])]
+            before = raw[k]
+            if before is None or not self.spheres.segment_free(before[:-1], before[1:], o.tau, o.max_depth).all():
+                before = raw[k] = rrt_connect(self.spheres, start, goal, rng, tau=o.tau, max_depth=o.max_depth,
+                                              deadline=deadline).path
+            if before is not None:
+                out.append(shortcut(before, self.spheres, rng, tau=o.tau, max_depth=o.max_depth, deadline=deadline))
+        return out
 
     def describe_route(self, points: np.ndarray) -> dict[str, Any]:
         tip = self.robot.end_effector(points)
@@ -186,6 +221,9 @@ class ArmChecker(Checker):
         planner_seed: int = 0
         #: the most seconds each warm-start planning run (RRT-Connect, then shortcutting) takes.
         planner_seconds: float = 30.0
+        #: how many times the warm start may grow the spheres where its polylines fail the mesh verification,
+        #: and plan again (:meth:`ArmCollisionModel.plan_polylines`); 0: the spherized URDF as it is.
+        cover_rounds: int = 3
 
         def __post_init__(self) -> None:
             require_range(self.clearance, "clearance", 0.0, 1.0)
@@ -195,6 +233,7 @@ class ArmChecker(Checker):
             require_range(self.planner_starts, "planner_starts", 0, 64)
             require_range(self.planner_seed, "planner_seed", 0)
             require_range(self.planner_seconds, "planner_seconds", 0.0, 86400.0)
+            require_range(self.cover_rounds, "cover_rounds", 0, 20)
 
     def _compile(self, scenario: Scenario) -> CollisionModel:
         if self.options.planner == "ompl":

@@ -293,6 +293,39 @@ class MeshVerifier:
             return Verification(False, self_at + 1, float(where[self_at]), "self")
         return Verification(True, len(q))
 
+    def witnesses(self, q: np.ndarray) -> tuple[list[int], np.ndarray]:
+        """Where the meshes at configuration *q* (n,) meet the grown scene or come within ``4 * tau`` of each
+        other: the robot link of each point and the world points (m, 3), from fcl's contacts (scene, touching
+        self pairs) and nearest points (close self pairs). Used to grow a search model's spheres where the
+        verification found them short of the meshes."""
+        fcl = self._fcl
+        poses = self._poses(np.asarray(q, dtype=float))
+        self._place(poses[0])
+        links: list[int] = []
+        points: list[np.ndarray] = []
+        request = fcl.CollisionRequest(num_max_contacts=16, enable_contact=True)
+        near = self._near(self._ball_centers(poses))[0]
+        for g, obj in enumerate(self._objects):
+            for s in np.flatnonzero(near[g]):
+                result = fcl.CollisionResult()
+                if fcl.collide(obj, self._scene[s], request, result):
+                    links += [int(self._links[g])] * len(result.contacts)
+                    points += [np.asarray(c.pos, dtype=float) for c in result.contacts]
+        for i, j in self._self:
+            result = fcl.CollisionResult()
+            if fcl.collide(self._objects[i], self._objects[j], request, result):
+                for c in result.contacts:
+                    links += [int(self._links[i]), int(self._links[j])]
+                    points += [np.asarray(c.pos, dtype=float)] * 2
+                continue
+            found = fcl.DistanceResult()
+            d = fcl.distance(self._objects[i], self._objects[j], fcl.DistanceRequest(enable_nearest_points=True),
+                             found)
+            if d < 4 * self.tau:
+                links += [int(self._links[i]), int(self._links[j])]
+                points += [np.asarray(p, dtype=float) for p in found.nearest_points]
+        return links, np.array(points).reshape(-1, 3)
+
     def state_free(self, q: np.ndarray) -> bool:
         """Whether the single pose *q* is clear of the grown scene and of itself."""
         return not self._state(np.asarray(q, dtype=float))

@@ -92,6 +92,9 @@ class SphereCollisionModel:
         keep = np.array([(link[i], link[j]) in pairs or (link[j], link[i]) in pairs for i, j in zip(ia, ib)],
                         dtype=bool)
         self._self_a, self._self_b = ia[keep], ib[keep]
+        #: (S,) how much each sphere has been grown beyond the spherized URDF's radius (:meth:`cover`)
+        self.padding = np.zeros(len(robot.sphere_radius))
+        self._radius = robot.sphere_radius.copy()
         #: (S,) how far each sphere centre moves at most per radian of joint-space (Euclidean) step, from any
         #: configuration: the 2-norm of its column of ``robot.sphere_reach`` (Cauchy-Schwarz on the motion bound)
         self.sphere_speed = np.linalg.norm(robot.sphere_reach, axis=0)
@@ -122,13 +125,40 @@ class SphereCollisionModel:
             d = np.minimum(d, gap.min(axis=-1))
         for planes in self._hulls:
             d = np.minimum(d, (centers @ planes[:, :3].T + planes[:, 3]).max(axis=-1))
-        return d - self.robot.sphere_radius
+        return d - self._radius
 
     def _self_distance(self, centers: np.ndarray) -> np.ndarray:
         """(N, S, 3) -> (N, pairs): the gaps between the spheres of the links checked against each other."""
         x, y, z = (centers[:, self._self_a, i] - centers[:, self._self_b, i] for i in range(3))
         gap = np.sqrt(x * x + y * y + z * z)
-        return gap - self.robot.sphere_radius[self._self_a] - self.robot.sphere_radius[self._self_b]
+        return gap - self._radius[self._self_a] - self._radius[self._self_b]
+
+    def cover(self, q: np.ndarray, links: Sequence[int], points: np.ndarray, margin: float) -> np.ndarray:
+        """Grow spheres so that each world point ``points[i]`` (m, 3), a point of link ``links[i]``'s collision
+        geometry at configuration *q* (n,), lies at least *margin* inside one of that link's spheres: of the
+        link's spheres, the one that needs the least growth grows. Used where the independent verification
+        found a part of a link's mesh outside its spheres (the spherized URDF does not cover every mesh).
+
+        :returns: (S,) how much each sphere grew.
+        """
+        centers = self.robot.spheres(np.asarray(q, dtype=float))
+        grown = np.zeros(len(self._radius))
+        for link, point in zip(links, np.asarray(points, dtype=float).reshape(-1, 3)):
+            own = np.flatnonzero(self.robot.sphere_link == link)
+            if not len(own):
+                continue
+            need = np.linalg.norm(centers[own] - point, axis=1) - self._radius[own] + margin
+            k = own[int(np.argmin(need))]
+            if need.min() > 0.0:
+                grown[k] += float(need.min())
+                self._radius[k] += float(need.min())
+        self.padding += grown
+        return grown
+
+    def uncover(self, grown: np.ndarray) -> None:
+        """Undo a :meth:`cover` that returned *grown*."""
+        self._radius -= grown
+        self.padding -= grown
 
     def sphere_distances(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The signed gaps of every sphere to the scene, (..., S), and of every self-collision sphere pair,
