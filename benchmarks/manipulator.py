@@ -19,6 +19,7 @@ joint-space length (the metric MotionBenchMaker and VAMP report) and the end eff
     python benchmarks/manipulator.py [--problems box/0001 ...] [--seeds 0 1 2] [--limit 60] [--jsonl out.jsonl]
     python benchmarks/manipulator.py --throughput     # the collision models' cost per configuration
     python benchmarks/manipulator.py --agreement      # spheres against meshes on random configurations
+    python benchmarks/manipulator.py --summarize runs.jsonl ...   # the tables of earlier runs
 
 ``--throughput`` times the sphere model (sphere_distances) on batches of 1 to 10,000 random configurations
 and the mesh verifier per pose, on the scene of every family's first problem. ``--agreement`` draws 300 random
@@ -84,7 +85,7 @@ def plan_ompl(model: SphereCollisionModel, start: np.ndarray, goal: np.ndarray, 
 #: (the warm start's fit is already short: docs/manipulator.md), at a quarter of the run's time.
 CURVE_BUDGET = {"name": "de", "population": 6, "iterations": 3, "init": "shortest-path", "polish": False}
 CURVE_PATHS = {"bezier": {"family": "bezier", "degree": 5, "samples": 64},
-               "bspline": {"family": "bspline", "control_points": 5, "samples": 64}}
+               "bspline": {"family": "bspline", "control_points": 8, "samples": 64}}
 
 
 def run_curve(label: str, family: str, robot: RobotModel, seed: int, limit: float) -> dict:
@@ -102,7 +103,9 @@ def run_curve(label: str, family: str, robot: RobotModel, seed: int, limit: floa
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     result = report.runs[0]
     record = result.to_dict()
-    verified = result.verified_route()  # the best route, or the best verified one the search saw
+    # the best route when the search found it feasible and the meshes verified it, else the best verified one
+    # the search saw among its feasible routes (a route the search rejects is no success, verified or not)
+    verified = result.verified_route() if record["feasible"] else None
     row: dict = {"problem": label, "planner": family, "seed": seed, "seconds": round(seconds, 3),
                  "cpu_seconds": round(cpu, 3), "load": round(load, 2), "found": bool(record["feasible"]),
                  "verified": verified is not None, "best_verified": not record["verified"] and verified is not None}
@@ -167,6 +170,27 @@ def summary(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def family_summary(rows: list[dict]) -> str:
+    """Per planner: verified runs per family, and over all runs the median wall and CPU seconds (failures
+    counted at their time) and the median joint-space and end-effector lengths of the verified routes."""
+    families = sorted({r["problem"].split("/")[0] for r in rows})
+    lines = ["| planner | " + " | ".join(families) + " | all verified | median s | median CPU s | median joint length"
+             " | median EE (m) |", "|---" * (len(families) + 6) + "|"]
+    for planner in sorted({r["planner"] for r in rows}):
+        sel = [r for r in rows if r["planner"] == planner]
+        cells = []
+        for family in families:
+            runs = [r for r in sel if r["problem"].split("/")[0] == family]
+            cells.append(f"{sum(r['verified'] for r in runs)}/{len(runs)}")
+        ok = [r for r in sel if r["verified"]]
+        lines.append(f"| {planner} | " + " | ".join(cells) + f" | {len(ok)}/{len(sel)} | "
+                     f"{statistics.median(r['seconds'] for r in sel):.2f} | "
+                     f"{statistics.median(r.get('cpu_seconds', r['seconds']) for r in sel):.2f} | "
+                     f"{statistics.median(r['joint_length'] for r in ok):.2f} | "
+                     f"{statistics.median(r['ee_length'] for r in ok):.2f} |")
+    return "\n".join(lines)
+
+
 def throughput(robot: RobotModel) -> None:
     rng = np.random.default_rng(0)
     print("| scene | obstacles | sphere model us/config at N = 1, 10, 100, 1000, 10000 | fcl meshes ms/pose |")
@@ -223,7 +247,12 @@ def main() -> None:
     parser.add_argument("--jsonl", help="append the runs to this file")
     parser.add_argument("--throughput", action="store_true", help="time the collision models instead")
     parser.add_argument("--agreement", action="store_true", help="compare the spheres with the meshes instead")
+    parser.add_argument("--summarize", nargs="*", metavar="JSONL", help="only summarize runs from these files")
     args = parser.parse_args()
+    if args.summarize:
+        rows = [json.loads(line) for name in args.summarize for line in open(name) if line.strip()]
+        print(summary(rows), "", family_summary(rows), sep="\n")
+        return
     if args.throughput or args.agreement:
         with threadpool_limits(1):
             (throughput if args.throughput else agreement)(RobotModel.builtin("panda"))
@@ -254,7 +283,7 @@ def main() -> None:
                     if args.jsonl:
                         with open(args.jsonl, "a") as out:
                             out.write(json.dumps(row) + "\n")
-    print(summary(rows))
+    print(summary(rows), "", family_summary(rows), sep="\n")
 
 
 if __name__ == "__main__":
