@@ -67,3 +67,35 @@ def test_cover_rounds_is_checked() -> None:
     assert ArmChecker.Options(cover_rounds=0).cover_rounds == 0
     with pytest.raises(ConfigError, match="cover_rounds"):
         ArmChecker.Options(cover_rounds=-1)
+
+
+def test_the_warm_start_leaves_spheres_whose_growth_would_block_the_ends(panda: RobotModel) -> None:
+    """`plan_polylines` on bookshelf_tall/0002 with a planner whose path the meshes reject by self-collision
+    (through a configuration the spheres pass, link5 against link7): covering the witnesses would grow a link5
+    sphere by 32 mm into the start's and the goal's other spheres, so the growth is undone, the spheres are as
+    before, the planner is not asked again and its path is what the warm start gets (the search and the
+    final verification judge it)."""
+    import curveplan
+
+    problem = curveplan.build_problem({"scenario": {"robot": "panda", "problem": "bookshelf_tall/0002"},
+                                       "path": {"family": "bspline", "control_points": 5},
+                                       "checker": {"backend": "arm"}, "optimizer": {"name": "de"}})
+    model = problem.model
+    ends = np.array([problem.scenario.start, problem.scenario.goal])
+    q_all = np.random.default_rng(0).uniform(panda.lower, panda.upper, (400, panda.n))
+    spheres = model.spheres
+    bad = next(q for q in q_all[~spheres.in_collision(q_all)] if not model.verifier.state_free(q))
+    path = np.stack([ends[0], bad, ends[1]])
+    assert model.verifier.verify(path).reason == "self"
+    before = spheres.sphere_distances(ends)
+    asked = []
+
+    def planner(a: np.ndarray, b: np.ndarray, raw: list) -> list[np.ndarray]:
+        asked.append(1)
+        return [path]
+
+    model._plan = planner
+    out = model.plan_polylines(problem.scenario)
+    assert len(asked) == 1 and len(out) == 1 and np.array_equal(out[0], path)
+    assert not spheres.padding.any() and not spheres.in_collision(ends).any()
+    assert np.allclose(spheres.sphere_distances(ends)[1], before[1], atol=1e-12)
