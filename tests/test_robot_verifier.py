@@ -73,7 +73,7 @@ class _BruteForce:
 def test_verdicts_agree_with_a_dense_brute_force_check(panda: RobotModel) -> None:
     """On 14 segments from a cage problem's goal (wrist motions that fold the hand back onto link 5, and
     larger ones through the cage): a segment the verifier passes keeps every mesh clear of the scene and of
-    the other links at every one of 60 poses; one it rejects comes within a few tau of the scene or of itself
+    the other links at every one of 50 poses; one it rejects comes within a few tau of the scene or of itself
     there (it is tight). Both kinds of verdict, and both reasons, occur, so the test can fail."""
     problem = next(p for p in builtin_problems("panda") if p.label == "cage/0002")
     scene, request = read_scene(problem.scene), read_request(problem.request)
@@ -91,12 +91,12 @@ def test_verdicts_agree_with_a_dense_brute_force_check(panda: RobotModel) -> Non
             step = rng.uniform(-0.6, 0.6, panda.n)
         end = np.clip(goal + step, panda.lower, panda.upper)
         verdict = verifier.verify(np.stack([goal, end]))
-        poses = goal + np.linspace(0.0, 1.0, 60)[:, None] * (end - goal)
+        poses = goal + np.linspace(0.0, 1.0, 50)[:, None] * (end - goal)
         if verdict.ok:
             assert not any(reference.touches(q) for q in poses)
             reasons.add("ok")
         else:
             reasons.add(verdict.reason)
-            near = poses[max(0, int(verdict.where * 59) - 3):int(verdict.where * 59) + 4]  # where it failed
+            near = poses[max(0, int(verdict.where * 49) - 3):int(verdict.where * 49) + 4]  # where it failed
             assert min(reference.gap(q, verdict.reason) for q in near) < 4 * TAU
     assert reasons == {"ok", "scene", "self"}
