@@ -85,7 +85,8 @@ def plan_ompl(model: SphereCollisionModel, start: np.ndarray, goal: np.ndarray, 
 #: (the warm start's fit is already short: docs/manipulator.md), at a quarter of the run's time.
 CURVE_BUDGET = {"name": "de", "population": 6, "iterations": 3, "init": "shortest-path", "polish": False}
 CURVE_PATHS = {"bezier": {"family": "bezier", "degree": 5, "samples": 64},
-               "bspline": {"family": "bspline", "control_points": 8, "samples": 64}}
+               "bspline": {"family": "bspline", "control_points": 8, "samples": 64},
+               "bspline5": {"family": "bspline", "control_points": 5, "samples": 64}}
 
 
 def run_curve(label: str, family: str, robot: RobotModel, seed: int, limit: float) -> dict:
@@ -243,7 +244,8 @@ def main() -> None:
     parser.add_argument("--limit", type=float, default=60.0, help="seconds per planning attempt")
     parser.add_argument("--planners", nargs="*", default=["curveplan", "ompl", "bezier", "bspline"],
                         help="curveplan (its RRT-Connect + shortcuts alone), ompl (RRTConnect + simplifyMax), "
-                             "bezier and bspline (whole curveplan runs: warm start, DE, mesh verification)")
+                             "bezier, bspline and bspline5 (whole curveplan runs: warm start, DE, mesh "
+                             "verification; bspline5 with 5 control points)")
     parser.add_argument("--jsonl", help="append the runs to this file")
     parser.add_argument("--throughput", action="store_true", help="time the collision models instead")
     parser.add_argument("--agreement", action="store_true", help="compare the spheres with the meshes instead")
