@@ -13,6 +13,7 @@ from typing import Any
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from hypothesis import settings  # noqa: E402
 
@@ -53,6 +54,40 @@ def mixed() -> dict[str, Any]:
 def plugins() -> curveplan.manager.Plugins:
     """Built-in plugins only (no entry-point autoload), so installed third-party plugins cannot interfere."""
     return curveplan.get_plugin_manager(autoload=False)
+
+
+#: :func:`shared_fits`'s fits, kept for the worker's session: (family class, scenario, options, polyline,
+#: evaluations) -> the decision variables.
+_FITS: dict[tuple[Any, ...], np.ndarray] = {}
+
+
+@pytest.fixture
+def shared_fits(monkeypatch):
+    """The warm start's fits (:func:`curveplan.fit.fit` as :mod:`curveplan.warm_start` calls it) computed once
+    per worker for each family and polyline; returns that fit. A fit is a deterministic function of the family
+    (its class, scenario and options) and the polyline alone, and it is most of a warm start's cost (0.1-0.4 s
+    each, 16 or more per problem), so tests that build the same problem again (paper/combination-1 in four
+    tests of two modules, kept on one worker by their xdist group "combination-1") fit its polylines once. Not
+    for tests of the fit itself (tests/test_fit.py)."""
+    import inspect
+
+    from curveplan import warm_start
+
+    real = warm_start.fit
+    signature = inspect.signature(real)
+
+    def cached(family: Any, polyline: Any, *args: Any, **kwargs: Any) -> np.ndarray:
+        bound = signature.bind(family, polyline, *args, **kwargs)
+        bound.apply_defaults()  # fit(f, p) and fit(f, p, 300) are one fit
+        rest = tuple((name, repr(value)) for name, value in list(bound.arguments.items())[2:])
+        line = np.asarray(polyline, dtype=float)
+        key = (type(family), family.scenario, repr(family.options), line.shape, line.tobytes(), rest)
+        if key not in _FITS:
+            _FITS[key] = real(family, polyline, *args, **kwargs)
+        return _FITS[key].copy()
+
+    monkeypatch.setattr(warm_start, "fit", cached)
+    return cached
 
 
 @pytest.fixture

@@ -18,6 +18,9 @@ import curveplan
 from curveplan.cli import main
 from curveplan.run import TIME_FIELDS, timeless
 
+#: This module on one worker (xdist group): its module fixtures, the example's runs, are computed once.
+pytestmark = pytest.mark.xdist_group("cli")
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples" / "five-obstacles.toml"
 

@@ -18,6 +18,9 @@ import curveplan
 from curveplan.planner_arena import benchmark_logs, write_benchmark_logs
 from curveplan.studies import success
 
+#: This module on one worker (xdist group): its module fixture, the study, is computed once.
+pytestmark = pytest.mark.xdist_group("planner-arena")
+
 DATA = Path(__file__).parent / "data" / "ompl"
 
 #: Two cells of two seeds on one circle, small enough to run in a second.

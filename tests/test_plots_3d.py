@@ -14,6 +14,9 @@ import curveplan
 from curveplan.cli import main
 from curveplan.plotting import draw_route, draw_scene, figure, routes_figure
 
+#: This module on one worker (xdist group): its module fixture, the 3-D run, is computed once.
+pytestmark = pytest.mark.xdist_group("plots-3d")
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 SMALL = """\

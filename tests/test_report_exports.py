@@ -17,6 +17,9 @@ from curveplan.studies import success
 from curveplan.studies.ioh import IOH_HEADER, write_ioh
 from curveplan.studies.routes import picks, routes_figure
 
+#: This module on one worker (xdist group): its module fixture, the study, is computed once.
+pytestmark = pytest.mark.xdist_group("report-exports")
+
 #: Two families whose numbers of decision variables differ (4 and 10 in 2-D, 6 and 15 in 3-D) on a 2-D and a
 #: 3-D scenario, three seeds (about 5 s with the report).
 STUDY = {

@@ -21,6 +21,9 @@ import pytest
 import curveplan
 from curveplan.studies.html import render_html, write_html
 
+#: This module on one worker (xdist group): its module fixtures, the study and the browser, are computed once.
+pytestmark = pytest.mark.xdist_group("report-html")
+
 #: Four cells of three seeds on one circle (about 3 s with the report).
 STUDY = {
     "scenario": {"name": "test/circle", "bounds": [0.0, 10.0, 0.0, 10.0], "start": [0.5, 0.5], "goal": [9.5, 9.5],

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import shutil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -152,11 +153,31 @@ def test_the_piece_test_is_conservative_against_dense_samples() -> None:
     np.testing.assert_array_equal(inside, model.spheres.distance(a[0]) < model.options.clearance)
 
 
-def test_a_run_is_verified_with_the_meshes_and_reports_its_joint_path(tmp_path) -> None:
-    out = tmp_path / "run"
-    config = tmp_path / "panda.toml"
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> tuple[int, Path, list[Any]]:
+    """``curveplan run`` of :data:`TINY` once for the tests of its output (one xdist group keeps them on one
+    worker): the exit status, the output folder and the figure the command drew into path.png."""
+    from curveplan import plotting
+
+    folder = tmp_path_factory.mktemp("tiny")
+    config = folder / "panda.toml"
     config.write_text(_toml(TINY))
-    assert main(["run", str(config), "--out", str(out), "--quiet"]) == 0
+    real, drawn = plotting.routes_figure, []
+
+    def recording(problem: Any, runs: Any) -> Any:
+        drawn.append(real(problem, runs))
+        return drawn[-1]
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(plotting, "routes_figure", recording)
+        status = main(["run", str(config), "--out", str(folder / "run"), "--quiet"])
+    return status, folder / "run", drawn
+
+
+@pytest.mark.xdist_group("robot-tiny-run")
+def test_a_run_is_verified_with_the_meshes_and_reports_its_joint_path(tiny_run) -> None:
+    status, out, _ = tiny_run
+    assert status == 0
     run = json.loads((out / "result.json").read_text())["runs"][0]
     assert run["feasible"] and run["verified"] is True and run["clearance"] >= 0.0
     path = np.array(run["joint_path"])
@@ -202,15 +223,13 @@ def test_ompl_can_give_the_warm_start() -> None:
     assert not problem.model.spheres.in_collision(path).any()  # its states are valid (its edges checked discretely)
 
 
-def test_path_png_draws_the_arm_along_the_route() -> None:
+@pytest.mark.xdist_group("robot-tiny-run")
+def test_path_png_draws_the_arm_along_the_route(tiny_run) -> None:
     # the arm checker's model draws path.png (the arm's links at poses along the route), not the joints
     # against t: one collection per link and pose, gid "pose<i>:<link>"
-    from curveplan.plotting import routes_figure
-
-    config = curveplan.load_config(TINY)
-    report = curveplan.run(config)
-    fig = routes_figure(problem_for(config), report.runs)
-    gids = [c.get_gid() or "" for ax in fig.axes for c in ax.collections]
+    status, out, drawn = tiny_run
+    assert status == 0 and len(drawn) == 1 and (out / "path.png").stat().st_size > 0
+    gids = [c.get_gid() or "" for ax in drawn[0].axes for c in ax.collections]
     first = [g for g in gids if g.startswith("pose0:")]
     assert len(first) == 11  # the Panda's links with collision meshes
     assert sum(g.startswith("pose") for g in gids) == 11 * len({g.split(":")[0] for g in gids if g.startswith("pose")})

@@ -22,6 +22,9 @@ from curveplan.options import require_range
 from curveplan.schema import config_schema, options_schema, study_schema
 from curveplan.tables import OptimizerTable, PathTable, StudyTable, parse_study
 
+#: This module on one worker (xdist group): its module fixture, the schemas' validators, is computed once.
+pytestmark = pytest.mark.xdist_group("schema")
+
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 ACME = EXAMPLES / "acme-plugin"
 FIVE = tomllib.loads((EXAMPLES / "five-obstacles.toml").read_text())

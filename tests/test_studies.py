@@ -7,6 +7,7 @@ import csv
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -64,6 +65,35 @@ def write(tmp_path: Path, text: str = STUDY, name: str = "study.toml") -> Path:
 def rows(path: Path, drop: tuple[str, ...] = TIME_FIELDS) -> list[dict[str, str]]:
     with open(path, newline="") as fh:
         return [{k: v for k, v in row.items() if k not in drop} for row in csv.DictReader(fh)]
+
+
+#: The study the CLI runs once for the module (cli_study): STUDY with six seeds (24 runs), enough for the
+#: Wilcoxon tests of tests.csv.
+SIX_SEEDS = STUDY.replace("seeds = 2", "seeds = 6")
+
+
+@pytest.fixture(scope="module")
+def cli_study(tmp_path_factory) -> dict[str, Any]:
+    """``curveplan study`` of :data:`SIX_SEEDS` with its report, run once for the tests of what the command
+    prints and writes: its exit status, stdout and stderr, the study file, the output folder and, for each
+    run, what stdout held when the run started (its tests are in one xdist group, so one worker runs it)."""
+    import contextlib
+    import io
+
+    folder = tmp_path_factory.mktemp("cli-study")
+    path, out = write(folder, SIX_SEEDS), folder / "out"
+    stdout, stderr, before = io.StringIO(), io.StringIO(), []
+    real = runner.execute
+
+    def execute(task):
+        before.append(stdout.getvalue())
+        return real(task)
+
+    with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        patch.setattr(runner, "execute", execute)
+        status = main(["study", str(path), "--out", str(out)])
+    return {"status": status, "stdout": stdout.getvalue(), "stderr": stderr.getvalue(), "path": path, "out": out,
+            "before": before}
 
 
 def test_expansion_counts_and_labels(tmp_path) -> None:
@@ -248,12 +278,12 @@ def test_out_must_be_a_study_folder(tmp_path, capsys) -> None:
     assert "--out" in capsys.readouterr().err
 
 
-def test_cli_study_prints_a_summary(tmp_path, capsys) -> None:
-    out = tmp_path / "out"
-    assert main(["study", str(write(tmp_path)), "--out", str(out)]) == 0
-    printed = capsys.readouterr().out
-    assert "4 cells x 2 seeds = 8 runs\n  8 run now" in printed and "bspline-5/gwo" in printed
-    assert main(["study", str(write(tmp_path)), "--out", str(out), "--quiet"]) == 0
+@pytest.mark.xdist_group("cli-study")
+def test_cli_study_prints_a_summary(cli_study, capsys) -> None:
+    assert cli_study["status"] == 0
+    printed = cli_study["stdout"]
+    assert "4 cells x 6 seeds = 24 runs\n  24 run now" in printed and "bspline-5/gwo" in printed
+    assert main(["study", str(cli_study["path"]), "--out", str(cli_study["out"]), "--quiet"]) == 0
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == ""
 
@@ -364,18 +394,19 @@ def test_holm_and_vargha_delaney() -> None:
     assert vargha_delaney([1, 2], [1, 2]) == 0.5
 
 
-def test_tests_csv_matches_scipy(tmp_path) -> None:
+@pytest.mark.xdist_group("cli-study")
+def test_tests_csv_matches_scipy(cli_study) -> None:
     from scipy import stats
 
     from curveplan.studies.stats import scores
 
-    text = STUDY.replace("seeds = 2", "seeds = 6")
-    out = tmp_path / "out"
-    result = curveplan.study(write(tmp_path, text), out)
+    out = cli_study["out"]
+    records = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert len(records) == 24
     table = rows(out / "tests.csv", drop=())
     pairs = [t for t in table if t["a"]]
     assert len(pairs) == 6 and all(t["test"] == "wilcoxon" for t in pairs)
-    score = scores(result.records)["test/mixed"]
+    score = scores(records)["test/mixed"]
     for t in pairs:
         a, b = score[t["a"]], score[t["b"]]
         x, y = np.array([a[s] for s in range(6)]), np.array([b[s] for s in range(6)])
@@ -425,10 +456,11 @@ def test_the_worked_example_expands_as_documented() -> None:
     assert [c.label for c in checked.cells][:2] == ["bezier/ga", "bezier/gwo"]
 
 
-def test_progress_bar_on_stderr(tmp_path, capsys) -> None:
-    assert main(["study", str(write(tmp_path)), "--out", str(tmp_path / "out")]) == 0
-    err = capsys.readouterr().err
-    assert "8/8" in err and "run" in err
+@pytest.mark.xdist_group("cli-study")
+def test_progress_bar_on_stderr(cli_study) -> None:
+    assert cli_study["status"] == 0
+    err = cli_study["stderr"]
+    assert "24/24" in err and "run" in err
 
 
 @pytest.mark.parametrize("address, expected", [
@@ -483,18 +515,12 @@ def test_ratio_box_plot_says_how_many_runs_succeeded() -> None:
     assert ticks == ["ga\n1/3 successful", "gwo\n2/2 successful", "de\n0/1 successful"]
 
 
-def test_a_study_says_what_runs_before_the_runs(tmp_path, monkeypatch, capsys) -> None:
-    from curveplan.studies import runner
-
-    real, printed = runner.execute, []
-
-    def execute(task):
-        printed.append(capsys.readouterr().out)
-        return real(task)
-
-    monkeypatch.setattr(runner, "execute", execute)
-    assert main(["study", str(write(tmp_path)), "--out", str(tmp_path / "out")]) == 0
-    assert printed[0].endswith("study.toml: 4 cells x 2 seeds = 8 runs\n") and printed[1:] == [""] * 7
+@pytest.mark.xdist_group("cli-study")
+def test_a_study_says_what_runs_before_the_runs(cli_study) -> None:
+    assert cli_study["status"] == 0
+    printed = cli_study["before"]  # stdout when each run started: the plan first, nothing between the runs
+    assert len(printed) == 24 and printed[0].endswith("study.toml: 4 cells x 6 seeds = 24 runs\n")
+    assert printed[1:] == [printed[0]] * 23
 
 
 def test_a_family_options_key_crossed_with_a_grid_of_families_hints_at_variants(tmp_path, capsys) -> None:

@@ -352,6 +352,9 @@ def test_a_figure_grows_with_its_rows_up_to_max_rows() -> None:
 
     fig, panels = rows_figure(3, 2, 6.0, 4.5, extra_width=1.0, extra_height=0.5)
     assert panels.shape == (3, 2) and tuple(fig.get_size_inches()) == pytest.approx((13.0, 14.0))
-    fig, panels = rows_figure(MAX_ROWS + 10, MAX_COLUMNS + 2, 2.0, 1.0)
-    assert panels.shape == (MAX_ROWS + 10, MAX_COLUMNS + 2)
-    assert tuple(fig.get_size_inches()) == pytest.approx((2.0 * MAX_COLUMNS, 1.0 * MAX_ROWS))
+    # beyond the caps, each cap on its own (a figure over both, 40 x 10 panels, cost 4 s to build)
+    fig, panels = rows_figure(MAX_ROWS + 1, 1, 2.0, 1.0)
+    assert panels.shape == (MAX_ROWS + 1, 1) and tuple(fig.get_size_inches()) == pytest.approx((2.0, 1.0 * MAX_ROWS))
+    fig, panels = rows_figure(2, MAX_COLUMNS + 1, 2.0, 1.0)
+    assert panels.shape == (2, MAX_COLUMNS + 1)
+    assert tuple(fig.get_size_inches()) == pytest.approx((2.0 * MAX_COLUMNS, 2.0))

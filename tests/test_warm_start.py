@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 import curveplan
-from curveplan import warm_start
 from curveplan.run import problem_for, run_one, run_optimizer
 from curveplan.search import START_SPREAD, Budget, Search
 from curveplan.shortest_path import shortest_path
@@ -163,29 +162,7 @@ def _combination_1(constraint: str) -> curveplan.RouteProblem:
                                     "optimizer": {"name": "gwo", "init": "shortest-path"}})
 
 
-@pytest.fixture
-def shared_fits(monkeypatch):
-    """The warm start's fits and wraps (:mod:`curveplan.warm_start`'s ``fit`` and ``wrap``) computed once per
-    polyline during the test, which returns that ``fit``: for the test's problems built from one ``[path]``
-    table, whose families are equal, and a fit or a wrap depends on the family and the polyline alone (the
-    repairs, which depend on the problem, are not shared)."""
-    def memo(function):
-        cache: dict = {}
-
-        def cached(family, polyline, *args, **kwargs):
-            key = (np.asarray(polyline).tobytes(), *(np.asarray(a).tobytes() for a in args),
-                   *sorted(kwargs.items()))
-            if key not in cache:
-                cache[key] = function(family, polyline, *args, **kwargs)
-            return cache[key].copy()
-
-        return cached
-
-    monkeypatch.setattr(warm_start, "fit", memo(warm_start.fit))
-    monkeypatch.setattr(warm_start, "wrap", memo(warm_start.wrap))
-    return warm_start.fit
-
-
+@pytest.mark.xdist_group("combination-1")
 def test_colliding_fits_are_moved_out_of_the_obstacles(shared_fits) -> None:
     """Among the paper's combination-1 obstacles the cubic Bezier cannot follow the shortest polylines: every
     least-squares fit collides. The repaired fits include collision-free ones, verified, all within the

@@ -61,7 +61,8 @@ def test_no_wrap_where_a_free_fit_already_follows_its_polyline(monkeypatch) -> N
     assert problem.family.length(found)[0] == pytest.approx(np.hypot(8.0, 7.0), rel=1e-6)
 
 
-def test_wraps_only_of_polylines_shorter_than_the_best_free_start(monkeypatch) -> None:
+@pytest.mark.xdist_group("combination-1")
+def test_wraps_only_of_polylines_shorter_than_the_best_free_start(monkeypatch, shared_fits) -> None:
     """A wrap is no shorter than its polyline, so a polyline at least as long as the shortest free start found
     before it (the fits, the earlier wraps) is not wrapped; the polylines are wrapped shortest first."""
     problem = _combination_1()
@@ -89,7 +90,8 @@ def test_wraps_only_of_polylines_shorter_than_the_best_free_start(monkeypatch) -
     assert len(wrapped) < len(paths)
 
 
-def test_the_repairs_keep_to_their_budget(monkeypatch) -> None:
+@pytest.mark.xdist_group("combination-1")
+def test_the_repairs_keep_to_their_budget(monkeypatch, shared_fits) -> None:
     """Among combination-1's obstacles every fit of the cubic collides; the repairs spend at most
     REPAIR_BUDGET evaluations in all (counted at the problem's own violations), the colliding starts shortest
     first, and what they return stays within the bounds."""
@@ -117,14 +119,19 @@ def test_the_repairs_keep_to_their_budget(monkeypatch) -> None:
     assert np.all((out >= problem.lower) & (out <= problem.upper))
 
 
-def test_the_same_problem_gives_the_same_starts() -> None:
-    """Two problems built from one config get equal starts (nothing drawn at random, nothing timed)."""
+@pytest.mark.xdist_group("combination-1")
+def test_the_same_problem_gives_the_same_starts(shared_fits) -> None:
+    """Two problems built from one config get equal starts (nothing drawn at random, nothing timed): the
+    homotopy classes, the wraps and the repairs computed again for each. The fits come from the worker's memo
+    (shared_fits: 16 joint least-squares refinements, most of the cost); a fit computed twice from scratch is
+    equal to itself, checked here on the shortest class's polyline."""
     one, two = _combination_1(), _combination_1()
     warm_start.homotopy_paths.cache_clear()
     first = warm_start.starts(one)
     warm_start.homotopy_paths.cache_clear()
     np.testing.assert_array_equal(first, warm_start.starts(two))
-
+    polyline = warm_start.start_paths(two)[0].polyline
+    np.testing.assert_array_equal(fit(one.family, polyline), fit(two.family, polyline))
 
 
 def _no_classes(*args: Any) -> Any:
