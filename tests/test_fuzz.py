@@ -258,17 +258,50 @@ def test_a_closed_stdout_and_a_full_device_end_in_one_line_or_quietly(tmp_path) 
 MEMORY_CASES = ["population 1e7", "samples 1e9", "degree 1e6", "control points 1e5", "wild curve"]
 
 
-@pytest.mark.parametrize("case", MEMORY_CASES)
-def test_size_attacks_stay_within_two_gigabytes(case, tmp_path) -> None:
-    text, fragment = CONFIG_CASES[case]
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
+#: The subprocess of :func:`size_attacks`: under the address-space limit argv[1], `curveplan run` of each
+#: (case, config, output folder) of the JSON list argv[2] in turn, its exit status and stderr (a traceback if
+#: it raised) written as JSON to argv[3].
+_UNDER_A_LIMIT = """
+import contextlib, io, json, resource, sys, traceback
+limit = int(sys.argv[1])
+resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+from curveplan.cli import main
+done = {}
+for case, config, out in json.loads(sys.argv[2]):
+    err = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(err):
+            status = main(["run", config, "--out", out])
+    except BaseException:
+        status = -1
+        err.write(traceback.format_exc())
+    done[case] = [status, err.getvalue()]
+with open(sys.argv[3], "w") as fh:
+    json.dump(done, fh)
+"""
+
+
+@pytest.fixture(scope="module")
+def size_attacks(tmp_path_factory) -> dict[str, list[Any]]:
+    """Each of MEMORY_CASES as `curveplan run` under a 2 GB address-space limit: [exit status, stderr] by
+    case. One subprocess runs them one after another (a process of its own each cost half a second more):
+    what a case leaves allocated only tightens the limit for the next."""
+    folder = tmp_path_factory.mktemp("size-attacks")
+    runs = []
+    for k, case in enumerate(MEMORY_CASES):
+        (folder / f"bad{k}.toml").write_text(CONFIG_CASES[case][0])
+        runs.append([case, str(folder / f"bad{k}.toml"), str(folder / f"out{k}")])
     limit = 2 << 30
-    done = subprocess.run(
-        [sys.executable, "-c", "import resource, sys; resource.setrlimit(resource.RLIMIT_AS, "
-         f"({limit}, {limit})); from curveplan.cli import main; sys.exit(main(sys.argv[1:]))",
-         "run", str(path), "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
-    assert_one_line_error(done.returncode, done.stderr, fragment)
+    subprocess.run([sys.executable, "-c", _UNDER_A_LIMIT, str(limit), json.dumps(runs), str(folder / "done.json")],
+                   check=True, timeout=300)
+    return json.loads((folder / "done.json").read_text())
+
+
+@pytest.mark.xdist_group("size-attacks")
+@pytest.mark.parametrize("case", MEMORY_CASES)
+def test_size_attacks_stay_within_two_gigabytes(case, size_attacks) -> None:
+    status, err = size_attacks[case]
+    assert_one_line_error(status, err, CONFIG_CASES[case][1])
 
 
 # -- mutations ------------------------------------------------------------------------------------------------

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import functools
+from typing import Any
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -40,13 +43,18 @@ def test_every_feasible_route_ranks_above_every_infeasible(case, weight):
         assert fitness[feasible].min() > fitness[~feasible].max()
 
 
+@functools.cache
+def _constraints() -> Any:
+    """The registered constraint handlers (one plugin manager for all the examples: it costs some 13 ms)."""
+    return curveplan.get_plugin_manager(autoload=False).constraints
+
+
 @settings(max_examples=100, deadline=None)
 @given(populations())
 def test_feasible_fitness_matches_death(case):
     length, violated = case
-    pm = curveplan.get_plugin_manager(autoload=False)
-    death = pm.constraints.get("death")().fitness(length, violated)
-    graded = pm.constraints.get("graded")().fitness(length, violated)
+    death = _constraints().get("death")().fitness(length, violated)
+    graded = _constraints().get("graded")().fitness(length, violated)
     feasible = ~violated.any(axis=(1, 2))
     np.testing.assert_array_equal(graded[feasible], death[feasible])
 
