@@ -128,15 +128,19 @@ def staggered() -> dict[str, curveplan.Config]:
     return {init: curveplan.load_config(_staggered(init)) for init in ("shortest-path", "random")}
 
 
+@pytest.mark.slow
 @pytest.mark.xdist_group("staggered")
-@pytest.mark.parametrize("optimizer", ["gwo", pytest.param("de", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("optimizer", ["gwo", "de"])
 def test_staggered_walls_are_passed_from_the_shortest_paths_not_from_uniform_starts(optimizer, staggered) -> None:
     """A 6-point B-spline through three staggered walls at population 40 and 40 iterations: every seed of 10
     finds a verified route from the shortest path's fits, at most 2 from uniform initial populations. (300
     samples instead of the default 700 and 40 iterations instead of 100: the same outcome, measured 10 and 0
     for both optimizers at each, the warm routes' median 1.2% above the bound at 40 iterations and 1.1% at
-    100, for about a third of the time.) DE's runs, about 8 s of CPU, only under ``pytest -m slow``: its draw
-    around the starts is tested below, its routes from them in the combination-1 test."""
+    100, for about a third of the time.) Only under ``pytest -m slow`` (some 14 s of CPU for GWO, 8 more for
+    DE, most of it the B-spline's warm start): the draw around the starts is tested above for every optimizer,
+    verified routes from them close to the bound in the combination-1 test below (DE) and in
+    test_wrap.py's curve-two-lines test (GWO); that uniform starts fail here is a property of the scene,
+    measured in docs/warm-start.md."""
     def lengths(init: str) -> list[float]:
         config = staggered[init]
         return _verified_lengths(run_one(config, spec) for spec in config.optimizers if spec.name == optimizer)

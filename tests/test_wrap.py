@@ -61,7 +61,7 @@ def test_a_polyline_without_a_bend_leaves_the_start() -> None:
         np.testing.assert_array_equal(wrap(family, np.array(line), x0), x0)
 
 
-def test_the_wrap_finds_curve_two_lines_best_basin() -> None:
+def test_the_wrap_finds_curve_two_lines_best_basin(shared_fits) -> None:
     """Round the tip of the paper's curve-two-lines region the cubic fits of the shortest class overshoot the
     goal, 25% or more above the bound, and a population around them ended in the other class, 6.2% above it on
     100 of 100 seeds (docs/warm-start.md); the wraps of the same polylines are within 6%, and GWO from the
@@ -71,7 +71,7 @@ def test_the_wrap_finds_curve_two_lines_best_basin() -> None:
                                        "optimizer": {"name": "gwo", "init": "shortest-path"}})
     paths = start_paths(problem)
     shortest_class = [p for p in paths if p.signature == paths[0].signature]
-    fits = np.array([fit(problem.family, p.polyline) for p in shortest_class])
+    fits = np.array([shared_fits(problem.family, p.polyline) for p in shortest_class])  # the warm start's own
     wraps = np.array([wrap(problem.family, p.polyline, x) for p, x in zip(shortest_class, fits)])
     bound = problem.lower_bound
     assert np.all(problem.evaluate(fits).length > 1.2 * bound)
