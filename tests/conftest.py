@@ -133,3 +133,34 @@ def install_plugin(tmp_path, monkeypatch):
     yield install
     for module in installed:
         sys.modules.pop(module, None)
+
+
+@pytest.fixture(scope="session")
+def cli_study(tmp_path_factory) -> dict[str, Any]:
+    """``curveplan study`` of test_studies.py's :data:`SIX_SEEDS` (one scenario, 4 cells x 6 seeds) with its
+    report, run once per worker for the tests of what the command prints and writes (in test_studies.py and
+    test_studies_across.py, all in the xdist group "cli-study", so one worker runs it): its exit status,
+    stdout and stderr, the study file, the output folder and, for each run, what stdout held when the run
+    started. The tests only read the folder (or run the same study into it again, which adds nothing)."""
+    import contextlib
+    import io
+
+    from test_studies import SIX_SEEDS, write
+
+    from curveplan.cli import main
+    from curveplan.studies import runner
+
+    folder = tmp_path_factory.mktemp("cli-study")
+    path, out = write(folder, SIX_SEEDS), folder / "out"
+    stdout, stderr, before = io.StringIO(), io.StringIO(), []
+    real = runner.execute
+
+    def execute(task: Any) -> Any:
+        before.append(stdout.getvalue())
+        return real(task)
+
+    with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        patch.setattr(runner, "execute", execute)
+        status = main(["study", str(path), "--out", str(out)])
+    return {"status": status, "stdout": stdout.getvalue(), "stderr": stderr.getvalue(), "path": path, "out": out,
+            "before": before}

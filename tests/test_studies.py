@@ -7,7 +7,6 @@ import csv
 import json
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -67,33 +66,9 @@ def rows(path: Path, drop: tuple[str, ...] = TIME_FIELDS) -> list[dict[str, str]
         return [{k: v for k, v in row.items() if k not in drop} for row in csv.DictReader(fh)]
 
 
-#: The study the CLI runs once for the module (cli_study): STUDY with six seeds (24 runs), enough for the
-#: Wilcoxon tests of tests.csv.
+#: The study the CLI runs once per worker (conftest's cli_study): STUDY with six seeds (24 runs), enough for
+#: the Wilcoxon tests of tests.csv.
 SIX_SEEDS = STUDY.replace("seeds = 2", "seeds = 6")
-
-
-@pytest.fixture(scope="module")
-def cli_study(tmp_path_factory) -> dict[str, Any]:
-    """``curveplan study`` of :data:`SIX_SEEDS` with its report, run once for the tests of what the command
-    prints and writes: its exit status, stdout and stderr, the study file, the output folder and, for each
-    run, what stdout held when the run started (its tests are in one xdist group, so one worker runs it)."""
-    import contextlib
-    import io
-
-    folder = tmp_path_factory.mktemp("cli-study")
-    path, out = write(folder, SIX_SEEDS), folder / "out"
-    stdout, stderr, before = io.StringIO(), io.StringIO(), []
-    real = runner.execute
-
-    def execute(task):
-        before.append(stdout.getvalue())
-        return real(task)
-
-    with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        patch.setattr(runner, "execute", execute)
-        status = main(["study", str(path), "--out", str(out)])
-    return {"status": status, "stdout": stdout.getvalue(), "stderr": stderr.getvalue(), "path": path, "out": out,
-            "before": before}
 
 
 def test_expansion_counts_and_labels(tmp_path) -> None:

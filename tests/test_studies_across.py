@@ -294,11 +294,10 @@ def test_a_three_scenario_study_writes_one_figure_per_question(tmp_path) -> None
     assert [int(r["runs"]) for r in summary] == [6] * 4
 
 
-def test_one_scenario_has_no_across_section(tmp_path) -> None:
-    path, out = tmp_path / "study.toml", tmp_path / "out"
-    text = STUDY[:STUDY.index("\n[[study.scenarios]]", STUDY.index("circle-0"))]
-    path.write_text(text)
-    curveplan.study(path, out)
+@pytest.mark.xdist_group("cli-study")
+def test_one_scenario_has_no_across_section(cli_study) -> None:
+    out = cli_study["out"]  # test_studies.py's study of one scenario, with its report
+    assert cli_study["status"] == 0 and (out / "report.md").exists()
     assert not list(out.glob("across-*")) and "Across scenes" not in (out / "report.md").read_text()
 
 
