@@ -19,8 +19,9 @@ from hypothesis import settings  # noqa: E402
 
 import curveplan  # noqa: E402
 
-#: pytester: tests of curveplan's pytest plugin (tests/test_contracts.py).
-pytest_plugins = ["pytester"]
+#: pytester: tests of curveplan's pytest plugin (tests/test_contracts.py); cpu_time: each test's CPU time,
+#: with CURVEPLAN_TEST_CPU=PREFIX (tests/cpu_time.py).
+pytest_plugins = ["pytester", "cpu_time"]
 
 # In CI, property-based tests draw the same examples every run, so a result does not depend on luck.
 settings.register_profile("ci", derandomize=True, print_blob=True)
