@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import functools
 import os
 import pathlib
 import sys
@@ -49,6 +50,15 @@ MIXED: dict[str, Any] = {
 def mixed() -> dict[str, Any]:
     """A fresh copy of :data:`MIXED`, to modify freely."""
     return copy.deepcopy(MIXED)
+
+
+@functools.cache
+def builtin_plugins() -> curveplan.manager.Plugins:
+    """The built-in plugins only (no entry-point autoload), one manager per worker, for helpers that build
+    many problems (``load_config(..., plugins=builtin_plugins())``; a manager costs 15-25 ms, and
+    hypothesis examples build one or more problems each). Not to be changed: a test that registers plugins
+    takes the :func:`plugins` fixture."""
+    return curveplan.get_plugin_manager(autoload=False)
 
 
 @pytest.fixture

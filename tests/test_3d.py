@@ -8,6 +8,7 @@ import tomllib
 
 import numpy as np
 import pytest
+from conftest import builtin_plugins
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
@@ -55,7 +56,7 @@ def _config(text: str = CITY, **tables: dict) -> curveplan.Config:
     data = tomllib.loads(text)
     for name, table in tables.items():
         data[name] = table
-    return curveplan.load_config(data)
+    return curveplan.load_config(data, plugins=builtin_plugins())
 
 
 # ------------------------------------------------------------------------------------------------------------

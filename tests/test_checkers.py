@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import fcl  # noqa: F401 - required: a broken install fails here, it is not skipped
 import numpy as np
 import pytest
 import shapely
 import trimesh  # noqa: F401 - required: a broken install fails here, it is not skipped
+from conftest import builtin_plugins
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -29,6 +30,12 @@ def config(obstacles: list[dict], backend: str, *, start=(0.0, 0.0), goal=(10.0,
     return {"scenario": {"bounds": [-1, 11, -1, 11], "start": list(start), "goal": list(goal), "obstacles": obstacles},
             "checker": {"backend": backend, "test": test}, "optimizer": {"name": "ga"},
             "objective": {"clearance": clearance}}
+
+
+def build(obstacles: list[dict], backend: str, **kw: Any) -> curveplan.RouteProblem:
+    """The problem of :func:`config` on the built-in plugins (one manager for all: hypothesis examples build
+    a problem per backend each)."""
+    return curveplan.build_problem(curveplan.load_config(config(obstacles, backend, **kw), plugins=builtin_plugins()))
 
 
 def reference_geometry(ob: dict) -> shapely.Geometry:
@@ -97,7 +104,7 @@ scenarios = st.lists(obstacle, min_size=1, max_size=4)
 
 
 def problems(obstacles: list[dict], **kw) -> dict[str, curveplan.RouteProblem]:
-    return {be: curveplan.build_problem(config(obstacles, be, **kw)) for be in BACKENDS}
+    return {be: build(obstacles, be, **kw) for be in BACKENDS}
 
 
 # -- differential ------------------------------------------------------------------------------------------
@@ -194,12 +201,12 @@ def test_thin_wall_between_samples_passes_the_samples_test_not_the_continuous_on
     assert x[j + 1] - x[j] > 0.012
     wall = {"kind": "rectangle", "x": [x[j] + 0.002, x[j] + 0.012], "y": [2.0, 8.0]}  # width 0.01
     X = straight(start, goal)
-    samples = curveplan.build_problem(config([wall], backend, start=start, goal=goal, test="samples"))
+    samples = build([wall], backend, start=start, goal=goal, test="samples")
     assert np.allclose(samples.family.points(X)[0, :, 0], x)
     assert samples.evaluate(X).feasible[0]
     ok, clear = samples.verify(X)
     assert not ok[0] and clear[0] == 0.0
-    ev = curveplan.build_problem(config([wall], backend, start=start, goal=goal)).assess(X)
+    ev = build([wall], backend, start=start, goal=goal).assess(X)
     assert ev.test == "continuous" and not ev.feasible[0] and not ev.continuous_feasible[0]
     assert ev.samples_feasible[0] and not ev.verified[0] and ev.per_obstacle[0].tolist() == [False]
 
@@ -207,11 +214,11 @@ def test_thin_wall_between_samples_passes_the_samples_test_not_the_continuous_on
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_clearance_to_circle_and_rectangle_corner(backend):
     circle = {"kind": "circle", "center": [5.0, 7.0], "radius": 1.0}
-    pr = curveplan.build_problem(config([circle], backend, start=(0.0, 5.0), goal=(10.0, 5.0)))
+    pr = build([circle], backend, start=(0.0, 5.0), goal=(10.0, 5.0))
     ok, clear = pr.verify(straight((0.0, 5.0), (10.0, 5.0)))
     assert ok[0] and clear[0] == pytest.approx(1.0, abs=1e-9)
     corner = {"kind": "rectangle", "x": [6.0, 8.0], "y": [1.0, 4.0]}
-    pr = curveplan.build_problem(config([corner], backend))
+    pr = build([corner], backend)
     ok, clear = pr.verify(straight((0.0, 0.0), (10.0, 10.0)))
     assert ok[0] and clear[0] == pytest.approx(math.sqrt(2.0), abs=1e-9)  # corner (6, 4) to the line y = x
 
@@ -221,7 +228,7 @@ def test_required_clearance_is_enforced(backend):
     circle = {"kind": "circle", "center": [5.0, 7.0], "radius": 1.0}  # the route passes at distance 1
     X = straight((0.0, 5.0), (10.0, 5.0))
     for d, expect in ((0.5, True), (0.99, True), (1.01, False), (1.5, False)):
-        pr = curveplan.build_problem(config([circle], backend, start=(0.0, 5.0), goal=(10.0, 5.0), clearance=d))
+        pr = build([circle], backend, start=(0.0, 5.0), goal=(10.0, 5.0), clearance=d)
         assert pr.evaluate(X).feasible[0] == expect, d
         assert pr.verify(X)[0][0] == expect, d
 

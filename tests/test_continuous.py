@@ -11,6 +11,7 @@ import sys
 import fcl  # noqa: F401 - required: a broken install fails here, it is not skipped
 import numpy as np
 import pytest
+from conftest import builtin_plugins
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -55,8 +56,9 @@ def test_the_samples_test_misses_the_thin_wall_and_the_continuous_test_does_not(
 def _problem(family: dict, test: str = "continuous", **scenario) -> curveplan.RouteProblem:
     table = {"bounds": [0, 10, 0, 10], "start": [1, 2], "goal": [9, 2],
              "obstacles": [{"kind": "circle", "center": [5, 5], "radius": 1.0}], **scenario}
-    return curveplan.build_problem({"scenario": table, "path": family, "checker": {"test": test},
-                                    "optimizer": {"name": "ga"}})
+    return curveplan.build_problem(curveplan.load_config(
+        {"scenario": table, "path": family, "checker": {"test": test}, "optimizer": {"name": "ga"}},
+        plugins=builtin_plugins()))
 
 
 def test_the_readme_route_that_reaches_y_31_leaves_the_world():

@@ -7,6 +7,7 @@ import pickle
 import numpy as np
 import pytest
 import shapely
+from conftest import builtin_plugins
 
 import curveplan
 from curveplan.cli import main
@@ -22,7 +23,8 @@ CASES = {"curve-two-lines": ("paper/curve-two-lines", CurveTwoLines, FIG5),
 
 
 def _model(name: str) -> curveplan.CollisionModel:
-    return curveplan.build_problem({"scenario": {"name": CASES[name][0]}, "optimizer": {"name": "ga"}}).model
+    config = {"scenario": {"name": CASES[name][0]}, "optimizer": {"name": "ga"}}
+    return curveplan.build_problem(curveplan.load_config(config, plugins=builtin_plugins())).model
 
 
 def _record(name: str) -> curveplan.Obstacle:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
+from conftest import builtin_plugins
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -202,8 +203,9 @@ SLALOM_ROUTE = [4.6, 10.0, 2.6, 1.6, 7.5, 2.6, 5.2, 10.0]
 
 
 def slalom_problem(path: dict, test: str = "continuous") -> curveplan.RouteProblem:
-    return curveplan.build_problem({"scenario": {"name": "demo/slalom"}, "path": path, "checker": {"test": test},
-                                    "optimizer": {"name": "ga"}})
+    return curveplan.build_problem(curveplan.load_config(
+        {"scenario": {"name": "demo/slalom"}, "path": path, "checker": {"test": test}, "optimizer": {"name": "ga"}},
+        plugins=builtin_plugins()))
 
 
 def test_slalom_known_bspline_route_is_free():

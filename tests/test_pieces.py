@@ -10,9 +10,8 @@ import shapely
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from test_checkers import BACKENDS, config, obstacle, reference_geometry, scenarios
+from test_checkers import BACKENDS, build, obstacle, reference_geometry, scenarios
 
-import curveplan
 from curveplan_builtins.checkers._broad import BoxGrid
 
 SETTINGS = settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -56,7 +55,7 @@ def check(obstacles: list[dict], a: np.ndarray, b: np.ndarray, radius: np.ndarra
     # too large, so the certain violations are those within the radius less that error)
     must = within(geoms, a, b, radius[None] - np.where(circle, CIRCLE_ERROR, 0.0))
     for be in BACKENDS:
-        got = curveplan.build_problem(config(obstacles, be)).model.pieces_violate(a, b, radius)
+        got = build(obstacles, be).model.pieces_violate(a, b, radius)
         assert got.shape == must.shape and got.dtype == bool, be
         assert not np.any(must & ~got), f"{be}: False within the radius at {np.argwhere(must & ~got)[:3].tolist()}"
         may = within(geoms, a, b, np.broadcast_to(radius + TOLERANCE[be], (len(geoms), len(radius))))
@@ -122,7 +121,7 @@ def test_among_many_obstacles_the_point_test_and_the_pieces_match_shapely(obstac
     sure = np.stack([_boundary_distance(ob, pts) > 1e-9 for ob in obstacles])
     few = slice(4000, None)  # the boundary points alone: fewer than RASTER_MIN_POINTS, tested on the grid's pairs
     for be in ("analytic", "shapely"):
-        model = curveplan.build_problem(config(obstacles, be)).model
+        model = build(obstacles, be).model
         got_few = model.inside(pts[None, few])[0]
         got = model.inside(pts[None])[0]  # through the raster
         assert np.array_equal(got_few, got[:, few]), be
@@ -148,7 +147,7 @@ def test_pieces_inside_an_obstacle_violate_it(ob, data):
     a, b = pts[None, :-1], pts[None, 1:]
     inside = shapely.contains(core, shapely.linestrings(np.stack([a[0], b[0]], axis=1)))
     for be in BACKENDS:
-        got = curveplan.build_problem(config([ob], be)).model.pieces_violate(a, b, np.zeros(1))[0, 0]
+        got = build([ob], be).model.pieces_violate(a, b, np.zeros(1))[0, 0]
         assert got[inside].all(), be
 
 
@@ -157,14 +156,14 @@ def test_zero_obstacles_and_per_route_radii():
     a = rng.uniform(0.0, 10.0, (4, 50, 2))
     b = a + rng.normal(0.0, 0.1, a.shape)
     for be in BACKENDS:
-        got = curveplan.build_problem(config([], be)).model.pieces_violate(a, b, np.full(4, 0.5))
+        got = build([], be).model.pieces_violate(a, b, np.full(4, 0.5))
         assert got.shape == (4, 0, 50)
     # the same segment near a circle: violates for the route whose radius reaches it only
     circle = {"kind": "circle", "center": [5.0, 5.0], "radius": 1.0}
     a = np.tile([[[3.0, 6.5]]], (2, 1, 1))
     b = np.tile([[[7.0, 6.5]]], (2, 1, 1))  # distance 0.5 from the disc
     for be in BACKENDS:
-        got = curveplan.build_problem(config([circle], be)).model.pieces_violate(a, b, np.array([0.49, 0.51]))
+        got = build([circle], be).model.pieces_violate(a, b, np.array([0.49, 0.51]))
         assert got[:, 0, 0].tolist() == [False, True], be
 
 
@@ -196,7 +195,7 @@ def test_within_is_the_distance_test(backend):
     obstacles = [{"kind": "circle", "center": [3.0, 3.0], "radius": 1.0},
                  {"kind": "rectangle", "x": [6.0, 8.0], "y": [1.0, 3.0]},
                  {"kind": "polygon", "vertices": [[2.0, 6.0], [5.0, 6.5], [3.0, 9.0]]}]
-    model = curveplan.build_problem(config(obstacles, backend)).model
+    model = build(obstacles, backend).model
     pts = rng.uniform(0.0, 10.0, (3, 400, 2))
     d = model.distance(pts, pts)
     got = model.within(pts, 0.3)
