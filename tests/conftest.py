@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import functools
 import os
 import pathlib
 import sys
@@ -13,13 +14,15 @@ from typing import Any
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from hypothesis import settings  # noqa: E402
 
 import curveplan  # noqa: E402
 
-#: pytester: tests of curveplan's pytest plugin (tests/test_contracts.py).
-pytest_plugins = ["pytester"]
+#: pytester: tests of curveplan's pytest plugin (tests/test_contracts.py); cpu_time: each test's CPU time,
+#: with CURVEPLAN_TEST_CPU=PREFIX (tests/cpu_time.py).
+pytest_plugins = ["pytester", "cpu_time"]
 
 # In CI, property-based tests draw the same examples every run, so a result does not depend on luck.
 settings.register_profile("ci", derandomize=True, print_blob=True)
@@ -49,10 +52,53 @@ def mixed() -> dict[str, Any]:
     return copy.deepcopy(MIXED)
 
 
+@functools.cache
+def builtin_plugins() -> curveplan.manager.Plugins:
+    """The built-in plugins only (no entry-point autoload), one manager per worker, for helpers that build
+    many problems (``load_config(..., plugins=builtin_plugins())``; a manager costs 15-25 ms, and
+    hypothesis examples build one or more problems each). Not to be changed: a test that registers plugins
+    takes the :func:`plugins` fixture."""
+    return curveplan.get_plugin_manager(autoload=False)
+
+
 @pytest.fixture
 def plugins() -> curveplan.manager.Plugins:
     """Built-in plugins only (no entry-point autoload), so installed third-party plugins cannot interfere."""
     return curveplan.get_plugin_manager(autoload=False)
+
+
+#: :func:`shared_fits`'s fits, kept for the worker's session: (family class, scenario, options, polyline,
+#: evaluations) -> the decision variables.
+_FITS: dict[tuple[Any, ...], np.ndarray] = {}
+
+
+@pytest.fixture
+def shared_fits(monkeypatch):
+    """The warm start's fits (:func:`curveplan.fit.fit` as :mod:`curveplan.warm_start` calls it) computed once
+    per worker for each family and polyline; returns that fit. A fit is a deterministic function of the family
+    (its class, scenario and options) and the polyline alone, and it is most of a warm start's cost (0.1-0.4 s
+    each, 16 or more per problem), so tests that build the same problem again (paper/combination-1 in four
+    tests of two modules, kept on one worker by their xdist group "combination-1") fit its polylines once. Not
+    for tests of the fit itself (tests/test_fit.py)."""
+    import inspect
+
+    from curveplan import warm_start
+
+    real = warm_start.fit
+    signature = inspect.signature(real)
+
+    def cached(family: Any, polyline: Any, *args: Any, **kwargs: Any) -> np.ndarray:
+        bound = signature.bind(family, polyline, *args, **kwargs)
+        bound.apply_defaults()  # fit(f, p) and fit(f, p, 300) are one fit
+        rest = tuple((name, repr(value)) for name, value in list(bound.arguments.items())[2:])
+        line = np.asarray(polyline, dtype=float)
+        key = (type(family), family.scenario, repr(family.options), line.shape, line.tobytes(), rest)
+        if key not in _FITS:
+            _FITS[key] = real(family, polyline, *args, **kwargs)
+        return _FITS[key].copy()
+
+    monkeypatch.setattr(warm_start, "fit", cached)
+    return cached
 
 
 @pytest.fixture
@@ -98,3 +144,34 @@ def install_plugin(tmp_path, monkeypatch):
     yield install
     for module in installed:
         sys.modules.pop(module, None)
+
+
+@pytest.fixture(scope="session")
+def cli_study(tmp_path_factory) -> dict[str, Any]:
+    """``curveplan study`` of test_studies.py's :data:`SIX_SEEDS` (one scenario, 4 cells x 6 seeds) with its
+    report, run once per worker for the tests of what the command prints and writes (in test_studies.py and
+    test_studies_across.py, all in the xdist group "cli-study", so one worker runs it): its exit status,
+    stdout and stderr, the study file, the output folder and, for each run, what stdout held when the run
+    started. The tests only read the folder (or run the same study into it again, which adds nothing)."""
+    import contextlib
+    import io
+
+    from test_studies import SIX_SEEDS, write
+
+    from curveplan.cli import main
+    from curveplan.studies import runner
+
+    folder = tmp_path_factory.mktemp("cli-study")
+    path, out = write(folder, SIX_SEEDS), folder / "out"
+    stdout, stderr, before = io.StringIO(), io.StringIO(), []
+    real = runner.execute
+
+    def execute(task: Any) -> Any:
+        before.append(stdout.getvalue())
+        return real(task)
+
+    with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        patch.setattr(runner, "execute", execute)
+        status = main(["study", str(path), "--out", str(out)])
+    return {"status": status, "stdout": stdout.getvalue(), "stderr": stderr.getvalue(), "path": path, "out": out,
+            "before": before}

@@ -66,6 +66,11 @@ def rows(path: Path, drop: tuple[str, ...] = TIME_FIELDS) -> list[dict[str, str]
         return [{k: v for k, v in row.items() if k not in drop} for row in csv.DictReader(fh)]
 
 
+#: The study the CLI runs once per worker (conftest's cli_study): STUDY with six seeds (24 runs), enough for
+#: the Wilcoxon tests of tests.csv.
+SIX_SEEDS = STUDY.replace("seeds = 2", "seeds = 6")
+
+
 def test_expansion_counts_and_labels(tmp_path) -> None:
     grid = '"optimizer.name" = ["ga", "gwo"]'
     text = STUDY.replace("seeds = 2", "seeds = [5, 7, 11]").replace(
@@ -248,12 +253,12 @@ def test_out_must_be_a_study_folder(tmp_path, capsys) -> None:
     assert "--out" in capsys.readouterr().err
 
 
-def test_cli_study_prints_a_summary(tmp_path, capsys) -> None:
-    out = tmp_path / "out"
-    assert main(["study", str(write(tmp_path)), "--out", str(out)]) == 0
-    printed = capsys.readouterr().out
-    assert "4 cells x 2 seeds = 8 runs\n  8 run now" in printed and "bspline-5/gwo" in printed
-    assert main(["study", str(write(tmp_path)), "--out", str(out), "--quiet"]) == 0
+@pytest.mark.xdist_group("cli-study")
+def test_cli_study_prints_a_summary(cli_study, capsys) -> None:
+    assert cli_study["status"] == 0
+    printed = cli_study["stdout"]
+    assert "4 cells x 6 seeds = 24 runs\n  24 run now" in printed and "bspline-5/gwo" in printed
+    assert main(["study", str(cli_study["path"]), "--out", str(cli_study["out"]), "--quiet"]) == 0
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == ""
 
@@ -364,18 +369,19 @@ def test_holm_and_vargha_delaney() -> None:
     assert vargha_delaney([1, 2], [1, 2]) == 0.5
 
 
-def test_tests_csv_matches_scipy(tmp_path) -> None:
+@pytest.mark.xdist_group("cli-study")
+def test_tests_csv_matches_scipy(cli_study) -> None:
     from scipy import stats
 
     from curveplan.studies.stats import scores
 
-    text = STUDY.replace("seeds = 2", "seeds = 6")
-    out = tmp_path / "out"
-    result = curveplan.study(write(tmp_path, text), out)
+    out = cli_study["out"]
+    records = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert len(records) == 24
     table = rows(out / "tests.csv", drop=())
     pairs = [t for t in table if t["a"]]
     assert len(pairs) == 6 and all(t["test"] == "wilcoxon" for t in pairs)
-    score = scores(result.records)["test/mixed"]
+    score = scores(records)["test/mixed"]
     for t in pairs:
         a, b = score[t["a"]], score[t["b"]]
         x, y = np.array([a[s] for s in range(6)]), np.array([b[s] for s in range(6)])
@@ -425,10 +431,11 @@ def test_the_worked_example_expands_as_documented() -> None:
     assert [c.label for c in checked.cells][:2] == ["bezier/ga", "bezier/gwo"]
 
 
-def test_progress_bar_on_stderr(tmp_path, capsys) -> None:
-    assert main(["study", str(write(tmp_path)), "--out", str(tmp_path / "out")]) == 0
-    err = capsys.readouterr().err
-    assert "8/8" in err and "run" in err
+@pytest.mark.xdist_group("cli-study")
+def test_progress_bar_on_stderr(cli_study) -> None:
+    assert cli_study["status"] == 0
+    err = cli_study["stderr"]
+    assert "24/24" in err and "run" in err
 
 
 @pytest.mark.parametrize("address, expected", [
@@ -483,18 +490,12 @@ def test_ratio_box_plot_says_how_many_runs_succeeded() -> None:
     assert ticks == ["ga\n1/3 successful", "gwo\n2/2 successful", "de\n0/1 successful"]
 
 
-def test_a_study_says_what_runs_before_the_runs(tmp_path, monkeypatch, capsys) -> None:
-    from curveplan.studies import runner
-
-    real, printed = runner.execute, []
-
-    def execute(task):
-        printed.append(capsys.readouterr().out)
-        return real(task)
-
-    monkeypatch.setattr(runner, "execute", execute)
-    assert main(["study", str(write(tmp_path)), "--out", str(tmp_path / "out")]) == 0
-    assert printed[0].endswith("study.toml: 4 cells x 2 seeds = 8 runs\n") and printed[1:] == [""] * 7
+@pytest.mark.xdist_group("cli-study")
+def test_a_study_says_what_runs_before_the_runs(cli_study) -> None:
+    assert cli_study["status"] == 0
+    printed = cli_study["before"]  # stdout when each run started: the plan first, nothing between the runs
+    assert len(printed) == 24 and printed[0].endswith("study.toml: 4 cells x 6 seeds = 24 runs\n")
+    assert printed[1:] == [printed[0]] * 23
 
 
 def test_a_family_options_key_crossed_with_a_grid_of_families_hints_at_variants(tmp_path, capsys) -> None:

@@ -294,11 +294,10 @@ def test_a_three_scenario_study_writes_one_figure_per_question(tmp_path) -> None
     assert [int(r["runs"]) for r in summary] == [6] * 4
 
 
-def test_one_scenario_has_no_across_section(tmp_path) -> None:
-    path, out = tmp_path / "study.toml", tmp_path / "out"
-    text = STUDY[:STUDY.index("\n[[study.scenarios]]", STUDY.index("circle-0"))]
-    path.write_text(text)
-    curveplan.study(path, out)
+@pytest.mark.xdist_group("cli-study")
+def test_one_scenario_has_no_across_section(cli_study) -> None:
+    out = cli_study["out"]  # test_studies.py's study of one scenario, with its report
+    assert cli_study["status"] == 0 and (out / "report.md").exists()
     assert not list(out.glob("across-*")) and "Across scenes" not in (out / "report.md").read_text()
 
 
@@ -352,6 +351,9 @@ def test_a_figure_grows_with_its_rows_up_to_max_rows() -> None:
 
     fig, panels = rows_figure(3, 2, 6.0, 4.5, extra_width=1.0, extra_height=0.5)
     assert panels.shape == (3, 2) and tuple(fig.get_size_inches()) == pytest.approx((13.0, 14.0))
-    fig, panels = rows_figure(MAX_ROWS + 10, MAX_COLUMNS + 2, 2.0, 1.0)
-    assert panels.shape == (MAX_ROWS + 10, MAX_COLUMNS + 2)
-    assert tuple(fig.get_size_inches()) == pytest.approx((2.0 * MAX_COLUMNS, 1.0 * MAX_ROWS))
+    # beyond the caps, each cap on its own (a figure over both, 40 x 10 panels, cost 4 s to build)
+    fig, panels = rows_figure(MAX_ROWS + 1, 1, 2.0, 1.0)
+    assert panels.shape == (MAX_ROWS + 1, 1) and tuple(fig.get_size_inches()) == pytest.approx((2.0, 1.0 * MAX_ROWS))
+    fig, panels = rows_figure(2, MAX_COLUMNS + 1, 2.0, 1.0)
+    assert panels.shape == (2, MAX_COLUMNS + 1)
+    assert tuple(fig.get_size_inches()) == pytest.approx((2.0 * MAX_COLUMNS, 2.0))

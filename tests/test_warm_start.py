@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 import curveplan
-from curveplan import warm_start
 from curveplan.run import problem_for, run_one, run_optimizer
 from curveplan.search import START_SPREAD, Budget, Search
 from curveplan.shortest_path import shortest_path
@@ -129,15 +128,19 @@ def staggered() -> dict[str, curveplan.Config]:
     return {init: curveplan.load_config(_staggered(init)) for init in ("shortest-path", "random")}
 
 
+@pytest.mark.slow
 @pytest.mark.xdist_group("staggered")
-@pytest.mark.parametrize("optimizer", ["gwo", pytest.param("de", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("optimizer", ["gwo", "de"])
 def test_staggered_walls_are_passed_from_the_shortest_paths_not_from_uniform_starts(optimizer, staggered) -> None:
     """A 6-point B-spline through three staggered walls at population 40 and 40 iterations: every seed of 10
     finds a verified route from the shortest path's fits, at most 2 from uniform initial populations. (300
     samples instead of the default 700 and 40 iterations instead of 100: the same outcome, measured 10 and 0
     for both optimizers at each, the warm routes' median 1.2% above the bound at 40 iterations and 1.1% at
-    100, for about a third of the time.) DE's runs, about 8 s of CPU, only under ``pytest -m slow``: its draw
-    around the starts is tested below, its routes from them in the combination-1 test."""
+    100, for about a third of the time.) Only under ``pytest -m slow`` (some 14 s of CPU for GWO, 8 more for
+    DE, most of it the B-spline's warm start): the draw around the starts is tested above for every optimizer,
+    verified routes from them close to the bound in the combination-1 test below (DE) and in
+    test_wrap.py's curve-two-lines test (GWO); that uniform starts fail here is a property of the scene,
+    measured in docs/warm-start.md."""
     def lengths(init: str) -> list[float]:
         config = staggered[init]
         return _verified_lengths(run_one(config, spec) for spec in config.optimizers if spec.name == optimizer)
@@ -163,29 +166,7 @@ def _combination_1(constraint: str) -> curveplan.RouteProblem:
                                     "optimizer": {"name": "gwo", "init": "shortest-path"}})
 
 
-@pytest.fixture
-def shared_fits(monkeypatch):
-    """The warm start's fits and wraps (:mod:`curveplan.warm_start`'s ``fit`` and ``wrap``) computed once per
-    polyline during the test, which returns that ``fit``: for the test's problems built from one ``[path]``
-    table, whose families are equal, and a fit or a wrap depends on the family and the polyline alone (the
-    repairs, which depend on the problem, are not shared)."""
-    def memo(function):
-        cache: dict = {}
-
-        def cached(family, polyline, *args, **kwargs):
-            key = (np.asarray(polyline).tobytes(), *(np.asarray(a).tobytes() for a in args),
-                   *sorted(kwargs.items()))
-            if key not in cache:
-                cache[key] = function(family, polyline, *args, **kwargs)
-            return cache[key].copy()
-
-        return cached
-
-    monkeypatch.setattr(warm_start, "fit", memo(warm_start.fit))
-    monkeypatch.setattr(warm_start, "wrap", memo(warm_start.wrap))
-    return warm_start.fit
-
-
+@pytest.mark.xdist_group("combination-1")
 def test_colliding_fits_are_moved_out_of_the_obstacles(shared_fits) -> None:
     """Among the paper's combination-1 obstacles the cubic Bezier cannot follow the shortest polylines: every
     least-squares fit collides. The repaired fits include collision-free ones, verified, all within the
