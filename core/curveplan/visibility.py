@@ -71,11 +71,15 @@ class Region:
     :ivar geometry: the union, a shapely (Multi)Polygon (empty without obstacles).
     :ivar parts: its components, in the anchors' order: by the first of the input polygons each holds.
     :ivar anchors: a point inside each component (C, 2).
+    :ivar probes: a point inside each input polygon (P, 2), and ``probe_part`` (P,) the component holding it
+        (-1 for none): the sure block's discs where components merge many polygons (module doc, step 3).
     """
 
     geometry: BaseGeometry
     parts: np.ndarray
     anchors: np.ndarray
+    probes: np.ndarray = dataclasses.field(default_factory=lambda: np.empty((0, 2)))
+    probe_part: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0, dtype=np.int64))
 
     @classmethod
     def of(cls, polygons: Sequence[BaseGeometry], clearance: float = 0.0, tolerance: float = 0.0) -> Region:
@@ -97,8 +101,16 @@ class Region:
         first = np.full(len(parts), len(polygons))
         np.minimum.at(first, part, probe)
         first[first == len(polygons)] = 0  # (a part holding no probe: as the first)
-        parts = parts[np.argsort(first, kind="stable")]
-        return cls(union, parts, shapely.get_coordinates(shapely.point_on_surface(parts)))
+        order = np.argsort(first, kind="stable")
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        probe_part = np.full(len(polygons), -1, dtype=np.int64)
+        probe_part[probe] = rank[part]
+        probe_points = np.full((len(polygons), 2), np.nan)
+        held = ~shapely.is_empty(probes)
+        probe_points[held] = shapely.get_coordinates(probes[held])
+        return cls(union, parts[order], shapely.get_coordinates(shapely.point_on_surface(parts[order])),
+                   probe_points, probe_part)
 
 
 def _merged(polygons: list[BaseGeometry]) -> np.ndarray:
@@ -185,8 +197,13 @@ class Visibility:
         blocked = shapely.get_parts(shapely.buffer(region.parts, -hair))  # (each apart: 10 times faster)
         self.blocked = blocked[~shapely.is_empty(blocked)]
         self.tree = shapely.STRtree(self.blocked)
-        centres = region.anchors
-        radius = shapely.distance(shapely.points(centres), shapely.boundary(region.parts)) - 4.0 * hair
+        # a disc round each component's anchor and round each input polygon's probe: a component that merges
+        # many polygons (obstacles grown into one another by a margin) would otherwise have one small disc
+        # for all of its extent (among 2,000 pentagons grown by 0.5% of the extent, one component of 18,005
+        # vertices: its first path took 174 s, nearly all of it the exact test)
+        held = region.probe_part >= 0
+        centres = np.vstack([region.anchors, region.probes[held]])
+        radius = _boundary_distance(region.parts, centres) - 4.0 * hair
         self._discs(centres[radius > 0.0], radius[radius > 0.0], bounds)
 
     def _discs(self, centres: np.ndarray, radius: np.ndarray, bounds: Sequence[float]) -> None:
@@ -390,6 +407,23 @@ def _convex_vertices(parts: np.ndarray, bounds: Sequence[float]
     inside = (vertex[:, 0] > xmin) & (vertex[:, 0] < xmax) & (vertex[:, 1] > ymin) & (vertex[:, 1] < ymax)
     keep = (turn > 0.0) & inside
     return vertex[keep], before[keep], after[keep], ring_part[ring[keep]]
+
+
+def _boundary_distance(parts: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The distance (K,) of each point (K, 2) to the nearest boundary edge of the disjoint polygons *parts*:
+    for a point inside a part, the distance to that part's own boundary (any other part's boundary lies
+    beyond it). The edges in an STRtree, queried for the nearest (``shapely.distance`` to a part's boundary
+    walks all of its edges for each point: 3.9 s for 2,001 points in one part of 18,005 vertices)."""
+    import shapely  # here, not at the top: importing curveplan should not load it
+
+    coords, ring = shapely.get_coordinates(shapely.get_rings(parts), return_index=True)
+    same = ring[1:] == ring[:-1]
+    edges = shapely.linestrings(np.stack([coords[:-1][same], coords[1:][same]], axis=1))
+    (which, _), distance = shapely.STRtree(edges).query_nearest(shapely.points(points), return_distance=True,
+                                                                all_matches=False)
+    out = np.full(len(points), np.inf)
+    np.minimum.at(out, which, distance)
+    return out
 
 
 def _ragged(first: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
