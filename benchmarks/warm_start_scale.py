@@ -18,7 +18,16 @@ continuous test) with shortest-path init, GWO and DE, ``--seeds`` seeds at popul
 at 20 x 25: the verified share and the median ratio against the reference docs/warm-start.md names
 (:data:`REFERENCES`).
 
+``whole``: whole runs (``curveplan.run``, the same config as ``time``'s: GWO 20 x 25, seed 0, cubic Bezier,
+700 samples, shortest-path init) on generated fields of ``--counts`` obstacles (pentagons and circles,
+``visibility_scale.field(kind, 0, seed=1, count=N)``), each in a fresh subprocess (``--whole-child``) with
+``--cap`` seconds: the run's own seconds and their parts (setup: problem, lower bound, warm start; search;
+polish; verify), the warm start's paths, whether the route was verified and its ratio, the CPU seconds of
+the process, and its memory: the peak RSS (``resource.getrusage``'s ``ru_maxrss``) and the RSS after the
+imports, before the run (the difference is what the run added at its peak).
+
 Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/warm_start_scale.py time [--code DIR] [--cap 600]
+      OPENBLAS_NUM_THREADS=1 python benchmarks/warm_start_scale.py whole [--counts 100,1000,10000] [--cap 1200]
       OPENBLAS_NUM_THREADS=1 python benchmarks/warm_start_scale.py quality [--seeds 5] [--cases a,b]
 (the output goes into docs/warm-start.md, "At scale", and docs/performance.md)
 """
@@ -128,12 +137,74 @@ def child(scene: str) -> dict[str, Any]:
     return out
 
 
-def _run_child(scene: str, cap: float, code: str | None) -> dict[str, Any] | None:
+def _rss_mb() -> float:
+    """The resident memory of this process now, in MB (Linux /proc; 0 elsewhere)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except OSError:
+        return 0.0
+
+
+def whole_child(scene: str) -> dict[str, Any]:
+    """One whole run of *scene* in this (fresh) process: its time's parts and the process's memory."""
+    import resource
+
+    import scipy.optimize  # noqa: F401 (imported before the clock starts, as in ``child``)
+    import scipy.sparse.csgraph  # noqa: F401
+    import shapely  # noqa: F401
+
+    import curveplan
+    from curveplan import warm_start
+
+    table = _config(scene)
+    before = _rss_mb()
+    cpu = time.process_time()
+    started = time.perf_counter()
+    report = curveplan.run(table)
+    wall = time.perf_counter() - started
+    run = report.runs[0]
+    result = run.to_dict()
+    route = run.verified_route()
+    bound = result.get("lower_bound")
+    return {"scene": scene, "obstacles": len(table["scenario"].get("obstacles", ())),
+            "wall_s": wall, "cpu_s": time.process_time() - cpu,
+            **{k: result.get(k) for k in ("seconds", "setup_seconds", "search_seconds", "polish_seconds",
+                                          "verify_seconds")},
+            "margin_sets": warm_start.homotopy_paths.cache_info().currsize,  # clearances whose classes were found
+            "ratio": None if route is None or not bound else route["length"] / bound,
+            "rss_before_mb": before,
+            "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+
+
+def whole(cap: float, counts: tuple[int, ...], kinds: tuple[str, ...]) -> None:
+    print(f"Made by `python benchmarks/warm_start_scale.py whole --counts {','.join(map(str, counts))} --cap {cap:g}`: "
+          "one fresh process per field; GWO 20 x 25, seed 0, cubic Bezier, 700 samples, shortest-path init; "
+          "seconds; memory in MB.\n")
+    print("| field | obstacles | run seconds | setup | search | polish | verify | process CPU s | clearance sets "
+          "| ratio | RSS before | peak RSS | added at peak |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for count in counts:
+        for kind in kinds:
+            scene = f"gen:{kind}:{count}"
+            row = _run_child(scene, cap, None, flag="--whole-child")
+            if row is None:
+                print(f"| {kind} | {count} | > {cap:g} | | | | | | | | | | |", flush=True)
+                continue
+            ratio = "-" if row["ratio"] is None else f"{row['ratio']:.4f}"
+            parts = " | ".join(f"{row[k]:.2f}" for k in ("seconds", "setup_seconds", "search_seconds",
+                                                          "polish_seconds", "verify_seconds", "cpu_s"))
+            print(f"| {kind} | {count} | {parts} | {row['margin_sets']} | {ratio} | {row['rss_before_mb']:.0f} | "
+                  f"{row['peak_mb']:.0f} | "
+                  f"{row['peak_mb'] - row['rss_before_mb']:.0f} |", flush=True)
+
+
+def _run_child(scene: str, cap: float, code: str | None, flag: str = "--child") -> dict[str, Any] | None:
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     if code:
         env["PYTHONPATH"] = os.pathsep.join([os.path.join(code, "core"), os.path.join(code, "plugins")])
     try:
-        done = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", scene], env=env, cwd=HERE,
+        done = subprocess.run([sys.executable, os.path.abspath(__file__), flag, scene], env=env, cwd=HERE,
                               capture_output=True, text=True, timeout=cap)
     except subprocess.TimeoutExpired:
         return None
@@ -195,8 +266,11 @@ def quality(seeds: int, names: str | None, budgets: tuple[tuple[int, int], ...])
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", nargs="?", default="time", choices=("time", "quality"))
+    parser.add_argument("what", nargs="?", default="time", choices=("time", "quality", "whole"))
     parser.add_argument("--child", help=argparse.SUPPRESS)
+    parser.add_argument("--whole-child", help=argparse.SUPPRESS)
+    parser.add_argument("--counts", default="100,1000,10000", help="whole: obstacle counts, comma-separated")
+    parser.add_argument("--kinds", default="pentagons,circles", help="whole: field kinds, comma-separated")
     parser.add_argument("--cap", type=float, default=600.0)
     parser.add_argument("--code", help="run the children on these trees' core and plugins (comma-separated; "
                         "'.' is this tree), each scene with each in turn")
@@ -208,6 +282,10 @@ def main() -> None:
     sys.path.insert(0, HERE)
     if args.child:
         print(json.dumps(child(args.child)))
+    elif args.whole_child:
+        print(json.dumps(whole_child(args.whole_child)))
+    elif args.what == "whole":
+        whole(args.cap, tuple(int(c) for c in args.counts.split(",")), tuple(args.kinds.split(",")))
     elif args.what == "time":
         codes: list[str | None] = [None if c == "." else c for c in args.code.split(",")] if args.code else [None]
         timing(args.cap, codes, tuple(args.scenes.split(",")) if args.scenes else SCENES)

@@ -418,7 +418,7 @@ def _boundary_distance(parts: np.ndarray, points: np.ndarray) -> np.ndarray:
 
     coords, ring = shapely.get_coordinates(shapely.get_rings(parts), return_index=True)
     same = ring[1:] == ring[:-1]
-    edges = shapely.linestrings(np.stack([coords[:-1][same], coords[1:][same]], axis=1))
+    edges = np.asarray(shapely.linestrings(np.stack([coords[:-1][same], coords[1:][same]], axis=1)), dtype=object)
     (which, _), distance = shapely.STRtree(edges).query_nearest(shapely.points(points), return_distance=True,
                                                                 all_matches=False)
     out = np.full(len(points), np.inf)

@@ -18,7 +18,7 @@ import numpy as np
 from .fit import fit
 from .polish import initial_simplex
 from .scenario import Scenario
-from .shortest_path import ShortestPath, shortest_paths
+from .shortest_path import ShortestPath, scenario_visibility, shortest_paths
 from .wrap import wrap
 
 if TYPE_CHECKING:
@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
 __all__ = ["starts", "start_paths", "homotopy_paths", "repair", "HOMOTOPY_CLASSES", "START_MARGINS",
            "REPAIR_EVALUATIONS", "REPAIR_BUDGET", "WRAP_GAIN",
-           "FIT_EVALUATIONS"]
+           "FIT_EVALUATIONS", "MARGIN_NODES"]
 
 #: How many homotopy classes' shortest paths :func:`starts` fits (per margin).
 HOMOTOPY_CLASSES = 4
@@ -34,6 +34,14 @@ HOMOTOPY_CLASSES = 4
 #: The extra clearances, relative to the extent, of the sets of shortest paths fitted for a warm start (then
 #: one set at the clearance alone), largest first.
 START_MARGINS = (0.01, 0.005, 0.0025)
+
+#: A scene whose visibility graph at the required clearance has more nodes than this gets no margins' sets of
+#: shortest paths (:func:`start_paths`): among thousands of obstacles the margins grow them into one another
+#: and close the gaps (2,000 pentagons: the 0.5% and 1% margins' paths 1.35 times the bound, the 0.25%
+#: margin's 1.048 times, where the classes at the clearance are within 0.1% of it), while each margin's graph
+#: costs several times the clearance's (27,155 nodes at 0.25%, against 10,002: 12 s against 1.4 s). The 14
+#: scenes of docs/warm-start.md have at most 1,020 (gen/field-8), a field of 100 circles 3,102.
+MARGIN_NODES = 4_000
 
 #: The most evaluations spent on moving one warm-start fit out of the obstacles (:func:`repair`).
 REPAIR_EVALUATIONS = 100
@@ -63,10 +71,14 @@ def homotopy_paths(scenario: Scenario, clearance: float) -> tuple[ShortestPath, 
 
 def start_paths(problem: RouteProblem) -> list[ShortestPath]:
     """The shortest polylines :func:`starts` fits: :func:`homotopy_paths` at the problem's clearance plus each
-    of :data:`START_MARGINS` of the extent, then at the clearance alone, in that order."""
-    extent = problem.scenario.extent
-    return [path for margin in (*START_MARGINS, 0.0)
-            for path in homotopy_paths(problem.scenario, problem.clearance + margin * extent)]
+    of :data:`START_MARGINS` of the extent, then at the clearance alone, in that order; the clearance alone
+    where its visibility graph has more than :data:`MARGIN_NODES` nodes."""
+    scenario, clearance = problem.scenario, problem.clearance
+    margins: tuple[float, ...] = START_MARGINS
+    if scenario.dim == 2 and len(scenario_visibility(scenario, clearance).nodes) > MARGIN_NODES:
+        margins = ()
+    return [path for margin in (*margins, 0.0)
+            for path in homotopy_paths(scenario, clearance + margin * scenario.extent)]
 
 
 def starts(problem: RouteProblem) -> np.ndarray:
