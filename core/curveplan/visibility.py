@@ -178,6 +178,7 @@ class Visibility:
         import shapely  # here, not at the top: importing curveplan should not load it
 
         self.region = region
+        self._built: tuple[float, np.ndarray, np.ndarray] | None = None  # (reach, i, j) of the widest graph built
         self.start, self.goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
         corners, before, after, component = _convex_vertices(region.parts, bounds)
         self.nodes = np.vstack([self.start, self.goal, corners])
@@ -235,7 +236,32 @@ class Visibility:
 
     def graph(self, reach: float = math.inf) -> VisibilityGraph:
         """The visibility graph's edges that a route from start to goal of length at most *reach* can use
-        (all of them for an infinite *reach*; see the module doc)."""
+        (all of them for an infinite *reach*; see the module doc).
+
+        The widest graph built is kept: a later call for a reach within it takes its edges from it (the same
+        edges in the same order as a build for that reach: the same test of the ellipse). Building wider than
+        asked, so that the next reaches of the rising sequences that the shortest path's and the classes'
+        searches ask for fall within it, did not pay (1.5 to 3 times the slack among 100 circles: the same
+        CPU time or more)."""
+        if self._built is None or reach > self._built[0]:
+            self._built = (reach, *self._edges(reach))
+        built, i, j = self._built
+        if reach < built:
+            keep = self._within(i, j, reach)
+            i, j = i[keep], j[keep]
+        weight = np.hypot(*(self.nodes[j] - self.nodes[i]).T)
+        return VisibilityGraph(self.nodes, self.component, i, j, weight, self.region.anchors)
+
+    def _within(self, i: np.ndarray, j: np.ndarray, reach: float) -> np.ndarray:
+        """Which edges i -> j lie within *reach*: :meth:`_pairs`' test, the same arithmetic."""
+        ds, dg = self.to_start, self.to_goal
+        reach *= 1.0 + 1e-9
+        d = self.nodes[j] - self.nodes[i]
+        return ((ds[i] + dg[i] <= reach) & (ds[j] + dg[j] <= reach)
+                & (np.hypot(d[:, 0], d[:, 1]) + np.minimum(ds[i] + dg[j], ds[j] + dg[i]) <= reach))
+
+    def _edges(self, reach: float) -> tuple[np.ndarray, np.ndarray]:
+        """The free pairs i < j within *reach* (:meth:`_pairs`, then the sure block and the exact test)."""
         i_parts, j_parts = [], []
         batch_i: list[np.ndarray] = []
         batch_j: list[np.ndarray] = []
@@ -255,8 +281,7 @@ class Visibility:
             j_parts.append(j)
         i = np.concatenate(i_parts) if i_parts else np.empty(0, dtype=np.int64)
         j = np.concatenate(j_parts) if j_parts else np.empty(0, dtype=np.int64)
-        weight = np.hypot(*(self.nodes[j] - self.nodes[i]).T)
-        return VisibilityGraph(self.nodes, self.component, i, j, weight, self.region.anchors)
+        return i, j
 
     def _pairs(self, reach: float) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """The candidate pairs ``i < j`` within *reach* (the ellipse of the module doc) that are tangent at

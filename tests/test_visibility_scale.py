@@ -1,0 +1,179 @@
+"""The visibility graph and the homotopy classes at scale (issue 22): merged components, the graph kept for
+later reaches, the warm start's margins on large graphs; against pair-by-pair and brute-force references."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+import shapely
+
+import curveplan
+from curveplan import warm_start
+from curveplan.obstacles import Polygon
+from curveplan.shortest_path import shortest_path, shortest_paths
+from curveplan.visibility import HAIR, Region, Visibility
+
+BOX = (0.0, 10.0, 0.0, 10.0)
+
+
+def scene(*obstacles, start=(0.0, 5.0), goal=(10.0, 5.0)) -> curveplan.Scenario:
+    return curveplan.Scenario("t", BOX, start, goal, tuple(obstacles))
+
+
+def _pair_by_pair(vis: Visibility, extent: float) -> list[tuple[int, int]]:
+    """The edges i < j in row-major order, one pair at a time: tangent at each obstacle end (cross products)
+    and missing the region shrunk by the hair (shapely on one segment)."""
+    blocked = shapely.buffer(vis.region.geometry, -HAIR * extent)
+    nodes = vis.nodes
+
+    def tangent(a: int, b: int) -> bool:
+        if a < 2:
+            return True
+        d = nodes[b] - nodes[a]
+        sides = [d[0] * (q[1] - nodes[a][1]) - d[1] * (q[0] - nodes[a][0]) for q in (vis.before[a], vis.after[a])]
+        return sides[0] * sides[1] >= 0.0
+
+    return [(a, b) for a, b in itertools.combinations(range(len(nodes)), 2)
+            if tangent(a, b) and tangent(b, a) and not blocked.intersects(shapely.LineString([nodes[a], nodes[b]]))]
+
+
+def _comb() -> list[shapely.Polygon]:
+    """A spine with teeth, each tooth its own overlapping polygon: one merged component of 13 polygons."""
+    spine = shapely.box(1.0, 6.0, 9.0, 6.5)
+    teeth = [shapely.Polygon([(x, 6.2), (x + 0.4, 6.2), (x + 0.2, 2.0 + 0.3 * (k % 3))])
+             for k, x in enumerate(np.linspace(1.2, 8.4, 12))]
+    return [spine, *teeth]
+
+
+def test_a_merged_component_gets_a_disc_in_each_of_its_polygons() -> None:
+    region = Region.of(_comb(), 0.05, 1e-3)
+    assert len(region.parts) == 1
+    vis = Visibility(region, np.array([0.5, 0.5]), np.array([9.5, 1.0]), BOX, math.hypot(10, 10))
+    # every disc inside the component, and more discs than components (one per polygon, one per part)
+    inside = shapely.contains(region.geometry, shapely.buffer(shapely.points(vis.centres), np.sqrt(vis.radius2)))
+    assert inside.all()
+    assert len(vis.centres) == 1 + len(_comb())
+
+
+def test_the_graph_of_a_merged_component_is_the_pair_by_pair_graph() -> None:
+    region = Region.of(_comb(), 0.05, 1e-3)
+    extent = math.hypot(10, 10)
+    vis = Visibility(region, np.array([0.5, 0.5]), np.array([9.5, 1.0]), BOX, extent)
+    want = _pair_by_pair(vis, extent)
+    graph = vis.graph()
+    assert list(zip(graph.i.tolist(), graph.j.tolist())) == want
+
+
+def test_a_graph_taken_from_a_wider_one_is_the_graph_built_for_its_reach() -> None:
+    """The widest graph built is kept for later, narrower reaches: the same edges, in the same order."""
+    obs = [Polygon(vertices=((x, y), (x + 0.6, y + 0.1), (x + 0.3, y + 0.7)))
+           for x, y in itertools.product((2.0, 4.0, 6.0, 8.0), (1.5, 3.5, 5.5, 7.5))]
+    sc = scene(*obs, start=(0.2, 0.3), goal=(9.7, 9.6))
+    region = Region.of([shapely.Polygon(ob.outline(1e-3)) for ob in obs], 0.0, 1e-3)
+
+    def fresh() -> Visibility:
+        return Visibility(region, np.array(sc.start), np.array(sc.goal), sc.bounds, sc.extent)
+
+    kept = fresh()
+    kept.graph(1.3 * math.dist(sc.start, sc.goal))
+    for slack in (1.0, 1.01, 1.1, 1.3):
+        reach = slack * math.dist(sc.start, sc.goal)
+        a, b = kept.graph(reach), fresh().graph(reach)
+        np.testing.assert_array_equal(a.i, b.i)
+        np.testing.assert_array_equal(a.j, b.j)
+
+
+def _brute_force_classes(obstacles: list[shapely.Polygon], start, goal, bound: float) -> dict[tuple[int, ...], float]:
+    """The shortest length of each homotopy class of simple routes no longer than *bound*: every simple path
+    over start, goal and the obstacles' vertices whose segments miss the obstacles' interiors (shapely, one
+    segment at a time), its class by the rays straight up from each obstacle's centroid (counted here)."""
+    points = [np.asarray(start, float), np.asarray(goal, float)]
+    for ob in obstacles:
+        points += [np.asarray(p) for p in ob.exterior.coords[:-1]]
+    shrunk = [ob.buffer(-1e-9) for ob in obstacles]
+    n = len(points)
+    free = np.zeros((n, n), dtype=bool)
+    for a, b in itertools.combinations(range(n), 2):
+        line = shapely.LineString([points[a], points[b]])
+        free[a, b] = free[b, a] = not any(s.intersects(line) for s in shrunk)
+    anchors = [np.asarray(ob.centroid.coords[0]) for ob in obstacles]
+
+    def crossing(p: np.ndarray, q: np.ndarray, c: np.ndarray) -> int:
+        if p[0] < c[0] <= q[0] or q[0] < c[0] <= p[0]:
+            y = p[1] + (c[0] - p[0]) * (q[1] - p[1]) / (q[0] - p[0])
+            if y > c[1]:
+                return 1 if p[0] < q[0] else -1
+        return 0
+
+    best: dict[tuple[int, ...], float] = {}
+
+    def walk(path: list[int], length: float, sig: list[int]) -> None:
+        if length > bound * (1 + 1e-12):
+            return
+        if path[-1] == 1:
+            if max(map(abs, sig), default=0) <= 1:
+                key = tuple(sig)
+                best[key] = min(best.get(key, math.inf), length)
+            return
+        for nxt in range(1, n):
+            if nxt not in path and free[path[-1], nxt]:
+                p, q = points[path[-1]], points[nxt]
+                walk(path + [nxt], length + float(np.hypot(*(q - p))),
+                     [s + crossing(p, q, c) for s, c in zip(sig, anchors)])
+
+    walk([0], 0.0, [0] * len(obstacles))
+    return best
+
+
+def test_the_classes_are_the_shortest_of_their_classes_by_brute_force() -> None:
+    """Three triangles: each class the search gives is, by an independent brute force (simple paths over all
+    vertices, its own visibility test and its own rays), the shortest route of a class of its own, and
+    the classes are the four shortest; every class's polyline misses the obstacles (shapely)."""
+    shapes = [((2.0, 3.0), (3.5, 3.2), (2.6, 6.5)), ((5.0, 5.5), (6.4, 4.8), (5.8, 8.0)),
+              ((7.2, 2.0), (8.3, 2.4), (7.6, 5.2))]
+    obs = [Polygon(vertices=v) for v in shapes]
+    sc = scene(*obs, start=(0.5, 4.5), goal=(9.5, 5.0))
+    paths = shortest_paths(sc, 4)
+    assert len(paths) == 4
+    polygons = [shapely.Polygon(v) for v in shapes]
+    want = _brute_force_classes(polygons, sc.start, sc.goal, 1.3 * paths[0].length)
+    assert paths[0].length == pytest.approx(min(want.values()), rel=1e-12)
+    anchors = [np.asarray(p.centroid.coords[0]) for p in polygons]
+    classes = []
+    for p in paths:
+        line = shapely.LineString(p.polyline)
+        assert not any(shapely.buffer(q, -1e-9).intersects(line) for q in polygons)
+        sig = tuple(sum(_ray(a, b, c) for a, b in zip(p.polyline[:-1], p.polyline[1:])) for c in anchors)
+        classes.append(sig)
+        assert p.length == pytest.approx(want[sig], rel=1e-12)
+    assert len(set(classes)) == 4
+    assert sorted(p.length for p in paths) == pytest.approx(sorted(want.values())[:4], rel=1e-12)
+
+
+def _ray(p: np.ndarray, q: np.ndarray, c: np.ndarray) -> int:
+    if p[0] < c[0] <= q[0] or q[0] < c[0] <= p[0]:
+        y = p[1] + (c[0] - p[0]) * (q[1] - p[1]) / (q[0] - p[0])
+        if y > c[1]:
+            return 1 if p[0] < q[0] else -1
+    return 0
+
+
+def test_no_margins_on_a_graph_of_more_nodes_than_margin_nodes(monkeypatch) -> None:
+    """Above :data:`warm_start.MARGIN_NODES` nodes the warm start fits the classes at the clearance alone;
+    at or below it, each margin's too."""
+    config = curveplan.load_config({"scenario": {"bounds": list(BOX), "start": [0.5, 5], "goal": [9.5, 5],
+                                                 "obstacles": [{"kind": "rectangle", "x": [4, 6], "y": [3, 6]}]},
+                                    "optimizer": {"name": "gwo", "init": "shortest-path"}})
+    problem = curveplan.build_problem(config)
+    extent = problem.scenario.extent
+    at_clearance = list(warm_start.homotopy_paths(problem.scenario, problem.clearance))
+    assert warm_start.start_paths(problem) == [
+        p for m in (*warm_start.START_MARGINS, 0.0)
+        for p in warm_start.homotopy_paths(problem.scenario, problem.clearance + m * extent)]
+    monkeypatch.setattr(warm_start, "MARGIN_NODES", 5)  # (the box's graph: start, goal and 4 corners)
+    assert warm_start.start_paths(problem) == at_clearance
+    assert len(at_clearance) == 2  # over the box and under it
+    assert at_clearance[0].length == pytest.approx(shortest_path(problem.scenario).length, rel=1e-12)
