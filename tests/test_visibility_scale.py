@@ -177,3 +177,57 @@ def test_no_margins_on_a_graph_of_more_nodes_than_margin_nodes(monkeypatch) -> N
     assert warm_start.start_paths(problem) == at_clearance
     assert len(at_clearance) == 2  # over the box and under it
     assert at_clearance[0].length == pytest.approx(shortest_path(problem.scenario).length, rel=1e-12)
+
+
+def _field(count: int, seed: int) -> list[shapely.Polygon]:
+    """Pentagons and boxes on a jittered grid in the box, some overlapping (merged into non-convex parts)."""
+    rng = np.random.default_rng(seed)
+    side = math.ceil(math.sqrt(count))
+    out = []
+    for k in range(count):
+        centre = (np.array([k % side, k // side]) + rng.uniform(0.2, 0.8, 2)) * (9.0 / side) + 0.5
+        radius = (9.0 / side) * rng.uniform(0.2, 0.55)
+        if k % 3:
+            angles = rng.uniform(0, 2 * np.pi) + np.arange(5) * 2 * np.pi / 5
+            out.append(shapely.Polygon(centre + radius * np.column_stack([np.cos(angles), np.sin(angles)])))
+        else:
+            out.append(shapely.box(*(centre - radius), *(centre + radius * 0.7)))
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_no_segment_longer_than_its_occlusion_length_is_free(seed) -> None:
+    """Every segment from a node that passes its sector's length is blocked (shapely: it meets the region
+    shrunk by the hair) or leaves the bounds; and the lengths block something (they are not all the walls)."""
+    from curveplan.occlusion import SECTORS, sector
+
+    region = Region.of(_field(60, seed), 0.02, 1e-3)
+    extent = math.hypot(10, 10)
+    vis = Visibility(region, np.array([0.1, 0.2]), np.array([9.9, 9.8]), BOX, extent)
+    nodes = vis.nodes
+    rng = np.random.default_rng(seed)
+    a = rng.integers(0, len(nodes), 3000)
+    b = rng.integers(0, len(nodes), 3000)
+    a, b = a[a != b], b[a != b]
+    d = nodes[b] - nodes[a]
+    length = np.hypot(d[:, 0], d[:, 1])
+    limit = vis.occlusion.lengths(a)[np.arange(len(a)), sector(d[:, 0], d[:, 1])]
+    beyond = length > limit
+    assert beyond.sum() > 100
+    blocked = shapely.intersects(shapely.buffer(region.geometry, -HAIR * extent),
+                                 shapely.linestrings(np.stack([nodes[a[beyond]], nodes[b[beyond]]], axis=1)))
+    assert blocked.all()
+    assert SECTORS == vis.occlusion.lengths(a[:1]).shape[1]
+
+
+def test_the_occlusion_filter_keeps_the_pair_by_pair_graph(monkeypatch) -> None:
+    """With the occlusion filter on every graph, a field's graph is still the pair-by-pair one."""
+    from curveplan import visibility
+
+    monkeypatch.setattr(visibility, "OCCLUSION_NODES", 0)
+    region = Region.of(_field(30, 2), 0.02, 1e-3)
+    extent = math.hypot(10, 10)
+    vis = Visibility(region, np.array([0.1, 0.2]), np.array([9.9, 9.8]), BOX, extent)
+    want = _pair_by_pair(vis, extent)
+    graph = vis.graph()
+    assert list(zip(graph.i.tolist(), graph.j.tolist())) == want

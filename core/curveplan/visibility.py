@@ -41,6 +41,8 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
+from .occlusion import SECTORS, SHIELD_VERTICES, Occlusion, Shields, sector
+
 if TYPE_CHECKING:
     import scipy.sparse
     from shapely.geometry.base import BaseGeometry
@@ -57,6 +59,9 @@ PAIRS = 1 << 15
 
 #: How many tangent pairs are gathered before the sure block and the exact test run on them.
 _BATCH = 1 << 18
+
+#: The occlusion filter (:mod:`curveplan.occlusion`) runs on the pairs of an ellipse of more nodes than this.
+OCCLUSION_NODES = 1_000
 
 #: The most cells per axis of the discs' grid.
 _MAX_CELLS = 2048
@@ -188,6 +193,7 @@ class Visibility:
         self.to_start = np.hypot(*(self.nodes - self.start).T)
         self.to_goal = np.hypot(*(self.nodes - self.goal).T)
         self.blocked_ends = False
+        self.occlusion: Occlusion | None = None
         hair = HAIR * extent
         if region.geometry.is_empty:
             self.tree = None
@@ -206,6 +212,9 @@ class Visibility:
         centres = np.vstack([region.anchors, region.probes[held]])
         radius = _boundary_distance(region.parts, centres) - 4.0 * hair
         self._discs(centres[radius > 0.0], radius[radius > 0.0], bounds)
+        discs = self.centres
+        shields = [Shields(discs, discs[:, None, :], np.sqrt(self.radius2), hair)] if len(discs) else []
+        self.occlusion = Occlusion(self.nodes, bounds, shields + _convex_shields(region, hair))
 
     def _discs(self, centres: np.ndarray, radius: np.ndarray, bounds: Sequence[float]) -> None:
         """The discs of the sure block in a uniform grid over *bounds* (CSR lists of each cell's discs); the
@@ -298,6 +307,7 @@ class Visibility:
         bx, by = (self.before[inside] - self.nodes[inside]).T
         ax, ay = (self.after[inside] - self.nodes[inside]).T
         corner = inside >= 2
+        occluded = self.occlusion.lengths(inside) if m > OCCLUSION_NODES and self.occlusion is not None else None
         r0 = 0
         while r0 < m - 1:
             r1 = min(m - 1, r0 + max(1, PAIRS // (m - r0)))
@@ -323,6 +333,10 @@ class Visibility:
             # both of its cross products change sign, their product does not)
             keep = ((pdx * by[a] - pdy * bx[a]) * (pdx * ay[a] - pdy * ax[a]) >= 0.0) | ~corner[a]
             keep &= ((pdx * by[b] - pdy * bx[b]) * (pdx * ay[b] - pdy * ax[b]) >= 0.0) | ~corner[b]
+            if occluded is not None:  # then the occlusion filter on the tangent pairs (module doc, step 1)
+                a, b, pdx, pdy = a[keep], b[keep], pdx[keep], pdy[keep]
+                length, at = np.hypot(pdx, pdy), sector(pdx, pdy)
+                keep = (length <= occluded[a, at]) & (length <= occluded[b, (at + SECTORS // 2) % SECTORS])
             yield inside[a[keep]], inside[b[keep]]
             r0 = r1
 
@@ -432,6 +446,23 @@ def _convex_vertices(parts: np.ndarray, bounds: Sequence[float]
     inside = (vertex[:, 0] > xmin) & (vertex[:, 0] < xmax) & (vertex[:, 1] > ymin) & (vertex[:, 1] < ymax)
     keep = (turn > 0.0) & inside
     return vertex[keep], before[keep], after[keep], ring_part[ring[keep]]
+
+
+def _convex_shields(region: Region, hair: float) -> list[Shields]:
+    """The convex components of *region* of at most :data:`~curveplan.occlusion.SHIELD_VERTICES` vertices,
+    as shields of the occlusion filter (none or one)."""
+    import shapely  # here, not at the top: importing curveplan should not load it
+
+    parts = region.parts
+    coords, which = shapely.get_coordinates(shapely.get_exterior_ring(parts), return_index=True)
+    count = np.bincount(which, minlength=len(parts)) - 1  # (the ring's closing vertex repeats the first)
+    convex = (shapely.get_num_interior_rings(parts) == 0) & (count >= 3) & (count <= SHIELD_VERTICES)
+    convex &= shapely.area(shapely.convex_hull(parts)) <= shapely.area(parts) * (1.0 + 1e-9)
+    if not convex.any():
+        return []
+    first = np.cumsum(count + 1) - (count + 1)
+    index = first[convex, None] + np.minimum(np.arange(int(count[convex].max()))[None, :], count[convex, None] - 1)
+    return [Shields(region.anchors[convex], coords[index], None, hair)]
 
 
 def _boundary_distance(parts: np.ndarray, points: np.ndarray) -> np.ndarray:
