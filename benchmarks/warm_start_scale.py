@@ -10,7 +10,8 @@ own time, and whether its route was verified and its ratio. ``--code DIR,...`` r
 trees' ``core`` and ``plugins`` (``git archive COMMIT core plugins | tar -x -C DIR``: the code before this
 change), each scene with each tree in turn, so that the rows of one scene share the machine's load.
 
-The scenes: the paper's seven, fields of 100 circles and of 100 pentagons (``visibility_scale.field(kind, 0,
+The scenes: (``--scenes``; ``gen:KIND:N`` a generated field, ``map:FILE:QUERY`` a Moving AI map of
+tests/data/maps and one of its queries) the paper's seven, fields of 100 circles and of 100 pentagons (``visibility_scale.field(kind, 0,
 seed=1, count=100)``), and a 10,000-vertex field of 2,000 pentagons; each child has ``--cap`` seconds.
 
 ``quality``: the 14 scenes of docs/warm-start.md (``warm_start_goals.cases()``, its graded constraint and
@@ -68,6 +69,9 @@ def _config(scene: str) -> dict[str, Any]:
     if scene.startswith("gen:"):
         _, kind, count = scene.split(":")
         table: dict[str, Any] = field(kind, 0, seed=1, count=int(count))
+    elif scene.startswith("map:"):  # map:FILE:QUERY, FILE in tests/data/maps
+        _, name, query = scene.split(":")
+        table = {"map": os.path.join(HERE, os.pardir, "tests", "data", "maps", name), "query": int(query)}
     else:
         table = {"name": scene}
     path = {"family": "bspline", "control_points": 6} if family == "bspline" else {"family": "bezier"}

@@ -11,9 +11,13 @@ length can use (:meth:`Visibility.graph`), in chunks:
    reach``, and an edge it can use in ``|s - u| + |u - w| + |w - g| <= reach`` (either way round); rows of
    the pairs are enumerated a block at a time (at most :data:`PAIRS` pairs), never the (N, N) square;
 2. **tangents**: a segment is kept when it is tangent at its obstacle ends (both neighbours of such an end on
-   one side of its line: a shortest path cannot turn into an obstacle);
-3. **a sure block**: a disc inside each obstacle component (centred at the component's point on surface,
-   radius its distance to the boundary, less a margin), the discs in a uniform grid; points along each
+   one side of its line: a shortest path cannot turn into an obstacle); then, in an ellipse of more than
+   :data:`OCCLUSION_NODES` nodes, **occlusion**: a segment longer than its direction's length at either end
+   (:mod:`curveplan.occlusion`: the nearest discs and convex components round the node that cover its
+   direction) is blocked for certain and dropped, with one angle and two look-ups;
+3. **a sure block**: discs inside the obstacle components (one round each component's point on surface and
+   one round each input polygon's, radius the distance to the component's boundary less a margin: a
+   component that merges many polygons has a disc in each), the discs in a uniform grid; points along each
    segment, from both ends inwards in rounds of growing length, look up the discs of their cells, and a
    segment that passes through a disc is blocked for certain and dropped. This is the occlusion test that
    keeps the work near the edges' count in dense fields: most long segments are stopped by the first few
@@ -24,8 +28,8 @@ length can use (:meth:`Visibility.graph`), in chunks:
    segment along an edge or through a vertex is free: numerical doubt widens the free space, never narrows
    it, and the bound stays valid.
 
-The sure block only drops segments that the exact test would drop too, so the graph's edges are those of
-the all-pairs construction (Lozano-Perez and Wesley's) restricted to the ellipse: the same shortest paths.
+The occlusion and the sure block only drop segments that the exact test would drop too, so the graph's edges
+are those of the all-pairs construction (Lozano-Perez and Wesley's) restricted to the ellipse: the same shortest paths.
 
 Written here rather than taken from a library: none of this project's dependencies builds visibility
 graphs; extremitypathfinder and pyvisgraph do, and are measured against this in
