@@ -10,9 +10,10 @@ own time, and whether its route was verified and its ratio. ``--code DIR,...`` r
 trees' ``core`` and ``plugins`` (``git archive COMMIT core plugins | tar -x -C DIR``: the code before this
 change), each scene with each tree in turn, so that the rows of one scene share the machine's load.
 
-The scenes: (``--scenes``; ``gen:KIND:N`` a generated field, ``map:FILE:QUERY`` a Moving AI map of
-tests/data/maps and one of its queries) the paper's seven, fields of 100 circles and of 100 pentagons (``visibility_scale.field(kind, 0,
-seed=1, count=100)``), and a 10,000-vertex field of 2,000 pentagons; each child has ``--cap`` seconds.
+The scenes (``--scenes``; ``gen:KIND:N`` a generated field, ``map:FILE:QUERY`` a Moving AI map of
+tests/data/maps and one of its queries): the paper's seven, fields of 100 circles and of 100 pentagons
+(``visibility_scale.field(kind, 0, seed=1, count=100)``), and a 10,000-vertex field of 2,000 pentagons; each
+child has ``--cap`` seconds.
 
 ``quality``: the 14 scenes of docs/warm-start.md (``warm_start_goals.cases()``, its graded constraint and
 continuous test) with shortest-path init, GWO and DE, ``--seeds`` seeds at population 40 x 100 iterations and
