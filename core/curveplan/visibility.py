@@ -39,6 +39,7 @@ graphs; extremitypathfinder and pyvisgraph do, and are measured against this in
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING, cast
@@ -187,6 +188,7 @@ class Visibility:
         import shapely  # here, not at the top: importing curveplan should not load it
 
         self.region = region
+        self.bounds = tuple(bounds)
         self._built: tuple[float, np.ndarray, np.ndarray] | None = None  # (reach, i, j) of the widest graph built
         self.start, self.goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
         corners, before, after, component = _convex_vertices(region.parts, bounds)
@@ -197,8 +199,7 @@ class Visibility:
         self.to_start = np.hypot(*(self.nodes - self.start).T)
         self.to_goal = np.hypot(*(self.nodes - self.goal).T)
         self.blocked_ends = False
-        self.occlusion: Occlusion | None = None
-        hair = HAIR * extent
+        self.hair = hair = HAIR * extent
         if region.geometry.is_empty:
             self.tree = None
             self.cell = extent
@@ -216,9 +217,15 @@ class Visibility:
         centres = np.vstack([region.anchors, region.probes[held]])
         radius = _boundary_distance(region.parts, centres) - 4.0 * hair
         self._discs(centres[radius > 0.0], radius[radius > 0.0], bounds)
-        discs = self.centres
-        shields = [Shields(discs, discs[:, None, :], np.sqrt(self.radius2), hair)] if len(discs) else []
-        self.occlusion = Occlusion(self.nodes, bounds, shields + _convex_shields(region, hair))
+
+    @functools.cached_property
+    def occlusion(self) -> Occlusion:
+        """The occlusion filter's lengths (:mod:`curveplan.occlusion`), from the sure block's discs and the
+        convex components; built when first asked (a small graph never asks)."""
+        discs = getattr(self, "centres", np.empty((0, 2)))
+        shields = [Shields(discs, discs[:, None, :], np.sqrt(self.radius2), self.hair)] if len(discs) else []
+        parts = _convex_shields(self.region, self.hair) if len(self.region.parts) else []
+        return Occlusion(self.nodes, self.bounds, shields + parts)
 
     def _discs(self, centres: np.ndarray, radius: np.ndarray, bounds: Sequence[float]) -> None:
         """The discs of the sure block in a uniform grid over *bounds* (CSR lists of each cell's discs); the
@@ -311,7 +318,7 @@ class Visibility:
         bx, by = (self.before[inside] - self.nodes[inside]).T
         ax, ay = (self.after[inside] - self.nodes[inside]).T
         corner = inside >= 2
-        occluded = self.occlusion.lengths(inside) if m > OCCLUSION_NODES and self.occlusion is not None else None
+        occluded = self.occlusion.lengths(inside) if m > OCCLUSION_NODES else None
         r0 = 0
         while r0 < m - 1:
             r1 = min(m - 1, r0 + max(1, PAIRS // (m - r0)))
