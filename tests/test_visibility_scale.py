@@ -68,7 +68,7 @@ def test_the_graph_of_a_merged_component_is_the_pair_by_pair_graph() -> None:
 
 
 def test_a_graph_taken_from_a_wider_one_is_the_graph_built_for_its_reach() -> None:
-    """The widest graph built is kept for later, narrower reaches: the same edges, in the same order."""
+    """The widest graph built is kept for later reaches: the same edges, in the same order, as a fresh build."""
     obs = [Polygon(vertices=((x, y), (x + 0.6, y + 0.1), (x + 0.3, y + 0.7)))
            for x, y in itertools.product((2.0, 4.0, 6.0, 8.0), (1.5, 3.5, 5.5, 7.5))]
     sc = scene(*obs, start=(0.2, 0.3), goal=(9.7, 9.6))
@@ -82,6 +82,14 @@ def test_a_graph_taken_from_a_wider_one_is_the_graph_built_for_its_reach() -> No
     for slack in (1.0, 1.01, 1.1, 1.3):
         reach = slack * math.dist(sc.start, sc.goal)
         a, b = kept.graph(reach), fresh().graph(reach)
+        np.testing.assert_array_equal(a.i, b.i)
+        np.testing.assert_array_equal(a.j, b.j)
+    # and rising: each wider graph tests only the pairs beyond the last one's ellipse, and is the fresh one
+    rising = fresh()
+    for slack in (1.0, 1.01, 1.1, 1.3, math.inf):
+        reach = slack * math.dist(sc.start, sc.goal)
+        a, b = rising.graph(reach), fresh().graph(reach)
+        assert a.i.size
         np.testing.assert_array_equal(a.i, b.i)
         np.testing.assert_array_equal(a.j, b.j)
 

@@ -262,9 +262,9 @@ class Visibility:
         edges in the same order as a build for that reach: the same test of the ellipse). Building wider than
         asked, so that the next reaches of the rising sequences that the shortest path's and the classes'
         searches ask for fall within it, did not pay (1.5 to 3 times the slack among 100 circles: the same
-        CPU time or more)."""
+        CPU time or more). A wider reach tests only the pairs outside the kept graph's ellipse."""
         if self._built is None or reach > self._built[0]:
-            self._built = (reach, *self._edges(reach))
+            self._built = (reach, *self._edges(reach, self._built))
         built, i, j = self._built
         if reach < built:
             keep = self._within(i, j, reach)
@@ -280,13 +280,18 @@ class Visibility:
         return ((ds[i] + dg[i] <= reach) & (ds[j] + dg[j] <= reach)
                 & (np.hypot(d[:, 0], d[:, 1]) + np.minimum(ds[i] + dg[j], ds[j] + dg[i]) <= reach))
 
-    def _edges(self, reach: float) -> tuple[np.ndarray, np.ndarray]:
-        """The free pairs i < j within *reach* (:meth:`_pairs`, then the sure block and the exact test)."""
+    def _edges(self, reach: float, kept: tuple[float, np.ndarray, np.ndarray] | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """The free pairs i < j within *reach* (:meth:`_pairs`, then the sure block and the exact test), in
+        row-major order; the pairs within the *kept* graph's reach are its edges and not tested again."""
         i_parts, j_parts = [], []
         batch_i: list[np.ndarray] = []
         batch_j: list[np.ndarray] = []
         held = 0
         for i, j in self._pairs(reach):
+            if kept is not None:
+                new = ~self._within(i, j, kept[0])
+                i, j = i[new], j[new]
             batch_i.append(i)
             batch_j.append(j)
             held += i.size
@@ -301,6 +306,10 @@ class Visibility:
             j_parts.append(j)
         i = np.concatenate(i_parts) if i_parts else np.empty(0, dtype=np.int64)
         j = np.concatenate(j_parts) if j_parts else np.empty(0, dtype=np.int64)
+        if kept is not None and kept[1].size:
+            i, j = np.concatenate([kept[1], i]), np.concatenate([kept[2], j])
+            order = np.lexsort((j, i))  # (row-major: the order of a build from nothing)
+            i, j = i[order], j[order]
         return i, j
 
     def _pairs(self, reach: float) -> Iterator[tuple[np.ndarray, np.ndarray]]:
