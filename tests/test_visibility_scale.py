@@ -52,10 +52,11 @@ def test_a_merged_component_gets_a_disc_in_each_of_its_polygons() -> None:
     region = Region.of(_comb(), 0.05, 1e-3)
     assert len(region.parts) == 1
     vis = Visibility(region, np.array([0.5, 0.5]), np.array([9.5, 1.0]), BOX, math.hypot(10, 10))
-    # every disc inside the component, and more discs than components (one per polygon, one per part)
+    # every disc inside the component, and one round each polygon's point on surface (besides the grid's)
     inside = shapely.contains(region.geometry, shapely.buffer(shapely.points(vis.centres), np.sqrt(vis.radius2)))
     assert inside.all()
-    assert len(vis.centres) == 1 + len(_comb())
+    probes = shapely.get_coordinates(shapely.point_on_surface(_comb()))
+    assert all((np.abs(vis.centres - p).max(axis=1) == 0.0).any() for p in probes)
 
 
 def test_the_graph_of_a_merged_component_is_the_pair_by_pair_graph() -> None:

@@ -214,7 +214,7 @@ class Visibility:
         # for all of its extent (among 2,000 pentagons grown by 0.5% of the extent, one component of 18,005
         # vertices: its first path took 174 s, nearly all of it the exact test)
         held = region.probe_part >= 0
-        centres = np.vstack([region.anchors, region.probes[held]])
+        centres = np.vstack([region.anchors, region.probes[held], _inner_points(region.parts, len(self.nodes))])
         radius = _boundary_distance(region.parts, centres) - 4.0 * hair
         self._discs(centres[radius > 0.0], radius[radius > 0.0], bounds)
 
@@ -466,6 +466,28 @@ def _convex_vertices(parts: np.ndarray, bounds: Sequence[float]
     inside = (vertex[:, 0] > xmin) & (vertex[:, 0] < xmax) & (vertex[:, 1] > ymin) & (vertex[:, 1] < ymax)
     keep = (turn > 0.0) & inside
     return vertex[keep], before[keep], after[keep], ring_part[ring[keep]]
+
+
+def _inner_points(parts: np.ndarray, nodes: int) -> np.ndarray:
+    """Points of a square grid inside the large components of *parts* (those of at least 16 cells, the cell
+    such that the components hold about 2 *nodes* cells in all), more centres for the sure block's discs: a
+    city block of a street map is one component with one or two discs otherwise, and the segments across
+    it went to the exact test (Berlin: 7.3 s of its lower bound's 8.4 s in shapely's queries)."""
+    import shapely  # here, not at the top: importing curveplan should not load it
+
+    area = shapely.area(parts) if len(parts) else np.empty(0)
+    cell = math.sqrt(float(area.sum()) / max(2 * nodes, 1)) if area.size else 0.0
+    big = parts[area >= 16.0 * cell * cell] if cell > 0.0 else parts[:0]
+    if not len(big):
+        return np.empty((0, 2))
+    xmin, ymin, xmax, ymax = shapely.total_bounds(big)
+    xs, ys = np.arange(xmin + cell / 2, xmax, cell), np.arange(ymin + cell / 2, ymax, cell)
+    if xs.size * ys.size > 8 * nodes + 1024:  # (a few large parts far apart: their boxes' grid only)
+        return np.empty((0, 2))
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+    union = shapely.multipolygons(big)
+    shapely.prepare(union)
+    return grid[shapely.contains_xy(union, grid[:, 0], grid[:, 1])]
 
 
 def _convex_shields(region: Region, hair: float) -> list[Shields]:
