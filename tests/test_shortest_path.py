@@ -191,10 +191,10 @@ def fields(draw, kinds: int = 3) -> tuple:
     return tuple(out)
 
 
-def _all_pairs_edges(vis: Visibility, extent: float) -> set[tuple[int, int]]:
+def all_pairs_edges(vis: Visibility, extent: float) -> list[tuple[int, int]]:
     """The visibility graph's edges the way Lozano-Perez and Wesley define them, pair by pair: tangent at
     each obstacle end (its ring neighbours on one side of the line, by explicit cross products) and missing
-    the obstacles shrunk by the hair (shapely, one segment at a time)."""
+    the obstacles shrunk by the hair (shapely, one segment at a time); i < j in row-major order."""
     blocked = shapely.buffer(vis.region.geometry, -HAIR * extent)
     nodes = vis.nodes
 
@@ -205,11 +205,8 @@ def _all_pairs_edges(vis: Visibility, extent: float) -> set[tuple[int, int]]:
         sides = [d[0] * (q[1] - nodes[a][1]) - d[1] * (q[0] - nodes[a][0]) for q in (vis.before[a], vis.after[a])]
         return sides[0] * sides[1] >= 0.0
 
-    out = set()
-    for a, b in itertools.combinations(range(len(nodes)), 2):
-        if tangent(a, b) and tangent(b, a) and not blocked.intersects(shapely.LineString([nodes[a], nodes[b]])):
-            out.add((a, b))
-    return out
+    return [(a, b) for a, b in itertools.combinations(range(len(nodes)), 2)
+            if tangent(a, b) and tangent(b, a) and not blocked.intersects(shapely.LineString([nodes[a], nodes[b]]))]
 
 
 @settings(max_examples=10, deadline=None)
@@ -222,7 +219,7 @@ def test_the_graph_is_the_all_pairs_graph(obs, clearance) -> None:
     region = Region.of([shapely.Polygon(ob.outline(tolerance)) for ob in obs], clearance, tolerance)
     vis = Visibility(region, np.array(sc.start), np.array(sc.goal), sc.bounds, sc.extent)
     assume(not vis.blocked_ends)
-    want = _all_pairs_edges(vis, sc.extent)
+    want = set(all_pairs_edges(vis, sc.extent))
     graph = vis.graph()
     assert set(zip(graph.i.tolist(), graph.j.tolist())) == want
     reach = 1.02 * math.dist(sc.start, sc.goal)

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 import shapely
+from test_shortest_path import all_pairs_edges  # the pair-by-pair reference graph
 
 import curveplan
 from curveplan import warm_start
@@ -21,23 +22,6 @@ BOX = (0.0, 10.0, 0.0, 10.0)
 
 def scene(*obstacles, start=(0.0, 5.0), goal=(10.0, 5.0)) -> curveplan.Scenario:
     return curveplan.Scenario("t", BOX, start, goal, tuple(obstacles))
-
-
-def _pair_by_pair(vis: Visibility, extent: float) -> list[tuple[int, int]]:
-    """The edges i < j in row-major order, one pair at a time: tangent at each obstacle end (cross products)
-    and missing the region shrunk by the hair (shapely on one segment)."""
-    blocked = shapely.buffer(vis.region.geometry, -HAIR * extent)
-    nodes = vis.nodes
-
-    def tangent(a: int, b: int) -> bool:
-        if a < 2:
-            return True
-        d = nodes[b] - nodes[a]
-        sides = [d[0] * (q[1] - nodes[a][1]) - d[1] * (q[0] - nodes[a][0]) for q in (vis.before[a], vis.after[a])]
-        return sides[0] * sides[1] >= 0.0
-
-    return [(a, b) for a, b in itertools.combinations(range(len(nodes)), 2)
-            if tangent(a, b) and tangent(b, a) and not blocked.intersects(shapely.LineString([nodes[a], nodes[b]]))]
 
 
 def _comb() -> list[shapely.Polygon]:
@@ -63,7 +47,7 @@ def test_the_graph_of_a_merged_component_is_the_pair_by_pair_graph() -> None:
     region = Region.of(_comb(), 0.05, 1e-3)
     extent = math.hypot(10, 10)
     vis = Visibility(region, np.array([0.5, 0.5]), np.array([9.5, 1.0]), BOX, extent)
-    want = _pair_by_pair(vis, extent)
+    want = all_pairs_edges(vis, extent)
     graph = vis.graph()
     assert list(zip(graph.i.tolist(), graph.j.tolist())) == want
 
@@ -110,13 +94,6 @@ def _brute_force_classes(obstacles: list[shapely.Polygon], start, goal, bound: f
         free[a, b] = free[b, a] = not any(s.intersects(line) for s in shrunk)
     anchors = [np.asarray(ob.centroid.coords[0]) for ob in obstacles]
 
-    def crossing(p: np.ndarray, q: np.ndarray, c: np.ndarray) -> int:
-        if p[0] < c[0] <= q[0] or q[0] < c[0] <= p[0]:
-            y = p[1] + (c[0] - p[0]) * (q[1] - p[1]) / (q[0] - p[0])
-            if y > c[1]:
-                return 1 if p[0] < q[0] else -1
-        return 0
-
     best: dict[tuple[int, ...], float] = {}
 
     def walk(path: list[int], length: float, sig: list[int]) -> None:
@@ -131,7 +108,7 @@ def _brute_force_classes(obstacles: list[shapely.Polygon], start, goal, bound: f
             if nxt not in path and free[path[-1], nxt]:
                 p, q = points[path[-1]], points[nxt]
                 walk(path + [nxt], length + float(np.hypot(*(q - p))),
-                     [s + crossing(p, q, c) for s, c in zip(sig, anchors)])
+                     [s + _ray(p, q, c) for s, c in zip(sig, anchors)])
 
     walk([0], 0.0, [0] * len(obstacles))
     return best
@@ -163,6 +140,7 @@ def test_the_classes_are_the_shortest_of_their_classes_by_brute_force() -> None:
 
 
 def _ray(p: np.ndarray, q: np.ndarray, c: np.ndarray) -> int:
+    """The signed crossing of the segment p -> q with the ray straight up from c (+1 left to right)."""
     if p[0] < c[0] <= q[0] or q[0] < c[0] <= p[0]:
         y = p[1] + (c[0] - p[0]) * (q[1] - p[1]) / (q[0] - p[0])
         if y > c[1]:
@@ -237,6 +215,6 @@ def test_the_occlusion_filter_keeps_the_pair_by_pair_graph(monkeypatch) -> None:
     region = Region.of(_field(30, 2), 0.02, 1e-3)
     extent = math.hypot(10, 10)
     vis = Visibility(region, np.array([0.1, 0.2]), np.array([9.9, 9.8]), BOX, extent)
-    want = _pair_by_pair(vis, extent)
+    want = all_pairs_edges(vis, extent)
     graph = vis.graph()
     assert list(zip(graph.i.tolist(), graph.j.tolist())) == want
