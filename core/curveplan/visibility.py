@@ -11,9 +11,13 @@ length can use (:meth:`Visibility.graph`), in chunks:
    reach``, and an edge it can use in ``|s - u| + |u - w| + |w - g| <= reach`` (either way round); rows of
    the pairs are enumerated a block at a time (at most :data:`PAIRS` pairs), never the (N, N) square;
 2. **tangents**: a segment is kept when it is tangent at its obstacle ends (both neighbours of such an end on
-   one side of its line: a shortest path cannot turn into an obstacle);
-3. **a sure block**: a disc inside each obstacle component (centred at the component's point on surface,
-   radius its distance to the boundary, less a margin), the discs in a uniform grid; points along each
+   one side of its line: a shortest path cannot turn into an obstacle); then, in an ellipse of more than
+   :data:`OCCLUSION_NODES` nodes, **occlusion**: a segment longer than its direction's length at either end
+   (:mod:`curveplan.occlusion`: the nearest discs and convex components round the node that cover its
+   direction) is blocked for certain and dropped, with one angle and two look-ups;
+3. **a sure block**: discs inside the obstacle components (one round each component's point on surface and
+   one round each input polygon's, radius the distance to the component's boundary less a margin: a
+   component that merges many polygons has a disc in each), the discs in a uniform grid; points along each
    segment, from both ends inwards in rounds of growing length, look up the discs of their cells, and a
    segment that passes through a disc is blocked for certain and dropped. This is the occlusion test that
    keeps the work near the edges' count in dense fields: most long segments are stopped by the first few
@@ -24,8 +28,8 @@ length can use (:meth:`Visibility.graph`), in chunks:
    segment along an edge or through a vertex is free: numerical doubt widens the free space, never narrows
    it, and the bound stays valid.
 
-The sure block only drops segments that the exact test would drop too, so the graph's edges are those of
-the all-pairs construction (Lozano-Perez and Wesley's) restricted to the ellipse: the same shortest paths.
+The occlusion and the sure block only drop segments that the exact test would drop too, so the graph's edges
+are those of the all-pairs construction (Lozano-Perez and Wesley's) restricted to the ellipse: the same shortest paths.
 
 Written here rather than taken from a library: none of this project's dependencies builds visibility
 graphs; extremitypathfinder and pyvisgraph do, and are measured against this in
@@ -35,11 +39,14 @@ graphs; extremitypathfinder and pyvisgraph do, and are measured against this in
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
+
+from .occlusion import SECTORS, SHIELD_VERTICES, Occlusion, Shields, sector
 
 if TYPE_CHECKING:
     import scipy.sparse
@@ -58,6 +65,9 @@ PAIRS = 1 << 15
 #: How many tangent pairs are gathered before the sure block and the exact test run on them.
 _BATCH = 1 << 18
 
+#: The occlusion filter (:mod:`curveplan.occlusion`) runs on the pairs of an ellipse of more nodes than this.
+OCCLUSION_NODES = 1_000
+
 #: The most cells per axis of the discs' grid.
 _MAX_CELLS = 2048
 
@@ -71,11 +81,15 @@ class Region:
     :ivar geometry: the union, a shapely (Multi)Polygon (empty without obstacles).
     :ivar parts: its components, in the anchors' order: by the first of the input polygons each holds.
     :ivar anchors: a point inside each component (C, 2).
+    :ivar probes: a point inside each input polygon (P, 2), and ``probe_part`` (P,) the component holding it
+        (-1 for none): the sure block's discs where components merge many polygons (module doc, step 3).
     """
 
     geometry: BaseGeometry
     parts: np.ndarray
     anchors: np.ndarray
+    probes: np.ndarray = dataclasses.field(default_factory=lambda: np.empty((0, 2)))
+    probe_part: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0, dtype=np.int64))
 
     @classmethod
     def of(cls, polygons: Sequence[BaseGeometry], clearance: float = 0.0, tolerance: float = 0.0) -> Region:
@@ -97,8 +111,16 @@ class Region:
         first = np.full(len(parts), len(polygons))
         np.minimum.at(first, part, probe)
         first[first == len(polygons)] = 0  # (a part holding no probe: as the first)
-        parts = parts[np.argsort(first, kind="stable")]
-        return cls(union, parts, shapely.get_coordinates(shapely.point_on_surface(parts)))
+        order = np.argsort(first, kind="stable")
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        probe_part = np.full(len(polygons), -1, dtype=np.int64)
+        probe_part[probe] = rank[part]
+        probe_points = np.full((len(polygons), 2), np.nan)
+        held = ~shapely.is_empty(probes)
+        probe_points[held] = shapely.get_coordinates(probes[held])
+        return cls(union, parts[order], shapely.get_coordinates(shapely.point_on_surface(parts[order])),
+                   probe_points, probe_part)
 
 
 def _merged(polygons: list[BaseGeometry]) -> np.ndarray:
@@ -166,6 +188,8 @@ class Visibility:
         import shapely  # here, not at the top: importing curveplan should not load it
 
         self.region = region
+        self.bounds = tuple(bounds)
+        self._built: tuple[float, np.ndarray, np.ndarray] | None = None  # (reach, i, j) of the widest graph built
         self.start, self.goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
         corners, before, after, component = _convex_vertices(region.parts, bounds)
         self.nodes = np.vstack([self.start, self.goal, corners])
@@ -175,7 +199,7 @@ class Visibility:
         self.to_start = np.hypot(*(self.nodes - self.start).T)
         self.to_goal = np.hypot(*(self.nodes - self.goal).T)
         self.blocked_ends = False
-        hair = HAIR * extent
+        self.hair = hair = HAIR * extent
         if region.geometry.is_empty:
             self.tree = None
             self.cell = extent
@@ -185,9 +209,23 @@ class Visibility:
         blocked = shapely.get_parts(shapely.buffer(region.parts, -hair))  # (each apart: 10 times faster)
         self.blocked = blocked[~shapely.is_empty(blocked)]
         self.tree = shapely.STRtree(self.blocked)
-        centres = region.anchors
-        radius = shapely.distance(shapely.points(centres), shapely.boundary(region.parts)) - 4.0 * hair
+        # a disc round each component's anchor and round each input polygon's probe: a component that merges
+        # many polygons (obstacles grown into one another by a margin) would otherwise have one small disc
+        # for all of its extent (among 2,000 pentagons grown by 0.5% of the extent, one component of 18,005
+        # vertices: its first path took 174 s, nearly all of it the exact test)
+        held = region.probe_part >= 0
+        centres = np.vstack([region.anchors, region.probes[held], _inner_points(region.parts, len(self.nodes))])
+        radius = _boundary_distance(region.parts, centres) - 4.0 * hair
         self._discs(centres[radius > 0.0], radius[radius > 0.0], bounds)
+
+    @functools.cached_property
+    def occlusion(self) -> Occlusion:
+        """The occlusion filter's lengths (:mod:`curveplan.occlusion`), from the sure block's discs and the
+        convex components; built when first asked (a small graph never asks)."""
+        discs = getattr(self, "centres", np.empty((0, 2)))
+        shields = [Shields(discs, discs[:, None, :], np.sqrt(self.radius2), self.hair)] if len(discs) else []
+        parts = _convex_shields(self.region, self.hair) if len(self.region.parts) else []
+        return Occlusion(self.nodes, self.bounds, shields + parts)
 
     def _discs(self, centres: np.ndarray, radius: np.ndarray, bounds: Sequence[float]) -> None:
         """The discs of the sure block in a uniform grid over *bounds* (CSR lists of each cell's discs); the
@@ -218,12 +256,42 @@ class Visibility:
 
     def graph(self, reach: float = math.inf) -> VisibilityGraph:
         """The visibility graph's edges that a route from start to goal of length at most *reach* can use
-        (all of them for an infinite *reach*; see the module doc)."""
+        (all of them for an infinite *reach*; see the module doc).
+
+        The widest graph built is kept: a later call for a reach within it takes its edges from it (the same
+        edges in the same order as a build for that reach: the same test of the ellipse). Building wider than
+        asked, so that the next reaches of the rising sequences that the shortest path's and the classes'
+        searches ask for fall within it, did not pay (1.5 to 3 times the slack among 100 circles: the same
+        CPU time or more). A wider reach tests only the pairs outside the kept graph's ellipse."""
+        if self._built is None or reach > self._built[0]:
+            self._built = (reach, *self._edges(reach, self._built))
+        built, i, j = self._built
+        if reach < built:
+            keep = self._within(i, j, reach)
+            i, j = i[keep], j[keep]
+        weight = np.hypot(*(self.nodes[j] - self.nodes[i]).T)
+        return VisibilityGraph(self.nodes, self.component, i, j, weight, self.region.anchors)
+
+    def _within(self, i: np.ndarray, j: np.ndarray, reach: float) -> np.ndarray:
+        """Which edges i -> j lie within *reach*: :meth:`_pairs`' test, the same arithmetic."""
+        ds, dg = self.to_start, self.to_goal
+        reach *= 1.0 + 1e-9
+        d = self.nodes[j] - self.nodes[i]
+        return ((ds[i] + dg[i] <= reach) & (ds[j] + dg[j] <= reach)
+                & (np.hypot(d[:, 0], d[:, 1]) + np.minimum(ds[i] + dg[j], ds[j] + dg[i]) <= reach))
+
+    def _edges(self, reach: float, kept: tuple[float, np.ndarray, np.ndarray] | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """The free pairs i < j within *reach* (:meth:`_pairs`, then the sure block and the exact test), in
+        row-major order; the pairs within the *kept* graph's reach are its edges and not tested again."""
         i_parts, j_parts = [], []
         batch_i: list[np.ndarray] = []
         batch_j: list[np.ndarray] = []
         held = 0
         for i, j in self._pairs(reach):
+            if kept is not None:
+                new = ~self._within(i, j, kept[0])
+                i, j = i[new], j[new]
             batch_i.append(i)
             batch_j.append(j)
             held += i.size
@@ -238,8 +306,11 @@ class Visibility:
             j_parts.append(j)
         i = np.concatenate(i_parts) if i_parts else np.empty(0, dtype=np.int64)
         j = np.concatenate(j_parts) if j_parts else np.empty(0, dtype=np.int64)
-        weight = np.hypot(*(self.nodes[j] - self.nodes[i]).T)
-        return VisibilityGraph(self.nodes, self.component, i, j, weight, self.region.anchors)
+        if kept is not None and kept[1].size:
+            i, j = np.concatenate([kept[1], i]), np.concatenate([kept[2], j])
+            order = np.lexsort((j, i))  # (row-major: the order of a build from nothing)
+            i, j = i[order], j[order]
+        return i, j
 
     def _pairs(self, reach: float) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """The candidate pairs ``i < j`` within *reach* (the ellipse of the module doc) that are tangent at
@@ -256,6 +327,7 @@ class Visibility:
         bx, by = (self.before[inside] - self.nodes[inside]).T
         ax, ay = (self.after[inside] - self.nodes[inside]).T
         corner = inside >= 2
+        occluded = self.occlusion.lengths(inside) if m > OCCLUSION_NODES else None
         r0 = 0
         while r0 < m - 1:
             r1 = min(m - 1, r0 + max(1, PAIRS // (m - r0)))
@@ -281,6 +353,10 @@ class Visibility:
             # both of its cross products change sign, their product does not)
             keep = ((pdx * by[a] - pdy * bx[a]) * (pdx * ay[a] - pdy * ax[a]) >= 0.0) | ~corner[a]
             keep &= ((pdx * by[b] - pdy * bx[b]) * (pdx * ay[b] - pdy * ax[b]) >= 0.0) | ~corner[b]
+            if occluded is not None:  # then the occlusion filter on the tangent pairs (module doc, step 1)
+                a, b, pdx, pdy = a[keep], b[keep], pdx[keep], pdy[keep]
+                length, at = np.hypot(pdx, pdy), sector(pdx, pdy)
+                keep = (length <= occluded[a, at]) & (length <= occluded[b, (at + SECTORS // 2) % SECTORS])
             yield inside[a[keep]], inside[b[keep]]
             r0 = r1
 
@@ -390,6 +466,62 @@ def _convex_vertices(parts: np.ndarray, bounds: Sequence[float]
     inside = (vertex[:, 0] > xmin) & (vertex[:, 0] < xmax) & (vertex[:, 1] > ymin) & (vertex[:, 1] < ymax)
     keep = (turn > 0.0) & inside
     return vertex[keep], before[keep], after[keep], ring_part[ring[keep]]
+
+
+def _inner_points(parts: np.ndarray, nodes: int) -> np.ndarray:
+    """Points of a square grid inside the large components of *parts* (those of at least 16 cells, the cell
+    such that the components hold about 2 *nodes* cells in all), more centres for the sure block's discs: a
+    city block of a street map is one component with one or two discs otherwise, and the segments across
+    it went to the exact test (Berlin: 7.3 s of its lower bound's 8.4 s in shapely's queries)."""
+    import shapely  # here, not at the top: importing curveplan should not load it
+
+    area = shapely.area(parts) if len(parts) else np.empty(0)
+    cell = math.sqrt(float(area.sum()) / max(2 * nodes, 1)) if area.size else 0.0
+    big = parts[area >= 16.0 * cell * cell] if cell > 0.0 else parts[:0]
+    if not len(big):
+        return np.empty((0, 2))
+    xmin, ymin, xmax, ymax = shapely.total_bounds(big)
+    xs, ys = np.arange(xmin + cell / 2, xmax, cell), np.arange(ymin + cell / 2, ymax, cell)
+    if xs.size * ys.size > 8 * nodes + 1024:  # (a few large parts far apart: their boxes' grid only)
+        return np.empty((0, 2))
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+    union = shapely.multipolygons(big)
+    shapely.prepare(union)
+    return grid[shapely.contains_xy(union, grid[:, 0], grid[:, 1])]
+
+
+def _convex_shields(region: Region, hair: float) -> list[Shields]:
+    """The convex components of *region* of at most :data:`~curveplan.occlusion.SHIELD_VERTICES` vertices,
+    as shields of the occlusion filter (none or one)."""
+    import shapely  # here, not at the top: importing curveplan should not load it
+
+    parts = region.parts
+    coords, which = shapely.get_coordinates(shapely.get_exterior_ring(parts), return_index=True)
+    count = np.bincount(which, minlength=len(parts)) - 1  # (the ring's closing vertex repeats the first)
+    convex = (shapely.get_num_interior_rings(parts) == 0) & (count >= 3) & (count <= SHIELD_VERTICES)
+    convex &= shapely.area(shapely.convex_hull(parts)) <= shapely.area(parts) * (1.0 + 1e-9)
+    if not convex.any():
+        return []
+    first = np.cumsum(count + 1) - (count + 1)
+    index = first[convex, None] + np.minimum(np.arange(int(count[convex].max()))[None, :], count[convex, None] - 1)
+    return [Shields(region.anchors[convex], coords[index], None, hair)]
+
+
+def _boundary_distance(parts: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The distance (K,) of each point (K, 2) to the nearest boundary edge of the disjoint polygons *parts*:
+    for a point inside a part, the distance to that part's own boundary (any other part's boundary lies
+    beyond it). The edges in an STRtree, queried for the nearest (``shapely.distance`` to a part's boundary
+    walks all of its edges for each point: 3.9 s for 2,001 points in one part of 18,005 vertices)."""
+    import shapely  # here, not at the top: importing curveplan should not load it
+
+    coords, ring = shapely.get_coordinates(shapely.get_rings(parts), return_index=True)
+    same = ring[1:] == ring[:-1]
+    edges = np.asarray(shapely.linestrings(np.stack([coords[:-1][same], coords[1:][same]], axis=1)), dtype=object)
+    (which, _), distance = shapely.STRtree(edges).query_nearest(shapely.points(points), return_distance=True,
+                                                                all_matches=False)
+    out = np.full(len(points), np.inf)
+    np.minimum.at(out, which, distance)
+    return out
 
 
 def _ragged(first: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
