@@ -21,6 +21,13 @@ joint-space length (the metric MotionBenchMaker and VAMP report) and the end eff
     python benchmarks/manipulator.py --agreement      # spheres against meshes on random configurations
     python benchmarks/manipulator.py --summarize runs.jsonl ...   # the tables of earlier runs
 
+A curve row also records ``fit_seconds`` and ``plan_seconds``: the CPU seconds of the warm start's fits
+(``curveplan.warm_start.fit``) and of the arm checker's planning with its cover rounds
+(``ArmCollisionModel.plan_polylines``, mesh verifications of the warm-start paths included), measured by
+wrapping those two functions for the benchmark (:func:`_timed`; the library is unchanged).
+``--fit-evaluations N`` sets core's ``curveplan.warm_start.FIT_EVALUATIONS`` (300) to N for the curve rows: an
+experiment on the cost and effect of a cheaper fit, its rows labelled ``bspline@fitN``.
+
 ``--throughput`` times the sphere model (sphere_distances) on batches of 1 to 10,000 random configurations
 and the mesh verifier per pose, on the scene of every family's first problem. ``--agreement`` draws 300 random
 configurations in each of those scenes and counts those the spheres call free (clearance 0) that the meshes
@@ -89,6 +96,33 @@ CURVE_PATHS = {"bezier": {"family": "bezier", "degree": 5, "samples": 64},
                "bspline5": {"family": "bspline", "control_points": 5, "samples": 64}}
 
 
+#: CPU seconds spent in the wrapped functions (:func:`_timed`) since the counter was last reset.
+SPENT: dict[str, float] = {"fit": 0.0, "plan": 0.0}
+
+
+def _timed(key: str, function: Callable) -> Callable:
+    """*function*, adding its CPU seconds to ``SPENT[key]`` (the curve rows' fit and planning times)."""
+    def timed(*args: object, **kwargs: object) -> object:
+        c0 = time.process_time()
+        try:
+            return function(*args, **kwargs)
+        finally:
+            SPENT[key] += time.process_time() - c0
+    return timed
+
+
+def instrument(fit_evaluations: int | None) -> None:
+    """Wrap the warm start's fit and the arm checker's planning with :func:`_timed`; with *fit_evaluations*,
+    set ``curveplan.warm_start.FIT_EVALUATIONS`` (the experiment of ``--fit-evaluations``)."""
+    import curveplan.warm_start as warm_start
+    from curveplan_builtins.manipulator.arm_checker import ArmCollisionModel
+
+    warm_start.fit = _timed("fit", warm_start.fit)  # type: ignore[assignment]
+    ArmCollisionModel.plan_polylines = _timed("plan", ArmCollisionModel.plan_polylines)  # type: ignore[method-assign]
+    if fit_evaluations is not None:
+        warm_start.FIT_EVALUATIONS = fit_evaluations
+
+
 def run_curve(label: str, family: str, robot: RobotModel, seed: int, limit: float) -> dict:
     """A whole curveplan run of *family* on the problem (config as examples/panda-box.toml, the warm start's
     planner given *limit* seconds and seed *seed*), timed from the config to the verified route."""
@@ -99,6 +133,7 @@ def run_curve(label: str, family: str, robot: RobotModel, seed: int, limit: floa
                           "planner_seed": seed},
               "objective": {"constraint": "graded"}, "optimizer": {**CURVE_BUDGET, "seed": seed}}
     load = os.getloadavg()[0]
+    SPENT.update(fit=0.0, plan=0.0)
     t0, c0 = time.perf_counter(), time.process_time()
     report = curveplan.run(config)
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -107,8 +142,12 @@ def run_curve(label: str, family: str, robot: RobotModel, seed: int, limit: floa
     # the best route when the search found it feasible and the meshes verified it, else the best verified one
     # the search saw among its feasible routes (a route the search rejects is no success, verified or not)
     verified = result.verified_route() if record["feasible"] else None
-    row: dict = {"problem": label, "planner": family, "seed": seed, "seconds": round(seconds, 3),
-                 "cpu_seconds": round(cpu, 3), "load": round(load, 2), "found": bool(record["feasible"]),
+    import curveplan.warm_start as warm_start
+
+    name = family if warm_start.FIT_EVALUATIONS == 300 else f"{family}@fit{warm_start.FIT_EVALUATIONS}"
+    row: dict = {"problem": label, "planner": name, "seed": seed, "seconds": round(seconds, 3),
+                 "cpu_seconds": round(cpu, 3), "load": round(load, 2), "fit_seconds": round(SPENT["fit"], 3),
+                 "plan_seconds": round(SPENT["plan"], 3), "found": bool(record["feasible"]),
                  "verified": verified is not None, "best_verified": not record["verified"] and verified is not None}
     if verified is None:
         return row
@@ -247,6 +286,8 @@ def main() -> None:
                              "bezier, bspline and bspline5 (whole curveplan runs: warm start, DE, mesh "
                              "verification; bspline5 with 5 control points)")
     parser.add_argument("--jsonl", help="append the runs to this file")
+    parser.add_argument("--fit-evaluations", type=int, help="the warm start's FIT_EVALUATIONS for the curve rows "
+                        "(an experiment; core's default 300)")
     parser.add_argument("--throughput", action="store_true", help="time the collision models instead")
     parser.add_argument("--agreement", action="store_true", help="compare the spheres with the meshes instead")
     parser.add_argument("--summarize", nargs="*", metavar="JSONL", help="only summarize runs from these files")
@@ -270,6 +311,7 @@ def main() -> None:
     rows = []
     with threadpool_limits(1):
         if any(name in CURVE_PATHS for name in args.planners):
+            instrument(args.fit_evaluations)
             warm_up()
         for label in args.problems:
             for seed in args.seeds:
