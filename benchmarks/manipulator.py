@@ -25,8 +25,9 @@ A curve row also records ``fit_seconds`` and ``plan_seconds``: the CPU seconds o
 (``curveplan.warm_start.fit``) and of the arm checker's planning with its cover rounds
 (``ArmCollisionModel.plan_polylines``, mesh verifications of the warm-start paths included), measured by
 wrapping those two functions for the benchmark (:func:`_timed`; the library is unchanged).
-``--fit-evaluations N`` sets core's ``curveplan.warm_start.FIT_EVALUATIONS`` (300) to N for the curve rows: an
-experiment on the cost and effect of a cheaper fit, its rows labelled ``bspline@fitN``.
+``--fit-evaluations N`` sets core's ``curveplan.warm_start.PLANNED_FIT_EVALUATIONS`` (30; the fits of the arm
+planner's polylines) to N for the curve rows: an experiment on the cost and effect of the fit's refinement, its
+rows labelled ``bspline@fitN``.
 
 ``--throughput`` times the sphere model (sphere_distances) on batches of 1 to 10,000 random configurations
 and the mesh verifier per pose, on the scene of every family's first problem. ``--agreement`` draws 300 random
@@ -48,6 +49,7 @@ from collections.abc import Callable
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from curveplan.warm_start import PLANNED_FIT_EVALUATIONS as DEFAULT_FIT_EVALUATIONS
 from curveplan_builtins.manipulator.mesh_verifier import MeshVerifier
 from curveplan_builtins.manipulator.moveit_scene import read_request, read_scene
 from curveplan_builtins.manipulator.ompl_start import ompl_rrt_connect
@@ -113,14 +115,14 @@ def _timed(key: str, function: Callable) -> Callable:
 
 def instrument(fit_evaluations: int | None) -> None:
     """Wrap the warm start's fit and the arm checker's planning with :func:`_timed`; with *fit_evaluations*,
-    set ``curveplan.warm_start.FIT_EVALUATIONS`` (the experiment of ``--fit-evaluations``)."""
+    set ``curveplan.warm_start.PLANNED_FIT_EVALUATIONS`` (the experiment of ``--fit-evaluations``)."""
     import curveplan.warm_start as warm_start
     from curveplan_builtins.manipulator.arm_checker import ArmCollisionModel
 
     warm_start.fit = _timed("fit", warm_start.fit)  # type: ignore[assignment]
     ArmCollisionModel.plan_polylines = _timed("plan", ArmCollisionModel.plan_polylines)  # type: ignore[method-assign]
     if fit_evaluations is not None:
-        warm_start.FIT_EVALUATIONS = fit_evaluations
+        warm_start.PLANNED_FIT_EVALUATIONS = fit_evaluations
 
 
 def run_curve(label: str, family: str, robot: RobotModel, seed: int, limit: float) -> dict:
@@ -144,7 +146,8 @@ def run_curve(label: str, family: str, robot: RobotModel, seed: int, limit: floa
     verified = result.verified_route() if record["feasible"] else None
     import curveplan.warm_start as warm_start
 
-    name = family if warm_start.FIT_EVALUATIONS == 300 else f"{family}@fit{warm_start.FIT_EVALUATIONS}"
+    evaluations = warm_start.PLANNED_FIT_EVALUATIONS
+    name = family if evaluations == DEFAULT_FIT_EVALUATIONS else f"{family}@fit{evaluations}"
     row: dict = {"problem": label, "planner": name, "seed": seed, "seconds": round(seconds, 3),
                  "cpu_seconds": round(cpu, 3), "load": round(load, 2), "fit_seconds": round(SPENT["fit"], 3),
                  "plan_seconds": round(SPENT["plan"], 3), "found": bool(record["feasible"]),
@@ -286,8 +289,8 @@ def main() -> None:
                              "bezier, bspline and bspline5 (whole curveplan runs: warm start, DE, mesh "
                              "verification; bspline5 with 5 control points)")
     parser.add_argument("--jsonl", help="append the runs to this file")
-    parser.add_argument("--fit-evaluations", type=int, help="the warm start's FIT_EVALUATIONS for the curve rows "
-                        "(an experiment; core's default 300)")
+    parser.add_argument("--fit-evaluations", type=int, help="the warm start's PLANNED_FIT_EVALUATIONS for the "
+                        "curve rows (an experiment; core's default 30)")
     parser.add_argument("--throughput", action="store_true", help="time the collision models instead")
     parser.add_argument("--agreement", action="store_true", help="compare the spheres with the meshes instead")
     parser.add_argument("--summarize", nargs="*", metavar="JSONL", help="only summarize runs from these files")

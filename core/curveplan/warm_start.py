@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
 __all__ = ["starts", "start_paths", "homotopy_paths", "repair", "HOMOTOPY_CLASSES", "START_MARGINS",
            "REPAIR_EVALUATIONS", "REPAIR_BUDGET", "WRAP_GAIN",
-           "FIT_EVALUATIONS", "MARGIN_NODES"]
+           "FIT_EVALUATIONS", "PLANNED_FIT_EVALUATIONS", "MARGIN_NODES"]
 
 #: How many homotopy classes' shortest paths :func:`starts` fits (per margin).
 HOMOTOPY_CLASSES = 4
@@ -53,6 +53,12 @@ REPAIR_BUDGET = 400
 #: The most evaluations of each joint refinement of a warm-start fit (:func:`curveplan.fit.fit`'s own
 #: default: a shorter refinement, or none, left the searches in worse basins; docs/warm-start.md, "At scale").
 FIT_EVALUATIONS = 300
+
+#: The same for the polylines a collision model plans itself (a robot's joint-space planner): on the 14
+#: MotionBenchMaker problems x 3 seeds, 30 evaluations verified the same runs as 300 (38/42 with the 8-point
+#: B-spline, 36/42 with the degree-5 Bezier), the B-spline's fits 0.25 s where they took 0.93 s (medians) and
+#: its median joint length 4.52 where it was 4.72 (docs/manipulator.md, "A cheaper fit").
+PLANNED_FIT_EVALUATIONS = 30
 
 #: A fit that violates nothing and is at most this much longer than its polyline (relative) is not wrapped.
 WRAP_GAIN = 0.005
@@ -98,7 +104,8 @@ def starts(problem: RouteProblem) -> np.ndarray:
     the wraps they end 4.2% above it (docs/warm-start.md).
 
     A collision model that plans its own polylines (:meth:`~curveplan.CollisionModel.plan_polylines`, a
-    robot's sampling planner) replaces the shortest paths; its polylines are fitted and repaired, not wrapped.
+    robot's sampling planner) replaces the shortest paths; its polylines are fitted (with
+    :data:`PLANNED_FIT_EVALUATIONS`) and repaired, not wrapped.
 
     The margins are there because a fitted curve cuts the corners its polyline bends at: the fits of the
     polylines that hug the obstacles collide at their corners, and under the death penalty a colliding start
@@ -126,7 +133,8 @@ def starts(problem: RouteProblem) -> np.ndarray:
         fits = np.array([fit(family, p.polyline, FIT_EVALUATIONS) for p in paths]).reshape(len(paths), problem.n_var)
         out = np.concatenate([fits, _wraps(problem, paths, fits)])
     else:  # no wraps: they pass a plane's obstacles on their outer side
-        out = np.array([fit(family, line, FIT_EVALUATIONS) for line in planned]).reshape(len(planned), problem.n_var)
+        out = np.array([fit(family, line, PLANNED_FIT_EVALUATIONS) for line in planned])
+        out = out.reshape(len(planned), problem.n_var)
     out = out[np.sort(np.unique(out, axis=0, return_index=True)[1])]
     ev = problem.evaluate(out)
     # the colliding ones moved out of the obstacles, shortest first, while the repairs' budget lasts
