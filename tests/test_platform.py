@@ -4,16 +4,21 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
+import os
 import pathlib
 import subprocess
 import sys
+import textwrap
+import time
+import types
 
 import numpy as np
+import pluggy
 import pytest
 from scipy.integrate import simpson
 
 import curveplan
-from curveplan import cli
+from curveplan import cli, manager
 from curveplan import config as config_module
 from curveplan.cli import main
 from curveplan.interfaces import simpson_weights
@@ -194,3 +199,147 @@ def test_the_readme_evaluate_example_is_a_feasible_route(monkeypatch) -> None:
     monkeypatch.chdir(ROOT)  # the example's path is relative to the repository
     ev = curveplan.evaluate("examples/five-obstacles.toml", params)
     assert ev.feasible.all() and ev.verified.all() and (ev.clearance > 0).all()
+
+
+# ------------------------------------------------------------------------------------------------------------
+# A plugin manager's build: what it keeps from one build to the next, and that it still sees every change
+
+
+_PLUGIN = """
+import curveplan
+from curveplan import ScenarioEntry
+
+
+@curveplan.hookimpl
+def curveplan_register_scenarios():
+    return [ScenarioEntry(name="{name}/spot", table={{}})]
+"""
+
+
+def _past(path: pathlib.Path, seconds_ago: float) -> None:
+    """Set *path*'s modification time *seconds_ago* into the past (a folder changed long before a read)."""
+    stamp = time.time() - seconds_ago
+    os.utime(path, (stamp, stamp))
+
+
+@pytest.fixture
+def metadata_reads(monkeypatch) -> list[int]:
+    """How often the installed distributions are read (``importlib.metadata.entry_points`` goes through
+    ``importlib.metadata.distributions``): one item per read."""
+    reads: list[int] = []
+    real = importlib.metadata.distributions
+
+    def counting(**kwargs):
+        reads.append(1)
+        return real(**kwargs)
+
+    monkeypatch.setattr(importlib.metadata, "distributions", counting)
+    return reads
+
+
+def test_entry_points_are_read_again_only_when_a_folder_changes(install_plugin, metadata_reads,
+                                                                 monkeypatch) -> None:
+    monkeypatch.setattr(manager, "_SETTLED_NS", 0)  # the folders' times are set below, not left to the clock
+    folder = install_plugin("acme_one", _PLUGIN.format(name="one"))
+    _past(folder, 100)
+    assert "one/spot" in get_plugin_manager().scenarios
+    assert len(metadata_reads) == 1  # once per build, not once for the names and again for the plugins
+    assert "one/spot" in get_plugin_manager().scenarios
+    assert len(metadata_reads) == 1  # nothing changed: nothing read
+    install_plugin("acme_two", _PLUGIN.format(name="two"))  # a new .dist-info folder in the same folder
+    _past(folder, 50)
+    plugins = get_plugin_manager()
+    assert {"one/spot", "two/spot"} <= set(plugins.scenarios.names())
+    assert plugins.distribution("acme_two") == ("acme-two", "1.2")
+    assert len(metadata_reads) == 2
+
+
+def test_a_read_while_a_folder_just_changed_is_not_kept(install_plugin, metadata_reads) -> None:
+    """A folder changed within a time stamp's tick of the read could be changed again unseen: such a read
+    is used once (tmp_path was changed just now, by the install)."""
+    install_plugin("acme_new", _PLUGIN.format(name="new"))
+    for _ in range(2):
+        assert "new/spot" in get_plugin_manager().scenarios
+    assert len(metadata_reads) == 2
+
+
+def test_a_monkeypatched_entry_point_is_seen_after_a_first_build(monkeypatch) -> None:
+    get_plugin_manager()
+    module = types.ModuleType("acme_patched")
+    exec(_PLUGIN.format(name="patched"), module.__dict__)  # noqa: S102 - the test's own plugin source
+    monkeypatch.setitem(sys.modules, "acme_patched", module)
+    entry_point = importlib.metadata.EntryPoint("acme_patched", "acme_patched", "curveplan")
+    monkeypatch.setattr(importlib.metadata, "entry_points", lambda **kwargs: [entry_point])
+    monkeypatch.delenv("CURVEPLAN_DISABLE_PLUGIN_AUTOLOAD", raising=False)
+    assert "patched/spot" in get_plugin_manager().scenarios
+    monkeypatch.setenv("CURVEPLAN_DISABLE_PLUGINS", "acme_patched")
+    assert "patched/spot" not in get_plugin_manager().scenarios
+
+
+def test_a_changed_scenario_file_is_read_again(tmp_path, monkeypatch) -> None:
+    import tomllib
+
+    import curveplan_builtins.scenarios as shipped
+
+    monkeypatch.setattr(shipped, "files", lambda name: tmp_path)
+    data = tmp_path / "mine.toml"
+    data.write_text('[[scenario]]\nname = "mine/first"\nbounds = [0, 1, 0, 1]\n')
+    _past(data, 100)
+    first = get_plugin_manager().scenarios
+    parses: list[str] = []
+    real = tomllib.loads
+    monkeypatch.setattr(tomllib, "loads", lambda text: parses.append(text) or real(text))
+    second = get_plugin_manager().scenarios
+    assert _mine(first) == _mine(second) == ["mine/first"] and parses == []  # kept from the first build
+    first.get("mine/first").table["bounds"].append(2)  # one manager's entries are its own
+    assert second.get("mine/first").table == {"bounds": [0, 1, 0, 1]}
+    data.write_text('[[scenario]]\nname = "mine/other"\nbounds = [0, 2, 0, 2]\n')  # the same size
+    _past(data, 50)
+    assert _mine(get_plugin_manager().scenarios) == ["mine/other"] and len(parses) == 1
+
+
+def _mine(scenarios) -> list[str]:
+    return [name for name in scenarios.names() if name.startswith("mine/")]
+
+
+def _hooky() -> types.ModuleType:
+    """A module with hooks of every form pluggy reads, and names that are not hooks."""
+    module = types.ModuleType("hooky")
+    exec(textwrap.dedent("""
+        import curveplan, os
+
+        @curveplan.hookimpl(tryfirst=True)
+        def curveplan_register_checkers():
+            return []
+
+        def curveplan_register_robots():  # not marked
+            return []
+
+        @curveplan.hookimpl
+        def __dunder__():
+            return []
+
+        static = staticmethod(curveplan.hookimpl(lambda: []))
+        marked_int = 3
+        class Klass:
+            curveplan_impl = {}
+    """), module.__dict__)  # noqa: S102 - the test's own source
+    module.__dict__["wrong_marker"] = lambda: []
+    module.__dict__["wrong_marker"].curveplan_impl = "not a dict"
+    return module
+
+
+def test_module_hooks_are_found_as_pluggy_finds_them() -> None:
+    """The manager's shortcut for module plugins answers as pluggy's own ``parse_hookimpl_opts`` does, for
+    every name of every module curveplan and its built-ins are made of, and of a module of odd names."""
+    ours, pluggys = manager._PluginManager("curveplan"), pluggy.PluginManager("curveplan")
+    modules = [m for name, m in sorted(sys.modules.items()) if name.split(".")[0] in ("curveplan",
+                                                                                      "curveplan_builtins")]
+    found = []
+    for module in [*modules, _hooky()]:
+        for name in dir(module):
+            expected = pluggys.parse_hookimpl_opts(module, name)
+            assert ours.parse_hookimpl_opts(module, name) == expected, (module.__name__, name)
+            found += [f"{module.__name__}.{name}"] if expected is not None else []
+    assert {"hooky.curveplan_register_checkers", "hooky.__dunder__", "hooky.static"} <= set(found)
+    assert "curveplan_builtins.optimizers.gwo.curveplan_register_optimizers" in found

@@ -18,6 +18,11 @@ Environment:
   ``gwo``; entry-point names for others), as ``[plugins] disable`` does in a config.
 - ``CURVEPLAN_TRACE_PLUGINS=1``: print every hook call to standard error (pluggy's tracing).
 
+A build reads the installed entry points once per process while ``sys.path`` and the folders on it are
+unchanged (see :func:`_entry_points`), checks each ``Options`` class's field types once per process, and
+finds a module plugin's hooks by its ``__dict__`` (:class:`_PluginManager`), so that building a manager per
+run, per study cell or per test costs a few milliseconds.
+
 What a plugin prints while it loads (on import or in a registration hook) goes to standard error, so that
 standard output holds only a command's results (``curveplan plugins --json`` stays valid JSON).
 """
@@ -27,11 +32,15 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import difflib
+import functools
 import importlib
 import importlib.metadata
 import logging
 import os
 import sys
+import time
+import types
+import weakref
 from collections.abc import Iterable
 from typing import TYPE_CHECKING, Any
 
@@ -228,10 +237,23 @@ def _contributions(result: object, attr: str) -> list[Any]:
         if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
             raise TypeError(f"{item!r} has an invalid name {name!r}: it must match {NAME_PATTERN.pattern}")
         if is_class:
-            check_option_types(item if attr == "obstacle_kinds" else item.Options)
+            _check_options(item if attr == "obstacle_kinds" else item.Options)
     return list(result)
 
 
+#: The ``Options`` classes whose field types passed :func:`check_option_types` in this process.
+_checked: weakref.WeakSet[type] = weakref.WeakSet()
+
+
+def _check_options(options_cls: type) -> None:
+    """:func:`check_option_types` once per class and process (``typing.get_type_hints`` is most of a check,
+    and every build registers the same classes); a class that fails is checked again next time."""
+    if options_cls not in _checked:
+        check_option_types(options_cls)
+        _checked.add(options_cls)
+
+
+@functools.cache
 def _bases() -> dict[str, tuple[type, bool]]:
     """The type of each kind's contributions, and whether they are classes (True) or records (False)."""
     from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
@@ -277,18 +299,101 @@ def _register(pm: pluggy.PluginManager, name: str, load: Any, source: _Source,
     sources[name] = source
 
 
-def _load_entry_points(pm: pluggy.PluginManager, sources: dict[str, _Source], broken: list[BrokenPlugin]) -> None:
-    """Register every entry point of the ``curveplan`` group not blocked or registered already.
+def _load_entry_points(pm: pluggy.PluginManager, entry_points: Iterable[importlib.metadata.EntryPoint],
+                       sources: dict[str, _Source], broken: list[BrokenPlugin]) -> None:
+    """Register every entry point of *entry_points* not blocked or registered already.
 
     Written out rather than ``pm.load_setuptools_entrypoints``, which stops at the first entry point that
     fails to import; here each one is tried on its own and a failure skips only that one.
     """
-    for ep in importlib.metadata.entry_points(group=PROJECT):
+    for ep in entry_points:
         if pm.is_blocked(ep.name) or pm.has_plugin(ep.name):
             continue
         dist = ep.dist
         source = _Source(dist.name if dist else "(unknown)", dist.version if dist else "", ep.value)
         _register(pm, ep.name, ep.load, source, sources, broken)
+
+
+class _PluginManager(pluggy.PluginManager):
+    """pluggy's manager, finding a module plugin's hooks in the module's ``__dict__``.
+
+    ``PluginManager.register`` asks :meth:`parse_hookimpl_opts` about every name in ``dir(plugin)``, and
+    pluggy's answer goes through ``inspect.getattr_static`` each time: for the built-ins' modules, full of
+    imported names, that was a sixth of a build. A module attribute that is not a function, a static or
+    class method or a bound method is never a hook (pluggy's ``_static_hook_attr`` returns None for it), and
+    a plain function's options are its ``curveplan_impl`` attribute (what pluggy's ``_get_marker_opts``
+    reads), so both are answered here from the module's dictionary (``types.ModuleType``'s own attributes are
+    C descriptors, none of them hookable); the rest (functions with dunder names, static and class methods,
+    names not in the dictionary, classes, instances and module subclasses as plugins) is pluggy's to answer.
+    """
+
+    def parse_hookimpl_opts(self, plugin: Any, name: str) -> pluggy.HookimplOpts | None:
+        if type(plugin) is types.ModuleType:  # not a subclass, which may add descriptors
+            value = plugin.__dict__.get(name, _HOOKABLE)
+            if type(value) is types.FunctionType and not name.startswith("__"):
+                opts = getattr(value, f"{self.project_name}_impl", None)  # where pluggy reads the marker
+                return opts if isinstance(opts, dict) else None  # type: ignore[return-value]
+            if value is not _HOOKABLE and not isinstance(value, _HOOKABLE):
+                return None
+        return super().parse_hookimpl_opts(plugin, name)
+
+
+#: What may hold a hook implementation in a module (with a marker as pluggy's ``_static_hook_attr`` reads
+#: it); the tuple itself also stands for a name that is not in the module's ``__dict__``.
+_HOOKABLE = (types.FunctionType, staticmethod, classmethod, types.MethodType)
+
+
+#: The entry points of the last read, with the state of ``sys.path`` they were read under.
+_entry_point_cache: dict[str, Any] = {}
+
+#: How far back from the read a folder's modification time must be for the read to be cached: a file
+#: system's time stamps are coarse (a few milliseconds on Linux, seconds on some), so a folder changed in the
+#: same tick as the read could otherwise look unchanged afterwards (git's "racily clean" index entries).
+_SETTLED_NS = 2_000_000_000
+
+
+def _entry_points() -> tuple[importlib.metadata.EntryPoint, ...]:
+    """The entry points of the ``curveplan`` group, read again only when something may have changed.
+
+    ``importlib.metadata.entry_points`` reads every installed distribution's metadata (some 5 ms here, with
+    a hundred of them installed). Its result is kept for this process and used again while ``sys.path``,
+    the working folder, ``sys.meta_path`` and the modification times of the folders on ``sys.path`` are
+    unchanged: installing or removing a distribution adds or removes a folder (its ``.dist-info``) there.
+    A read made while one of those folders was changed in the last :data:`_SETTLED_NS` is not kept, and
+    ``importlib.metadata.entry_points`` replaced (a test's monkeypatch) is called every time. Not noticed:
+    an installed distribution's ``entry_points.txt`` edited in place, which no installer does.
+    """
+    read = importlib.metadata.entry_points
+    if read is not _READ_ENTRY_POINTS:
+        return tuple(read(group=PROJECT))
+    state = _path_state()
+    if _entry_point_cache.get("state") == state:
+        return _entry_point_cache["entry_points"]
+    started = time.time_ns()
+    entry_points = tuple(read(group=PROJECT))
+    if all(mtime is None or mtime < started - _SETTLED_NS for _, mtime in state[2]):
+        _entry_point_cache.update(state=state, entry_points=entry_points)
+    else:
+        _entry_point_cache.clear()
+    return entry_points
+
+
+_READ_ENTRY_POINTS = importlib.metadata.entry_points
+
+
+def _path_state() -> tuple[str, tuple[int, ...], tuple[tuple[str, int | None], ...]]:
+    """What the installed distributions depend on: the working folder (when ``sys.path`` has a relative
+    entry, such as ``""``), the finders of ``sys.meta_path`` and each ``sys.path`` entry with its
+    modification time (None: not a folder or file)."""
+    entries, relative = [], False
+    for entry in sys.path:
+        relative = relative or not os.path.isabs(entry)
+        try:
+            mtime: int | None = os.stat(entry or ".").st_mtime_ns
+        except (OSError, TypeError, ValueError):
+            mtime = None
+        entries.append((entry, mtime))
+    return os.getcwd() if relative else "", tuple(id(finder) for finder in sys.meta_path), tuple(entries)
 
 
 def get_plugin_manager(*, autoload: bool | None = None, extra: Iterable[object] = (),
@@ -329,7 +434,7 @@ def _warn_unknown(name: str, key: str, source: str | None, known: Iterable[str])
 
 
 def _build(autoload: bool | None, extra: Iterable[object], blocked: Iterable[str]) -> Plugins:
-    pm = pluggy.PluginManager(PROJECT)
+    pm = _PluginManager(PROJECT)
     pm.add_hookspecs(hookspecs)
     if os.environ.get("CURVEPLAN_TRACE_PLUGINS"):
         pm.trace.root.setwriter(sys.stderr.write)
@@ -349,8 +454,9 @@ def _build(autoload: bool | None, extra: Iterable[object], blocked: Iterable[str
     if autoload is None:
         autoload = not os.environ.get("CURVEPLAN_DISABLE_PLUGIN_AUTOLOAD")
     if autoload:
-        known.update(ep.name for ep in importlib.metadata.entry_points(group=PROJECT))
-        _load_entry_points(pm, sources, broken)
+        entry_points = _entry_points()
+        known.update(ep.name for ep in entry_points)
+        _load_entry_points(pm, entry_points, sources, broken)
     for plugin in extra:
         pm.register(plugin)
     pm.check_pending()

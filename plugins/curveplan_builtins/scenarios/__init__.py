@@ -3,11 +3,23 @@
 
 from __future__ import annotations
 
+import copy
+import pathlib
+import time
 import tomllib
 from importlib.resources import files
+from importlib.resources.abc import Traversable
+from typing import Any
 
 import curveplan
 from curveplan import ScenarioEntry
+
+#: A file's path -> its modification time and size, and its ``[[scenario]]`` tables as parsed.
+_parsed: dict[str, tuple[tuple[int, int], list[dict[str, Any]]]] = {}
+
+#: How long ago a file must have been changed for its parse to be kept (time stamps are coarse: a file
+#: changed again in the tick it was read in could look unchanged).
+_SETTLED_NS = 2_000_000_000
 
 
 @curveplan.hookimpl
@@ -17,9 +29,26 @@ def curveplan_register_scenarios() -> list[ScenarioEntry]:
     for resource in sorted(folder.iterdir(), key=lambda r: r.name):
         if not resource.name.endswith(".toml"):
             continue
-        for table in tomllib.loads(resource.read_text(encoding="utf-8"))["scenario"]:
-            table = dict(table)
+        for table in _tables(resource):
             name = table.pop("name")
             entries.append(ScenarioEntry(name=name, table=table, description=table.get("description", ""),
                                          source=f"{__name__}/{resource.name}", base=str(folder)))
     return entries
+
+
+def _tables(resource: Traversable) -> list[dict[str, Any]]:
+    """The ``[[scenario]]`` tables of one file, a fresh copy each call (each plugin manager owns its
+    entries), parsed once per process while the file's modification time and size are unchanged: every
+    plugin manager built calls this hook, and parsing the files was a fifth of a build."""
+    stamp = None
+    if isinstance(resource, pathlib.Path):  # a file on disk (not one in a zip)
+        status = resource.stat()
+        stamp = (status.st_mtime_ns, status.st_size)
+        cached = _parsed.get(str(resource))
+        if cached is not None and cached[0] == stamp:
+            return copy.deepcopy(cached[1])
+    started = time.time_ns()
+    tables = [dict(table) for table in tomllib.loads(resource.read_text(encoding="utf-8"))["scenario"]]
+    if stamp is not None and stamp[0] < started - _SETTLED_NS:
+        _parsed[str(resource)] = (stamp, copy.deepcopy(tables))
+    return tables
