@@ -4,6 +4,8 @@
 Goals on this machine: ``curveplan --version`` <= 0.3 s, ``import curveplan`` <= 0.25 s,
 ``curveplan plugins`` <= 0.6 s; ``curveplan.run(config)`` at the paper's budget (population 20, 25
 iterations, 700 samples) <= 10 ms per call, building the problem, verification and the result included.
+Also the CPU time of building a plugin manager and of loading a config from its file, which every
+``curveplan run`` and every study cell pays.
 
 Run:  python benchmarks/startup.py [--calls-only] [--repeat N]  (prints a markdown report; docs/performance.md
 holds its output; --calls-only skips the fresh-process start-up timings)
@@ -44,14 +46,14 @@ def wall(argv: list[str], repeat: int) -> float:
     return statistics.median(times)
 
 
-def per_call(fn, repeat: int) -> float:
-    """The median time of *repeat* calls of fn(), in seconds (after one warm-up call)."""
+def per_call(fn, repeat: int, clock=time.perf_counter) -> float:
+    """The median time of *repeat* calls of fn(), in seconds of *clock* (after one warm-up call)."""
     fn()
     times = []
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = clock()
         fn()
-        times.append(time.perf_counter() - t)
+        times.append(clock() - t)
     return statistics.median(times)
 
 
@@ -110,6 +112,15 @@ def main() -> None:
           f"{solver * 1e3:.2f} | {(total - solver) * 1e3:.2f} |")
     t = per_call(lambda: curveplan.evaluate(two, [[1.3, 1.5, 1.1, 7.5]]), args.repeat)
     print(f"| `evaluate`, one route (problem built once, route verified, lower bound) | {t * 1e3:.2f} | - | - |")
+    print()
+    print("What every `curveplan run`, every `load_config` of a path or a dict and every study cell pays on top, "
+          f"in ms of CPU (median of {args.repeat} calls, after one):\n")
+    print("| call | CPU per call (ms) |")
+    print("|---|---:|")
+    for label, fn in [("`get_plugin_manager()` (built-ins and entry points)", curveplan.get_plugin_manager),
+                      ("`load_config(examples/five-obstacles.toml)` (a manager built, the file read and checked)",
+                       lambda: curveplan.load_config(EXAMPLE))]:
+        print(f"| {label} | {per_call(fn, args.repeat, clock=time.process_time) * 1e3:.2f} |")
 
 
 if __name__ == "__main__":
