@@ -344,7 +344,7 @@ _HOOKABLE = (types.FunctionType, staticmethod, classmethod, types.MethodType)
 
 
 #: The entry points of the last read, with the state of ``sys.path`` they were read under.
-_entry_point_cache: dict[str, Any] = {}
+_entry_point_cache: dict[str, tuple[Any, tuple[importlib.metadata.EntryPoint, ...]]] = {}
 
 #: How far back from the read a folder's modification time must be for the read to be cached: a file
 #: system's time stamps are coarse (a few milliseconds on Linux, seconds on some), so a folder changed in the
@@ -367,14 +367,15 @@ def _entry_points() -> tuple[importlib.metadata.EntryPoint, ...]:
     if read is not _READ_ENTRY_POINTS:
         return tuple(read(group=PROJECT))
     state = _path_state()
-    if _entry_point_cache.get("state") == state:
-        return _entry_point_cache["entry_points"]
+    last = _entry_point_cache.get("last")  # one item, replaced whole: a thread never sees half of it
+    if last is not None and last[0] == state:
+        return last[1]
     started = time.time_ns()
     entry_points = tuple(read(group=PROJECT))
     if all(mtime is None or mtime < started - _SETTLED_NS for _, mtime in state[2]):
-        _entry_point_cache.update(state=state, entry_points=entry_points)
+        _entry_point_cache["last"] = (state, entry_points)
     else:
-        _entry_point_cache.clear()
+        _entry_point_cache.pop("last", None)
     return entry_points
 
 
