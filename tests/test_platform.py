@@ -240,6 +240,8 @@ def metadata_reads(monkeypatch) -> list[int]:
 def test_entry_points_are_read_again_only_when_a_folder_changes(install_plugin, metadata_reads,
                                                                  monkeypatch) -> None:
     monkeypatch.setattr(manager, "_SETTLED_NS", 0)  # the folders' times are set below, not left to the clock
+    # importing the plugin would write its __pycache__ into the folder, a change of the folder like an install
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)
     folder = install_plugin("acme_one", _PLUGIN.format(name="one"))
     _past(folder, 100)
     assert "one/spot" in get_plugin_manager().scenarios
