@@ -338,17 +338,12 @@ class Visibility:
             if math.isfinite(reach):
                 # the ellipse first, on the whole block (a narrow one drops most pairs), then the tangents
                 # on the pairs left: the same pairs, in the same order, as the tangents first
-                near = np.hypot(dx, dy) + np.minimum(ds[inside[r], None] + dg[inside[c]][None, :],
-                                                     ds[inside[c]][None, :] + dg[inside[r], None]) <= reach
-                a, b = np.nonzero(near & upper)
-                pdx, pdy = dx[a, b], dy[a, b]
-                a += r0
-                b += r0 + 1
-            else:
-                a, b = np.nonzero(upper)
-                pdx, pdy = dx[a, b], dy[a, b]
-                a += r0
-                b += r0 + 1
+                upper &= np.hypot(dx, dy) + np.minimum(ds[inside[r], None] + dg[inside[c]][None, :],
+                                                       ds[inside[c]][None, :] + dg[inside[r], None]) <= reach
+            a, b = np.nonzero(upper)
+            pdx, pdy = dx[a, b], dy[a, b]
+            a += r0
+            b += r0 + 1
             # tangent at the row's node (towards the column's) and at the column's (the reverse direction:
             # both of its cross products change sign, their product does not)
             keep = ((pdx * by[a] - pdy * bx[a]) * (pdx * ay[a] - pdy * ax[a]) >= 0.0) | ~corner[a]
