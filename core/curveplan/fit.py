@@ -169,11 +169,7 @@ def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray
         while used < evaluations and lam <= 1e12:
             # the u-block of the damped normal matrix is diagonal: eliminated, it leaves an m x m system
             dx, du = _step(gx, gu, Hxx, Hxu, Huu + lam * scale_u, lam * scale_x, x[free], u, (lower, upper))
-            trial_x = x.copy()
-            trial_x[free] = np.clip(x[free] + dx, lower, upper)
-            trial_u = np.clip(u + du, 0.0, 1.0)  # du_0 = du_(n-1) = 0
-            trial_r = family.points(trial_x[None], trial_u)[0] - target
-            trial = float((trial_r**2).sum())
+            trial, trial_x, trial_u, trial_r = _trial(family, x, u, dx, du, target, free)
             used += 1
             if trial < cost:
                 moved = max(float(np.abs(trial_x - x).max()), float(np.abs(trial_u - u).max()))
@@ -203,19 +199,24 @@ def _escaped(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarra
     Without it a saddle is left, or not, by rounding: the fits of demo/slalom's symmetric polylines ended at
     the symmetric saddle or in either mirror minimum as the order of a few floating-point operations went."""
     dx, du = descent
-    lower, upper = family.lower[free], family.upper[free]
     for k, step in enumerate(4.0 ** -np.arange(9)):
-        tried = []
-        for sign in (1.0, -1.0):
-            tx = x.copy()
-            tx[free] = np.clip(x[free] + sign * step * dx, lower, upper)
-            tu = np.clip(u + sign * step * du, 0.0, 1.0)  # du_0 = du_(n-1) = 0
-            tr = family.points(tx[None], tu)[0] - target
-            tried.append((float((tr**2).sum()), sign, tx, tu, tr))
-        best = min(tried, key=lambda item: (item[0], -item[1]))
+        tried = [(*_trial(family, x, u, sign * step * dx, sign * step * du, target, free), sign)
+                 for sign in (1.0, -1.0)]
+        best = min(tried, key=lambda item: (item[0], -item[4]))
         if best[0] < cost:
-            return (best[2], best[3], best[4], best[0]), 2 * (k + 1)
+            return (best[1], best[2], best[3], best[0]), 2 * (k + 1)
     return None, 18
+
+
+def _trial(family: PathFamily, x: np.ndarray, u: np.ndarray, dx: np.ndarray, du: np.ndarray, target: np.ndarray,
+           free: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """The point x + dx (the free variables, clipped to their bounds), u + du (clipped to [0, 1]; du_0 =
+    du_(n-1) = 0) of :func:`_refine` and :func:`_escaped`: its sum of squares, x, u and residuals (n, d)."""
+    tx = x.copy()
+    tx[free] = np.clip(x[free] + dx, family.lower[free], family.upper[free])
+    tu = np.clip(u + du, 0.0, 1.0)
+    tr = family.points(tx[None], tu)[0] - target
+    return float((tr**2).sum()), tx, tu, tr
 
 
 def _step(gx: np.ndarray, gu: np.ndarray, Hxx: np.ndarray, Hxu: np.ndarray, diagonal: np.ndarray,
