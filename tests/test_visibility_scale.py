@@ -212,6 +212,7 @@ def test_the_occlusion_filter_keeps_the_pair_by_pair_graph(monkeypatch) -> None:
     from curveplan import visibility
 
     monkeypatch.setattr(visibility, "OCCLUSION_NODES", 0)
+    monkeypatch.setattr(visibility, "OCCLUSION_GAIN", 0.0)
     region = Region.of(_field(30, 2), 0.02, 1e-3)
     extent = math.hypot(10, 10)
     vis = Visibility(region, np.array([0.1, 0.2]), np.array([9.9, 9.8]), BOX, extent)

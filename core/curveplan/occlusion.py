@@ -91,13 +91,20 @@ class Occlusion:
 
     def lengths(self, index: np.ndarray) -> np.ndarray:
         """The lengths (len(index), S) of the nodes *index*: float32, rounded up (128 bytes a node kept)."""
+        self._fill(index)
+        return self._lengths[index]
+
+    def missing(self, index: np.ndarray) -> int:
+        """How many distinct nodes of *index* have no lengths yet (what asking for them would compute)."""
+        return int(np.unique(index[~self._done[index]]).size)
+
+    def _fill(self, index: np.ndarray) -> None:
         todo = index[~self._done[index]]
         todo = todo[np.unique(todo, return_index=True)[1]]
         for start in range(0, todo.size, 2048):
             rows = todo[start:start + 2048]
             self._lengths[rows] = (self._compute(self.nodes[rows]) * (1.0 + 1e-6)).astype(np.float32)
             self._done[rows] = True
-        return self._lengths[index]
 
     def _compute(self, points: np.ndarray) -> np.ndarray:
         out = _wall_reach(points, self.bounds)

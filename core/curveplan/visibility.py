@@ -68,6 +68,12 @@ _BATCH = 1 << 18
 #: The occlusion filter (:mod:`curveplan.occlusion`) runs on the pairs of an ellipse of more nodes than this.
 OCCLUSION_NODES = 1_000
 
+#: ... and on a block's tangent pairs only when they are at least this many times the nodes among them whose
+#: lengths are not computed yet: a node's lengths cost about as much as the sure block of some tens of
+#: segments, and among 100 circles (narrow tangent wedges: a few tangent pairs per node) the filter cost 0.7 s
+#: of the classes' 2.9 s and saved nothing.
+OCCLUSION_GAIN = 32.0
+
 #: The most cells per axis of the discs' grid.
 _MAX_CELLS = 2048
 
@@ -327,7 +333,7 @@ class Visibility:
         bx, by = (self.before[inside] - self.nodes[inside]).T
         ax, ay = (self.after[inside] - self.nodes[inside]).T
         corner = inside >= 2
-        occluded = self.occlusion.lengths(inside) if m > OCCLUSION_NODES else None
+        occluded = self.occlusion.lengths(inside) if self._occludes(inside) else None
         r0 = 0
         while r0 < m - 1:
             r1 = min(m - 1, r0 + max(1, PAIRS // (m - r0)))
@@ -348,12 +354,35 @@ class Visibility:
             # both of its cross products change sign, their product does not)
             keep = ((pdx * by[a] - pdy * bx[a]) * (pdx * ay[a] - pdy * ax[a]) >= 0.0) | ~corner[a]
             keep &= ((pdx * by[b] - pdy * bx[b]) * (pdx * ay[b] - pdy * ax[b]) >= 0.0) | ~corner[b]
-            if occluded is not None:  # then the occlusion filter on the tangent pairs (module doc, step 1)
+            if occluded is not None:  # then the occlusion filter on the tangent pairs (module doc, step 2)
                 a, b, pdx, pdy = a[keep], b[keep], pdx[keep], pdy[keep]
                 length, at = np.hypot(pdx, pdy), sector(pdx, pdy)
                 keep = (length <= occluded[a, at]) & (length <= occluded[b, (at + SECTORS // 2) % SECTORS])
             yield inside[a[keep]], inside[b[keep]]
             r0 = r1
+
+    def _occludes(self, inside: np.ndarray) -> bool:
+        """Whether the occlusion filter pays on the pairs among the nodes *inside*: more than
+        :data:`OCCLUSION_NODES` of them, and about :data:`OCCLUSION_GAIN` tangent pairs or more per node whose
+        lengths are not computed yet. The tangent pairs are estimated from each node's share of the directions
+        it is tangent in (its turn angle over pi; 1 for start and goal), as if the two ends' were independent."""
+        if inside.size <= OCCLUSION_NODES:
+            return False
+        missing = self.occlusion.missing(inside)
+        if not missing:
+            return True
+        share = self.tangent_share[inside]
+        pairs = 0.5 * (float(share.sum()) ** 2 - float(np.dot(share, share)))
+        return pairs >= OCCLUSION_GAIN * missing
+
+    @functools.cached_property
+    def tangent_share(self) -> np.ndarray:
+        """The share (N,) of the directions (modulo pi) in which a segment from each node is tangent there: the
+        node's turn angle over pi (the exterior angle of its corner); 1 for start and goal."""
+        u, v = self.nodes - self.before, self.after - self.nodes
+        turn = np.arctan2(np.abs(_cross(u, v)), np.einsum("ij,ij->i", u, v)) / math.pi
+        turn[:2] = 1.0
+        return turn
 
     def _free(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The pairs whose segments meet no obstacle: the sure block first, then the exact test."""
