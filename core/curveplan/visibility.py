@@ -14,7 +14,8 @@ length can use (:meth:`Visibility.graph`), in chunks:
    one side of its line: a shortest path cannot turn into an obstacle); then, in an ellipse of more than
    :data:`OCCLUSION_NODES` nodes, **occlusion**: a segment longer than its direction's length at either end
    (:mod:`curveplan.occlusion`: the nearest discs and convex components round the node that cover its
-   direction) is blocked for certain and dropped, with one angle and two look-ups;
+   direction) is blocked for certain and dropped, with one angle and two look-ups (where the tangent pairs
+   are many for the nodes whose lengths it computes: :data:`OCCLUSION_GAIN`);
 3. **a sure block**: discs inside the obstacle components (one round each component's point on surface and
    one round each input polygon's, radius the distance to the component's boundary less a margin: a
    component that merges many polygons has a disc in each), the discs in a uniform grid; points along each
