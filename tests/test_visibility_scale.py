@@ -219,3 +219,35 @@ def test_the_occlusion_filter_keeps_the_pair_by_pair_graph(monkeypatch) -> None:
     want = all_pairs_edges(vis, extent)
     graph = vis.graph()
     assert list(zip(graph.i.tolist(), graph.j.tolist())) == want
+
+
+def _circles(count: int, seed: int) -> list[shapely.Polygon]:
+    """Circles' polygons of 24 vertices on a jittered grid in the box (narrow tangent arcs: 15 degrees)."""
+    rng = np.random.default_rng(seed)
+    side = math.ceil(math.sqrt(count))
+    grid = np.column_stack([np.arange(count) % side, np.arange(count) // side])
+    centres = grid + rng.uniform(0.25, 0.75, (count, 2))
+    return [shapely.Point(c).buffer(rng.uniform(0.1, 0.3) * 9.0 / side, quad_segs=6)
+            for c in centres * (9.0 / side) + 0.5]
+
+
+def test_the_pairs_by_direction_buckets_give_the_pair_by_pair_graph(monkeypatch) -> None:
+    """Among circles' polygons the pairs are enumerated by direction buckets (each pair in its direction's
+    bucket, among the nodes whose tangent arc meets it): the same edges as pair by pair, and for a finite
+    reach the same edges in the same order as all against all."""
+    from curveplan import visibility
+
+    monkeypatch.setattr(visibility, "DIRECTION_NODES", 0)
+    region = Region.of(_circles(9, 3), 0.05, 1e-3)
+    extent = math.hypot(10, 10)
+    start, goal = np.array([0.1, 0.2]), np.array([9.9, 9.8])
+    vis = Visibility(region, start, goal, BOX, extent)
+    groups = vis._direction_groups(np.arange(len(vis.nodes)))
+    assert len(groups) > 1 and sum(g.size ** 2 for g, _, _ in groups) < len(vis.nodes) ** 2 / 2
+    graph = vis.graph()
+    assert list(zip(graph.i.tolist(), graph.j.tolist())) == all_pairs_edges(vis, extent)
+    reach = 1.05 * float(np.hypot(*(goal - start)))
+    near = Visibility(region, start, goal, BOX, extent).graph(reach)
+    monkeypatch.setattr(visibility, "DIRECTION_NODES", 10**9)
+    dense = Visibility(region, start, goal, BOX, extent).graph(reach)
+    assert near.i.size > 100 and np.array_equal(near.i, dense.i) and np.array_equal(near.j, dense.j)

@@ -75,6 +75,14 @@ OCCLUSION_NODES = 1_000
 #: of the classes' 2.9 s and saved nothing.
 OCCLUSION_GAIN = 32.0
 
+#: The pairs of an ellipse of more nodes than this are enumerated by direction buckets where that makes
+#: fewer pairs than :data:`DIRECTION_GAIN` times all of them (:meth:`Visibility._direction_groups`).
+DIRECTION_NODES = 1_000
+
+#: See :data:`DIRECTION_NODES`: a bucket's pair costs more than one of the dense blocks (its direction's
+#: bucket), and the buckets' groups are gathered.
+DIRECTION_GAIN = 0.5
+
 #: The most cells per axis of the discs' grid.
 _MAX_CELLS = 2048
 
@@ -315,26 +323,36 @@ class Visibility:
         j = np.concatenate(j_parts) if j_parts else np.empty(0, dtype=np.int64)
         if kept is not None and kept[1].size:
             i, j = np.concatenate([kept[1], i]), np.concatenate([kept[2], j])
-            order = np.lexsort((j, i))  # (row-major: the order of a build from nothing)
-            i, j = i[order], j[order]
-        return i, j
+        order = np.lexsort((j, i))  # (row-major, whatever order the pairs came in)
+        return i[order], j[order]
 
     def _pairs(self, reach: float) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """The candidate pairs ``i < j`` within *reach* (the ellipse of the module doc) that are tangent at
         both ends, a block of rows at a time: each row against every later node of the ellipse, at most
-        :data:`PAIRS` pairs a block (dense arrays, never the (N, N) square).
+        :data:`PAIRS` pairs a block (dense arrays, never the (N, N) square); where the nodes' tangent
+        directions are narrow, the rows and columns of one direction bucket at a time
+        (:meth:`_direction_groups`), the pairs then in no particular order.
 
         Tangent at an obstacle vertex: its two ring neighbours on one side of the segment's line (or on it);
         start and goal always are."""
         ds, dg = self.to_start, self.to_goal
         reach *= 1.0 + 1e-9  # (rounding must not drop an edge of a path exactly *reach* long)
         inside = np.flatnonzero(ds + dg <= reach) if math.isfinite(reach) else np.arange(len(self.nodes))
-        m = inside.size
-        x, y = self.nodes[inside, 0], self.nodes[inside, 1]
-        bx, by = (self.before[inside] - self.nodes[inside]).T
-        ax, ay = (self.after[inside] - self.nodes[inside]).T
-        corner = inside >= 2
         occluded = self.occlusion.lengths(inside) if self._occludes(inside) else None
+        for group, bucket, buckets in self._direction_groups(inside):
+            yield from self._group_pairs(inside, group, bucket, buckets, reach, occluded)
+
+    def _group_pairs(self, inside: np.ndarray, group: np.ndarray, bucket: int, buckets: int, reach: float,
+                     occluded: np.ndarray | None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """:meth:`_pairs` among the nodes ``inside[group]`` (*group* ascending), of the direction *bucket* of
+        *buckets* (all directions for a *bucket* of -1)."""
+        ds, dg = self.to_start, self.to_goal
+        nodes = inside[group]
+        m = nodes.size
+        x, y = self.nodes[nodes, 0], self.nodes[nodes, 1]
+        bx, by = (self.before[nodes] - self.nodes[nodes]).T
+        ax, ay = (self.after[nodes] - self.nodes[nodes]).T
+        corner = nodes >= 2
         r0 = 0
         while r0 < m - 1:
             r1 = min(m - 1, r0 + max(1, PAIRS // (m - r0)))
@@ -345,12 +363,15 @@ class Visibility:
             if math.isfinite(reach):
                 # the ellipse first, on the whole block (a narrow one drops most pairs), then the tangents
                 # on the pairs left: the same pairs, in the same order, as the tangents first
-                upper &= np.hypot(dx, dy) + np.minimum(ds[inside[r], None] + dg[inside[c]][None, :],
-                                                       ds[inside[c]][None, :] + dg[inside[r], None]) <= reach
+                upper &= np.hypot(dx, dy) + np.minimum(ds[nodes[r], None] + dg[nodes[c]][None, :],
+                                                       ds[nodes[c]][None, :] + dg[nodes[r], None]) <= reach
             a, b = np.nonzero(upper)
             pdx, pdy = dx[a, b], dy[a, b]
             a += r0
             b += r0 + 1
+            if bucket >= 0:  # each pair in the bucket of its direction only
+                mine = _direction_bucket(pdx, pdy, buckets) == bucket
+                a, b, pdx, pdy = a[mine], b[mine], pdx[mine], pdy[mine]
             # tangent at the row's node (towards the column's) and at the column's (the reverse direction:
             # both of its cross products change sign, their product does not)
             keep = ((pdx * by[a] - pdy * bx[a]) * (pdx * ay[a] - pdy * ax[a]) >= 0.0) | ~corner[a]
@@ -358,9 +379,60 @@ class Visibility:
             if occluded is not None:  # then the occlusion filter on the tangent pairs (module doc, step 2)
                 a, b, pdx, pdy = a[keep], b[keep], pdx[keep], pdy[keep]
                 length, at = np.hypot(pdx, pdy), sector(pdx, pdy)
-                keep = (length <= occluded[a, at]) & (length <= occluded[b, (at + SECTORS // 2) % SECTORS])
-            yield inside[a[keep]], inside[b[keep]]
+                la, lb = group[a], group[b]
+                keep = (length <= occluded[la, at]) & (length <= occluded[lb, (at + SECTORS // 2) % SECTORS])
+            yield nodes[a[keep]], nodes[b[keep]]
             r0 = r1
+
+    def _direction_groups(self, inside: np.ndarray) -> list[tuple[np.ndarray, int, int]]:
+        """How :meth:`_pairs` enumerates the pairs among the nodes *inside*: ``(group, bucket, buckets)``
+        triples, *group* the positions in *inside* of the nodes to pair.
+
+        A segment's line is tangent at both its ends only when its direction (modulo pi) lies in both ends'
+        tangent arcs (:attr:`tangent_share` of the directions each, round the node's corner). With the
+        directions cut in B buckets, a pair is enumerated in the bucket of its direction, among the nodes
+        whose arc (widened by a hair for rounding) meets that bucket: the sum over the buckets of their
+        nodes' count squared, against the count squared of all pairs. Among 100 circles grown by a margin
+        (arcs of a few degrees) that is an eighth of the pairs; among pentagons (72-degree arcs) and on
+        street maps (90 degrees) it is not fewer, and the pairs are enumerated all against all (one group,
+        bucket -1)."""
+        whole = [(np.arange(inside.size), -1, 1)]
+        if inside.size <= DIRECTION_NODES or self._coincident:  # (a pair of one point has no direction)
+            return whole
+        lo, hi = self._tangent_arcs(inside)
+        best, choice = DIRECTION_GAIN * float(inside.size) ** 2, None
+        for buckets in (16, 32, 64):
+            first, last = _direction_bucket(*lo, buckets), _direction_bucket(*hi, buckets)
+            b = np.arange(buckets)[:, None]
+            member = np.where(first <= last, (b >= first) & (b <= last), (b >= first) | (b <= last))
+            member[:, self.tangent_share[inside] >= 0.5] = True  # (start, goal and sharp corners: all)
+            cost = float(np.square(member.sum(axis=1, dtype=np.float64)).sum())
+            if cost < best:
+                best, choice = cost, (buckets, member)
+        if choice is None:
+            return whole
+        buckets, member = choice
+        return [(np.flatnonzero(member[b]), b, buckets) for b in range(buckets)]
+
+    @functools.cached_property
+    def _coincident(self) -> bool:
+        """Whether two nodes are one point."""
+        return len(np.unique(self.nodes, axis=0)) < len(self.nodes)
+
+    def _tangent_arcs(self, inside: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        """The directions (dx, dy) that begin and end each node's tangent arc, counterclockwise, each widened
+        by 1e-7 radians (far above the rounding of a direction's bucket)."""
+        u = self.before[inside] - self.nodes[inside]
+        v = self.after[inside] - self.nodes[inside]
+        tu = np.arctan2(u[:, 1], u[:, 0]) % math.pi
+        tv = np.arctan2(v[:, 1], v[:, 0]) % math.pi
+        span = (tv - tu) % math.pi  # the arc from u's direction to v's (counterclockwise, modulo pi)
+        mid = tu + 0.5 * span
+        mx, my = np.cos(mid), np.sin(mid)
+        tangent = (mx * u[:, 1] - my * u[:, 0]) * (mx * v[:, 1] - my * v[:, 0]) >= 0.0
+        start = np.where(tangent, tu, tv) - 1e-7
+        stop = np.where(tangent, tu + span, tv + (math.pi - span)) + 1e-7
+        return (np.cos(start), np.sin(start)), (np.cos(stop), np.sin(stop))
 
     def _occludes(self, inside: np.ndarray) -> bool:
         """Whether the occlusion filter pays on the pairs among the nodes *inside*: more than
@@ -547,6 +619,17 @@ def _boundary_distance(parts: np.ndarray, points: np.ndarray) -> np.ndarray:
     out = np.full(len(points), np.inf)
     np.minimum.at(out, which, distance)
     return out
+
+
+def _direction_bucket(dx: np.ndarray, dy: np.ndarray, buckets: int) -> np.ndarray:
+    """The bucket of each direction (dx, dy) modulo pi, 0 ... *buckets* - 1, by its pseudo-angle (increasing
+    with the angle from 0 to pi: 1 - dx / (|dx| + dy) with the direction turned into the upper half plane):
+    the same arithmetic for a segment's direction and for a tangent arc's ends."""
+    flip = (dy < 0.0) | ((dy == 0.0) & (dx < 0.0))
+    dx, dy = np.where(flip, -dx, dx), np.where(flip, -dy, dy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = 1.0 - dx / (np.abs(dx) + dy)
+    return np.clip(np.floor(np.nan_to_num(q) * (buckets / 2.0)).astype(np.int64), 0, buckets - 1)
 
 
 def _ragged(first: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
