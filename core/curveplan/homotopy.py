@@ -180,7 +180,7 @@ class _Detours:
     def solve(self, comps: tuple[int, ...]) -> list[ClassPath]:
         """The shortest path (at most *reach* long) of every combination of signature values on the
         components *comps* that has one: a Dijkstra over 3^|comps| layers of the cut graph."""
-        from scipy.sparse import coo_matrix
+        from scipy.sparse import csr_matrix
         from scipy.sparse.csgraph import dijkstra
 
         if self.start < 0 or self.goal < 0:
@@ -190,16 +190,20 @@ class _Detours:
         powers = 3 ** np.arange(m)
         value = (np.arange(layers)[:, None] // powers) % 3 - 1  # (L, m) the signature so far of each layer
         nodes = self.graph.nodes
-        cross = np.column_stack([self._crossings(c) for c in comps])
-        src, dst, weight = [], [], []
-        for layer in range(layers):
-            after = value[layer] + cross  # (E, m)
-            ok = (np.abs(after) <= 1).all(axis=1)
-            src.append(layer * n + self.u[ok])
-            dst.append(((after[ok] + 1) @ powers) * n + self.w[ok])
-            weight.append(self.weight[ok])
-        matrix = coo_matrix((np.concatenate(weight), (np.concatenate(src), np.concatenate(dst))),
-                            shape=(layers * n, layers * n)).tocsr()
+        cross = np.column_stack([self._crossings(c) for c in comps])  # (E, m), each -1, 0 or 1
+        # an edge from layer l goes to layer l + cross @ powers, where no count leaves -1 ... 1; the layered
+        # matrix in CSR with each row's columns in order (scipy's canonical form, as coo_matrix.tocsr gives
+        # it): the rows (l, u) come ascending, and within one the cut graph's columns w are ascending for
+        # each target layer, so a stable sort by (row, target layer) orders them (nearly sorted already)
+        ok = (np.abs(value[:, None, :] + cross[None, :, :]) <= 1).all(axis=2)  # (L, E)
+        on, edge = np.nonzero(ok)
+        src = on * n + self.u[edge]
+        to = on + (cross @ powers)[edge]
+        rows = np.argsort(src * layers + to, kind="stable")
+        indptr = np.zeros(layers * n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(src, minlength=layers * n), out=indptr[1:])
+        matrix = csr_matrix((self.weight[edge[rows]], to[rows] * n + self.w[edge[rows]], indptr),
+                            shape=(layers * n, layers * n))
         zero = int((np.zeros(m, dtype=np.int64) + 1) @ powers)
         dist, pred = dijkstra(matrix, directed=True, indices=zero * n + self.start,  # type: ignore[call-overload]
                               return_predecessors=True, limit=self.reach * (1 + 1e-9))
