@@ -251,3 +251,15 @@ def test_the_pairs_by_direction_buckets_give_the_pair_by_pair_graph(monkeypatch)
     monkeypatch.setattr(visibility, "DIRECTION_NODES", 10**9)
     dense = Visibility(region, start, goal, BOX, extent).graph(reach)
     assert near.i.size > 100 and np.array_equal(near.i, dense.i) and np.array_equal(near.j, dense.j)
+
+
+def test_grid_discs_only_inside_components_their_own_discs_leave_mostly_uncovered() -> None:
+    """A city block (a large U) gets discs on a grid inside it; a circle, whose anchor's disc covers most of
+    it, gets none beyond its anchor's and its probe's."""
+    block = shapely.Polygon([(1, 1), (6, 1), (6, 6), (5, 6), (5, 2), (2, 2), (2, 6), (1, 6)])
+    circle = shapely.Point(8.0, 8.0).buffer(1.0, quad_segs=16)
+    region = Region.of([block, circle], 0.0, 1e-3)
+    vis = Visibility(region, np.array([0.2, 0.2]), np.array([9.8, 9.8]), BOX, math.hypot(10, 10))
+    in_block = shapely.contains_xy(block, vis.centres[:, 0], vis.centres[:, 1])
+    in_circle = shapely.contains_xy(circle, vis.centres[:, 0], vis.centres[:, 1])
+    assert in_block.sum() > 20 and in_circle.sum() <= 2 and (in_block | in_circle).all()

@@ -229,8 +229,16 @@ class Visibility:
         # for all of its extent (among 2,000 pentagons grown by 0.5% of the extent, one component of 18,005
         # vertices: its first path took 174 s, nearly all of it the exact test)
         held = region.probe_part >= 0
-        centres = np.vstack([region.anchors, region.probes[held], _inner_points(region.parts, len(self.nodes))])
+        centres = np.vstack([region.anchors, region.probes[held]])
         radius = _boundary_distance(region.parts, centres) - 4.0 * hair
+        # and discs on a grid inside the components that those discs cover less than half of (a city block; not
+        # a circle, whose anchor's disc is most of it: among 100 circles the grid's 12,000 points, their
+        # distances to the boundary a fifth of the classes' time, blocked nothing the anchors' did not)
+        part = np.concatenate([np.arange(len(region.anchors)), region.probe_part[held]])
+        covered = np.bincount(part, math.pi * np.square(np.maximum(radius, 0.0)), minlength=len(region.parts))
+        inner = _inner_points(region.parts, len(self.nodes), shapely.area(region.parts) > 2.0 * covered)
+        centres = np.vstack([centres, inner])
+        radius = np.concatenate([radius, _boundary_distance(region.parts, inner) - 4.0 * hair])
         self._discs(centres[radius > 0.0], radius[radius > 0.0], bounds)
 
     @functools.cached_property
@@ -565,16 +573,16 @@ def _convex_vertices(parts: np.ndarray, bounds: Sequence[float]
     return vertex[keep], before[keep], after[keep], ring_part[ring[keep]]
 
 
-def _inner_points(parts: np.ndarray, nodes: int) -> np.ndarray:
-    """Points of a square grid inside the large components of *parts* (those of at least 16 cells, the cell
-    such that the components hold about 2 *nodes* cells in all), more centres for the sure block's discs: a
-    city block of a street map is one component with one or two discs otherwise, and the segments across
+def _inner_points(parts: np.ndarray, nodes: int, wanted: np.ndarray) -> np.ndarray:
+    """Points of a square grid inside the large *wanted* components of *parts* (those of at least 16 cells,
+    the cell such that all the components hold about 2 *nodes* cells), more centres for the sure block's discs:
+    a city block of a street map is one component with one or two discs otherwise, and the segments across
     it went to the exact test (Berlin: 7.3 s of its lower bound's 8.4 s in shapely's queries)."""
     import shapely  # here, not at the top: importing curveplan should not load it
 
     area = shapely.area(parts) if len(parts) else np.empty(0)
     cell = math.sqrt(float(area.sum()) / max(2 * nodes, 1)) if area.size else 0.0
-    big = parts[area >= 16.0 * cell * cell] if cell > 0.0 else parts[:0]
+    big = parts[(area >= 16.0 * cell * cell) & wanted] if cell > 0.0 else parts[:0]
     if not len(big):
         return np.empty((0, 2))
     xmin, ymin, xmax, ymax = shapely.total_bounds(big)
@@ -611,6 +619,8 @@ def _boundary_distance(parts: np.ndarray, points: np.ndarray) -> np.ndarray:
     walks all of its edges for each point: 3.9 s for 2,001 points in one part of 18,005 vertices)."""
     import shapely  # here, not at the top: importing curveplan should not load it
 
+    if not len(points):
+        return np.empty(0)
     coords, ring = shapely.get_coordinates(shapely.get_rings(parts), return_index=True)
     same = ring[1:] == ring[:-1]
     edges = np.asarray(shapely.linestrings(np.stack([coords[:-1][same], coords[1:][same]], axis=1)), dtype=object)
