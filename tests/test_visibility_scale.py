@@ -263,3 +263,16 @@ def test_grid_discs_only_inside_components_their_own_discs_leave_mostly_uncovere
     in_block = shapely.contains_xy(block, vis.centres[:, 0], vis.centres[:, 1])
     in_circle = shapely.contains_xy(circle, vis.centres[:, 0], vis.centres[:, 1])
     assert in_block.sum() > 20 and in_circle.sum() <= 2 and (in_block | in_circle).all()
+
+
+def test_a_graph_with_an_end_inside_an_obstacle_is_still_the_pair_by_pair_graph() -> None:
+    """With start inside a grown obstacle (a warm start's margin closing it in) the sure block is built only
+    when a graph is asked for, and that graph is the pair-by-pair one (no edge leaves the start)."""
+    region = Region.of(_field(12, 4), 0.05, 1e-3)
+    extent = math.hypot(10, 10)
+    inside = shapely.get_coordinates(shapely.point_on_surface(region.parts[0]))[0]
+    vis = Visibility(region, inside, np.array([9.9, 9.8]), BOX, extent)
+    assert vis.blocked_ends
+    graph = vis.graph()
+    want = all_pairs_edges(vis, extent)
+    assert list(zip(graph.i.tolist(), graph.j.tolist())) == want and not any(a == 0 for a, _ in want)

@@ -214,13 +214,21 @@ class Visibility:
         self.to_start = np.hypot(*(self.nodes - self.start).T)
         self.to_goal = np.hypot(*(self.nodes - self.goal).T)
         self.blocked_ends = False
-        self.hair = hair = HAIR * extent
+        self.hair = HAIR * extent
         if region.geometry.is_empty:
             self.tree = None
             self.cell = extent
             return
         points = shapely.points(self.nodes[:2])
         self.blocked_ends = bool(shapely.contains(region.geometry, points).any())
+        if not self.blocked_ends:  # (else when a graph is asked for: the warm start's margins often close an end)
+            self._blocks()
+
+    def _blocks(self) -> None:
+        """The shrunk components' tree of the exact test and the sure block's discs (module doc, steps 3-4)."""
+        import shapely  # here, not at the top: importing curveplan should not load it
+
+        region, hair, bounds = self.region, self.hair, self.bounds
         blocked = shapely.get_parts(shapely.buffer(region.parts, -hair))  # (each apart: 10 times faster)
         self.blocked = blocked[~shapely.is_empty(blocked)]
         self.tree = shapely.STRtree(self.blocked)
@@ -286,6 +294,8 @@ class Visibility:
         asked, so that the next reaches of the rising sequences that the shortest path's and the classes'
         searches ask for fall within it, did not pay (1.5 to 3 times the slack among 100 circles: the same
         CPU time or more). A wider reach tests only the pairs outside the kept graph's ellipse."""
+        if self.blocked_ends and not hasattr(self, "blocked"):
+            self._blocks()
         if self._built is None or reach > self._built[0]:
             self._built = (reach, *self._edges(reach, self._built))
         built, i, j = self._built
