@@ -51,6 +51,7 @@ from .occlusion import SECTORS, SHIELD_VERTICES, Occlusion, Shields, sector
 
 if TYPE_CHECKING:
     import scipy.sparse
+    from shapely import STRtree
     from shapely.geometry.base import BaseGeometry
 
 __all__ = ["Region", "Visibility", "VisibilityGraph", "HAIR", "PAIRS"]
@@ -215,8 +216,8 @@ class Visibility:
         self.to_goal = np.hypot(*(self.nodes - self.goal).T)
         self.blocked_ends = False
         self.hair = HAIR * extent
+        self.tree: STRtree | None = None  # (the exact test's; None without obstacles)
         if region.geometry.is_empty:
-            self.tree = None
             self.cell = extent
             return
         points = shapely.points(self.nodes[:2])
