@@ -322,10 +322,7 @@ class Visibility:
         batch_i: list[np.ndarray] = []
         batch_j: list[np.ndarray] = []
         held = 0
-        for i, j in self._pairs(reach):
-            if kept is not None:
-                new = ~self._within(i, j, kept[0])
-                i, j = i[new], j[new]
+        for i, j in self._pairs(reach, math.inf if kept is None else kept[0]):
             batch_i.append(i)
             batch_j.append(j)
             held += i.size
@@ -345,12 +342,13 @@ class Visibility:
         order = np.lexsort((j, i))  # (row-major, whatever order the pairs came in)
         return i[order], j[order]
 
-    def _pairs(self, reach: float) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        """The candidate pairs ``i < j`` within *reach* (the ellipse of the module doc) that are tangent at
-        both ends, a block of rows at a time: each row against every later node of the ellipse, at most
-        :data:`PAIRS` pairs a block (dense arrays, never the (N, N) square); where the nodes' tangent
-        directions are narrow, the rows and columns of one direction bucket at a time
-        (:meth:`_direction_groups`), the pairs then in no particular order.
+    def _pairs(self, reach: float, kept: float = math.inf) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """The candidate pairs ``i < j`` within *reach* (the ellipse of the module doc) and not within *kept*
+        (whose pairs a kept graph has tested: :meth:`_within`'s test) that are tangent at both ends, a block
+        of rows at a time: each row against every later node of the ellipse, at most :data:`PAIRS` pairs a
+        block (dense arrays, never the (N, N) square); where the nodes' tangent directions are narrow, the
+        rows and columns of one direction bucket at a time (:meth:`_direction_groups`), the pairs then in no
+        particular order.
 
         Tangent at an obstacle vertex: its two ring neighbours on one side of the segment's line (or on it);
         start and goal always are."""
@@ -359,14 +357,15 @@ class Visibility:
         inside = np.flatnonzero(ds + dg <= reach) if math.isfinite(reach) else np.arange(len(self.nodes))
         occluded = self.occlusion.lengths(inside) if self._occludes(inside) else None
         for group, bucket, buckets in self._direction_groups(inside):
-            yield from self._group_pairs(inside, group, bucket, buckets, reach, occluded)
+            yield from self._group_pairs(inside, group, bucket, buckets, reach, kept * (1.0 + 1e-9), occluded)
 
     def _group_pairs(self, inside: np.ndarray, group: np.ndarray, bucket: int, buckets: int, reach: float,
-                     occluded: np.ndarray | None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+                     kept: float, occluded: np.ndarray | None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """:meth:`_pairs` among the nodes ``inside[group]`` (*group* ascending), of the direction *bucket* of
         *buckets* (all directions for a *bucket* of -1)."""
         ds, dg = self.to_start, self.to_goal
         nodes = inside[group]
+        was = ds[nodes] + dg[nodes] <= kept  # (the nodes of the kept graph's ellipse)
         m = nodes.size
         x, y = self.nodes[nodes, 0], self.nodes[nodes, 1]
         bx, by = (self.before[nodes] - self.nodes[nodes]).T
@@ -379,11 +378,14 @@ class Visibility:
             dx = x[None, c] - x[r, None]
             dy = y[None, c] - y[r, None]
             upper = np.arange(r0 + 1, m)[None, :] > np.arange(r0, r1)[:, None]
-            if math.isfinite(reach):
+            if math.isfinite(reach) or math.isfinite(kept):
                 # the ellipse first, on the whole block (a narrow one drops most pairs), then the tangents
                 # on the pairs left: the same pairs, in the same order, as the tangents first
-                upper &= np.hypot(dx, dy) + np.minimum(ds[nodes[r], None] + dg[nodes[c]][None, :],
-                                                       ds[nodes[c]][None, :] + dg[nodes[r], None]) <= reach
+                f = np.hypot(dx, dy) + np.minimum(ds[nodes[r], None] + dg[nodes[c]][None, :],
+                                                  ds[nodes[c]][None, :] + dg[nodes[r], None])
+                upper &= f <= reach
+                if math.isfinite(kept):  # (and not the kept graph's pairs)
+                    upper &= ~(was[r, None] & was[None, c] & (f <= kept))
             a, b = np.nonzero(upper)
             pdx, pdy = dx[a, b], dy[a, b]
             a += r0
