@@ -190,20 +190,23 @@ class _Detours:
         powers = 3 ** np.arange(m)
         value = (np.arange(layers)[:, None] // powers) % 3 - 1  # (L, m) the signature so far of each layer
         nodes = self.graph.nodes
-        cross = np.column_stack([self._crossings(c) for c in comps])  # (E, m), each -1, 0 or 1
-        # an edge from layer l goes to layer l + cross @ powers, where no count leaves -1 ... 1; the layered
-        # matrix in CSR with each row's columns in order (scipy's canonical form, as coo_matrix.tocsr gives
-        # it): the rows (l, u) come ascending, and within one the cut graph's columns w are ascending for
-        # each target layer, so a stable sort by (row, target layer) orders them (nearly sorted already)
-        ok = (np.abs(value[:, None, :] + cross[None, :, :]) <= 1).all(axis=2)  # (L, E)
-        on, edge = np.nonzero(ok)
+        # each edge's crossings of the m rays (each -1, 0 or 1) as one code, sum (c + 1) 3^i, kept per
+        # combination of components: the layers it may leave from (no count beyond -1 ... 1 after it)
+        code = np.zeros(self.u.size, dtype=np.int64)
+        for c, power in zip(comps, powers):
+            code += (self._crossings(c) + 1) * power
+        step = code - int(powers.sum())  # (an edge from layer l goes to layer l + step)
+        allowed = (np.abs(value[:, None, :] + value[None, :, :]) <= 1).all(axis=2)  # (layer, code)
+        on, edge = np.nonzero(allowed[:, code])
+        # the layered matrix in CSR: its rows (l, u) come ascending; scipy's sort of each row's columns gives
+        # the canonical form that coo_matrix.tocsr gives (no repeated entries)
         src = on * n + self.u[edge]
-        to = on + (cross @ powers)[edge]
-        rows = np.argsort(src * layers + to, kind="stable")
         indptr = np.zeros(layers * n + 1, dtype=np.int64)
         np.cumsum(np.bincount(src, minlength=layers * n), out=indptr[1:])
-        matrix = csr_matrix((self.weight[edge[rows]], to[rows] * n + self.w[edge[rows]], indptr),
+        matrix = csr_matrix((self.weight[edge], (on + step[edge]) * n + self.w[edge], indptr),
                             shape=(layers * n, layers * n))
+        matrix.has_sorted_indices = False
+        matrix.sort_indices()
         zero = int((np.zeros(m, dtype=np.int64) + 1) @ powers)
         dist, pred = dijkstra(matrix, directed=True, indices=zero * n + self.start,  # type: ignore[call-overload]
                               return_predecessors=True, limit=self.reach * (1 + 1e-9))
