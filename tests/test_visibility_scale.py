@@ -233,16 +233,18 @@ def _circles(count: int, seed: int) -> list[shapely.Polygon]:
 
 def test_the_pairs_by_direction_buckets_give_the_pair_by_pair_graph(monkeypatch) -> None:
     """Among circles' polygons the pairs are enumerated by direction buckets (each pair in its direction's
-    bucket, among the nodes whose tangent arc meets it): the same edges as pair by pair, and for a finite
-    reach the same edges in the same order as all against all."""
-    from curveplan import visibility
+    bucket, among the nodes whose tangent arc meets it, each node against those in its band across the
+    bucket's direction): the same edges as pair by pair, and for a finite reach the same edges in the same
+    order as all against all."""
+    from curveplan import tangents, visibility
 
     monkeypatch.setattr(visibility, "DIRECTION_NODES", 0)
+    monkeypatch.setattr(tangents, "GROUP_PAIRS", 0)
     region = Region.of(_circles(9, 3), 0.05, 1e-3)
     extent = math.hypot(10, 10)
     start, goal = np.array([0.1, 0.2]), np.array([9.9, 9.8])
     vis = Visibility(region, start, goal, BOX, extent)
-    groups = vis._direction_groups(np.arange(len(vis.nodes)))
+    groups = vis._direction_groups(np.arange(len(vis.nodes)), math.inf)
     assert len(groups) > 1 and sum(g.size ** 2 for g, _, _ in groups) < len(vis.nodes) ** 2 / 2
     graph = vis.graph()
     assert list(zip(graph.i.tolist(), graph.j.tolist())) == all_pairs_edges(vis, extent)

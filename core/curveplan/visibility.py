@@ -9,7 +9,9 @@ length can use (:meth:`Visibility.graph`), in chunks:
 
 1. **pairs**: the nodes a route of length at most *reach* can visit lie in the ellipse ``|s - v| + |v - g| <=
    reach``, and an edge it can use in ``|s - u| + |u - w| + |w - g| <= reach`` (either way round); rows of
-   the pairs are enumerated a block at a time (at most :data:`PAIRS` pairs), never the (N, N) square;
+   the pairs are enumerated a block at a time (at most :data:`PAIRS` pairs), never the (N, N) square, and
+   where the nodes' tangent arcs are narrow (circles' polygons) by direction buckets and bands across them
+   (:mod:`curveplan.tangents`);
 2. **tangents**: a segment is kept when it is tangent at its obstacle ends (both neighbours of such an end on
    one side of its line: a shortest path cannot turn into an obstacle); then, in an ellipse of more than
    :data:`OCCLUSION_NODES` nodes, **occlusion**: a segment longer than its direction's length at either end
@@ -48,6 +50,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from .occlusion import SECTORS, SHIELD_VERTICES, Occlusion, Shields, sector
+from .tangents import PAIRS, band_pairs, block_pairs, chunks, direction_bucket, direction_groups, ragged, turn_share
 
 if TYPE_CHECKING:
     import scipy.sparse
@@ -58,11 +61,6 @@ __all__ = ["Region", "Visibility", "VisibilityGraph", "HAIR", "PAIRS"]
 
 #: How much the obstacles are shrunk for the visibility test, relative to the extent (see the module doc).
 HAIR = 1e-9
-
-#: The most candidate pairs (or segment samples, or segment pieces) one step of the edges' construction
-#: holds: small enough for its dozen temporary arrays to stay in the processor's cache (blocks of 2^20
-#: pairs took 7 times as long as blocks of 2^15 among 10 circles, in page faults).
-PAIRS = 1 << 15
 
 #: How many tangent pairs are gathered before the sure block and the exact test run on them.
 _BATCH = 1 << 18
@@ -76,13 +74,9 @@ OCCLUSION_NODES = 1_000
 #: of the classes' 2.9 s and saved nothing.
 OCCLUSION_GAIN = 32.0
 
-#: The pairs of an ellipse of more nodes than this are enumerated by direction buckets where that makes
-#: fewer pairs than :data:`DIRECTION_GAIN` times all of them (:meth:`Visibility._direction_groups`).
+#: The pairs of an ellipse of more nodes than this are enumerated by direction buckets where that pays
+#: (:mod:`curveplan.tangents`).
 DIRECTION_NODES = 1_000
-
-#: See :data:`DIRECTION_NODES`: a bucket's pair costs more than one of the dense blocks (its direction's
-#: bucket), and the buckets' groups are gathered.
-DIRECTION_GAIN = 0.5
 
 #: The most cells per axis of the discs' grid.
 _MAX_CELLS = 2048
@@ -273,7 +267,7 @@ class Visibility:
         lo = self._cells(centres - radius[:, None])
         hi = self._cells(centres + radius[:, None])
         width = hi - lo + 1
-        disc, k = _ragged(np.zeros(len(centres), dtype=np.int64), width[:, 0] * width[:, 1])
+        disc, k = ragged(np.zeros(len(centres), dtype=np.int64), width[:, 0] * width[:, 1])
         cx = lo[disc, 0] + k % width[disc, 0]
         cy = lo[disc, 1] + k // width[disc, 0]
         cell = cx * self.shape[1] + cy
@@ -356,42 +350,24 @@ class Visibility:
         reach *= 1.0 + 1e-9  # (rounding must not drop an edge of a path exactly *reach* long)
         inside = np.flatnonzero(ds + dg <= reach) if math.isfinite(reach) else np.arange(len(self.nodes))
         occluded = self.occlusion.lengths(inside) if self._occludes(inside) else None
-        for group, bucket, buckets in self._direction_groups(inside):
+        for group, bucket, buckets in self._direction_groups(inside, reach):
             yield from self._group_pairs(inside, group, bucket, buckets, reach, kept * (1.0 + 1e-9), occluded)
 
     def _group_pairs(self, inside: np.ndarray, group: np.ndarray, bucket: int, buckets: int, reach: float,
                      kept: float, occluded: np.ndarray | None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """:meth:`_pairs` among the nodes ``inside[group]`` (*group* ascending), of the direction *bucket* of
         *buckets* (all directions for a *bucket* of -1)."""
-        ds, dg = self.to_start, self.to_goal
         nodes = inside[group]
-        was = ds[nodes] + dg[nodes] <= kept  # (the nodes of the kept graph's ellipse)
-        m = nodes.size
-        x, y = self.nodes[nodes, 0], self.nodes[nodes, 1]
         bx, by = (self.before[nodes] - self.nodes[nodes]).T
         ax, ay = (self.after[nodes] - self.nodes[nodes]).T
         corner = nodes >= 2
-        r0 = 0
-        while r0 < m - 1:
-            r1 = min(m - 1, r0 + max(1, PAIRS // (m - r0)))
-            r, c = slice(r0, r1), slice(r0 + 1, m)
-            dx = x[None, c] - x[r, None]
-            dy = y[None, c] - y[r, None]
-            upper = np.arange(r0 + 1, m)[None, :] > np.arange(r0, r1)[:, None]
-            if math.isfinite(reach) or math.isfinite(kept):
-                # the ellipse first, on the whole block (a narrow one drops most pairs), then the tangents
-                # on the pairs left: the same pairs, in the same order, as the tangents first
-                f = np.hypot(dx, dy) + np.minimum(ds[nodes[r], None] + dg[nodes[c]][None, :],
-                                                  ds[nodes[c]][None, :] + dg[nodes[r], None])
-                upper &= f <= reach
-                if math.isfinite(kept):  # (and not the kept graph's pairs)
-                    upper &= ~(was[r, None] & was[None, c] & (f <= kept))
-            a, b = np.nonzero(upper)
-            pdx, pdy = dx[a, b], dy[a, b]
-            a += r0
-            b += r0 + 1
+        x, y = self.nodes[nodes, 0], self.nodes[nodes, 1]
+        ds, dg = self.to_start[nodes], self.to_goal[nodes]
+        near = block_pairs(x, y, ds, dg, reach, kept) if bucket < 0 else \
+            band_pairs(x, y, ds, dg, reach, kept, bucket, buckets)
+        for a, b, pdx, pdy in near:
             if bucket >= 0:  # each pair in the bucket of its direction only
-                mine = _direction_bucket(pdx, pdy, buckets) == bucket
+                mine = direction_bucket(pdx, pdy, buckets) == bucket
                 a, b, pdx, pdy = a[mine], b[mine], pdx[mine], pdy[mine]
             # tangent at the row's node (towards the column's) and at the column's (the reverse direction:
             # both of its cross products change sign, their product does not)
@@ -403,57 +379,21 @@ class Visibility:
                 la, lb = group[a], group[b]
                 keep = (length <= occluded[la, at]) & (length <= occluded[lb, (at + SECTORS // 2) % SECTORS])
             yield nodes[a[keep]], nodes[b[keep]]
-            r0 = r1
 
-    def _direction_groups(self, inside: np.ndarray) -> list[tuple[np.ndarray, int, int]]:
-        """How :meth:`_pairs` enumerates the pairs among the nodes *inside*: ``(group, bucket, buckets)``
-        triples, *group* the positions in *inside* of the nodes to pair.
-
-        A segment's line is tangent at both its ends only when its direction (modulo pi) lies in both ends'
-        tangent arcs (:attr:`tangent_share` of the directions each, round the node's corner). With the
-        directions cut in B buckets, a pair is enumerated in the bucket of its direction, among the nodes
-        whose arc (widened by a hair for rounding) meets that bucket: the sum over the buckets of their
-        nodes' count squared, against the count squared of all pairs. Among 100 circles grown by a margin
-        (arcs of a few degrees) that is an eighth of the pairs; among pentagons (72-degree arcs) and on
-        street maps (90 degrees) it is not fewer, and the pairs are enumerated all against all (one group,
-        bucket -1)."""
-        whole = [(np.arange(inside.size), -1, 1)]
+    def _direction_groups(self, inside: np.ndarray, reach: float) -> list[tuple[np.ndarray, int, int]]:
+        """How :meth:`_pairs` enumerates the pairs among the nodes *inside* for *reach*: ``(group, bucket,
+        buckets)`` triples, *group* the positions in *inside* of the nodes to pair
+        (:func:`curveplan.tangents.direction_groups`; all against all up to :data:`DIRECTION_NODES`)."""
         if inside.size <= DIRECTION_NODES or self._coincident:  # (a pair of one point has no direction)
-            return whole
-        lo, hi = self._tangent_arcs(inside)
-        best, choice = DIRECTION_GAIN * float(inside.size) ** 2, None
-        for buckets in (16, 32, 64):
-            first, last = _direction_bucket(*lo, buckets), _direction_bucket(*hi, buckets)
-            b = np.arange(buckets)[:, None]
-            member = np.where(first <= last, (b >= first) & (b <= last), (b >= first) | (b <= last))
-            member[:, self.tangent_share[inside] >= 0.5] = True  # (start, goal and sharp corners: all)
-            cost = float(np.square(member.sum(axis=1, dtype=np.float64)).sum())
-            if cost < best:
-                best, choice = cost, (buckets, member)
-        if choice is None:
-            return whole
-        buckets, member = choice
-        return [(np.flatnonzero(member[b]), b, buckets) for b in range(buckets)]
+            return [(np.arange(inside.size), -1, 1)]
+        nodes = self.nodes[inside]
+        length = reach if math.isfinite(reach) else float(np.hypot(*np.ptp(nodes, axis=0)))
+        return direction_groups(nodes, self.before[inside], self.after[inside], self.tangent_share[inside], length)
 
     @functools.cached_property
     def _coincident(self) -> bool:
         """Whether two nodes are one point."""
         return len(np.unique(self.nodes, axis=0)) < len(self.nodes)
-
-    def _tangent_arcs(self, inside: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-        """The directions (dx, dy) that begin and end each node's tangent arc, counterclockwise, each widened
-        by 1e-7 radians (far above the rounding of a direction's bucket)."""
-        u = self.before[inside] - self.nodes[inside]
-        v = self.after[inside] - self.nodes[inside]
-        tu = np.arctan2(u[:, 1], u[:, 0]) % math.pi
-        tv = np.arctan2(v[:, 1], v[:, 0]) % math.pi
-        span = (tv - tu) % math.pi  # the arc from u's direction to v's (counterclockwise, modulo pi)
-        mid = tu + 0.5 * span
-        mx, my = np.cos(mid), np.sin(mid)
-        tangent = (mx * u[:, 1] - my * u[:, 0]) * (mx * v[:, 1] - my * v[:, 0]) >= 0.0
-        start = np.where(tangent, tu, tv) - 1e-7
-        stop = np.where(tangent, tu + span, tv + (math.pi - span)) + 1e-7
-        return (np.cos(start), np.sin(start)), (np.cos(stop), np.sin(stop))
 
     def _occludes(self, inside: np.ndarray) -> bool:
         """Whether the occlusion filter pays on the pairs among the nodes *inside*: more than
@@ -472,11 +412,10 @@ class Visibility:
     @functools.cached_property
     def tangent_share(self) -> np.ndarray:
         """The share (N,) of the directions (modulo pi) in which a segment from each node is tangent there: the
-        node's turn angle over pi (the exterior angle of its corner); 1 for start and goal."""
-        u, v = self.nodes - self.before, self.after - self.nodes
-        turn = np.arctan2(np.abs(_cross(u, v)), np.einsum("ij,ij->i", u, v)) / math.pi
-        turn[:2] = 1.0
-        return turn
+        node's turn angle over pi (:func:`curveplan.tangents.turn_share`); 1 for start and goal."""
+        share = turn_share(self.nodes, self.before, self.after)
+        share[:2] = 1.0
+        return share
 
     def _free(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The pairs whose segments meet no obstacle: the sure block first, then the exact test."""
@@ -508,8 +447,8 @@ class Visibility:
         lo, width = 0, 2
         while active.size:
             count = np.clip(samples[active] - lo, 0, width)
-            for part in _chunks(count, PAIRS):
-                seg, rank = _ragged(np.full(part.size, lo), count[part])
+            for part in chunks(count, PAIRS):
+                seg, rank = ragged(np.full(part.size, lo), count[part])
                 seg = active[part][seg]
                 n = samples[seg]
                 half = rank >> 1
@@ -518,7 +457,7 @@ class Visibility:
                 cell = self._cells(points)
                 cell = cell[:, 0] * self.shape[1] + cell[:, 1]
                 first = self.heads[cell]
-                pair, item = _ragged(first, self.heads[cell + 1] - first)
+                pair, item = ragged(first, self.heads[cell + 1] - first)
                 disc = self.items[item]
                 seg = seg[pair]
                 vx, vy = cx[disc] - a[seg, 0], cy[disc] - a[seg, 1]
@@ -541,8 +480,8 @@ class Visibility:
         d = b - a
         pieces = np.maximum(np.ceil(np.hypot(*d.T) / (8.0 * self.cell)), 1).astype(np.int64)
         hit = np.zeros(len(i), dtype=bool)
-        for part in _chunks(pieces, PAIRS):
-            seg, k = _ragged(np.zeros(part.size, dtype=np.int64), pieces[part])
+        for part in chunks(pieces, PAIRS):
+            seg, k = ragged(np.zeros(part.size, dtype=np.int64), pieces[part])
             seg = part[seg]
             n = pieces[seg][:, None]
             ends = np.stack([a[seg] + d[seg] * (k[:, None] / n), a[seg] + d[seg] * ((k[:, None] + 1) / n)], axis=1)
@@ -642,35 +581,6 @@ def _boundary_distance(parts: np.ndarray, points: np.ndarray) -> np.ndarray:
     out = np.full(len(points), np.inf)
     np.minimum.at(out, which, distance)
     return out
-
-
-def _direction_bucket(dx: np.ndarray, dy: np.ndarray, buckets: int) -> np.ndarray:
-    """The bucket of each direction (dx, dy) modulo pi, 0 ... *buckets* - 1, by its pseudo-angle (increasing
-    with the angle from 0 to pi: 1 - dx / (|dx| + dy) with the direction turned into the upper half plane):
-    the same arithmetic for a segment's direction and for a tangent arc's ends."""
-    flip = (dy < 0.0) | ((dy == 0.0) & (dx < 0.0))
-    dx, dy = np.where(flip, -dx, dx), np.where(flip, -dy, dy)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        q = 1.0 - dx / (np.abs(dx) + dy)
-    return np.clip(np.floor(np.nan_to_num(q) * (buckets / 2.0)).astype(np.int64), 0, buckets - 1)
-
-
-def _ragged(first: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Runs of consecutive integers, run r being ``first[r]`` to ``first[r] + count[r] - 1``, laid end to end:
-    ``(run, value)`` of every element."""
-    run = np.repeat(np.arange(len(count)), count)
-    return run, np.arange(run.size) - (np.cumsum(count) - count)[run] + np.asarray(first)[run]
-
-
-def _chunks(count: np.ndarray, most: int) -> Iterator[np.ndarray]:
-    """Consecutive index ranges of *count* whose sums stay near *most* (one row at least each)."""
-    total = np.cumsum(count)
-    start = 0
-    while start < len(count):
-        base = total[start - 1] if start else 0
-        stop = max(start + 1, int(np.searchsorted(total, base + most, side="right")))
-        yield np.arange(start, min(stop, len(count)))
-        start = stop
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
