@@ -20,7 +20,18 @@ subprocess, with the old code's time for the same, against the search's own time
 (GWO, population 20, 25 iterations, cubic Bezier, 700 samples, ``init = "shortest-path"``: the run's
 ``seconds``, which leave the warm start out).
 
+``classes``: what the warm start's paths cost, in CPU seconds, on trees of code side by side: per scene
+(``--scenes``; ``gen:KIND:N`` a field, ``map:FILE:QUERY`` a Moving AI query, as benchmarks/warm_start_scale.py
+names them, ``case:NAME`` a case of benchmarks/warm_start_goals.py, ``cases`` all 15 of them), per tree
+(``--trees``: ``.`` for this checkout, else a directory holding ``core`` and ``plugins``, e.g. ``git archive
+COMMIT core plugins | tar -x -C DIR``) and per round (``--rounds``, the trees alternating
+within a round so that they share the machine's load), a fresh process that times ``problem.lower_bound``
+and then ``warm_start.start_paths`` (the classes at the clearance and its margins) with ``time.process_time``,
+and hashes the paths (their polylines, lengths and signatures): "same paths" compares each tree's with the
+first tree's.
+
 Run:  python benchmarks/visibility_scale.py [scale|warm] [--cap 300] [--plot docs/figures/visibility_scale.png]
+      python benchmarks/visibility_scale.py classes --trees .,/tmp/before [--rounds 3] [--scenes ...]
       python benchmarks/visibility_scale.py plot OUT.png TABLE.md ...   (the figure of saved scale tables)
 (the output goes into docs/performance.md, "Issue 22: the lower bound at scale").
 """
@@ -290,6 +301,82 @@ def warm(cap: float, scenes: tuple[str, ...] = WARM_SCENES, codes: tuple[str, ..
               f"{'/'.join(map(str, new['classes']))} | {new['search_seconds']:.3f} | {old_cell} |", flush=True)
 
 
+CLASS_SCENES = ("gen:circles:100", "gen:pentagons:100", "map:Berlin_0_256.map:775", "map:Denver_1_256.map:484",
+                 "gen:pentagons:2000", "gen:circles:1000")
+
+
+def classes_child(scene: str) -> dict[str, Any]:
+    """The lower bound and ``warm_start.start_paths`` of *scene* in this (fresh) process: CPU seconds, the
+    paths' count and a hash of them."""
+    import hashlib
+
+    import scipy.sparse.csgraph  # noqa: F401 (imported before the clock starts)
+    import shapely  # noqa: F401
+    from warm_start_scale import _config
+
+    import curveplan
+    from curveplan import warm_start
+
+    if scene.startswith("case:"):  # one of docs/warm-start.md's 14 scenes (15 cases)
+        from warm_start_goals import cases
+
+        case = next(c for c in cases() if c.name == scene[5:])
+        config = case.config([{"name": "gwo", "population": 20, "iterations": 25, "seed": 0,
+                               "init": "shortest-path"}])
+    else:
+        config = curveplan.load_config(_config(scene))
+    problem = curveplan.build_problem(config)
+    started = time.process_time()
+    bound = problem.lower_bound
+    bound_cpu = time.process_time() - started
+    started = time.process_time()
+    paths = warm_start.start_paths(problem)
+    classes_cpu = time.process_time() - started
+    digest = hashlib.sha1()
+    for path in paths:
+        digest.update(np.ascontiguousarray(path.polyline).tobytes())
+        digest.update(repr((path.length, path.signature)).encode())
+    return {"scene": scene, "bound": bound, "bound_cpu": bound_cpu, "classes_cpu": classes_cpu,
+            "paths": len(paths), "hash": digest.hexdigest()[:12], "curveplan": curveplan.__file__}
+
+
+def classes(cap: float, scenes: tuple[str, ...], trees: tuple[str, ...], rounds: int) -> None:
+    print(f"Made by `python benchmarks/visibility_scale.py classes --trees {','.join(trees)} --rounds {rounds}`: "
+          "CPU seconds of the lower bound and of `warm_start.start_paths` (the warm start's classes at the "
+          "clearance and its margins), fresh processes, the trees alternating; min - max over the rounds.\n")
+    print("| scene | tree | lower bound CPU s | classes CPU s | bound + classes CPU s | paths | same paths |")
+    print("|---|---|---:|---:|---:|---:|---|")
+    for scene in scenes:
+        got: dict[str, list[dict[str, Any]]] = {tree: [] for tree in trees}
+        for _ in range(rounds):
+            for tree in trees:
+                root = os.path.join(HERE, os.pardir) if tree == "." else tree
+                env = {**os.environ, "OPENBLAS_NUM_THREADS": "1",
+                       "PYTHONPATH": os.pathsep.join(os.path.join(root, d) for d in ("core", "plugins"))}
+                try:
+                    out = subprocess.run([sys.executable, __file__, "--child", "classes", scene], capture_output=True,
+                                         text=True, timeout=cap, env=env)
+                except subprocess.TimeoutExpired:
+                    continue
+                if out.returncode == 0:
+                    got[tree].append(json.loads(out.stdout.strip().splitlines()[-1]))
+                else:
+                    sys.stderr.write(out.stderr[-2000:])
+        first = next((runs[0]["hash"] for runs in got.values() if runs), None)
+        for tree, runs in got.items():
+            if not runs:
+                print(f"| {scene} | {tree} | > {cap:g} | | | | |", flush=True)
+                continue
+
+            def span(key: str, runs: list[dict[str, Any]] = runs) -> str:
+                values = [r[key] if key != "total" else r["bound_cpu"] + r["classes_cpu"] for r in runs]
+                return f"{min(values):.3f}" + (f" - {max(values):.3f}" if len(values) > 1 else "")
+
+            same = "yes" if all(r["hash"] == first for r in runs) else "no"
+            print(f"| {scene} | {tree} | {span('bound_cpu')} | {span('classes_cpu')} | {span('total')} | "
+                  f"{runs[0]['paths']} | {same} |", flush=True)
+
+
 def plot_tables(paths: list[str], out: str) -> None:
     """The figure of the scale tables printed (by one or several runs) into the files *paths*."""
     rows = []
@@ -310,22 +397,34 @@ def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         if sys.argv[2] == "warm":
             print(json.dumps(warm_child(sys.argv[3], sys.argv[4])))
+        elif sys.argv[2] == "classes":
+            print(json.dumps(classes_child(sys.argv[3])))
         else:
             print(json.dumps(child(sys.argv[2], sys.argv[3], int(sys.argv[4]))))
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("mode", nargs="?", default="scale", choices=("scale", "warm"))
+    parser.add_argument("mode", nargs="?", default="scale", choices=("scale", "warm", "classes"))
     parser.add_argument("--cap", type=float, default=300.0, help="seconds per method and size")
     parser.add_argument("--plot", default=None, help="where to save the figure of the scale table")
     parser.add_argument("--methods", default=",".join(METHODS))
     parser.add_argument("--sizes", default=",".join(map(str, SIZES)))
-    parser.add_argument("--scenes", default=",".join(WARM_SCENES), help="the warm mode's scenes")
+    parser.add_argument("--scenes", default=None, help="the warm or classes mode's scenes")
+    parser.add_argument("--trees", default=".", help="the classes mode's trees of code (. for this one)")
+    parser.add_argument("--rounds", type=int, default=3, help="the classes mode's rounds")
     parser.add_argument("--codes", default="new,old", help="the warm mode's code: new, old (before issue 22)")
     args = parser.parse_args()
     if args.mode == "scale":
         scale(args.cap, args.plot, tuple(args.methods.split(",")), tuple(int(s) for s in args.sizes.split(",")))
+    elif args.mode == "classes":
+        scenes = (args.scenes or ",".join(CLASS_SCENES)).split(",")
+        if "cases" in scenes:
+            from warm_start_goals import cases
+
+            at = scenes.index("cases")
+            scenes[at:at + 1] = [f"case:{c.name}" for c in cases()]
+        classes(args.cap, tuple(scenes), tuple(args.trees.split(",")), args.rounds)
     else:
-        warm(args.cap, tuple(args.scenes.split(",")), tuple(args.codes.split(",")))
+        warm(args.cap, tuple((args.scenes or ",".join(WARM_SCENES)).split(",")), tuple(args.codes.split(",")))
 
 
 if __name__ == "__main__":
