@@ -133,7 +133,7 @@ def curveplan_runs(scene: dict[str, Any], seeds: list[int], optimizer: str, path
         def at(evaluations: int) -> float:
             return next((t for t, n in stamps if n >= evaluations), ended)
 
-        reached = {str(t): next((setup + at(e) for e, _, r in run.evaluation_history if r is not None and r <= t),
+        reached = {str(t): next((setup + at(e) for e, _, r, *_ in run.evaluation_history if r is not None and r <= t),
                                 None) for t in TARGETS}
         _emit({"scene": table["name"], "method": f"curveplan {optimizer} {path}", "seed": seed,
                "obstacles": len(problem.scenario.obstacles), "vertices": _vertices(problem),
