@@ -68,10 +68,11 @@ _BATCH = 1 << 18
 #: The occlusion filter (:mod:`curveplan.occlusion`) runs on the pairs of an ellipse of more nodes than this.
 OCCLUSION_NODES = 1_000
 
-#: ... and on a block's tangent pairs only when they are at least this many times the nodes among them whose
-#: lengths are not computed yet: a node's lengths cost about as much as the sure block of some tens of
-#: segments, and among 100 circles (narrow tangent wedges: a few tangent pairs per node) the filter cost 0.7 s
-#: of the classes' 2.9 s and saved nothing.
+#: ... and only where the ellipse's tangent pairs (estimated from the nodes' turn angles:
+#: :meth:`Visibility._occludes`) are at least this many times the nodes whose lengths it would compute first:
+#: a node's lengths cost about as much as the sure block of some tens of segments, and among 100 circles
+#: (narrow tangent arcs: some 2 tangent pairs per node) the filter cost 0.7 s of the classes' 2.9 s and saved
+#: nothing.
 OCCLUSION_GAIN = 32.0
 
 #: The pairs of an ellipse of more nodes than this are enumerated by direction buckets where that pays
