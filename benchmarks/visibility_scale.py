@@ -27,8 +27,9 @@ names them, ``case:NAME`` a case of benchmarks/warm_start_goals.py, ``cases`` al
 COMMIT core plugins | tar -x -C DIR``) and per round (``--rounds``, the trees alternating
 within a round so that they share the machine's load), a fresh process that times ``problem.lower_bound``
 and then ``warm_start.start_paths`` (the classes at the clearance and its margins) with ``time.process_time``,
-and hashes the paths (their polylines, lengths and signatures): "same paths" compares each tree's with the
-first tree's.
+and hashes the paths (their polylines, lengths and signatures; with ``--starts`` also the warm start's
+fitted, wrapped and repaired starts, ``warm_start.starts``): "same paths" compares each tree's with the first
+tree's.
 
 Run:  python benchmarks/visibility_scale.py [scale|warm] [--cap 300] [--plot docs/figures/visibility_scale.png]
       python benchmarks/visibility_scale.py classes --trees .,/tmp/before [--rounds 3] [--scenes ...]
@@ -305,9 +306,10 @@ CLASS_SCENES = ("gen:circles:100", "gen:pentagons:100", "map:Berlin_0_256.map:77
                  "gen:pentagons:2000", "gen:circles:1000")
 
 
-def classes_child(scene: str) -> dict[str, Any]:
+def classes_child(scene: str, starts: bool = False) -> dict[str, Any]:
     """The lower bound and ``warm_start.start_paths`` of *scene* in this (fresh) process: CPU seconds, the
-    paths' count and a hash of them."""
+    paths' count and a hash of them; with *starts*, also a hash of ``warm_start.starts`` (the fitted, wrapped
+    and repaired starts the search draws around)."""
     import hashlib
 
     import scipy.sparse.csgraph  # noqa: F401 (imported before the clock starts)
@@ -336,15 +338,19 @@ def classes_child(scene: str) -> dict[str, Any]:
     for path in paths:
         digest.update(np.ascontiguousarray(path.polyline).tobytes())
         digest.update(repr((path.length, path.signature)).encode())
+    if starts:
+        digest.update(np.ascontiguousarray(warm_start.starts(problem)).tobytes())
     return {"scene": scene, "bound": bound, "bound_cpu": bound_cpu, "classes_cpu": classes_cpu,
             "paths": len(paths), "hash": digest.hexdigest()[:12], "curveplan": curveplan.__file__}
 
 
-def classes(cap: float, scenes: tuple[str, ...], trees: tuple[str, ...], rounds: int) -> None:
-    print(f"Made by `python benchmarks/visibility_scale.py classes --trees {','.join(trees)} --rounds {rounds}`: "
-          "CPU seconds of the lower bound and of `warm_start.start_paths` (the warm start's classes at the "
-          "clearance and its margins), fresh processes, the trees alternating; min - max over the rounds.\n")
-    print("| scene | tree | lower bound CPU s | classes CPU s | bound + classes CPU s | paths | same paths |")
+def classes(cap: float, scenes: tuple[str, ...], trees: tuple[str, ...], rounds: int, starts: bool = False) -> None:
+    flag = " --starts" if starts else ""
+    print(f"Made by `python benchmarks/visibility_scale.py classes --trees {','.join(trees)} --rounds {rounds}"
+          f"{flag}`: CPU seconds of the lower bound and of `warm_start.start_paths` (the warm start's classes at "
+          "the clearance and its margins), fresh processes, the trees alternating; min - max over the rounds.\n")
+    same = "same paths and starts" if starts else "same paths"
+    print(f"| scene | tree | lower bound CPU s | classes CPU s | bound + classes CPU s | paths | {same} |")
     print("|---|---|---:|---:|---:|---:|---|")
     for scene in scenes:
         got: dict[str, list[dict[str, Any]]] = {tree: [] for tree in trees}
@@ -354,8 +360,8 @@ def classes(cap: float, scenes: tuple[str, ...], trees: tuple[str, ...], rounds:
                 env = {**os.environ, "OPENBLAS_NUM_THREADS": "1",
                        "PYTHONPATH": os.pathsep.join(os.path.join(root, d) for d in ("core", "plugins"))}
                 try:
-                    out = subprocess.run([sys.executable, __file__, "--child", "classes", scene], capture_output=True,
-                                         text=True, timeout=cap, env=env)
+                    out = subprocess.run([sys.executable, __file__, "--child", "classes", scene, *flag.split()],
+                                         capture_output=True, text=True, timeout=cap, env=env)
                 except subprocess.TimeoutExpired:
                     continue
                 if out.returncode == 0:
@@ -398,7 +404,7 @@ def main() -> None:
         if sys.argv[2] == "warm":
             print(json.dumps(warm_child(sys.argv[3], sys.argv[4])))
         elif sys.argv[2] == "classes":
-            print(json.dumps(classes_child(sys.argv[3])))
+            print(json.dumps(classes_child(sys.argv[3], "--starts" in sys.argv[4:])))
         else:
             print(json.dumps(child(sys.argv[2], sys.argv[3], int(sys.argv[4]))))
         return
@@ -411,6 +417,7 @@ def main() -> None:
     parser.add_argument("--scenes", default=None, help="the warm or classes mode's scenes")
     parser.add_argument("--trees", default=".", help="the classes mode's trees of code (. for this one)")
     parser.add_argument("--rounds", type=int, default=3, help="the classes mode's rounds")
+    parser.add_argument("--starts", action="store_true", help="the classes mode compares warm_start.starts too")
     parser.add_argument("--codes", default="new,old", help="the warm mode's code: new, old (before issue 22)")
     args = parser.parse_args()
     if args.mode == "scale":
@@ -422,7 +429,7 @@ def main() -> None:
 
             at = scenes.index("cases")
             scenes[at:at + 1] = [f"case:{c.name}" for c in cases()]
-        classes(args.cap, tuple(scenes), tuple(args.trees.split(",")), args.rounds)
+        classes(args.cap, tuple(scenes), tuple(args.trees.split(",")), args.rounds, args.starts)
     else:
         warm(args.cap, tuple((args.scenes or ",".join(WARM_SCENES)).split(",")), tuple(args.codes.split(",")))
 
