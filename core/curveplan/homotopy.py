@@ -49,7 +49,7 @@ def signature(polyline: np.ndarray, anchors: np.ndarray) -> tuple[int, ...]:
     """The h-signature of *polyline* (V, 2): for each anchor (C, 2), the signed count of the polyline's
     crossings of the ray straight up from it (+1 left to right, -1 right to left)."""
     polyline = np.asarray(polyline, dtype=float)
-    return tuple(int(v) for v in crossings(polyline[:-1], polyline[1:], anchors).sum(axis=0))
+    return tuple(crossings(polyline[:-1], polyline[1:], anchors).sum(axis=0).tolist())
 
 
 def crossings(a: np.ndarray, b: np.ndarray, anchors: np.ndarray) -> np.ndarray:
