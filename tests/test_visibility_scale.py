@@ -212,9 +212,69 @@ def test_the_occlusion_filter_keeps_the_pair_by_pair_graph(monkeypatch) -> None:
     from curveplan import visibility
 
     monkeypatch.setattr(visibility, "OCCLUSION_NODES", 0)
+    monkeypatch.setattr(visibility, "OCCLUSION_GAIN", 0.0)
     region = Region.of(_field(30, 2), 0.02, 1e-3)
     extent = math.hypot(10, 10)
     vis = Visibility(region, np.array([0.1, 0.2]), np.array([9.9, 9.8]), BOX, extent)
     want = all_pairs_edges(vis, extent)
     graph = vis.graph()
     assert list(zip(graph.i.tolist(), graph.j.tolist())) == want
+
+
+def _circles(count: int, seed: int) -> list[shapely.Polygon]:
+    """Circles' polygons of 24 vertices on a jittered grid in the box (narrow tangent arcs: 15 degrees)."""
+    rng = np.random.default_rng(seed)
+    side = math.ceil(math.sqrt(count))
+    grid = np.column_stack([np.arange(count) % side, np.arange(count) // side])
+    centres = grid + rng.uniform(0.25, 0.75, (count, 2))
+    return [shapely.Point(c).buffer(rng.uniform(0.1, 0.3) * 9.0 / side, quad_segs=6)
+            for c in centres * (9.0 / side) + 0.5]
+
+
+def test_the_pairs_by_direction_buckets_give_the_pair_by_pair_graph(monkeypatch) -> None:
+    """Among circles' polygons the pairs are enumerated by direction buckets (each pair in its direction's
+    bucket, among the nodes whose tangent arc meets it, each node against those in its band across the
+    bucket's direction): the same edges as pair by pair, and for a finite reach the same edges in the same
+    order as all against all."""
+    from curveplan import tangents, visibility
+
+    monkeypatch.setattr(visibility, "DIRECTION_NODES", 0)
+    monkeypatch.setattr(tangents, "GROUP_PAIRS", 0)
+    region = Region.of(_circles(9, 3), 0.05, 1e-3)
+    extent = math.hypot(10, 10)
+    start, goal = np.array([0.1, 0.2]), np.array([9.9, 9.8])
+    vis = Visibility(region, start, goal, BOX, extent)
+    groups = vis._direction_groups(np.arange(len(vis.nodes)), math.inf)
+    assert len(groups) > 1 and sum(g.size ** 2 for g, _, _ in groups) < len(vis.nodes) ** 2 / 2
+    graph = vis.graph()
+    assert list(zip(graph.i.tolist(), graph.j.tolist())) == all_pairs_edges(vis, extent)
+    reach = 1.05 * float(np.hypot(*(goal - start)))
+    near = Visibility(region, start, goal, BOX, extent).graph(reach)
+    monkeypatch.setattr(visibility, "DIRECTION_NODES", 10**9)
+    dense = Visibility(region, start, goal, BOX, extent).graph(reach)
+    assert near.i.size > 100 and np.array_equal(near.i, dense.i) and np.array_equal(near.j, dense.j)
+
+
+def test_grid_discs_only_inside_components_their_own_discs_leave_mostly_uncovered() -> None:
+    """A city block (a large U) gets discs on a grid inside it; a circle, whose anchor's disc covers most of
+    it, gets none beyond its anchor's and its probe's."""
+    block = shapely.Polygon([(1, 1), (6, 1), (6, 6), (5, 6), (5, 2), (2, 2), (2, 6), (1, 6)])
+    circle = shapely.Point(8.0, 8.0).buffer(1.0, quad_segs=16)
+    region = Region.of([block, circle], 0.0, 1e-3)
+    vis = Visibility(region, np.array([0.2, 0.2]), np.array([9.8, 9.8]), BOX, math.hypot(10, 10))
+    in_block = shapely.contains_xy(block, vis.centres[:, 0], vis.centres[:, 1])
+    in_circle = shapely.contains_xy(circle, vis.centres[:, 0], vis.centres[:, 1])
+    assert in_block.sum() > 20 and in_circle.sum() <= 2 and (in_block | in_circle).all()
+
+
+def test_a_graph_with_an_end_inside_an_obstacle_is_still_the_pair_by_pair_graph() -> None:
+    """With start inside a grown obstacle (a warm start's margin closing it in) the sure block is built only
+    when a graph is asked for, and that graph is the pair-by-pair one (no edge leaves the start)."""
+    region = Region.of(_field(12, 4), 0.05, 1e-3)
+    extent = math.hypot(10, 10)
+    inside = shapely.get_coordinates(shapely.point_on_surface(region.parts[0]))[0]
+    vis = Visibility(region, inside, np.array([9.9, 9.8]), BOX, extent)
+    assert vis.blocked_ends
+    graph = vis.graph()
+    want = all_pairs_edges(vis, extent)
+    assert list(zip(graph.i.tolist(), graph.j.tolist())) == want and not any(a == 0 for a, _ in want)

@@ -49,7 +49,7 @@ def signature(polyline: np.ndarray, anchors: np.ndarray) -> tuple[int, ...]:
     """The h-signature of *polyline* (V, 2): for each anchor (C, 2), the signed count of the polyline's
     crossings of the ray straight up from it (+1 left to right, -1 right to left)."""
     polyline = np.asarray(polyline, dtype=float)
-    return tuple(int(v) for v in crossings(polyline[:-1], polyline[1:], anchors).sum(axis=0))
+    return tuple(crossings(polyline[:-1], polyline[1:], anchors).sum(axis=0).tolist())
 
 
 def crossings(a: np.ndarray, b: np.ndarray, anchors: np.ndarray) -> np.ndarray:
@@ -180,7 +180,7 @@ class _Detours:
     def solve(self, comps: tuple[int, ...]) -> list[ClassPath]:
         """The shortest path (at most *reach* long) of every combination of signature values on the
         components *comps* that has one: a Dijkstra over 3^|comps| layers of the cut graph."""
-        from scipy.sparse import coo_matrix
+        from scipy.sparse import csr_matrix
         from scipy.sparse.csgraph import dijkstra
 
         if self.start < 0 or self.goal < 0:
@@ -190,16 +190,23 @@ class _Detours:
         powers = 3 ** np.arange(m)
         value = (np.arange(layers)[:, None] // powers) % 3 - 1  # (L, m) the signature so far of each layer
         nodes = self.graph.nodes
-        cross = np.column_stack([self._crossings(c) for c in comps])
-        src, dst, weight = [], [], []
-        for layer in range(layers):
-            after = value[layer] + cross  # (E, m)
-            ok = (np.abs(after) <= 1).all(axis=1)
-            src.append(layer * n + self.u[ok])
-            dst.append(((after[ok] + 1) @ powers) * n + self.w[ok])
-            weight.append(self.weight[ok])
-        matrix = coo_matrix((np.concatenate(weight), (np.concatenate(src), np.concatenate(dst))),
-                            shape=(layers * n, layers * n)).tocsr()
+        # each edge's crossings of the m rays (each -1, 0 or 1) as one code, sum (c + 1) 3^i, kept per
+        # combination of components: the layers it may leave from (no count beyond -1 ... 1 after it)
+        code = np.zeros(self.u.size, dtype=np.int64)
+        for c, power in zip(comps, powers):
+            code += (self._crossings(c) + 1) * power
+        step = code - int(powers.sum())  # (an edge from layer l goes to layer l + step)
+        allowed = (np.abs(value[:, None, :] + value[None, :, :]) <= 1).all(axis=2)  # (layer, code)
+        on, edge = np.nonzero(allowed[:, code])
+        # the layered matrix in CSR: its rows (l, u) come ascending; scipy's sort of each row's columns gives
+        # the canonical form that coo_matrix.tocsr gives (no repeated entries)
+        src = on * n + self.u[edge]
+        indptr = np.zeros(layers * n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(src, minlength=layers * n), out=indptr[1:])
+        matrix = csr_matrix((self.weight[edge], (on + step[edge]) * n + self.w[edge], indptr),
+                            shape=(layers * n, layers * n))
+        matrix.has_sorted_indices = False
+        matrix.sort_indices()
         zero = int((np.zeros(m, dtype=np.int64) + 1) @ powers)
         dist, pred = dijkstra(matrix, directed=True, indices=zero * n + self.start,  # type: ignore[call-overload]
                               return_predecessors=True, limit=self.reach * (1 + 1e-9))

@@ -9,12 +9,15 @@ length can use (:meth:`Visibility.graph`), in chunks:
 
 1. **pairs**: the nodes a route of length at most *reach* can visit lie in the ellipse ``|s - v| + |v - g| <=
    reach``, and an edge it can use in ``|s - u| + |u - w| + |w - g| <= reach`` (either way round); rows of
-   the pairs are enumerated a block at a time (at most :data:`PAIRS` pairs), never the (N, N) square;
+   the pairs are enumerated a block at a time (at most :data:`PAIRS` pairs), never the (N, N) square, and
+   where the nodes' tangent arcs are narrow (circles' polygons) by direction buckets and bands across them
+   (:mod:`curveplan.tangents`);
 2. **tangents**: a segment is kept when it is tangent at its obstacle ends (both neighbours of such an end on
    one side of its line: a shortest path cannot turn into an obstacle); then, in an ellipse of more than
    :data:`OCCLUSION_NODES` nodes, **occlusion**: a segment longer than its direction's length at either end
    (:mod:`curveplan.occlusion`: the nearest discs and convex components round the node that cover its
-   direction) is blocked for certain and dropped, with one angle and two look-ups;
+   direction) is blocked for certain and dropped, with one angle and two look-ups (where the tangent pairs
+   are many for the nodes whose lengths it computes: :data:`OCCLUSION_GAIN`);
 3. **a sure block**: discs inside the obstacle components (one round each component's point on surface and
    one round each input polygon's, radius the distance to the component's boundary less a margin: a
    component that merges many polygons has a disc in each), the discs in a uniform grid; points along each
@@ -47,9 +50,11 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from .occlusion import SECTORS, SHIELD_VERTICES, Occlusion, Shields, sector
+from .tangents import PAIRS, band_pairs, block_pairs, chunks, direction_bucket, direction_groups, ragged, turn_share
 
 if TYPE_CHECKING:
     import scipy.sparse
+    from shapely import STRtree
     from shapely.geometry.base import BaseGeometry
 
 __all__ = ["Region", "Visibility", "VisibilityGraph", "HAIR", "PAIRS"]
@@ -57,16 +62,22 @@ __all__ = ["Region", "Visibility", "VisibilityGraph", "HAIR", "PAIRS"]
 #: How much the obstacles are shrunk for the visibility test, relative to the extent (see the module doc).
 HAIR = 1e-9
 
-#: The most candidate pairs (or segment samples, or segment pieces) one step of the edges' construction
-#: holds: small enough for its dozen temporary arrays to stay in the processor's cache (blocks of 2^20
-#: pairs took 7 times as long as blocks of 2^15 among 10 circles, in page faults).
-PAIRS = 1 << 15
-
 #: How many tangent pairs are gathered before the sure block and the exact test run on them.
 _BATCH = 1 << 18
 
 #: The occlusion filter (:mod:`curveplan.occlusion`) runs on the pairs of an ellipse of more nodes than this.
 OCCLUSION_NODES = 1_000
+
+#: ... and only where the ellipse's tangent pairs (estimated from the nodes' turn angles:
+#: :meth:`Visibility._occludes`) are at least this many times the nodes whose lengths it would compute first:
+#: a node's lengths cost about as much as the sure block of some tens of segments, and among 100 circles
+#: (narrow tangent arcs: some 2 tangent pairs per node) the filter cost 0.7 s of the classes' 2.9 s and saved
+#: nothing.
+OCCLUSION_GAIN = 32.0
+
+#: The pairs of an ellipse of more nodes than this are enumerated by direction buckets where that pays
+#: (:mod:`curveplan.tangents`).
+DIRECTION_NODES = 1_000
 
 #: The most cells per axis of the discs' grid.
 _MAX_CELLS = 2048
@@ -199,13 +210,21 @@ class Visibility:
         self.to_start = np.hypot(*(self.nodes - self.start).T)
         self.to_goal = np.hypot(*(self.nodes - self.goal).T)
         self.blocked_ends = False
-        self.hair = hair = HAIR * extent
+        self.hair = HAIR * extent
+        self.tree: STRtree | None = None  # (the exact test's; None without obstacles)
         if region.geometry.is_empty:
-            self.tree = None
             self.cell = extent
             return
         points = shapely.points(self.nodes[:2])
         self.blocked_ends = bool(shapely.contains(region.geometry, points).any())
+        if not self.blocked_ends:  # (else when a graph is asked for: the warm start's margins often close an end)
+            self._blocks()
+
+    def _blocks(self) -> None:
+        """The shrunk components' tree of the exact test and the sure block's discs (module doc, steps 3-4)."""
+        import shapely  # here, not at the top: importing curveplan should not load it
+
+        region, hair, bounds = self.region, self.hair, self.bounds
         blocked = shapely.get_parts(shapely.buffer(region.parts, -hair))  # (each apart: 10 times faster)
         self.blocked = blocked[~shapely.is_empty(blocked)]
         self.tree = shapely.STRtree(self.blocked)
@@ -214,8 +233,16 @@ class Visibility:
         # for all of its extent (among 2,000 pentagons grown by 0.5% of the extent, one component of 18,005
         # vertices: its first path took 174 s, nearly all of it the exact test)
         held = region.probe_part >= 0
-        centres = np.vstack([region.anchors, region.probes[held], _inner_points(region.parts, len(self.nodes))])
+        centres = np.vstack([region.anchors, region.probes[held]])
         radius = _boundary_distance(region.parts, centres) - 4.0 * hair
+        # and discs on a grid inside the components that those discs cover less than half of (a city block; not
+        # a circle, whose anchor's disc is most of it: among 100 circles the grid's 12,000 points, their
+        # distances to the boundary a fifth of the classes' time, blocked nothing the anchors' did not)
+        part = np.concatenate([np.arange(len(region.anchors)), region.probe_part[held]])
+        covered = np.bincount(part, math.pi * np.square(np.maximum(radius, 0.0)), minlength=len(region.parts))
+        inner = _inner_points(region.parts, len(self.nodes), shapely.area(region.parts) > 2.0 * covered)
+        centres = np.vstack([centres, inner])
+        radius = np.concatenate([radius, _boundary_distance(region.parts, inner) - 4.0 * hair])
         self._discs(centres[radius > 0.0], radius[radius > 0.0], bounds)
 
     @functools.cached_property
@@ -241,7 +268,7 @@ class Visibility:
         lo = self._cells(centres - radius[:, None])
         hi = self._cells(centres + radius[:, None])
         width = hi - lo + 1
-        disc, k = _ragged(np.zeros(len(centres), dtype=np.int64), width[:, 0] * width[:, 1])
+        disc, k = ragged(np.zeros(len(centres), dtype=np.int64), width[:, 0] * width[:, 1])
         cx = lo[disc, 0] + k % width[disc, 0]
         cy = lo[disc, 1] + k // width[disc, 0]
         cell = cx * self.shape[1] + cy
@@ -263,6 +290,8 @@ class Visibility:
         asked, so that the next reaches of the rising sequences that the shortest path's and the classes'
         searches ask for fall within it, did not pay (1.5 to 3 times the slack among 100 circles: the same
         CPU time or more). A wider reach tests only the pairs outside the kept graph's ellipse."""
+        if self.blocked_ends and not hasattr(self, "blocked"):
+            self._blocks()
         if self._built is None or reach > self._built[0]:
             self._built = (reach, *self._edges(reach, self._built))
         built, i, j = self._built
@@ -288,10 +317,7 @@ class Visibility:
         batch_i: list[np.ndarray] = []
         batch_j: list[np.ndarray] = []
         held = 0
-        for i, j in self._pairs(reach):
-            if kept is not None:
-                new = ~self._within(i, j, kept[0])
-                i, j = i[new], j[new]
+        for i, j in self._pairs(reach, math.inf if kept is None else kept[0]):
             batch_i.append(i)
             batch_j.append(j)
             held += i.size
@@ -308,52 +334,89 @@ class Visibility:
         j = np.concatenate(j_parts) if j_parts else np.empty(0, dtype=np.int64)
         if kept is not None and kept[1].size:
             i, j = np.concatenate([kept[1], i]), np.concatenate([kept[2], j])
-            order = np.lexsort((j, i))  # (row-major: the order of a build from nothing)
-            i, j = i[order], j[order]
-        return i, j
+        order = np.lexsort((j, i))  # (row-major, whatever order the pairs came in)
+        return i[order], j[order]
 
-    def _pairs(self, reach: float) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        """The candidate pairs ``i < j`` within *reach* (the ellipse of the module doc) that are tangent at
-        both ends, a block of rows at a time: each row against every later node of the ellipse, at most
-        :data:`PAIRS` pairs a block (dense arrays, never the (N, N) square).
+    def _pairs(self, reach: float, kept: float = math.inf) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """The candidate pairs ``i < j`` within *reach* (the ellipse of the module doc) and not within *kept*
+        (whose pairs a kept graph has tested: :meth:`_within`'s test) that are tangent at both ends, a block
+        of rows at a time: each row against every later node of the ellipse, at most :data:`PAIRS` pairs a
+        block (dense arrays, never the (N, N) square); where the nodes' tangent directions are narrow, the
+        rows and columns of one direction bucket at a time (:meth:`_direction_groups`), the pairs then in no
+        particular order.
 
         Tangent at an obstacle vertex: its two ring neighbours on one side of the segment's line (or on it);
         start and goal always are."""
         ds, dg = self.to_start, self.to_goal
         reach *= 1.0 + 1e-9  # (rounding must not drop an edge of a path exactly *reach* long)
         inside = np.flatnonzero(ds + dg <= reach) if math.isfinite(reach) else np.arange(len(self.nodes))
-        m = inside.size
-        x, y = self.nodes[inside, 0], self.nodes[inside, 1]
-        bx, by = (self.before[inside] - self.nodes[inside]).T
-        ax, ay = (self.after[inside] - self.nodes[inside]).T
-        corner = inside >= 2
-        occluded = self.occlusion.lengths(inside) if m > OCCLUSION_NODES else None
-        r0 = 0
-        while r0 < m - 1:
-            r1 = min(m - 1, r0 + max(1, PAIRS // (m - r0)))
-            r, c = slice(r0, r1), slice(r0 + 1, m)
-            dx = x[None, c] - x[r, None]
-            dy = y[None, c] - y[r, None]
-            upper = np.arange(r0 + 1, m)[None, :] > np.arange(r0, r1)[:, None]
-            if math.isfinite(reach):
-                # the ellipse first, on the whole block (a narrow one drops most pairs), then the tangents
-                # on the pairs left: the same pairs, in the same order, as the tangents first
-                upper &= np.hypot(dx, dy) + np.minimum(ds[inside[r], None] + dg[inside[c]][None, :],
-                                                       ds[inside[c]][None, :] + dg[inside[r], None]) <= reach
-            a, b = np.nonzero(upper)
-            pdx, pdy = dx[a, b], dy[a, b]
-            a += r0
-            b += r0 + 1
+        occluded = self.occlusion.lengths(inside) if self._occludes(inside) else None
+        for group, bucket, buckets in self._direction_groups(inside, reach):
+            yield from self._group_pairs(inside, group, bucket, buckets, reach, kept * (1.0 + 1e-9), occluded)
+
+    def _group_pairs(self, inside: np.ndarray, group: np.ndarray, bucket: int, buckets: int, reach: float,
+                     kept: float, occluded: np.ndarray | None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """:meth:`_pairs` among the nodes ``inside[group]`` (*group* ascending), of the direction *bucket* of
+        *buckets* (all directions for a *bucket* of -1)."""
+        nodes = inside[group]
+        bx, by = (self.before[nodes] - self.nodes[nodes]).T
+        ax, ay = (self.after[nodes] - self.nodes[nodes]).T
+        corner = nodes >= 2
+        x, y = self.nodes[nodes, 0], self.nodes[nodes, 1]
+        ds, dg = self.to_start[nodes], self.to_goal[nodes]
+        near = block_pairs(x, y, ds, dg, reach, kept) if bucket < 0 else \
+            band_pairs(x, y, ds, dg, reach, kept, bucket, buckets)
+        for a, b, pdx, pdy in near:
+            if bucket >= 0:  # each pair in the bucket of its direction only
+                mine = direction_bucket(pdx, pdy, buckets) == bucket
+                a, b, pdx, pdy = a[mine], b[mine], pdx[mine], pdy[mine]
             # tangent at the row's node (towards the column's) and at the column's (the reverse direction:
             # both of its cross products change sign, their product does not)
             keep = ((pdx * by[a] - pdy * bx[a]) * (pdx * ay[a] - pdy * ax[a]) >= 0.0) | ~corner[a]
             keep &= ((pdx * by[b] - pdy * bx[b]) * (pdx * ay[b] - pdy * ax[b]) >= 0.0) | ~corner[b]
-            if occluded is not None:  # then the occlusion filter on the tangent pairs (module doc, step 1)
+            if occluded is not None:  # then the occlusion filter on the tangent pairs (module doc, step 2)
                 a, b, pdx, pdy = a[keep], b[keep], pdx[keep], pdy[keep]
                 length, at = np.hypot(pdx, pdy), sector(pdx, pdy)
-                keep = (length <= occluded[a, at]) & (length <= occluded[b, (at + SECTORS // 2) % SECTORS])
-            yield inside[a[keep]], inside[b[keep]]
-            r0 = r1
+                la, lb = group[a], group[b]
+                keep = (length <= occluded[la, at]) & (length <= occluded[lb, (at + SECTORS // 2) % SECTORS])
+            yield nodes[a[keep]], nodes[b[keep]]
+
+    def _direction_groups(self, inside: np.ndarray, reach: float) -> list[tuple[np.ndarray, int, int]]:
+        """How :meth:`_pairs` enumerates the pairs among the nodes *inside* for *reach*: ``(group, bucket,
+        buckets)`` triples, *group* the positions in *inside* of the nodes to pair
+        (:func:`curveplan.tangents.direction_groups`; all against all up to :data:`DIRECTION_NODES`)."""
+        if inside.size <= DIRECTION_NODES or self._coincident:  # (a pair of one point has no direction)
+            return [(np.arange(inside.size), -1, 1)]
+        nodes = self.nodes[inside]
+        length = reach if math.isfinite(reach) else float(np.hypot(*np.ptp(nodes, axis=0)))
+        return direction_groups(nodes, self.before[inside], self.after[inside], self.tangent_share[inside], length)
+
+    @functools.cached_property
+    def _coincident(self) -> bool:
+        """Whether two nodes are one point."""
+        return len(np.unique(self.nodes, axis=0)) < len(self.nodes)
+
+    def _occludes(self, inside: np.ndarray) -> bool:
+        """Whether the occlusion filter pays on the pairs among the nodes *inside*: more than
+        :data:`OCCLUSION_NODES` of them, and about :data:`OCCLUSION_GAIN` tangent pairs or more per node whose
+        lengths are not computed yet. The tangent pairs are estimated from each node's share of the directions
+        it is tangent in (its turn angle over pi; 1 for start and goal), as if the two ends' were independent."""
+        if inside.size <= OCCLUSION_NODES:
+            return False
+        missing = self.occlusion.missing(inside)
+        if not missing:
+            return True
+        share = self.tangent_share[inside]
+        pairs = 0.5 * (float(share.sum()) ** 2 - float(np.dot(share, share)))
+        return pairs >= OCCLUSION_GAIN * missing
+
+    @functools.cached_property
+    def tangent_share(self) -> np.ndarray:
+        """The share (N,) of the directions (modulo pi) in which a segment from each node is tangent there: the
+        node's turn angle over pi (:func:`curveplan.tangents.turn_share`); 1 for start and goal."""
+        share = turn_share(self.nodes, self.before, self.after)
+        share[:2] = 1.0
+        return share
 
     def _free(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The pairs whose segments meet no obstacle: the sure block first, then the exact test."""
@@ -385,8 +448,8 @@ class Visibility:
         lo, width = 0, 2
         while active.size:
             count = np.clip(samples[active] - lo, 0, width)
-            for part in _chunks(count, PAIRS):
-                seg, rank = _ragged(np.full(part.size, lo), count[part])
+            for part in chunks(count, PAIRS):
+                seg, rank = ragged(np.full(part.size, lo), count[part])
                 seg = active[part][seg]
                 n = samples[seg]
                 half = rank >> 1
@@ -395,7 +458,7 @@ class Visibility:
                 cell = self._cells(points)
                 cell = cell[:, 0] * self.shape[1] + cell[:, 1]
                 first = self.heads[cell]
-                pair, item = _ragged(first, self.heads[cell + 1] - first)
+                pair, item = ragged(first, self.heads[cell + 1] - first)
                 disc = self.items[item]
                 seg = seg[pair]
                 vx, vy = cx[disc] - a[seg, 0], cy[disc] - a[seg, 1]
@@ -418,8 +481,8 @@ class Visibility:
         d = b - a
         pieces = np.maximum(np.ceil(np.hypot(*d.T) / (8.0 * self.cell)), 1).astype(np.int64)
         hit = np.zeros(len(i), dtype=bool)
-        for part in _chunks(pieces, PAIRS):
-            seg, k = _ragged(np.zeros(part.size, dtype=np.int64), pieces[part])
+        for part in chunks(pieces, PAIRS):
+            seg, k = ragged(np.zeros(part.size, dtype=np.int64), pieces[part])
             seg = part[seg]
             n = pieces[seg][:, None]
             ends = np.stack([a[seg] + d[seg] * (k[:, None] / n), a[seg] + d[seg] * ((k[:, None] + 1) / n)], axis=1)
@@ -463,16 +526,16 @@ def _convex_vertices(parts: np.ndarray, bounds: Sequence[float]
     return vertex[keep], before[keep], after[keep], ring_part[ring[keep]]
 
 
-def _inner_points(parts: np.ndarray, nodes: int) -> np.ndarray:
-    """Points of a square grid inside the large components of *parts* (those of at least 16 cells, the cell
-    such that the components hold about 2 *nodes* cells in all), more centres for the sure block's discs: a
-    city block of a street map is one component with one or two discs otherwise, and the segments across
+def _inner_points(parts: np.ndarray, nodes: int, wanted: np.ndarray) -> np.ndarray:
+    """Points of a square grid inside the large *wanted* components of *parts* (those of at least 16 cells,
+    the cell such that all the components hold about 2 *nodes* cells), more centres for the sure block's discs:
+    a city block of a street map is one component with one or two discs otherwise, and the segments across
     it went to the exact test (Berlin: 7.3 s of its lower bound's 8.4 s in shapely's queries)."""
     import shapely  # here, not at the top: importing curveplan should not load it
 
     area = shapely.area(parts) if len(parts) else np.empty(0)
     cell = math.sqrt(float(area.sum()) / max(2 * nodes, 1)) if area.size else 0.0
-    big = parts[area >= 16.0 * cell * cell] if cell > 0.0 else parts[:0]
+    big = parts[(area >= 16.0 * cell * cell) & wanted] if cell > 0.0 else parts[:0]
     if not len(big):
         return np.empty((0, 2))
     xmin, ymin, xmax, ymax = shapely.total_bounds(big)
@@ -509,6 +572,8 @@ def _boundary_distance(parts: np.ndarray, points: np.ndarray) -> np.ndarray:
     walks all of its edges for each point: 3.9 s for 2,001 points in one part of 18,005 vertices)."""
     import shapely  # here, not at the top: importing curveplan should not load it
 
+    if not len(points):
+        return np.empty(0)
     coords, ring = shapely.get_coordinates(shapely.get_rings(parts), return_index=True)
     same = ring[1:] == ring[:-1]
     edges = np.asarray(shapely.linestrings(np.stack([coords[:-1][same], coords[1:][same]], axis=1)), dtype=object)
@@ -517,24 +582,6 @@ def _boundary_distance(parts: np.ndarray, points: np.ndarray) -> np.ndarray:
     out = np.full(len(points), np.inf)
     np.minimum.at(out, which, distance)
     return out
-
-
-def _ragged(first: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Runs of consecutive integers, run r being ``first[r]`` to ``first[r] + count[r] - 1``, laid end to end:
-    ``(run, value)`` of every element."""
-    run = np.repeat(np.arange(len(count)), count)
-    return run, np.arange(run.size) - (np.cumsum(count) - count)[run] + np.asarray(first)[run]
-
-
-def _chunks(count: np.ndarray, most: int) -> Iterator[np.ndarray]:
-    """Consecutive index ranges of *count* whose sums stay near *most* (one row at least each)."""
-    total = np.cumsum(count)
-    start = 0
-    while start < len(count):
-        base = total[start - 1] if start else 0
-        stop = max(start + 1, int(np.searchsorted(total, base + most, side="right")))
-        yield np.arange(start, min(stop, len(count)))
-        start = stop
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
