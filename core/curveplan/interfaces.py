@@ -68,7 +68,8 @@ class PathFamily(_Plugin, abc.ABC):
     :class:`~curveplan.errors.InapplicableError` when the scenario does not suit it.
 
     A subclass implements the hooks under "to override" below: :meth:`_variables`, :meth:`_points` and
-    :meth:`_derivative` always; :meth:`_control_points`, :meth:`_acceleration_bound`, :meth:`_chord_issue`,
+    :meth:`_derivative` always; :meth:`_control_points`, :meth:`_acceleration_bound`,
+    :meth:`_chord_acceleration_bounds`, :meth:`_chord_issue`,
     :meth:`_chord_breaks` and :meth:`_fit` where it can do better than the default. Everything else calls the
     hooks through the public methods, which check shapes (as pymoo's ``evaluate`` calls ``_evaluate``). The
     curve parameter t runs over [0, 1]; ``t=None`` means the family's ``samples`` equally spaced values, for
@@ -157,6 +158,22 @@ class PathFamily(_Plugin, abc.ABC):
             raise ValueError(f"{self.name}: _acceleration_bound must give shape ({len(X)},), got {bound.shape}")
         return bound
 
+    def chord_acceleration_bounds(self, params: Any, t: Any) -> np.ndarray:
+        """Upper bounds (P, J - 1) of |P''| over each interval [t_j, t_(j+1)] of the sorted parameters *t* (J,)
+        (:meth:`_chord_acceleration_bounds`): never above :meth:`acceleration_bound`, and below it where the
+        family knows where its curves bend (a B-spline's knot spans). The continuous test refines a chord by
+        its own bound (:meth:`~curveplan.RouteProblem.violations`).
+
+        :raises ValueError: the hook's answer is not one number per route and interval.
+        """
+        X = as_population(params, self.n_var, self.name)
+        t = np.asarray(t, dtype=float)
+        bound = np.asarray(self._chord_acceleration_bounds(X, t), dtype=float)
+        if bound.shape != (len(X), len(t) - 1):
+            raise ValueError(f"{self.name}: _chord_acceleration_bounds must give shape ({len(X)}, {len(t) - 1}), "
+                             f"got {bound.shape}")
+        return bound
+
     def chord_issue(self) -> str | None:
         """Why the chords between the ``samples`` do not stay within h^2 / 8 x :meth:`acceleration_bound` of
         the curves (:meth:`_chord_issue`), or None; the continuous test refuses the family when there is one."""
@@ -224,8 +241,8 @@ class PathFamily(_Plugin, abc.ABC):
 
     # -- to override ----------------------------------------------------------------------------------------
     # Required: _variables, _points, _derivative. Optional, with the defaults below: _length, _control_points,
-    # _acceleration_bound, _chord_issue, _chord_breaks, _fit. Called only through the public methods above;
-    # _combine is a helper for families linear in their control points.
+    # _acceleration_bound, _chord_acceleration_bounds, _chord_issue, _chord_breaks, _fit. Called only through
+    # the public methods above; _combine is a helper for families linear in their control points.
 
     @abc.abstractmethod
     def _variables(self) -> tuple[list[str], np.ndarray, np.ndarray]:
@@ -266,6 +283,11 @@ class PathFamily(_Plugin, abc.ABC):
         routes of that family can be neither verified nor tested continuously.
         """
         raise TypeError(f"path family {self.name!r} gives no bound of |P''(t)|; its routes cannot be verified")
+
+    def _chord_acceleration_bounds(self, params: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(P, k), t (J,) -> upper bounds (P, J - 1) of |P''| over each [t_j, t_(j+1)]; by default
+        :meth:`_acceleration_bound` for every interval."""
+        return np.repeat(self._acceleration_bound(params)[:, None], len(t) - 1, axis=1)
 
     def _chord_issue(self) -> str | None:
         """Why the chords between this family's ``samples`` do not stay within h^2 / 8 x

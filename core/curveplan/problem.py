@@ -293,13 +293,20 @@ class RouteProblem:
         need = h * np.sqrt(bound / (8.0 * self.chord_budget))
         if not (need > 1.0).any():
             return violated
-        refine = np.where(need > 1.0, np.exp2(np.ceil(np.log2(np.maximum(need, 1.0)))), 1.0)
+        flagged = violated.any(axis=1) & (need > 1.0)[:, None]  # (P, N): chords the base pass cannot decide
+        if not flagged.any():
+            return violated
+        # each flagged chord is refined by its own bound (at most the curve's: a B-spline's bends are in a few
+        # knot spans), into R sub-chords with h^2 / 8 M_pj / R^2 <= delta_max; R = 1 tests the chord again
+        # with its own, smaller, deviation
+        local = h * h / 8.0 * family.chord_acceleration_bounds(X[flagged.any(axis=1)], family.t[ends])
+        local_all = np.zeros(flagged.shape)
+        local_all[flagged.any(axis=1)] = local
+        refine = np.exp2(np.ceil(np.log2(np.maximum(np.sqrt(local_all / self.chord_budget), 1.0))))
         refine = np.minimum(refine, MAX_REFINEMENT).astype(int)
-        flagged = violated.any(axis=1) & (refine > 1)[:, None]  # (P, N): chords the base pass cannot decide
-        for r in np.unique(refine[flagged.any(axis=1)]):
-            routes, pieces = np.nonzero(flagged & (refine == r)[:, None])
-            if routes.size:
-                violated[routes, :, pieces] &= self._refined(X, routes, pieces, int(r), delta[routes] / r**2)
+        for r in np.unique(refine[flagged]):
+            routes, pieces = np.nonzero(flagged & (refine == r))
+            violated[routes, :, pieces] &= self._refined(X, routes, pieces, int(r), local_all[routes, pieces] / r**2)
         return violated
 
     def _refined(self, X: np.ndarray, routes: np.ndarray, pieces: np.ndarray, r: int,

@@ -138,6 +138,24 @@ class BSplinePath(PathFamily):
         second = np.einsum("ij,pjd->pid", D, self._control_points(params))
         return np.linalg.norm(second, axis=-1).max(axis=1)
 
+    def _chord_acceleration_bounds(self, params: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Per interval [t_j, t_(j+1)], the largest norm of the second-derivative spline's control points that
+        act on a knot span the interval meets (on a span of the degree-q spline P'', q = p - 2, only control
+        points s - q ... s are nonzero: the convex-hull property span by span). At most the whole curve's
+        bound; much less where the curve bends in a few spans only."""
+        if self.options.degree < 2:
+            return np.zeros((params.shape[0], len(t) - 1))
+        D, knots, q = derivative_operator(self.knots, self.options.degree, 2)
+        norms = np.linalg.norm(np.einsum("ij,pjd->pid", D, self._control_points(params)), axis=-1)  # (P, n - 2)
+        n = norms.shape[1]
+        # each knot span s (q <= s < n) of P'' bounded by its q + 1 control points
+        span = np.lib.stride_tricks.sliding_window_view(norms, q + 1, axis=1).max(axis=-1)  # (P, n - q): s = q..n-1
+        lo = np.clip(np.searchsorted(knots, t[:-1], side="right") - 1, q, n - 1)  # the span holding t_j
+        hi = np.clip(np.searchsorted(knots, t[1:], side="left") - 1, q, n - 1)  # the span reaching t_(j+1)
+        s = np.arange(q, n)
+        meets = (s[None, :] >= lo[:, None]) & (s[None, :] <= np.maximum(hi, lo)[:, None])  # (J - 1, spans)
+        return np.where(meets[None], span[:, None, :], 0.0).max(axis=-1)
+
     def _chord_issue(self) -> str | None:
         spans = self.options.control_points + 1
         if self.options.degree >= 2 or (self.samples - 1) % spans == 0:
