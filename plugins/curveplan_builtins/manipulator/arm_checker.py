@@ -116,9 +116,10 @@ class ArmCollisionModel(CollisionModel):
         return verified, gaps
 
     def plan_polylines(self, scenario: Scenario) -> list[np.ndarray]:
-        """The warm start's polylines: ``planner_starts`` runs of RRT-Connect (seeds ``planner_seed``, +1, ...)
+        """The warm start's polylines: ``planner_starts`` runs of RRT-Connect (:meth:`_plan_once`)
         and shortcutting, or of OMPL's RRTConnect and simplifyMax (``planner = "ompl"``), each within
-        ``planner_seconds``; the straight start-goal line when one finds none
+        ``planner_seconds``, with up to ``planner_retries`` more where the paths wind (:meth:`_plan`); the
+        straight start-goal line when none is found
         (then the search starts from it, fitted, and the repair moves it).
 
         Each polyline found is verified with the meshes; where one fails, the spheres are grown to cover the
@@ -130,7 +131,7 @@ class ArmCollisionModel(CollisionModel):
         start, goal = np.asarray(scenario.start), np.asarray(scenario.goal)
         o = self.options
         ends = np.stack([start, goal])
-        raw: list[np.ndarray | None] = [None] * o.planner_starts
+        raw: dict[int, np.ndarray | None] = {}
         for _ in range(o.cover_rounds):
             paths = self._plan(start, goal, raw)
             grew = False
@@ -150,30 +151,46 @@ class ArmCollisionModel(CollisionModel):
                 return paths or [ends]
         return self._plan(start, goal, raw) or [ends]
 
-    def _plan(self, start: np.ndarray, goal: np.ndarray, raw: list[np.ndarray | None]) -> list[np.ndarray]:
-        """The planner's polylines (none where it finds none), as :meth:`plan_polylines` describes. *raw*
-        holds each run's path before shortcutting (RRT-Connect's): a run whose raw path is still free for the
-        spheres (grown since) is only shortcut again, not planned again; the list is updated."""
+    def _plan(self, start: np.ndarray, goal: np.ndarray, raw: dict[int, np.ndarray | None]) -> list[np.ndarray]:
+        """The planner's polylines (none where it finds none), as :meth:`plan_polylines` describes, shortest
+        first: ``planner_starts`` runs, then, while the shortest path found is longer than ``detour`` times the
+        straight start-goal distance, up to ``planner_retries`` more runs (the next seeds), of which the
+        ``planner_starts`` shortest paths are kept. *raw* holds each run's path before shortcutting
+        (RRT-Connect's): a run whose raw path is still free for the spheres (grown since) is only shortcut
+        again, not planned again; the dict is updated."""
+        from .rrt_connect import joint_path_length
+
+        o = self.options
+        straight = float(np.linalg.norm(goal - start))
+        found: list[np.ndarray] = []
+        for k in range(o.planner_starts + o.planner_retries):
+            if k >= o.planner_starts and (not found or min(map(joint_path_length, found)) <= o.detour * straight):
+                break
+            path = self._plan_once(k, start, goal, raw)
+            found.extend([] if path is None else [path])
+        return sorted(found, key=joint_path_length)[:o.planner_starts]
+
+    def _plan_once(self, k: int, start: np.ndarray, goal: np.ndarray, raw: dict[int, np.ndarray | None]
+                   ) -> np.ndarray | None:
+        """Planning run *k* of :meth:`_plan`, or None where it finds nothing: RRT-Connect and shortcutting from
+        the Generator of ``planner_seed`` (run 0) or of the entropy ``[planner_seed, k]`` (streams independent
+        of other seeds' runs); OMPL's from the seed ``planner_seed + k``."""
         from .rrt_connect import rrt_connect, shortcut
 
         o = self.options
-        out = []
-        for k in range(o.planner_starts):
-            if o.planner == "ompl":
-                from .ompl_start import ompl_rrt_connect
+        if o.planner == "ompl":
+            from .ompl_start import ompl_rrt_connect
 
-                path = ompl_rrt_connect(self.spheres, start, goal, o.planner_seed + k, o.planner_seconds)
-                out.extend([] if path is None else [path])
-                continue
-            rng = np.random.default_rng(o.planner_seed + k)
-            deadline = time.perf_counter() + o.planner_seconds
-            before = raw[k]
-            if before is None or not self.spheres.segment_free(before[:-1], before[1:], o.tau, o.max_depth).all():
-                before = raw[k] = rrt_connect(self.spheres, start, goal, rng, tau=o.tau, max_depth=o.max_depth,
-                                              deadline=deadline).path
-            if before is not None:
-                out.append(shortcut(before, self.spheres, rng, tau=o.tau, max_depth=o.max_depth, deadline=deadline))
-        return out
+            return ompl_rrt_connect(self.spheres, start, goal, o.planner_seed + k, o.planner_seconds)
+        rng = np.random.default_rng(o.planner_seed if k == 0 else [o.planner_seed, k])
+        deadline = time.perf_counter() + o.planner_seconds
+        before = raw.get(k)
+        if before is None or not self.spheres.segment_free(before[:-1], before[1:], o.tau, o.max_depth).all():
+            before = raw[k] = rrt_connect(self.spheres, start, goal, rng, tau=o.tau, max_depth=o.max_depth,
+                                          deadline=deadline).path
+        if before is None:
+            return None
+        return shortcut(before, self.spheres, rng, tau=o.tau, max_depth=o.max_depth, deadline=deadline)
 
     def describe_route(self, points: np.ndarray) -> dict[str, Any]:
         tip = self.robot.end_effector(points)
@@ -215,10 +232,16 @@ class ArmChecker(Checker):
         #: the warm start's planner: curveplan's batched RRT-Connect + shortcuts (its edges proven free by the
         #: continuous segment test), or OMPL's RRTConnect + simplifyMax (the optional ompl extra; discrete edges).
         planner: Literal["rrt-connect", "ompl"] = "rrt-connect"
-        #: the warm start: how many planning runs (seeds planner_seed, planner_seed + 1, ...).
+        #: the warm start: how many planning runs' paths it fits (the shortest, when it retries).
         planner_starts: int = 1
         #: the warm start's seed (a problem's warm start is the same whatever the optimizer's seed).
         planner_seed: int = 0
+        #: more planning runs (the next seeds) while the shortest path is longer than ``detour`` times the
+        #: straight start-goal distance: a first path that winds (through a cage) is often several times longer
+        #: than another run's, and the families' fits of it collide (docs/manipulator.md).
+        planner_retries: int = 2
+        #: see ``planner_retries``.
+        detour: float = 2.0
         #: the most seconds each warm-start planning run (RRT-Connect, then shortcutting) takes.
         planner_seconds: float = 30.0
         #: how many times the warm start may grow the spheres where its polylines fail the mesh verification,
@@ -232,6 +255,8 @@ class ArmChecker(Checker):
             require_range(self.verify_tau, "verify_tau", 1e-6, 1.0)
             require_range(self.planner_starts, "planner_starts", 0, 64)
             require_range(self.planner_seed, "planner_seed", 0)
+            require_range(self.planner_retries, "planner_retries", 0, 64)
+            require_range(self.detour, "detour", 1.0)
             require_range(self.planner_seconds, "planner_seconds", 0.0, 86400.0)
             require_range(self.cover_rounds, "cover_rounds", 0, 20)
 

@@ -147,23 +147,20 @@ def _points_at(path: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 def shortcut(path: np.ndarray, model: SphereCollisionModel, rng: np.random.Generator, *, rounds: int = 30,
-             candidates: int = 32, tested: int = 8, tau: float = 2e-3, max_depth: int | None = 8,
+             candidates: int = 32, tested: int = 16, tau: float = 2e-3, max_depth: int | None = 8,
              deadline: float | None = None) -> np.ndarray:
     """Shorten a free polyline (K, n) by straight joint-space shortcuts that *model* passes.
 
     First greedily from each kept vertex to the furthest vertex it sees (one batched segment test per kept
     vertex), then *rounds* rounds of *candidates* random shortcuts between points anywhere on the path, each
-    round testing the *tested* that would save most (one batch) and applying the best free one. No random round
-    starts after *deadline* (a ``time.perf_counter()`` value).
+    round testing the *tested* that would save most (one batch) and applying the best free one, then the
+    greedy pass again (the vertices the shortcuts made redundant). No random round starts after *deadline* (a
+    ``time.perf_counter()`` value). Testing 16 candidates a round rather than 8 shortened the paths of the
+    cage problems by 0.8-1.4 rad of 8-21 and of box/0001 and bookshelf_small/0001 with seed 2 by 1.1-1.2 of
+    6.1-6.2 for about 0.1 s more (docs/manipulator.md): in narrow scenes the shortcuts that would save most
+    are the ones that collide.
     """
-    path = np.asarray(path, dtype=float)
-    kept, i = [0], 0
-    while i < len(path) - 1:
-        later = np.arange(i + 1, len(path))
-        free = model.segment_free(np.repeat(path[i][None], len(later), axis=0), path[later], tau, max_depth)
-        i = int(later[np.flatnonzero(free).max()]) if free.any() else i + 1
-        kept.append(i)
-    path = path[kept]
+    path = _reduce(np.asarray(path, dtype=float), model, tau, max_depth)
     for _ in range(rounds):
         if len(path) < 3 or deadline is not None and time.perf_counter() > deadline:
             break
@@ -187,4 +184,16 @@ def shortcut(path: np.ndarray, model: SphereCollisionModel, rng: np.random.Gener
             continue
         k = order[int(np.flatnonzero(free)[0])]
         path = np.concatenate([path[:sa[k] + 1], a[k][None], b[k][None], path[sb[k] + 1:]])
-    return path
+    return _reduce(path, model, tau, max_depth)
+
+
+def _reduce(path: np.ndarray, model: SphereCollisionModel, tau: float, max_depth: int | None) -> np.ndarray:
+    """*path* with the vertices a straight segment can skip left out: greedily from each kept vertex to the
+    furthest later vertex it sees (one batched segment test per kept vertex)."""
+    kept, i = [0], 0
+    while i < len(path) - 1:
+        later = np.arange(i + 1, len(path))
+        free = model.segment_free(np.repeat(path[i][None], len(later), axis=0), path[later], tau, max_depth)
+        i = int(later[np.flatnonzero(free).max()]) if free.any() else i + 1
+        kept.append(i)
+    return path[kept]

@@ -1,0 +1,66 @@
+"""The warm start's planning runs (`ArmCollisionModel.plan_polylines`): more runs where the paths wind, the
+shortest kept, each run's path the RRT-Connect + shortcuts of its own Generator."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+import pytest
+
+import curveplan
+from curveplan_builtins.manipulator.arm_checker import ArmChecker
+from curveplan_builtins.manipulator.rrt_connect import joint_path_length, rrt_connect, shortcut
+from curveplan_builtins.manipulator.sphere_model import SphereCollisionModel
+
+
+@functools.cache
+def _problem() -> curveplan.RouteProblem:
+    return curveplan.build_problem({"scenario": {"robot": "panda", "problem": "box/0001"},
+                                    "path": {"family": "bezier", "degree": 5},
+                                    "checker": {"backend": "arm", "cover_rounds": 0}, "optimizer": {"name": "de"}})
+
+
+def _model(**options: object):
+    """box/0001's arm model with these checker options (no cover rounds: the spheres stay as they are)."""
+    model = _problem().model
+    model.options = dataclasses.replace(model.options, **options)
+    return model, _problem().scenario
+
+
+@pytest.fixture(scope="module")
+def runs() -> list[np.ndarray]:
+    """Runs 0, 1 and 2 planned directly: RRT-Connect and shortcuts from default_rng(0), ([0, 1]), ([0, 2])."""
+    model, scenario = _model()
+    spheres = SphereCollisionModel(model.robot, model.world.scene.shapes, model.world.scene.allowed_pairs,
+                                   clearance=0.005)
+    out = []
+    for seed in (0, [0, 1], [0, 2]):
+        rng = np.random.default_rng(seed)
+        path = rrt_connect(spheres, scenario.start, scenario.goal, rng).path
+        out.append(shortcut(path, spheres, rng))
+    return out
+
+
+def test_a_path_within_the_detour_is_planned_once(runs) -> None:
+    model, scenario = _model(detour=100.0)
+    [path] = model.plan_polylines(scenario)
+    np.testing.assert_array_equal(path, runs[0])
+
+
+def test_a_winding_path_is_planned_again_and_the_shortest_kept(runs) -> None:
+    lengths = [joint_path_length(p) for p in runs]
+    assert len(set(lengths)) == 3  # three different paths, so the choice says something
+    model, scenario = _model(detour=1.0, planner_retries=2)  # every path winds: three runs
+    [path] = model.plan_polylines(scenario)
+    np.testing.assert_array_equal(path, runs[int(np.argmin(lengths))])
+    model, scenario = _model(detour=1.0, planner_retries=2, planner_starts=2)
+    paths = model.plan_polylines(scenario)
+    assert [joint_path_length(p) for p in paths] == sorted(lengths)[:2]
+
+
+def test_planner_retries_and_detour_are_checked() -> None:
+    for key, value in (("planner_retries", -1), ("detour", 0.5)):
+        with pytest.raises(curveplan.ConfigError, match=key):
+            ArmChecker.Options(**{key: value})
