@@ -183,9 +183,10 @@ def test_a_run_is_verified_with_the_meshes_and_reports_its_joint_path(tiny_run) 
     path = np.array(run["joint_path"])
     assert path.shape == (200, 7) and run["joint_names"] == list(JOINTS)
     np.testing.assert_allclose(path[0], read_request(BOX.request).start_configuration(JOINTS), atol=1e-12)
-    # the joint-space length is the path's own (within the polyline's chord error), above the straight line
+    # the joint-space length is the path's own (within the polyline's chord error and Simpson's rule's over the
+    # 32 samples, either sign), above the straight line
     chords = np.linalg.norm(np.diff(path, axis=0), axis=1).sum()
-    assert chords <= run["length"] < chords * 1.001 and run["length"] >= run["lower_bound"]
+    assert abs(run["length"] - chords) < 1e-3 * chords and run["length"] >= run["lower_bound"]
     tip = PANDA.end_effector(path)
     np.testing.assert_allclose(run["end_effector_length"], np.linalg.norm(np.diff(tip, axis=0), axis=1).sum())
     assert (out / "path.png").stat().st_size > 0

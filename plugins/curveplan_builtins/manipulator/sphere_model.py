@@ -112,8 +112,9 @@ class SphereCollisionModel:
         (..., n) -> (..., pairs)."""
         return np.abs(np.asarray(q_b, dtype=float) - q_a) @ self._pair_reach
 
-    def _world_distance(self, centers: np.ndarray) -> np.ndarray:
-        """(N, S, 3) sphere centres -> (N, S) distance of each sphere's surface to the nearest obstacle."""
+    def _world_distance(self, centers: np.ndarray, which: np.ndarray | None = None) -> np.ndarray:
+        """(N, S, 3) sphere centres -> (N, S) distance of each sphere's surface to the nearest obstacle; with
+        *which* (s,) sphere indices, centres (N, s, 3) of those spheres only."""
         d = np.full(centers.shape[:2], np.inf)
         if len(self._box_half):
             d = np.minimum(d, _box_distance(centers, self._box_inverse, self._box_half).min(axis=-1))
@@ -125,13 +126,25 @@ class SphereCollisionModel:
             d = np.minimum(d, gap.min(axis=-1))
         for planes in self._hulls:
             d = np.minimum(d, (centers @ planes[:, :3].T + planes[:, 3]).max(axis=-1))
-        return d - self._radius
+        return d - (self._radius if which is None else self._radius[which])
 
-    def _self_distance(self, centers: np.ndarray) -> np.ndarray:
-        """(N, S, 3) -> (N, pairs): the gaps between the spheres of the links checked against each other."""
-        x, y, z = (centers[:, self._self_a, i] - centers[:, self._self_b, i] for i in range(3))
+    def _self_distance(self, centers: np.ndarray, which: np.ndarray | None = None) -> np.ndarray:
+        """(N, S, 3) -> (N, pairs): the gaps between the spheres of the links checked against each other; with
+        *which* (p,) pair indices, of those pairs only (N, p)."""
+        a, b = (self._self_a, self._self_b) if which is None else (self._self_a[which], self._self_b[which])
+        x, y, z = (centers[:, a, i] - centers[:, b, i] for i in range(3))
         gap = np.sqrt(x * x + y * y + z * z)
-        return gap - self._radius[self._self_a] - self._radius[self._self_b]
+        return gap - self._radius[a] - self._radius[b]
+
+    def _open_gaps(self, q: np.ndarray, spheres: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`sphere_distances` of configurations (M, n) for the spheres *spheres* (s,) and the pairs *pairs*
+        (p,) only (indices): (M, s) and (M, p)."""
+        world, own = np.empty((len(q), len(spheres))), np.empty((len(q), len(pairs)))
+        for start in range(0, len(q), _CHUNK):
+            centers = self.robot.spheres(q[start:start + _CHUNK])
+            world[start:start + _CHUNK] = self._world_distance(centers[:, spheres], spheres)
+            own[start:start + _CHUNK] = self._self_distance(centers, pairs)
+        return world, own
 
     def cover(self, q: np.ndarray, links: Sequence[int], points: np.ndarray, margin: float) -> np.ndarray:
         """Grow spheres so that each world point ``points[i]`` (m, 3), a point of link ``links[i]``'s collision
@@ -218,40 +231,50 @@ class SphereCollisionModel:
             co_all = self.clearance + extra * self.pair_speed
         ok: np.ndarray = np.asarray((world_a >= cw_all).all(-1) & (world_b >= cw_all).all(-1)
                                     & (own_a >= co_all).all(-1) & (own_b >= co_all).all(-1))
-        # pending segments: (segment id, a, b, the endpoints' distances, the clearances)
+        # pending segments: (segment id, a, b, the endpoints' distances, the clearances), on the columns (spheres
+        # ws, pairs ps) that some pending segment has not proven yet. A sphere or pair proven along a segment is
+        # proven along its halves: it counts as infinitely far there, and a column every pending segment has
+        # proven is dropped (most of the 690 self-collision pairs are proven at the first level), so the
+        # halvings measure and carry only the few spheres and pairs near a collision.
         ids = np.flatnonzero(ok)
         a, b = q_a[ids], q_b[ids]
         wa, wb, oa, ob = world_a[ids], world_b[ids], own_a[ids], own_b[ids]
-        cw, co = cw_all[ids], co_all[ids]
+        cw, co = np.broadcast_to(cw_all, world_a.shape)[ids], np.broadcast_to(co_all, own_a.shape)[ids]
+        ws, ps = np.arange(world_a.shape[1]), np.arange(own_a.shape[1])
+        reach = self.robot.sphere_reach
         depth = 0
         while len(ids):
-            bound = self.robot.sphere_motion_bound(a, b)
-            safe_world = (wa - cw + wb - cw >= bound).all(-1)
-            pair_bound = self.segment_pair_bound(a, b)
-            safe_self = (oa - co + ob - co >= pair_bound).all(-1)
-            done = safe_world & safe_self
-            too_fine = ~done & ((bound.max(-1) < tau) | (max_depth is not None and depth >= max_depth))
+            step = np.abs(b - a)
+            bound = step @ reach[:, ws]
+            safe_world = wa - cw + wb - cw >= bound  # (M, ws)
+            safe_self = oa - co + ob - co >= step @ self._pair_reach[:, ps]  # (M, ps)
+            done = safe_world.all(-1) & safe_self.all(-1)
+            too_fine = ~done & (((step @ reach).max(-1) < tau) | (max_depth is not None and depth >= max_depth))
             depth += 1
             ok[ids[too_fine]] = False
             split = ~done & ~too_fine
             if not split.any():
                 break
+            sw, so = safe_world[split], safe_self[split]
+            open_w, open_o = ~sw.all(0), ~so.all(0)
+            ws, ps = ws[open_w], ps[open_o]
+            sw, so = sw[:, open_w], so[:, open_o]
+            cw, co = cw[split][:, open_w], co[split][:, open_o]
             mid = (a[split] + b[split]) / 2
-            wm, om = self.sphere_distances(mid)
-            free = (wm >= cw[split]).all(-1) & (om >= co[split]).all(-1)
-            ok[ids[split][~free]] = False
-            keep = free
+            wm, om = self._open_gaps(mid, ws, ps)
+            keep = (wm >= cw).all(-1) & (om >= co).all(-1)  # the midpoint free
+            ok[ids[split][~keep]] = False
+            sw, so, cw, co, mid = sw[keep], so[keep], cw[keep], co[keep], mid[keep]
+            wm, om = np.where(sw, np.inf, wm[keep]), np.where(so, np.inf, om[keep])
+            s_wa, s_wb = (np.where(sw, np.inf, x[split][keep][:, open_w]) for x in (wa, wb))
+            s_oa, s_ob = (np.where(so, np.inf, x[split][keep][:, open_o]) for x in (oa, ob))
             # each split segment becomes two halves sharing the midpoint
-            s_ids, s_a, s_b = ids[split][keep], a[split][keep], b[split][keep]
-            s_cw, s_co = cw[split][keep], co[split][keep]
-            mid, wm, om = mid[keep], wm[keep], om[keep]
+            s_ids = ids[split][keep]
             ids = np.concatenate([s_ids, s_ids])
-            a, b = np.concatenate([s_a, mid]), np.concatenate([mid, s_b])
-            cw, co = np.concatenate([s_cw, s_cw]), np.concatenate([s_co, s_co])
-            wa = np.concatenate([wa[split][keep], wm])
-            wb = np.concatenate([wm, wb[split][keep]])
-            oa = np.concatenate([oa[split][keep], om])
-            ob = np.concatenate([om, ob[split][keep]])
+            a, b = np.concatenate([a[split][keep], mid]), np.concatenate([mid, b[split][keep]])
+            cw, co = np.concatenate([cw, cw]), np.concatenate([co, co])
+            wa, wb = np.concatenate([s_wa, wm]), np.concatenate([wm, s_wb])
+            oa, ob = np.concatenate([s_oa, om]), np.concatenate([om, s_ob])
             # a segment already rejected through one half need not be refined through the other
             alive = ok[ids]
             ids, a, b, wa, wb, oa, ob = ids[alive], a[alive], b[alive], wa[alive], wb[alive], oa[alive], ob[alive]
