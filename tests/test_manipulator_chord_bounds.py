@@ -13,6 +13,7 @@ from scipy.interpolate import BSpline
 import curveplan
 from curveplan import Scenario
 from curveplan.interfaces import PathFamily
+from curveplan_builtins.paths.bezier import Bezier
 from curveplan_builtins.paths.bspline import BSplinePath, clamped_knots
 
 D = 7
@@ -80,3 +81,24 @@ def test_the_continuous_test_refining_by_chord_stays_conservative(unit, clearanc
     dense = problem.family.points(X[ev.feasible], np.linspace(0.0, 1.0, 4001))
     assert (np.linalg.norm(dense - [5.0, 4.0], axis=-1) - 1.5 > clearance).all()
     assert ev.verified[ev.feasible].all()
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(2, 9), hnp.arrays(float, st.integers(2, 12), elements=st.floats(0.0, 1.0)),
+       st.integers(0, 2**31 - 1))
+def test_the_bezier_chord_bounds_hold_over_each_interval(degree, cuts, seed):
+    """The Bezier's per-interval bound (the subdivided hull of P'') against P'' sampled densely (the family's
+    second derivative, checked against de Casteljau in test_families_nd), and never above the curve's."""
+    t = np.unique(np.r_[0.0, cuts, 1.0])
+    assume(len(t) >= 3)
+    family = Bezier(ARM, Bezier.Options(degree=degree), samples=17)
+    params = np.random.default_rng(seed).uniform(-2.9, 2.9, (3, family.n_var))
+    local = family.chord_acceleration_bounds(params, t)
+    assert (local <= family.acceleration_bound(params)[:, None] * (1 + 1e-9)).all()
+    for j in range(len(t) - 1):
+        dense = np.linalg.norm(family.derivative(params, np.linspace(t[j], t[j + 1], 101), order=2), axis=-1)
+        assert (dense.max(axis=1) <= local[:, j] * (1 + 1e-9) + 1e-9).all()
+    # a short interval's bound is near |P''| there (subdivision converges): within 5% on a 1/64 interval
+    mid = np.linspace(0.5, 0.5 + 1 / 64, 101)
+    dense = np.linalg.norm(family.derivative(params, mid, order=2), axis=-1).max(axis=1)
+    assert (family.chord_acceleration_bounds(params, mid[[0, -1]])[:, 0] <= dense * 1.05 + 1e-9).all()

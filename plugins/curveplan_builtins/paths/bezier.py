@@ -31,6 +31,19 @@ def bernstein(degree: int, t: np.ndarray) -> np.ndarray:
     return binomial * t**i * (1.0 - t) ** (degree - i)
 
 
+def _blossoms(degree: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(J, q + 1, q + 1): row i of matrix j the weights of a degree-q Bezier curve's control points in its
+    blossom at (a_j repeated q - i times, b_j repeated i times), i.e. the control points of the curve on
+    [a_j, b_j] (de Casteljau's steps, one parameter each)."""
+    out = np.empty((len(a), degree + 1, degree + 1))
+    for i in range(degree + 1):
+        weights = np.broadcast_to(np.eye(degree + 1), out.shape).copy()  # [j, point, control point]
+        for u in [a] * (degree - i) + [b] * i:
+            weights = (1.0 - u)[:, None, None] * weights[:, :-1] + u[:, None, None] * weights[:, 1:]
+        out[:, i] = weights[:, 0]
+    return out
+
+
 class Bezier(PathFamily):
     """Bezier curve from start to goal whose inner control points are the decision variables."""
 
@@ -70,6 +83,14 @@ class Bezier(PathFamily):
         n = self.options.degree
         second = np.diff(self._control_points(params), n=2, axis=1) * (n * (n - 1))
         return np.sqrt((second**2).sum(axis=-1)).max(axis=1)
+
+    def _chord_acceleration_bounds(self, params: np.ndarray, t: np.ndarray) -> np.ndarray:
+        # the second derivative restricted to [t_j, t_(j+1)] is a Bezier curve of degree n - 2 whose control
+        # points are its blossom at (t_j, ..., t_(j+1)): the convex-hull bound of each interval (subdivision)
+        n = self.options.degree
+        second = np.diff(self._control_points(params), n=2, axis=1) * (n * (n - 1))
+        restricted = np.einsum("jik,pkd->pjid", _blossoms(n - 2, t[:-1], t[1:]), second)
+        return np.sqrt((restricted**2).sum(axis=-1)).max(axis=-1)
 
     def _fit(self, t: np.ndarray, target: np.ndarray, guess: np.ndarray | None) -> np.ndarray:
         return fit_control_points(bernstein(self.options.degree, t), target, self.scenario.start, self.scenario.goal)
