@@ -3,7 +3,6 @@ shortest kept, each run's path the RRT-Connect + shortcuts of its own Generator.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 
 import numpy as np
@@ -25,7 +24,7 @@ def _problem() -> curveplan.RouteProblem:
 def _model(**options: object):
     """box/0001's arm model with these checker options (no cover rounds: the spheres stay as they are)."""
     model = _problem().model
-    model.options = dataclasses.replace(model.options, **options)
+    model.options = ArmChecker.Options(cover_rounds=0, **options)  # type: ignore[arg-type]
     return model, _problem().scenario
 
 
@@ -64,3 +63,23 @@ def test_planner_retries_and_detour_are_checked() -> None:
     for key, value in (("planner_retries", -1), ("detour", 0.5)):
         with pytest.raises(curveplan.ConfigError, match=key):
             ArmChecker.Options(**{key: value})
+
+
+def test_a_run_that_finds_nothing_is_followed_by_another(runs) -> None:
+    # a zero time limit: every run stops before its first round, so all 1 + planner_retries runs are made and
+    # the warm start falls back on the straight line
+    model, scenario = _model(detour=100.0, planner_seconds=0.0, planner_retries=2)
+    calls = []
+    real = model._plan_once
+
+    def counted(k, *args):
+        calls.append(k)
+        return real(k, *args)
+
+    model._plan_once = counted
+    try:
+        [line] = model.plan_polylines(scenario)
+    finally:
+        del model._plan_once
+    assert calls == [0, 1, 2]
+    np.testing.assert_array_equal(line, [scenario.start, scenario.goal])

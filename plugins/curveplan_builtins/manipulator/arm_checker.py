@@ -118,9 +118,9 @@ class ArmCollisionModel(CollisionModel):
     def plan_polylines(self, scenario: Scenario) -> list[np.ndarray]:
         """The warm start's polylines: ``planner_starts`` runs of RRT-Connect (:meth:`_plan_once`)
         and shortcutting, or of OMPL's RRTConnect and simplifyMax (``planner = "ompl"``), each within
-        ``planner_seconds``, with up to ``planner_retries`` more where the paths wind (:meth:`_plan`); the
-        straight start-goal line when none is found
-        (then the search starts from it, fitted, and the repair moves it).
+        ``planner_seconds``, with up to ``planner_retries`` more where the paths wind or none is found
+        (:meth:`_plan`); the straight start-goal line when none is found (then the search starts from it,
+        fitted, and the repair moves it).
 
         Each polyline found is verified with the meshes; where one fails, the spheres are grown to cover the
         mesh points that met the scene or another link there (:meth:`.MeshVerifier.witnesses`,
@@ -153,18 +153,18 @@ class ArmCollisionModel(CollisionModel):
 
     def _plan(self, start: np.ndarray, goal: np.ndarray, raw: dict[int, np.ndarray | None]) -> list[np.ndarray]:
         """The planner's polylines (none where it finds none), as :meth:`plan_polylines` describes, shortest
-        first: ``planner_starts`` runs, then, while the shortest path found is longer than ``detour`` times the
-        straight start-goal distance, up to ``planner_retries`` more runs (the next seeds), of which the
-        ``planner_starts`` shortest paths are kept. *raw* holds each run's path before shortcutting
-        (RRT-Connect's): a run whose raw path is still free for the spheres (grown since) is only shortcut
-        again, not planned again; the dict is updated."""
+        first: ``planner_starts`` runs, then, while none has found a path or the shortest path found is longer
+        than ``detour`` times the straight start-goal distance, up to ``planner_retries`` more runs (each with
+        its own ``planner_seconds``), of which the ``planner_starts`` shortest paths are kept. *raw* holds each
+        run's path before shortcutting (RRT-Connect's): a run whose raw path is still free for the spheres
+        (grown since) is only shortcut again, not planned again; the dict is updated."""
         from .rrt_connect import joint_path_length
 
         o = self.options
         straight = float(np.linalg.norm(goal - start))
         found: list[np.ndarray] = []
         for k in range(o.planner_starts + o.planner_retries):
-            if k >= o.planner_starts and (not found or min(map(joint_path_length, found)) <= o.detour * straight):
+            if k >= o.planner_starts and found and min(map(joint_path_length, found)) <= o.detour * straight:
                 break
             path = self._plan_once(k, start, goal, raw)
             found.extend([] if path is None else [path])
@@ -236,9 +236,10 @@ class ArmChecker(Checker):
         planner_starts: int = 1
         #: the warm start's seed (a problem's warm start is the same whatever the optimizer's seed).
         planner_seed: int = 0
-        #: more planning runs (the next seeds) while the shortest path is longer than ``detour`` times the
-        #: straight start-goal distance: a first path that winds (through a cage) is often several times longer
-        #: than another run's, and the families' fits of it collide (docs/manipulator.md).
+        #: more planning runs (other seeds) while none has found a path or the shortest is longer than ``detour``
+        #: times the straight start-goal distance: a first path that winds (through a cage) is often several
+        #: times longer than another run's, and the families' fits of it collide; and a run that finds nothing
+        #: within its time is often one seed's bad luck (docs/manipulator.md).
         planner_retries: int = 2
         #: see ``planner_retries``.
         detour: float = 2.0
