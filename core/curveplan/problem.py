@@ -299,9 +299,11 @@ class RouteProblem:
         # each flagged chord is refined by its own bound (at most the curve's: a B-spline's bends are in a few
         # knot spans), into R sub-chords with h^2 / 8 M_pj / R^2 <= delta_max; R = 1 tests the chord again
         # with its own, smaller, deviation
-        local = h * h / 8.0 * family.chord_acceleration_bounds(X[flagged.any(axis=1)], family.t[ends])
+        routes = flagged.any(axis=1)
+        local = family.chord_acceleration_bounds(X[routes], family.t[ends])
+        whole = bound[routes, None]  # where a chord's bound is not a number (NaN variables), the curve's
         local_all = np.zeros(flagged.shape)
-        local_all[flagged.any(axis=1)] = local
+        local_all[routes] = h * h / 8.0 * np.where(np.isfinite(local), np.minimum(local, whole), whole)
         refine = np.exp2(np.ceil(np.log2(np.maximum(np.sqrt(local_all / self.chord_budget), 1.0))))
         refine = np.minimum(refine, MAX_REFINEMENT).astype(int)
         for r in np.unique(refine[flagged]):
