@@ -234,6 +234,29 @@ def family_summary(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def against_ompl(rows: list[dict]) -> str:
+    """Per planner, run by run against OMPL's row of the same problem and seed: the median ratio of CPU seconds
+    and on how many runs it was no slower, and on the runs both verified how many of its routes were shorter
+    in joint space, and the medians of the parts of a curve run (fit and planning CPU seconds, search and
+    verification wall seconds)."""
+    ompl = {(r["problem"], r["seed"]): r for r in rows if r["planner"] == "ompl"}
+    lines = ["| planner | runs | CPU s / OMPL's (median) | no slower | both verified | shorter | fits CPU s | "
+             "planning CPU s | search s | verification s |", "|---" * 10 + "|"]
+    for planner in sorted({r["planner"] for r in rows} - {"ompl"}):
+        pairs = [(r, ompl[r["problem"], r["seed"]]) for r in rows
+                 if r["planner"] == planner and (r["problem"], r["seed"]) in ompl]
+        if not pairs:
+            continue
+        ratio = statistics.median(r["cpu_seconds"] / max(o["cpu_seconds"], 1e-9) for r, o in pairs)
+        both = [(r, o) for r, o in pairs if r["verified"] and o["verified"]]
+        parts = [f"{statistics.median(r[k] for r, _ in pairs if k in r):.2f}" if any(k in r for r, _ in pairs)
+                 else "-" for k in ("fit_seconds", "plan_seconds", "search_seconds", "verify_seconds")]
+        lines.append(f"| {planner} | {len(pairs)} | {ratio:.2f} | "
+                     f"{sum(r['cpu_seconds'] <= o['cpu_seconds'] for r, o in pairs)} | {len(both)} | "
+                     f"{sum(r['joint_length'] < o['joint_length'] for r, o in both)} | " + " | ".join(parts) + " |")
+    return "\n".join(lines)
+
+
 def throughput(robot: RobotModel) -> None:
     rng = np.random.default_rng(0)
     print("| scene | obstacles | sphere model us/config at N = 1, 10, 100, 1000, 10000 | fcl meshes ms/pose |")
@@ -297,7 +320,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.summarize:
         rows = [json.loads(line) for name in args.summarize for line in open(name) if line.strip()]
-        print(summary(rows), "", family_summary(rows), sep="\n")
+        print(summary(rows), "", family_summary(rows), "", against_ompl(rows), sep="\n")
         return
     if args.throughput or args.agreement:
         with threadpool_limits(1):
@@ -330,7 +353,7 @@ def main() -> None:
                     if args.jsonl:
                         with open(args.jsonl, "a") as out:
                             out.write(json.dumps(row) + "\n")
-    print(summary(rows), "", family_summary(rows), sep="\n")
+    print(summary(rows), "", family_summary(rows), "", against_ompl(rows), sep="\n")
 
 
 if __name__ == "__main__":
