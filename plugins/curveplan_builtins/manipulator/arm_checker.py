@@ -17,7 +17,9 @@ allowed pairs excepted).
   most epsilon times its reach (about 1e-5 m at the default tolerances): within ``verify_tau``'s slack but not
   added to it. The clearance reported is the spheres' smallest gap (metres) at the polyline's vertices.
 - **The warm start** (:meth:`ArmCollisionModel.plan_polylines`) is the batched RRT-Connect and shortcutting of
-  :mod:`.rrt_connect`, from the checker's own seed (a problem's warm start is computed once).
+  :mod:`.rrt_connect`, from the checker's own seed (a problem's warm start is computed once), planned again
+  where no path is found or the path winds (``planner_retries``, ``detour``), the spheres grown where the
+  meshes reject its paths (``cover_rounds``).
 - **Result fields** (:meth:`ArmCollisionModel.describe_route`): ``joint_names``, ``joint_path`` (the
   configurations at the points given, >= 200 along the curve) and ``end_effector_length`` (metres, the tip
   link's path through those points).
