@@ -77,11 +77,11 @@ def residual(family: Any, x: np.ndarray, polyline: np.ndarray) -> float:
     return float(np.sqrt(np.mean(cKDTree(curve).query(target)[0] ** 2)))
 
 
-def timing(path: str, save: str | None, against: str | None) -> None:
+def timing(path: str, save: str | None, against: str | None, together: bool = False) -> None:
     import scipy.optimize  # noqa: F401 (imported before the clock starts: the warm start imports both anyway)
     import scipy.spatial  # noqa: F401
 
-    from curveplan.fit import fit
+    from curveplan import fit as fitting
     from curveplan.warm_start import FIT_EVALUATIONS
 
     with open(path, "rb") as f:
@@ -98,9 +98,13 @@ def timing(path: str, save: str | None, against: str | None) -> None:
         family = _problem(name).family
         seconds, fits, residuals = [], [], []
         cpu = time.process_time()
-        for line in lines:
+        if together:  # one fit_all of the case's polylines, as the warm start fits them (a median of the mean)
             started = time.perf_counter()
-            fits.append(fit(family, line, FIT_EVALUATIONS))
+            fits = list(fitting.fit_all(family, lines, FIT_EVALUATIONS))
+            seconds = [(time.perf_counter() - started) / len(lines)] * len(lines)
+        for line in [] if together else lines:
+            started = time.perf_counter()
+            fits.append(fitting.fit(family, line, FIT_EVALUATIONS))
             seconds.append(time.perf_counter() - started)
         cpu = time.process_time() - cpu
         residuals = [residual(family, x, line) for x, line in zip(fits, lines)]
@@ -124,12 +128,14 @@ def main() -> None:
     parser.add_argument("--cases-file", default="/tmp/fit-cases.pkl")
     parser.add_argument("--save", help="write the fits and residuals to this pickle (time)")
     parser.add_argument("--against", help="compare with the fits another tree saved (time)")
+    parser.add_argument("--together", action="store_true",
+                        help="time: each case's polylines in one fit.fit_all (median s: the mean of one)")
     args = parser.parse_args()
     sys.path.insert(0, HERE)
     if args.what == "collect":
         collect(args.cases_file)
     else:
-        timing(args.cases_file, args.save, args.against)
+        timing(args.cases_file, args.save, args.against, args.together)
 
 
 if __name__ == "__main__":

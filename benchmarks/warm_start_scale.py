@@ -87,11 +87,11 @@ def _timed(module: Any, names: tuple[str, ...], spent: dict[str, float]) -> Iter
 
     def timer(name: str, call: Callable[..., Any]) -> Callable[..., Any]:
         def timed(*args: Any, **kwargs: Any) -> Any:
-            started = time.perf_counter()
+            started = time.process_time()  # CPU seconds (one BLAS thread: the process's own work)
             try:
                 return call(*args, **kwargs)
             finally:
-                spent[name] = spent.get(name, 0.0) + time.perf_counter() - started
+                spent[name] = spent.get(name, 0.0) + time.process_time() - started
                 spent[name + " calls"] = spent.get(name + " calls", 0) + 1
         return timed
 
@@ -116,28 +116,37 @@ def child(scene: str) -> dict[str, Any]:
     config = curveplan.load_config(_config(scene))
     problem = curveplan.build_problem(config)
     out: dict[str, Any] = {"scene": scene, "obstacles": len(config.scenario.obstacles)}
-    started = time.perf_counter()
+    wall = time.perf_counter()
+    started = time.process_time()  # CPU seconds, here and in _timed
     bound = problem.lower_bound
-    out["bound_s"] = time.perf_counter() - started
-    started = time.perf_counter()
+    out["bound_s"] = time.process_time() - started
+    started = time.process_time()
     paths = warm_start.start_paths(problem)
-    out["classes_s"] = time.perf_counter() - started
+    out["classes_s"] = time.process_time() - started
     out["paths"] = len(paths)
     spent: dict[str, float] = {}
     repair = "_repair" if hasattr(warm_start, "_repair") else "repair"
-    started = time.perf_counter()
-    with _timed(warm_start, ("fit", "wrap", repair), spent):
+    started = time.process_time()
+    with _timed(warm_start, ("fit", "fit_all", "wrap", repair), spent):
         found = warm_start.starts(problem)
-    out["starts_s"] = time.perf_counter() - started
-    out["fits_s"], out["wraps_s"], out["repairs_s"] = (spent.get(n, 0.0) for n in ("fit", "wrap", repair))
+    out["starts_s"] = time.process_time() - started
+    out["warm_wall_s"] = time.perf_counter() - wall
+    out["fits_s"] = spent.get("fit", 0.0) + spent.get("fit_all", 0.0)  # fit_all: the fits together (issue 22)
+    out["wraps_s"], out["repairs_s"] = (spent.get(n, 0.0) for n in ("wrap", repair))
     out["wraps"] = int(spent.get("wrap calls", 0))
     ev = problem.evaluate(found)
     out["starts"], out["free_starts"] = len(found), int(ev.feasible.sum())
     out["best_start"] = float(ev.length[ev.feasible].min() / bound) if ev.feasible.any() else None
     out["warm_s"] = out["bound_s"] + out["classes_s"] + out["starts_s"]
+    # the search's CPU seconds: the same optimizer once more on this problem, whose starts are cached
+    from curveplan.run import run_optimizer
+
+    started = time.process_time()
+    run_optimizer(problem, config.optimizers[0])
+    out["search_s"] = time.process_time() - started
     run = curveplan.run(config).runs[0]
     route = run.verified_route()
-    out["search_s"] = run.search_seconds + run.polish_seconds
+    out["search_wall_s"] = run.search_seconds + run.polish_seconds
     out["ratio"] = None if route is None else route["length"] / bound
     return out
 
@@ -223,7 +232,8 @@ def timing(cap: float, codes: list[str | None], scenes: tuple[str, ...]) -> None
     """Each scene with each tree in turn (the rows of one scene run back to back, under the same load)."""
     print(f"Made by `python benchmarks/warm_start_scale.py time --cap {cap:g}"
           f"{' --code ' + ','.join(c or '.' for c in codes) if codes != [None] else ''}`: one fresh process per "
-          "scene and tree; seconds.\n")
+          "scene and tree; CPU seconds (wall seconds of the warm start + bound and of the run's search in "
+          "brackets).\n")
     print("| scene | code | obstacles | lower bound | classes | fits | wraps (count) | repairs | warm start + bound "
           "| search (20 x 25) | warm start / search | ratio | starts (free) |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
@@ -237,7 +247,9 @@ def timing(cap: float, codes: list[str | None], scenes: tuple[str, ...]) -> None
             ratio = "-" if row["ratio"] is None else f"{row['ratio']:.4f}"
             print(f"| {scene} | {name} | {row['obstacles']} | {row['bound_s']:.3f} | {row['classes_s']:.3f} | "
                   f"{row['fits_s']:.3f} | {row['wraps_s']:.3f} ({row.get('wraps', '?')}) | {row['repairs_s']:.3f} | "
-                  f"{row['warm_s']:.3f} | {row['search_s']:.3f} | {row['warm_s'] / row['search_s']:.1f} | {ratio} | "
+                  f"{row['warm_s']:.3f} ({row['warm_wall_s']:.3f}) | "
+                  f"{row['search_s']:.3f} ({row['search_wall_s']:.3f}) | "
+                  f"{row['warm_s'] / row['search_s']:.1f} | {ratio} | "
                   f"{row['starts']} ({row['free_starts']}) |", flush=True)
 
 

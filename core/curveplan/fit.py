@@ -9,6 +9,7 @@ polynomial's own), any other keeps the default, :func:`least_squares_at`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -16,8 +17,8 @@ import numpy as np
 if TYPE_CHECKING:
     from .interfaces import PathFamily
 
-__all__ = ["fit", "least_squares_at", "fit_control_points", "arc_length_points", "shifted_copies", "FIT_POINTS",
-           "REPARAMETERIZATIONS"]
+__all__ = ["fit", "fit_all", "least_squares_at", "fit_control_points", "arc_length_points", "shifted_copies",
+           "FIT_POINTS", "REPARAMETERIZATIONS"]
 
 #: How many points of a polyline :func:`fit` fits the curve to.
 FIT_POINTS = 101
@@ -31,6 +32,9 @@ _NEWTON_FROM = 1e-4
 #: How many times as many points of the polyline as targets :func:`_strays` compares the curve with.
 _DENSE = 8
 
+#: The most entries (B c n d) of one evaluation of :func:`_each` (a group of fits' curves at their parameters).
+_EACH_ENTRIES = 2_000_000
+
 #: How many times :func:`fit` restarts a joint refinement from the targets' global foot points
 #: (:func:`_recovered`) at most.
 RECOVERIES = 5
@@ -38,7 +42,7 @@ RECOVERIES = 5
 
 def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray:
     """The decision variables (k,) of *family*'s curve closest to *polyline* (V, d), a route from the start
-    to the goal, in the least-squares sense; within the bounds.
+    to the goal, in the least-squares sense; within the bounds (:func:`fit_all` of the one polyline).
 
     The targets Q_i are the polyline's points at :data:`FIT_POINTS` equal shares of its arc length. First
     ``family.fit_at`` matches the curve's points at as many equally spaced parameters t to them (an exact
@@ -46,7 +50,7 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
     target are refined together, minimizing sum_i |C_x(u_i) - Q_i|^2 (x within the bounds, u in [0, 1], at
     most *evaluations* evaluations of the curve per refinement: :func:`_refine`, Levenberg-Marquardt on the
     Jacobian's block structure), each refinement restarted from the targets' global foot points while some
-    target has a nearer one (:func:`_descend`); from the start of :func:`_start` and, unless that fits every
+    target has a nearer one (:func:`_recovered`); from the start of :func:`_start` and, unless that fits every
     target, also from u = t; the better end (the smaller largest distance) is kept, and where its curve
     strays from the polyline between two targets (:func:`_strays`) a third start is tried. Refining u makes
     the fit independent of how the family parametrizes its curves, so a curve of the family sampled as a
@@ -54,9 +58,9 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
     to its target's foot (Hoschek's parameter correction), converges far more slowly.
 
     On the 132 polylines the warm start fits on docs/warm-start.md's 14 cases and among 100 circles this
-    takes 4.5x less CPU than scipy.optimize.least_squares' trf on the dense Jacobian did (3-11x per case; a
+    took 4.5x less CPU than scipy.optimize.least_squares' trf on the dense Jacobian did (3-11x per case; a
     median fit of 0.02-0.3 s where it was 0.1-1.5 s), every fit's sum of squares the same or lower
-    (docs/performance.md, "Fits").
+    (docs/performance.md, "Fits"); fitting a problem's polylines together (:func:`fit_all`) is cheaper again.
 
     With ``evaluations=0`` the fit stops at that start: linear least squares at fixed parameters, then a few
     re-parameterizations (:data:`REPARAMETERIZATIONS` rounds of :func:`_start`), some 5-20 ms for the linear
@@ -66,46 +70,146 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
 
     :raises ValueError: *polyline* is not (V, d) with V >= 2 finite points and a positive length.
     """
-    n = FIT_POINTS
+    return fit_all(family, [polyline], evaluations)[0]
+
+
+def fit_all(family: PathFamily, polylines: Sequence[Any], evaluations: int = 300) -> np.ndarray:
+    """:func:`fit` of each of *polylines* (M of them, each (V_i, d)): the decision variables (M, k), computed
+    together. Each step of the refinement is taken for every polyline still refining at once: one evaluation
+    of the family for all their trial points (each curve at its own parameters u: :class:`_Curves`), their
+    normal equations and damped steps stacked ((M, m, m) systems). A fit's own step costs tens of
+    microseconds of arithmetic and hundreds of Python's, so M fits together cost little more than the one
+    that takes the most steps (docs/performance.md, "Fits together"). Each polyline follows the path it
+    follows alone (the same trials, dampings and stops, up to rounding).
+
+    :raises ValueError: a polyline is not (V, d) with V >= 2 finite points and a positive length.
+    """
+    lines = list(polylines)
+    n, count = FIT_POINTS, len(lines)
     t = np.linspace(0.0, 1.0, n)
-    target = arc_length_points(polyline, t, family.scenario.dim)
     lower, upper = family.lower, family.upper
+    if count == 0:
+        return np.empty((0, family.n_var))
+    target = np.stack([arc_length_points(line, t, family.scenario.dim) for line in lines])  # (M, n, d)
     free = lower < upper  # least_squares wants lower < upper; a variable with lower == upper stays there
-    x0 = np.where(free, np.clip(family.fit_at(t, target), lower, upper), lower)
+
+    def matched(u: np.ndarray, chosen: np.ndarray) -> np.ndarray:  # family.fit_at's x at u, per polyline
+        return np.array([np.where(free, np.clip(family.fit_at(u, target[i]), lower, upper), lower)
+                         for i in chosen]).reshape(len(chosen), family.n_var)
+
+    x0 = matched(t, np.arange(count))
+    curves = _Curves(family, free, x0, t)
+    started = [_start(family, x0[i], t.copy(), target[i], free) for i in range(count)]
+    x, u = np.array([s[0] for s in started]), np.array([s[1] for s in started])
     if evaluations <= 0:
-        return np.clip(_start(family, x0, t.copy(), target, free)[0], lower, upper)
-
-    def joint(x: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        x, u = _descend(family, x, u, target, free, evaluations)
-        return float(np.abs(family.points(x[None], u)[0] - target).max()), x, u
-
+        return np.clip(x, lower, upper)
     # from the corrected start (_start) and, unless that fits every target to 1e-5 of the extent, also from
     # the plain one (targets at equal arc-length shares matched to equal steps of t); the better end wins:
-    # each start alone has cases where it ends in a poor local minimum
-    best = joint(*_start(family, x0, t.copy(), target, free))
-    if best[0] > 1e-5 * family.scenario.extent:
-        best = min(best, joint(x0, t), key=lambda r: r[0])
-    if best[0] > 1e-5 * family.scenario.extent and _strays(family, best[1], best[2], target, polyline):
-        # the curve leaves the polyline between two targets, unseen by them: also from the targets matched
-        # to parameters that move slowly at both ends (1 - cos(pi t)) / 2, as a clamped curve's do
-        slow = (1.0 - np.cos(np.pi * t)) / 2.0
-        start = np.where(free, np.clip(family.fit_at(slow, target), lower, upper), lower)
-        best = min(best, joint(start, slow), key=lambda r: r[0])
-    x = best[1]
-    return np.clip(x, lower, upper)
+    # each start alone has cases where it ends in a poor local minimum. Where the better end's curve leaves
+    # the polyline between two targets, unseen by them (_strays), also from the targets matched to
+    # parameters that move slowly at both ends (1 - cos(pi t)) / 2, as a clamped curve's do. The three are
+    # refined together (in as many rounds as the longest takes, not the sum of the three), the second and
+    # third used only where they would have been tried.
+    slow = (1.0 - np.cos(np.pi * t)) / 2.0
+    every = np.arange(count)
+    ends = _joint(curves, np.concatenate([x, x0, matched(slow, every)]),
+                  np.concatenate([u, np.tile(t, (count, 1)), np.tile(slow, (count, 1))]),
+                  np.concatenate([target, target, target]), free, evaluations)
+    best = tuple(part[:count] for part in ends)
+    far = 1e-5 * family.scenario.extent
+    again = np.flatnonzero(best[0] > far)
+    _keep_better(best, again, tuple(part[count:2 * count][again] for part in ends))
+    strays = np.array([i for i in np.flatnonzero(best[0] > far)
+                       if _strays(family, best[1][i], best[2][i], target[i], lines[i])], dtype=int)
+    _keep_better(best, strays, tuple(part[2 * count:][strays] for part in ends))
+    return np.clip(best[1], lower, upper)
 
 
-def _descend(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
-             evaluations: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_refine` from *x*, *u*, restarted from the targets' global foot points (:func:`_recovered`)
-    while some target has a nearer one, at most :data:`RECOVERIES` times."""
-    for _ in range(RECOVERIES + 1):
-        x, u = _refine(family, x, u, target, free, evaluations)
-        moved = _recovered(family, x, u, target)
-        if moved is None:
-            break
-        u = moved
-    return x, u
+def _joint(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
+           evaluations: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_refine` from *x* (M, k), *u* (M, n): each end's largest distance to its targets (M,), x, u."""
+    if len(x) == 0:
+        return np.empty(0), x, u
+    x, u = _refine(curves, x, u, target, free, evaluations)
+    return np.abs(curves.at(x, u) - target).max(axis=(1, 2), initial=0.0), x, u
+
+
+def _keep_better(best: tuple[np.ndarray, ...], chosen: np.ndarray, other: tuple[np.ndarray, ...]) -> None:
+    """Replace, in *best* (far (M,), x (M, k), u (M, n)), the fits *chosen* whose end in *other* (the same,
+    for the chosen ones) is nearer to the targets (strictly: on a tie the first start's end stays)."""
+    nearer = other[0] < best[0][chosen]
+    for kept, new in zip(best, other):
+        kept[chosen[nearer]] = new[nearer]
+
+
+class _Curves:
+    """The curves of B fits, each at its own parameters u (B, n), through *family*'s public methods: their
+    points or derivatives (:meth:`at`) and those with their derivatives by the free decision variables
+    (:meth:`slopes`).
+
+    ``family.points`` evaluates a population at one set of parameters. For a family whose curves are affine
+    in their decision variables (the Bezier, B-spline and polynomial: C_x(t) = C_mid(t) + sum_j (x_j - mid_j)
+    Phi_j(t)), k + 1 curves evaluated at all the fits' parameters together (B n of them) give every fit's
+    curve and its exact x-derivatives Phi_j: one call of k + 1 curves, where B fits' forward differences
+    would be B (m + 1). Whether the family is affine is checked, not assumed (:meth:`affine_for`): the
+    curves rebuilt from Phi at the given points must be the family's own. Any other family: each fit's
+    curve and its forward-difference copies at all B n parameters, each fit's own block kept (B times the
+    arithmetic, in groups of at most :data:`_EACH_ENTRIES` entries)."""
+
+    def __init__(self, family: PathFamily, free: np.ndarray, check: np.ndarray, t: np.ndarray) -> None:
+        self.family, self.free = family, free
+        span = family.upper - family.lower
+        self.mid, self.unit = (family.lower + family.upper) / 2.0, np.where(span > 0.0, span, 1.0)
+        self.basis = np.vstack([self.mid, self.mid + np.diag(self.unit)])  # (k + 1, k)
+        self.affine = False
+        self.affine = self.affine_for(check, t)
+
+    def affine_for(self, x: np.ndarray, t: np.ndarray) -> bool:
+        """Whether the curves of *x* (P, k) and of the bounds, rebuilt from Phi at *t*, are the family's own
+        (to 1e-9 of their size)."""
+        X = np.vstack([x, self.family.lower, self.family.upper])
+        own = self.family.points(X, t)
+        rebuilt = self._affine(X, np.tile(t, (len(X), 1)), 0)[0]
+        return bool(np.abs(rebuilt - own).max() <= 1e-9 * (1.0 + np.abs(own).max()))
+
+    def _affine(self, x: np.ndarray, u: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+        B, n = u.shape
+        at = u.ravel()
+        f = self.family
+        base = f.points(self.basis, at) if order == 0 else f.derivative(self.basis, at, order)
+        base = base.reshape(len(self.basis), B, n, -1)
+        phi = (base[1:] - base[0]) / self.unit[:, None, None, None]  # (k, B, n, d)
+        return base[0] + np.einsum("jbnd,bj->bnd", phi, x - self.mid), phi[self.free].transpose(1, 0, 2, 3)
+
+    def at(self, x: np.ndarray, u: np.ndarray, order: int = 0) -> np.ndarray:
+        """The *order*-th derivative (0: the points) (B, n, d) of each curve of *x* (B, k) at its *u* (B, n)."""
+        return self._affine(x, u, order)[0] if self.affine else self._each(x[:, None], u, order)[:, 0]
+
+    def slopes(self, x: np.ndarray, u: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`at` and its derivatives by the free variables (B, m, n, d): exact for an affine family,
+        else forward differences (:func:`shifted_copies`' steps)."""
+        if self.affine:
+            return self._affine(x, u, order)
+        m = int(self.free.sum())
+        h = 1e-7 * np.maximum(1.0, np.abs(x[:, self.free]))
+        population = np.repeat(x[:, None], m + 1, axis=1)  # x and its copies evaluated together
+        population[:, 1 + np.arange(m), np.flatnonzero(self.free)] += h
+        curves = self._each(population, u, order)
+        return curves[:, 0], (curves[:, 1:] - curves[:, :1]) / h[:, :, None, None]
+
+    def _each(self, X: np.ndarray, U: np.ndarray, order: int) -> np.ndarray:
+        """The curves X (B, c, k) (c of them per fit) each at its fit's U (B, n): (B, c, n, d)."""
+        B, c, k = X.shape
+        n, d = U.shape[1], self.family.scenario.dim
+        group = max(1, int(np.sqrt(_EACH_ENTRIES / max(1, c * n * d))))
+        out = np.empty((B, c, n, d))
+        for s in range(0, B, group):
+            g = min(group, B - s)
+            population, at = X[s:s + g].reshape(g * c, k), U[s:s + g].ravel()
+            f = self.family
+            curves = f.points(population, at) if order == 0 else f.derivative(population, at, order)
+            out[s:s + g] = curves.reshape(g, c, g, n, d)[np.arange(g), :, np.arange(g)]
+        return out
 
 
 def _strays(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, polyline: Any) -> bool:
@@ -128,11 +232,14 @@ def _strays(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray
     return bool(np.any(away > 2.0 * np.maximum(near[:-1], near[1:]) + spacing))
 
 
-def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
+def _refine(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
             evaluations: int) -> tuple[np.ndarray, np.ndarray]:
-    """The joint refinement of :func:`fit`: x (k,) and u (n,) minimizing sum_i |C_x(u_i) - Q_i|^2, the free x
-    within the bounds, u_1 ... u_(n-2) in [0, 1] (u_0 = 0 and u_(n-1) = 1 stay), from *x* and *u*, in at most
-    *evaluations* evaluations of the curve at trial points.
+    """The joint refinement of :func:`fit`, for B fits at once: each x (k,) and u (n,) of *x* (B, k), *u*
+    (B, n) minimizing sum_i |C_x(u_i) - Q_i|^2 over its targets (*target* (B, n, d)), the free x within the
+    bounds, u_1 ... u_(n-2) in [0, 1] (u_0 = 0 and u_(n-1) = 1 stay), in at most *evaluations* evaluations of
+    the curve at trial points per refinement; each fit, when its refinement stops, restarted from its
+    targets' global foot points while some target has a nearer one (:func:`_recovered`), at most
+    :data:`RECOVERIES` times (its u moved there once more after the last).
 
     Levenberg-Marquardt steps (the damping lambda times the largest diagonal entry of the normal matrix's
     x-block on the x and of its u-block on the u; lambda divided by 3 after a step that lowers the sum,
@@ -140,10 +247,12 @@ def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray
     crawled along a curved valley of one of gen/field-8's fits, 2.4% above trf's end after 3,000 evaluations,
     where this scaling reaches trf's end in 300) projected onto the bounds, a
     variable at or within 1e-9 of a bound that the gradient or the step pushes out of the box held there
-    for the step (:func:`_step`; Bertsekas' epsilon-active set). Stops when a step lowers the sum by at most
-    1e-12 of it or moves no variable by more than 1e-12 of its scale, or when no damping up to 1e12 lowers
-    it, unless it stopped at a saddle, which it leaves along the direction of negative curvature
-    (:func:`_escaped`) and goes on.
+    for the step (:func:`_step`; Bertsekas' epsilon-active set). A fit stops when a step lowers the sum by at
+    most 1e-12 of it or moves no variable by more than 1e-12 of its scale, or when no damping up to 1e12
+    lowers it, unless it stopped at a saddle, which it leaves along the direction of negative curvature
+    (:func:`_escaped`) and goes on. Every round tries one step of each fit still going (a fit whose step
+    failed tries its next damping in the next round, from the same normal equations), a restarted fit among
+    the others.
 
     Written here, not left to scipy.optimize.least_squares, for the Jacobian's structure, which least_squares
     cannot use (:func:`_normal_equations`): its trf took an SVD of the dense (d n) x (m + n - 2) Jacobian at
@@ -155,93 +264,133 @@ def _refine(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray
     (near a minimum, where Gauss-Newton converges only linearly for residuals as large as a polyline's corners
     leave) the normal matrix takes the residuals' curvature where that keeps it positive definite (Newton's
     method, which alone would be drawn to the saddle)."""
-    x, u = x.copy(), u.copy()
-    lower, upper = family.lower[free], family.upper[free]
-    r = family.points(x[None], u)[0] - target  # (n, d)
-    cost = float((r**2).sum())
-    lam, used, newton = 1e-3, 1, False
-    while used < evaluations and cost > 0.0:
-        gx, gu, Hxx, Hxu, Huu, descent = _normal_equations(family, x, u, r, free, (lower, upper), newton)
+    x, u, family = x.copy(), u.copy(), curves.family
+    bounds = (family.lower[free], family.upper[free])
+    r, cost = np.empty(target.shape), np.empty(len(x))
+    lam, used, newton = np.empty(len(x)), np.empty(len(x), dtype=int), np.empty(len(x), dtype=bool)
+    going, refines = np.zeros(len(x), dtype=bool), np.zeros(len(x), dtype=int)
+
+    def begin(chosen: np.ndarray) -> None:  # a refinement of the fits *chosen* from their x and u
+        r[chosen] = curves.at(x[chosen], u[chosen]) - target[chosen]
+        cost[chosen] = (r[chosen] ** 2).sum(axis=(1, 2))
+        lam[chosen], used[chosen], newton[chosen], refines[chosen] = 1e-3, 1, False, refines[chosen] + 1
+        going[chosen] = (used[chosen] < evaluations) & (cost[chosen] > 0.0)
+        again(chosen[~going[chosen]])
+
+    def again(stopped: np.ndarray) -> None:  # the fits whose refinement stopped: restarted where that pays
+        moved = [(j, _recovered(family, x[j], u[j], target[j])) for j in stopped]
+        for j, new in moved:
+            if new is not None:
+                u[j] = new
+        restart = np.array([j for j, new in moved if new is not None and refines[j] <= RECOVERIES], dtype=int)
+        if len(restart):
+            begin(restart)
+
+    begin(np.arange(len(x)))
+    while going.any():
+        i = np.flatnonzero(going)
+        gx, gu, Hxx, Hxu, Huu, descent, saddle = _normal_equations(curves, x[i], u[i], r[i], free, bounds, newton[i])
         # the damping's scale: the largest diagonal entry of each block, x and u (see the docstring)
-        scale_x = np.full(len(gx), max(1e-12, float(np.diag(Hxx).max(initial=0.0))))
-        scale_u = np.full(len(gu), max(1e-12, float(Huu.max())))
-        improved = done = False
-        while used < evaluations and lam <= 1e12:
-            # the u-block of the damped normal matrix is diagonal: eliminated, it leaves an m x m system
-            dx, du = _step(gx, gu, Hxx, Hxu, Huu + lam * scale_u, lam * scale_x, x[free], u, (lower, upper))
-            trial, trial_x, trial_u, trial_r = _trial(family, x, u, dx, du, target, free)
-            used += 1
-            if trial < cost:
-                moved = max(float(np.abs(trial_x - x).max()), float(np.abs(trial_u - u).max()))
-                done = cost - trial <= 1e-12 * cost or moved <= 1e-12 * (1.0 + float(np.abs(x).max()))
-                newton = newton or cost - trial <= _NEWTON_FROM * cost
-                x, u, r, cost, improved = trial_x, trial_u, trial_r, trial, True
-                lam = max(lam / 3.0, 1e-12)
-                break
-            lam *= 4.0
-        if not improved or done:
-            if descent is None:
-                break
-            left, spent = _escaped(family, x, u, target, free, descent, cost)
-            used += spent
+        scale_x = np.maximum(1e-12, np.diagonal(Hxx, axis1=1, axis2=2).max(axis=1, initial=0.0))
+        scale_u = np.maximum(1e-12, Huu.max(axis=1))
+        # the u-block of the damped normal matrix is diagonal: eliminated, it leaves an m x m system
+        dx, du = _step(gx, gu, Hxx, Hxu, Huu + (lam[i] * scale_u)[:, None],
+                       np.repeat((lam[i] * scale_x)[:, None], gx.shape[1], axis=1), x[i][:, free], u[i], bounds)
+        trial, trial_x, trial_u, trial_r = _trial(curves, x[i], u[i], dx, du, target[i], free)
+        used[i] += 1
+        before = cost[i]
+        better = trial < before
+        moved = np.maximum(np.abs(trial_x - x[i]).max(axis=1, initial=0.0), np.abs(trial_u - u[i]).max(axis=1))
+        done = better & ((before - trial <= 1e-12 * before)
+                         | (moved <= 1e-12 * (1.0 + np.abs(x[i]).max(axis=1, initial=0.0))))
+        newton[i] |= better & (before - trial <= _NEWTON_FROM * before)
+        step = i[better]
+        x[step], u[step], r[step], cost[step] = trial_x[better], trial_u[better], trial_r[better], trial[better]
+        lam[step] = np.maximum(lam[step] / 3.0, 1e-12)
+        lam[i[~better]] *= 4.0
+        ended = done | (~better & ((used[i] >= evaluations) | (lam[i] > 1e12)))
+        going[i[ended & ~saddle]] = False
+        for j in np.flatnonzero(ended & saddle):  # a saddle (rare): left along its negative curvature
+            left, spent = _escaped(curves, x[i[j]], u[i[j]], target[i[j]], free, (descent[0][j], descent[1][j]),
+                                   float(cost[i[j]]))
+            used[i[j]] += spent
             if left is None:
-                break
-            x, u, r, cost = left
-            lam, newton = 1e-3, False
+                going[i[j]] = False
+            else:
+                x[i[j]], u[i[j]], r[i[j]], cost[i[j]] = left
+                lam[i[j]], newton[i[j]] = 1e-3, False
+        going &= (used < evaluations) & (cost > 0.0)
+        again(i[~going[i]])
     return x, u
 
 
-def _escaped(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
+def _escaped(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
              descent: tuple[np.ndarray, np.ndarray], cost: float) -> tuple[tuple[Any, ...] | None, int]:
     """A point (x, u, residuals, sum) lower than *cost* along the direction *descent* (dx (m,), du (n,)) of a
     saddle's negative curvature or its opposite (the lower of the two, + on a tie), at the longest of the
-    steps 1, 1/4, 1/16 ... 4^-8 of it that lowers the sum, or None when none does; and the evaluations spent.
+    steps 1, 1/4, 1/16 ... 4^-8 of it that lowers the sum, or None when none does; and the evaluations spent
+    (two per step length tried up to that one: the 18 trials are evaluated together).
     Without it a saddle is left, or not, by rounding: the fits of demo/slalom's symmetric polylines ended at
     the symmetric saddle or in either mirror minimum as the order of a few floating-point operations went."""
     dx, du = descent
-    for k, step in enumerate(4.0 ** -np.arange(9)):
-        tried = [(*_trial(family, x, u, sign * step * dx, sign * step * du, target, free), sign)
-                 for sign in (1.0, -1.0)]
-        best = min(tried, key=lambda item: (item[0], -item[4]))
-        if best[0] < cost:
-            return (best[1], best[2], best[3], best[0]), 2 * (k + 1)
-    return None, 18
+    scale = (4.0 ** -np.arange(9)[:, None] * np.array([1.0, -1.0])).ravel()  # each step length, + then -
+    many = len(scale)
+    trial, tx, tu, tr = _trial(curves, np.repeat(x[None], many, axis=0), np.repeat(u[None], many, axis=0),
+                               scale[:, None] * dx, scale[:, None] * du, np.repeat(target[None], many, axis=0), free)
+    for k in range(0, many, 2):
+        pick = k if trial[k] <= trial[k + 1] else k + 1
+        if trial[pick] < cost:
+            return (tx[pick], tu[pick], tr[pick], float(trial[pick])), k + 2
+    return None, many
 
 
-def _trial(family: PathFamily, x: np.ndarray, u: np.ndarray, dx: np.ndarray, du: np.ndarray, target: np.ndarray,
-           free: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-    """The point x + dx (the free variables, clipped to their bounds), u + du (clipped to [0, 1]; du_0 =
-    du_(n-1) = 0) of :func:`_refine` and :func:`_escaped`: its sum of squares, x, u and residuals (n, d)."""
-    tx = x.copy()
-    tx[free] = np.clip(x[free] + dx, family.lower[free], family.upper[free])
+def _trial(curves: _Curves, x: np.ndarray, u: np.ndarray, dx: np.ndarray, du: np.ndarray, target: np.ndarray,
+           free: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The points x + dx (the free variables, clipped to their bounds), u + du (clipped to [0, 1]; du_0 =
+    du_(n-1) = 0) of :func:`_refine` and :func:`_escaped`, B of them (*x* (B, k), *u* (B, n), *dx* (B, m),
+    *du* (B, n), *target* (B, n, d)): their sums of squares (B,), x, u and residuals (B, n, d)."""
+    tx, lower, upper = x.copy(), curves.family.lower, curves.family.upper
+    tx[:, free] = np.clip(x[:, free] + dx, lower[free], upper[free])
     tu = np.clip(u + du, 0.0, 1.0)
-    tr = family.points(tx[None], tu)[0] - target
-    return float((tr**2).sum()), tx, tu, tr
+    tr = curves.at(tx, tu) - target
+    return (tr**2).sum(axis=(1, 2)), tx, tu, tr
 
 
 def _step(gx: np.ndarray, gu: np.ndarray, Hxx: np.ndarray, Hxu: np.ndarray, diagonal: np.ndarray,
           damping: np.ndarray, x: np.ndarray, u: np.ndarray,
           bounds: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The damped step (dx (m,), du (n,)) of :func:`_refine`: the normal equations with the u-block's diagonal
-    *diagonal* (H_uu plus its damping) eliminated, an m x m system (the Schur complement) with *damping* on
-    its diagonal. A variable at a bound that the step would push out of the box is held there and the step
-    solved again (at most three times): clipped afterwards, it would turn the step away from its descent."""
+    """The damped steps (dx (B, m), du (B, n)) of :func:`_refine`: each fit's normal equations with the
+    u-block's diagonal *diagonal* (H_uu plus its damping) eliminated, an m x m system (the Schur complement)
+    with *damping* on its diagonal. A variable at a bound that the step would push out of the box is held
+    there and the step solved again (at most three times): clipped afterwards, it would turn the step away
+    from its descent."""
     lower, upper = bounds
-    keep_x, keep_u = np.ones(len(x), bool), np.ones(len(u), bool)
+    keep_x, keep_u = np.ones(gx.shape, dtype=bool), np.ones(gu.shape, dtype=bool)
+    settled = np.zeros(len(gx), dtype=bool)
+    dx, du = np.zeros(gx.shape), np.zeros(gu.shape)
+    eye = np.eye(gx.shape[1])
     for _ in range(4):
-        H, C, g, e = Hxx * np.outer(keep_x, keep_x), Hxu * np.outer(keep_x, keep_u), gx * keep_x, gu * keep_u
-        schur = H + np.diag(damping) - (C / diagonal) @ C.T
-        try:
-            dx = np.linalg.solve(schur, C @ (e / diagonal) - g) * keep_x
-        except np.linalg.LinAlgError:
-            dx = np.linalg.lstsq(schur, C @ (e / diagonal) - g, rcond=None)[0] * keep_x
-        du = -(e + C.T @ dx) / diagonal * keep_u
-        out_x = keep_x & _pushed_out(x, dx, lower, upper)
-        out_u = keep_u & _pushed_out(u, du, 0.0, 1.0)
-        if not (out_x.any() or out_u.any()):
+        kx, ku = keep_x.astype(float), keep_u.astype(float)
+        C, g, e = Hxu * kx[:, :, None] * ku[:, None, :], gx * kx, gu * ku
+        schur = Hxx * kx[:, :, None] * kx[:, None, :] + damping[:, :, None] * eye - (C / diagonal[:, None, :]) @ C.mT
+        step = _solve(schur, (C @ (e / diagonal)[..., None])[..., 0] - g) * kx
+        back = -(e + (C.mT @ step[..., None])[..., 0]) / diagonal * ku
+        dx[~settled], du[~settled] = step[~settled], back[~settled]
+        out_x = keep_x & _pushed_out(x, step, lower, upper) & ~settled[:, None]
+        out_u = keep_u & _pushed_out(u, back, 0.0, 1.0) & ~settled[:, None]
+        settled |= ~(out_x.any(axis=1) | out_u.any(axis=1))
+        if settled.all():
             break
         keep_x, keep_u = keep_x & ~out_x, keep_u & ~out_u
     return dx, du
+
+
+def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """x (B, m) with matrix (B, m, m) @ x = rhs (B, m); the least-squares solution where a matrix is singular."""
+    try:
+        return np.linalg.solve(matrix, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        return np.array([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(matrix, rhs)]).reshape(rhs.shape)
 
 
 def _pushed_out(v: np.ndarray, step: np.ndarray, lower: Any, upper: Any) -> np.ndarray:
@@ -252,47 +401,73 @@ def _pushed_out(v: np.ndarray, step: np.ndarray, lower: Any, upper: Any) -> np.n
     return ((v <= lower + margin) & (step < 0.0)) | ((v >= upper - margin) & (step > 0.0))
 
 
-def _normal_equations(family: PathFamily, x: np.ndarray, u: np.ndarray, r: np.ndarray, free: np.ndarray,
-                      bounds: tuple[np.ndarray, np.ndarray], newton: bool) -> tuple[Any, ...]:
-    """The gradient (g_x (m,), g_u (n,)) and normal matrix (H_xx (m, m), H_xu (m, n), the diagonal H_uu (n,))
-    of sum_i |r_i|^2 / 2 at x, u with the residuals *r* (n, d), for :func:`_refine`.
+def _normal_equations(curves: _Curves, x: np.ndarray, u: np.ndarray, r: np.ndarray, free: np.ndarray,
+                      bounds: tuple[np.ndarray, np.ndarray], newton: np.ndarray) -> tuple[Any, ...]:
+    """The gradients (g_x (B, m), g_u (B, n)) and normal matrices (H_xx (B, m, m), H_xu (B, m, n), the
+    diagonal H_uu (B, n)) of sum_i |r_i|^2 / 2 at each fit's x (B, k), u (B, n) with the residuals *r*
+    (B, n, d), for :func:`_refine`; and the direction (dx (B, m), du (B, n)) of a saddle's negative
+    curvature, where *saddle* (B,) says there is one.
 
-    The Jacobian is [A | T]: A (d n, m) the points' derivatives by the m free x (forward differences, one
-    population of shifted copies), T block-diagonal, target i's d rows depending on u_i alone through the
-    tangent t_i = C'(u_i); so H_uu is the diagonal |t_i|^2 and H_xu's column i is A_i^T t_i. The ends' u and
-    the variables held at a bound (there, with the gradient pointing out of the box) get zero rows and
-    columns. With *newton*, the residuals' curvature is added where it keeps the Schur complement of H_uu
-    positive definite: r_i . C''(u_i) to H_uu and r_i . dC'(u_i)/dx to H_xu (exact for a family linear in x,
-    whose d^2 C / dx^2 is zero: the Bezier, B-spline and polynomial; the Gauss-Newton part otherwise)."""
+    The Jacobian is [A | T]: A (d n, m) the points' derivatives by the m free x (:meth:`_Curves.slopes`:
+    exact for an affine family, else forward differences), T block-diagonal, target i's d rows depending on
+    u_i alone through the tangent t_i = C'(u_i); so H_uu is the diagonal |t_i|^2 and H_xu's column i is
+    A_i^T t_i. The ends' u and the variables held at a bound (there, with the gradient pointing out of the
+    box) get zero rows and columns. Where *newton*, the residuals' curvature is added where it keeps the
+    Schur complement of H_uu positive definite: r_i . C''(u_i) to H_uu and r_i . dC'(u_i)/dx to H_xu (exact
+    for a family linear in x, whose d^2 C / dx^2 is zero: the Bezier, B-spline and polynomial; the
+    Gauss-Newton part otherwise)."""
     lower, upper = bounds
-    copies, h = shifted_copies(x, free)
-    population = np.concatenate([x[None], copies])  # x and its copies evaluated together: one basis each
-    points = family.points(population, u)
-    A = (points[1:] - points[0]) / h[:, None, None]  # (m, n, d)
-    speeds = family.derivative(population, u, 1)
-    tangent = speeds[0].copy()
-    tangent[[0, -1]] = 0.0  # u_0 = 0 and u_(n-1) = 1 stay: the curve's ends are the polyline's
-    gx, gu = np.einsum("jnd,nd->j", A, r), (tangent * r).sum(axis=1)
-    hold_x, hold_u = _pushed_out(x[free], -gx, lower, upper), _pushed_out(u, -gu, 0.0, 1.0)
+    B, m = len(x), int(free.sum())
+    A = curves.slopes(x, u, 0)[1].copy()  # (B, m, n, d)
+    speed, turned = curves.slopes(x, u, 1)
+    tangent = speed.copy()
+    tangent[:, [0, -1]] = 0.0  # u_0 = 0 and u_(n-1) = 1 stay: the curve's ends are the polyline's
+    gx, gu = np.einsum("bjnd,bnd->bj", A, r), (tangent * r).sum(axis=2)
+    hold_x, hold_u = _pushed_out(x[:, free], -gx, lower, upper), _pushed_out(u, -gu, 0.0, 1.0)
     A[hold_x], tangent[hold_u], gx[hold_x], gu[hold_u] = 0.0, 0.0, 0.0, 0.0
-    Hxx, Hxu, Huu = np.einsum("jnd,lnd->jl", A, A), np.einsum("jnd,nd->jn", A, tangent), (tangent**2).sum(axis=1)
-    descent = None
-    if newton:
-        moving = Huu > 0.0
-        bent = Huu + np.where(moving, (family.derivative(x[None], u, 2)[0] * r).sum(axis=1), 0.0)
-        turned = (speeds[1:] - speeds[0]) / h[:, None, None]
-        cross = Hxu + np.where(moving & ~hold_x[:, None], np.einsum("jnd,nd->jn", turned, r), 0.0)
-        if np.all(bent[moving] > 0.0):
-            keep = np.ix_(~hold_x, ~hold_x)
-            schur = (Hxx - (cross[:, moving] / bent[moving]) @ cross[:, moving].T)[keep]
-            values, vectors = np.linalg.eigh(schur)
-            if values[0] > 0.0:
-                Hxu, Huu = cross, bent
-            elif values[0] < -1e-9 * np.abs(values).max():  # a saddle: its direction of negative curvature
-                dx = np.zeros(len(gx))
-                dx[~hold_x] = vectors[:, 0] * np.sign(vectors[np.abs(vectors[:, 0]).argmax(), 0])
-                descent = (dx, np.where(moving, -(cross.T @ dx) / np.where(moving, bent, 1.0), 0.0))
-    return gx, gu, Hxx, Hxu, Huu, descent
+    Hxx, Hxu = np.einsum("bjnd,blnd->bjl", A, A), np.einsum("bjnd,bnd->bjn", A, tangent)
+    Huu = (tangent**2).sum(axis=2)
+    descent, saddle = (np.zeros((B, m)), np.zeros(u.shape)), np.zeros(B, dtype=bool)
+    w = np.flatnonzero(newton)
+    if len(w):
+        moving, held = Huu[w] > 0.0, hold_x[w]
+        bent = Huu[w] + np.where(moving, (curves.at(x[w], u[w], 2) * r[w]).sum(axis=2), 0.0)
+        cross = Hxu[w] + np.where(moving[:, None, :] & ~held[:, :, None],
+                                  np.einsum("bjnd,bnd->bjn", turned[w], r[w]), 0.0)
+        curved = np.where(moving, bent > 0.0, True).all(axis=1)
+        safe = np.where(moving, bent, 1.0)
+        part = np.where(moving[:, None, :], cross, 0.0)
+        values, vectors, lowest, largest = _held_eigh(Hxx[w] - (part / safe[:, None, :]) @ part.mT, held)
+        positive = curved & (lowest > 0.0)
+        Hxu[w[positive]], Huu[w[positive]] = cross[positive], bent[positive]
+        found = np.flatnonzero(curved & (lowest < -1e-9 * largest))  # a saddle: its direction of negative curvature
+        if len(found):
+            dx = np.where(held[found], 0.0, vectors[found, :, 0])
+            dx *= np.sign(dx[np.arange(len(found)), np.abs(dx).argmax(axis=1)])[:, None]
+            descent[0][w[found]] = dx
+            descent[1][w[found]] = np.where(moving[found], -np.einsum("bjn,bj->bn", cross[found], dx) / safe[found],
+                                            0.0)
+            saddle[w[found]] = True
+    return gx, gu, Hxx, Hxu, Huu, descent, saddle
+
+
+def _held_eigh(schur: np.ndarray, held: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The eigen-decomposition of each matrix of *schur* (B, m, m) without the rows and columns *held* (B, m):
+    eigenvalues (B, m) and vectors (B, m, m) (the first ones those of the kept rows, in order), and each kept
+    matrix's lowest and largest absolute eigenvalue (B,) (the lowest +inf where every row is held).
+
+    The held rows and columns are replaced by a diagonal entry above every eigenvalue of the rest (twice
+    the sum of the absolute entries, more than Gershgorin's bound), so that one stacked ``eigh`` serves
+    matrices of different sizes: their eigenvalues come after the kept matrix's, its own unchanged."""
+    diagonal = np.arange(schur.shape[1])
+    kept = np.where(held[:, :, None] | held[:, None, :], 0.0, schur)
+    above = 2.0 * np.abs(kept).sum(axis=(1, 2)) + 1.0
+    kept[:, diagonal, diagonal] = np.where(held, above[:, None], kept[:, diagonal, diagonal])
+    values, vectors = np.linalg.eigh(kept)
+    size = (~held).sum(axis=1)
+    top = values[np.arange(len(values)), np.maximum(size - 1, 0)]
+    lowest = np.where(size > 0, values[:, 0], np.inf)
+    return values, vectors, lowest, np.where(size > 0, np.maximum(np.abs(values[:, 0]), np.abs(top)), 0.0)
 
 
 def _recovered(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray) -> np.ndarray | None:

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from .fit import fit
+from .fit import fit, fit_all
 from .polish import initial_simplex
 from .scenario import Scenario
 from .shortest_path import ShortestPath, scenario_visibility, shortest_paths
@@ -92,7 +92,8 @@ def starts(problem: RouteProblem) -> np.ndarray:
     shortest polyline of :func:`start_paths` (up to :data:`HOMOTOPY_CLASSES` distinct homotopy classes for the
     required clearance plus each of :data:`START_MARGINS` of the extent, then for the clearance alone) the
     family's fit (:func:`curveplan.fit.fit`: linear least squares at fixed parameters, a few
-    re-parameterizations, then at most :data:`FIT_EVALUATIONS` evaluations of the joint refinement), and its
+    re-parameterizations, then at most :data:`FIT_EVALUATIONS` evaluations of the joint refinement; all the
+    polylines fitted together, :func:`curveplan.fit.fit_all`), and its
     wrap (:func:`~curveplan.wrap.wrap`, the shortest curve that passes the polyline's bends on their outer
     side) where the wrap pays (:func:`_wraps`); the colliding ones repaired, shortest first, within
     :data:`REPAIR_BUDGET` evaluations in all. Ordered collision-free first, shortest first; a start equal to
@@ -130,11 +131,10 @@ def starts(problem: RouteProblem) -> np.ndarray:
         return straight
     if planned is None:
         paths = start_paths(problem)
-        fits = np.array([fit(family, p.polyline, FIT_EVALUATIONS) for p in paths]).reshape(len(paths), problem.n_var)
+        fits = fit_all(family, [p.polyline for p in paths], FIT_EVALUATIONS)
         out = np.concatenate([fits, _wraps(problem, paths, fits)])
     else:  # no wraps: they pass a plane's obstacles on their outer side
-        out = np.array([fit(family, line, PLANNED_FIT_EVALUATIONS) for line in planned])
-        out = out.reshape(len(planned), problem.n_var)
+        out = fit_all(family, list(planned), PLANNED_FIT_EVALUATIONS)
     out = out[np.sort(np.unique(out, axis=0, return_index=True)[1])]
     ev = problem.evaluate(out)
     # the colliding ones moved out of the obstacles, shortest first, while the repairs' budget lasts
