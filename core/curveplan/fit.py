@@ -99,8 +99,7 @@ def fit_all(family: PathFamily, polylines: Sequence[Any], evaluations: int = 300
 
     x0 = matched(t, np.arange(count))
     curves = _Curves(family, free, x0, t)
-    started = [_start(family, x0[i], t.copy(), target[i], free) for i in range(count)]
-    x, u = np.array([s[0] for s in started]), np.array([s[1] for s in started])
+    x, u = _start(curves, x0, np.tile(t, (count, 1)), target, free)
     if evaluations <= 0:
         return np.clip(x, lower, upper)
     # from the corrected start (_start) and, unless that fits every target to 1e-5 of the extent, also from
@@ -278,7 +277,7 @@ def _refine(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, f
         again(chosen[~going[chosen]])
 
     def again(stopped: np.ndarray) -> None:  # the fits whose refinement stopped: restarted where that pays
-        moved = [(j, _recovered(family, x[j], u[j], target[j])) for j in stopped]
+        moved = list(zip(stopped, _recovered(curves, x[stopped], u[stopped], target[stopped])))
         for j, new in moved:
             if new is not None:
                 u[j] = new
@@ -470,9 +469,10 @@ def _held_eigh(schur: np.ndarray, held: np.ndarray) -> tuple[np.ndarray, np.ndar
     return values, vectors, lowest, np.where(size > 0, np.maximum(np.abs(values[:, 0]), np.abs(top)), 0.0)
 
 
-def _recovered(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray) -> np.ndarray | None:
-    """The parameters *u* (n,) with each target whose nearest point on the curve of *x* (among 2,001 points at
-    equally spaced t, by a k-d tree) is nearer than its point at u_i moved there; None when there is none.
+def _recovered(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray) -> list[np.ndarray | None]:
+    """For each fit of *x* (S, k), *u* (S, n), *target* (S, n, d): its parameters u with each target whose
+    nearest point on the curve (among 2,001 points at equally spaced t, by a k-d tree) is nearer than its
+    point at u_i moved there; None when there is none.
 
     The joint refinement moves each u_i only down its own target's distance, so a u_i that starts on the wrong
     side of a bend stays at a local foot point, and x with it (a polynomial of the paper's kind fitted 0.26
@@ -480,48 +480,58 @@ def _recovered(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndar
     foot points leaves such minima."""
     from scipy.spatial import cKDTree
 
+    if len(x) == 0:
+        return []
     grid = np.linspace(0.0, 1.0, 2001)
-    near, index = cKDTree(family.points(x[None], grid)[0]).query(target)
-    now = np.sqrt(((family.points(x[None], u)[0] - target) ** 2).sum(axis=1))
-    better = near < now * (1.0 - 1e-3) - 1e-9 * family.scenario.extent
-    better[0] = better[-1] = False
-    if not better.any():
-        return None
-    return np.where(better, grid[index], u)
+    dense = curves.family.points(x, grid)  # (S, 2001, d): the fits' curves in one call
+    now = np.sqrt(((curves.at(x, u) - target) ** 2).sum(axis=2))
+    out: list[np.ndarray | None] = []
+    for j in range(len(x)):  # one k-d tree per curve
+        near, index = cKDTree(dense[j]).query(target[j])
+        better = near < now[j] * (1.0 - 1e-3) - 1e-9 * curves.family.scenario.extent
+        better[0] = better[-1] = False
+        out.append(np.where(better, grid[index], u[j]) if better.any() else None)
+    return out
 
 
-def _start(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray,
+def _start(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray,
            free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The joint refinement's starting point: a few rounds from *x*, each trying two sets of parameters u (the
-    targets' nearest points on the curve, by a k-d tree over 2,001 of its points, kept in order along it:
-    Hoschek's correction; and the parameters at the targets' arc-length shares of the curve), fitting x at
-    each; the best residual so far is kept and the next round starts from it.
+    """The joint refinement's starting points (x (M, k), u (M, n)) of the fits of *x*, *u*, *target*
+    (M, n, d): a few rounds from *x*, each trying two sets of parameters u (the targets' nearest points on
+    the curve, by a k-d tree over 2,001 of its points, kept in order along it: Hoschek's correction; and the
+    parameters at the targets' arc-length shares of the curve), fitting x at each; the best residual so far
+    is kept and the next round starts from it.
 
     Without it the refinement starts from targets at equal arc-length shares matched to equally spaced t,
     which for a curve whose speed varies a lot (a wiggly polynomial, control points bunched together) is far
     from the answer and ended in poor local minima at the bounds."""
     from scipy.spatial import cKDTree
 
+    family = curves.family
     grid = np.linspace(0.0, 1.0, 2001)
     lower, upper = family.lower, family.upper
 
-    def error(x: np.ndarray, u: np.ndarray) -> float:
-        return float(((family.points(x[None], u)[0] - target) ** 2).sum())
+    def error(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return ((curves.at(x, u) - target) ** 2).sum(axis=(1, 2))
 
-    shares = np.linspace(0.0, 1.0, len(target))  # the targets' arc-length shares (see fit)
-    best = (error(x, u), x, u)
+    shares = np.linspace(0.0, 1.0, target.shape[1])  # the targets' arc-length shares (see fit)
+    best = [error(x, u), x.copy(), u.copy()]
     for _ in range(REPARAMETERIZATIONS):
-        curve = family.points(x[None], grid)[0]
-        walked = np.concatenate([[0.0], np.cumsum(np.sqrt((np.diff(curve, axis=0) ** 2).sum(axis=1)))])
-        candidates = [np.maximum.accumulate(grid[cKDTree(curve).query(target)[1]])]
-        if walked[-1] > 0.0:
-            candidates.append(np.interp(shares, walked / walked[-1], grid))  # the same shares on the curve
-        for u in candidates:
-            u[0], u[-1] = 0.0, 1.0
-            fitted = np.where(free, np.clip(family.fit_at(u, target, x), lower, upper), lower)
-            best = min(best, (error(fitted, u), fitted, u), key=lambda item: item[0])
-        x = best[1]
-    return best[1].copy(), best[2].copy()
+        curve = family.points(x, grid)  # (M, 2001, d)
+        walked = np.concatenate([np.zeros((len(x), 1)),
+                                 np.cumsum(np.sqrt((np.diff(curve, axis=1) ** 2).sum(axis=2)), axis=1)], axis=1)
+        nearest = np.array([grid[cKDTree(c).query(q)[1]] for c, q in zip(curve, target)])
+        moving = walked[:, -1] > 0.0
+        along = np.array([np.interp(shares, w / w[-1], grid) if w[-1] > 0.0 else shares for w in walked])
+        for u, tried in ((np.maximum.accumulate(nearest, axis=1), np.ones(len(x), dtype=bool)), (along, moving)):
+            u[:, 0], u[:, -1] = 0.0, 1.0
+            fitted = np.array([np.where(free, np.clip(family.fit_at(u[i], target[i], x[i]), lower, upper), lower)
+                               for i in range(len(x))])
+            lower_error = tried & (error(fitted, u) < best[0])  # a tie keeps the earlier
+            for kept, new in zip(best, (error(fitted, u), fitted, u)):
+                kept[lower_error] = new[lower_error]
+        x = best[1].copy()
+    return best[1], best[2]
 
 
 def least_squares_at(family: PathFamily, t: np.ndarray, target: np.ndarray,
