@@ -1,6 +1,7 @@
 """curveplan.fit.fit: a curve of each family, sampled as a polyline, is fitted back to its own decision
 variables; a straight polyline gives the straight curve; fits stay in the bounds; the generic least-squares
-default agrees with the linear families' exact solves."""
+default agrees with the linear families' exact solves; polylines fitted together (fit_all) are each fitted
+as alone, for a family affine in its variables and for one that is not."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from curveplan import PathFamily, Scenario
-from curveplan.fit import fit
+from curveplan.fit import fit, fit_all
 from curveplan_builtins.paths.bezier import Bezier
 from curveplan_builtins.paths.bspline import BSplinePath
 from curveplan_builtins.paths.polynomial import Polynomial
@@ -25,6 +26,24 @@ class GenericBezier(Bezier):
 
     name = "generic-bezier"
     _fit = PathFamily._fit
+
+
+class WarpedBezier(Bezier):
+    """A cubic Bezier whose control points are a smooth, monotone, non-affine function of its decision
+    variables (c = x + (x - 5)^2 / 50 on each coordinate), with the contract's generic fit: the fits take
+    forward differences, not the affine families' exact slopes."""
+
+    name = "warped-bezier"
+    _fit = PathFamily._fit
+
+    def _warped(self, params: np.ndarray) -> np.ndarray:
+        return params + (params - 5.0) ** 2 / 50.0
+
+    def _points(self, params: np.ndarray, t: np.ndarray | None) -> np.ndarray:
+        return super()._points(self._warped(params), t)
+
+    def _derivative(self, params: np.ndarray, t: np.ndarray | None, order: int) -> np.ndarray:
+        return super()._derivative(self._warped(params), t, order)
 
 
 FAMILIES = {
@@ -146,3 +165,29 @@ def test_bad_polylines_are_refused() -> None:
                          ([[1.0, np.nan], [2.0, 3.0]], "finite"), ([[1.0, 2.0], [1.0, 2.0]], "no length")):
         with pytest.raises(ValueError, match=message):
             fit(family, bad)
+
+
+@pytest.mark.parametrize("name", ["bezier", "bspline-6", "polynomial", "warped-bezier"])
+def test_polylines_fitted_together_are_each_fitted_back_to_itself(name) -> None:
+    """Two curves of the family sampled as polylines (with one more that has sharp bends, which takes
+    other steps and restarts) and fitted together: each fit is its curve again (Hausdorff distance, shapely's,
+    within a thousandth of the diagonal), and each is the fit of its polyline alone, to 1e-6 of the range."""
+    family = WarpedBezier(SCENE, Bezier.Options(degree=3), samples=201) if name == "warped-bezier" else FAMILIES[name]()
+    fine = np.linspace(0.0, 1.0, 4001)
+    rng = np.random.default_rng(3)
+    curves = [_moderate(family, rng.uniform(-1.0, 1.0, 12)) for _ in range(2)]
+    polylines = [family.points(x, fine)[0] for x in curves] + [np.array([SCENE.start, (2.0, 7.0), (8.0, 3.0),
+                                                                          SCENE.goal])]
+    together = fit_all(family, polylines)
+    assert together.shape == (3, family.n_var)
+    check = fine[::2]
+    for x, fitted in zip(curves, together):
+        gap = shapely.hausdorff_distance(shapely.LineString(family.points(x, check)[0]),
+                                         shapely.LineString(family.points(fitted, check)[0]))
+        assert gap < 1e-3 * SCENE.extent
+    alone = np.array([fit(family, line) for line in polylines])
+    np.testing.assert_allclose(together, alone, atol=1e-6 * np.max(family.upper - family.lower))
+
+
+def test_no_polylines_give_no_fits() -> None:
+    assert fit_all(FAMILIES["bezier"](), []).shape == (0, 4)
