@@ -125,7 +125,7 @@ def child(scene: str) -> dict[str, Any]:
     out["classes_s"] = time.process_time() - started
     out["paths"] = len(paths)
     spent: dict[str, float] = {}
-    repair = "_repair" if hasattr(warm_start, "_repair") else "repair"
+    repair = next(name for name in ("_repairs", "_repair", "repair") if hasattr(warm_start, name))
     started = time.process_time()
     with _timed(warm_start, ("fit", "fit_all", "wrap", repair), spent):
         found = warm_start.starts(problem)

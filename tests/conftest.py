@@ -74,8 +74,9 @@ _FITS: dict[tuple[Any, ...], np.ndarray] = {}
 
 @pytest.fixture
 def shared_fits(monkeypatch):
-    """The warm start's fits (:func:`curveplan.fit.fit` as :mod:`curveplan.warm_start` calls it) computed once
-    per worker for each family and polyline; returns that fit. A fit is a deterministic function of the family
+    """The warm start's fits (:func:`curveplan.fit.fit` and :func:`~curveplan.fit.fit_all` as
+    :mod:`curveplan.warm_start` calls them) computed once per worker for each family and polyline (or list of
+    polylines); returns the one-polyline fit. A fit is a deterministic function of the family
     (its class, scenario and options) and the polyline alone, and it is most of a warm start's cost (0.1-0.4 s
     each, 16 or more per problem), so tests that build the same problem again (paper/combination-1 in four
     tests of two modules, kept on one worker by their xdist group "combination-1") fit its polylines once. Not
@@ -97,7 +98,18 @@ def shared_fits(monkeypatch):
             _FITS[key] = real(family, polyline, *args, **kwargs)
         return _FITS[key].copy()
 
+    real_all = warm_start.fit_all
+
+    def cached_all(family: Any, polylines: Any, evaluations: int = 300) -> np.ndarray:  # the fits together
+        lines = [np.asarray(p, dtype=float) for p in polylines]
+        key = (type(family), family.scenario, repr(family.options), tuple((p.shape, p.tobytes()) for p in lines),
+               repr(evaluations))
+        if key not in _FITS:
+            _FITS[key] = real_all(family, lines, evaluations)
+        return _FITS[key].copy()
+
     monkeypatch.setattr(warm_start, "fit", cached)
+    monkeypatch.setattr(warm_start, "fit_all", cached_all)
     return cached
 
 

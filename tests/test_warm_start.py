@@ -196,3 +196,61 @@ def test_a_free_fit_is_kept_as_it_is() -> None:
     X = np.random.default_rng(0).uniform(problem.lower, problem.upper, (200, problem.n_var))
     free = X[np.flatnonzero(problem.evaluate(X).feasible)[0]]
     np.testing.assert_array_equal(repair(problem, free), free)
+
+
+def test_the_repairs_together_are_the_repairs_one_by_one() -> None:
+    """warm_start's repairs of colliding fits advanced together give, fit for fit and evaluation for
+    evaluation, what scipy's bounded Nelder-Mead gives one fit after the other within the same budget (each
+    fit min(30, what the earlier ones left), stopped at its first violation-free point): paper/combination-2's
+    fits, some repaired in a few evaluations, some not within theirs, and the last ones left as they are."""
+    from scipy.optimize import minimize
+
+    from curveplan import warm_start
+    from curveplan.polish import initial_simplex
+
+    problem = curveplan.build_problem({"scenario": {"name": "paper/combination-2"},
+                                       "optimizer": {"name": "gwo", "init": "shortest-path"}})
+    fits = warm_start.fit_all(problem.family, [p.polyline for p in start_paths(problem)], evaluations=0)
+    ev = problem.evaluate(fits)
+    X = fits[np.flatnonzero(~ev.feasible)[np.argsort(ev.length[~ev.feasible], kind="stable")]]
+    lower, upper, each, budget = problem.lower, problem.upper, 30, 120
+
+    class Repaired(Exception):
+        pass
+
+    def one_by_one(x0: np.ndarray, allowance: int) -> tuple[np.ndarray, int]:
+        best, spent = [np.inf, x0], [0]
+
+        def share(x: np.ndarray) -> float:
+            if spent[0] and np.array_equal(x, x0):
+                return first
+            x = np.clip(x, lower, upper)
+            spent[0] += 1
+            violated = problem.violations(x[None])[0]
+            value = float(violated.any(axis=0).mean() + violated.any(axis=1).mean())
+            if value < best[0]:
+                best[:] = value, x
+            if value == 0.0:
+                raise Repaired
+            return value
+
+        try:
+            first = share(x0)
+            minimize(share, x0, method="Nelder-Mead", bounds=list(zip(lower, upper)),
+                     options={"maxfev": allowance - 1, "initial_simplex": initial_simplex(x0, lower, upper),
+                              "xatol": 0.0, "fatol": 0.0})
+        except Repaired:
+            pass
+        return best[1], spent[0]
+
+    expected, left, repaired, capped = X.copy(), budget, 0, 0
+    for i, x in enumerate(X):
+        if left <= 0:
+            break
+        expected[i], used = one_by_one(x, min(each, left))
+        left, repaired = left - used, repaired + int(problem.evaluate(expected[i][None]).feasible[0])
+        capped += used == each - 1  # its allowance spent (Nelder-Mead asks for the start again, not evaluated)
+    together, spent = warm_start._repairs(problem, X, each, budget)
+    assert 0 < repaired < len(X) and capped and left <= 0 and np.array_equal(expected[-1], X[-1])
+    np.testing.assert_array_equal(together, expected)
+    assert spent == budget - left

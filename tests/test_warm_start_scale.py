@@ -99,7 +99,7 @@ def test_the_repairs_keep_to_their_budget(monkeypatch, shared_fits) -> None:
     problem = _combination_1()
     warm_start.start_paths(problem)  # the classes (which evaluate nothing) before counting
     counted, repairing = [0], [False]
-    violations, repair = problem.violations, warm_start._repair
+    violations, repair = problem.violations, warm_start._repairs
 
     def counting(params: Any, test: str | None = None) -> np.ndarray:
         counted[0] += len(np.atleast_2d(params)) if repairing[0] else 0
@@ -113,7 +113,7 @@ def test_the_repairs_keep_to_their_budget(monkeypatch, shared_fits) -> None:
             repairing[0] = False
 
     monkeypatch.setattr(problem, "violations", counting)
-    monkeypatch.setattr(warm_start, "_repair", repairs)
+    monkeypatch.setattr(warm_start, "_repairs", repairs)
     out = warm_start.starts(problem)
     assert 0 < counted[0] <= 150
     assert np.all((out >= problem.lower) & (out <= problem.upper))

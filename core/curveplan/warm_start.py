@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import functools
 import weakref
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .fit import fit, fit_all
+from .nelder_mead import nelder_mead
 from .polish import initial_simplex
 from .scenario import Scenario
 from .shortest_path import ShortestPath, scenario_visibility, shortest_paths
@@ -138,12 +139,8 @@ def starts(problem: RouteProblem) -> np.ndarray:
     out = out[np.sort(np.unique(out, axis=0, return_index=True)[1])]
     ev = problem.evaluate(out)
     # the colliding ones moved out of the obstacles, shortest first, while the repairs' budget lasts
-    left = REPAIR_BUDGET
-    for i in np.flatnonzero(~ev.feasible)[np.argsort(ev.length[~ev.feasible], kind="stable")]:
-        if left <= 0:
-            break
-        out[i], used = _repair(problem, out[i], min(REPAIR_EVALUATIONS, left))
-        left -= used
+    colliding = np.flatnonzero(~ev.feasible)[np.argsort(ev.length[~ev.feasible], kind="stable")]
+    out[colliding] = _repairs(problem, out[colliding], REPAIR_EVALUATIONS, REPAIR_BUDGET)[0]
     out = out[np.sort(np.unique(out, axis=0, return_index=True)[1])]
     ev = problem.evaluate(out)
     _STARTS[problem] = out = out[np.lexsort((ev.length, ~ev.feasible))]
@@ -188,53 +185,83 @@ def _wraps(problem: RouteProblem, paths: list[ShortestPath], fits: np.ndarray) -
     return np.array(out).reshape(len(out), problem.n_var)
 
 
-class _Repaired(Exception):
-    """Raised inside Nelder-Mead to stop a repair at its first point that violates no constraint."""
-
-
 def repair(problem: RouteProblem, x0: np.ndarray, evaluations: int = REPAIR_EVALUATIONS) -> np.ndarray:
     """A warm-start fit *x0* (k,) moved out of the obstacles: unchanged when it violates no constraint of
-    *problem*; else Nelder-Mead (scipy.optimize, bounded) from it on the share of violating pieces (or
-    samples) plus the share of violated constraints, stopped at the first point that violates none, within
-    *evaluations* evaluations; the least-violating point when none is found.
+    *problem*; else Nelder-Mead (scipy.optimize's bounded method, :func:`curveplan.nelder_mead.nelder_mead`)
+    from it on the share of violating pieces (or samples) plus the share of violated constraints, stopped at
+    the first point that violates none, within *evaluations* evaluations; the least-violating point when
+    none is found.
 
     A least-squares fit cuts the corners its polyline bends at, and a family with few control points (a cubic
     Bezier) may not follow the polyline at all: among the paper's combination-1 obstacles every fit collides,
     and a population drawn around them ends where a uniform one does, 3.3% above the bound instead of 2.1%
     (docs/warm-start.md). The measure is the graded rule's, whatever the configured constraint handler, so
-    that the repair has a slope to follow under the death penalty too. One fit at a time: the method is
-    sequential, and the fits are a handful per problem, repaired once."""
-    return _repair(problem, x0, evaluations)[0]
+    that the repair has a slope to follow under the death penalty too."""
+    return _repairs(problem, np.asarray(x0, dtype=float)[None], evaluations, evaluations)[0][0]
 
 
-def _repair(problem: RouteProblem, x0: np.ndarray, evaluations: int) -> tuple[np.ndarray, int]:
-    """:func:`repair`, and how many evaluations it spent."""
-    from scipy.optimize import minimize
+def _repairs(problem: RouteProblem, X: np.ndarray, evaluations: int, budget: int) -> tuple[np.ndarray, int]:
+    """:func:`repair` of each fit of *X* (R, k) in turn, each within *evaluations* evaluations and all within
+    *budget* (a fit gets min(evaluations, what the earlier ones left); none once the budget is spent), and
+    the evaluations spent: what the fits' repairs one after the other give and spend, evaluation for
+    evaluation, with the fits' Nelder-Mead searches advanced together, their next points evaluated in one
+    ``violations`` call (a route's test costs several times its share of a batch's: 0.2 ms alone, 0.04 ms in
+    a batch of 40 among the paper's obstacles).
 
+    A fit's search goes on while its allowance is sure to allow it: its evaluations (its start's and those
+    Nelder-Mead asks for, a point equal to the start not evaluated again) stay below min(evaluations, budget
+    less what the earlier fits may still spend), which is exact once those are done; so nothing is
+    evaluated that the repairs one by one would not evaluate."""
     lower, upper = problem.lower, problem.upper
-    best: list[object] = [np.inf, x0]
-    first: list[float] = []  # the fit's own share, which Nelder-Mead asks for again (its simplex's vertex)
+    out = np.array(X, dtype=float)
+    count = len(out)
+    steps = [nelder_mead(initial_simplex(x, lower, upper), lower, upper) for x in out]
+    pending = list(out)  # each search's next point: first the fit itself, evaluated once
+    begun = np.zeros(count, dtype=bool)  # whether the fit's own share is known (its search begun)
+    first, best = np.full(count, np.inf), np.full(count, np.inf)
+    spent, calls, done = np.zeros(count, dtype=int), np.zeros(count, dtype=int), np.zeros(count, dtype=bool)
 
-    spent = [0]
+    def shares(points: np.ndarray) -> np.ndarray:
+        violated = problem.violations(points)  # (P, c, N)
+        if violated.size == 0:
+            return np.zeros(len(points))
+        return violated.any(axis=1).mean(axis=1) + violated.any(axis=2).mean(axis=1)
 
-    def violation(x: np.ndarray) -> float:
-        if first and np.array_equal(x, x0):
-            return first[0]
-        x = np.clip(x, lower, upper)
-        spent[0] += 1
-        violated = problem.violations(x[None])[0]  # (c, N)
-        share = float(violated.any(axis=0).mean() + violated.any(axis=1).mean()) if violated.size else 0.0
-        if share < cast(float, best[0]):
-            best[:] = share, x
-        if share == 0.0:
-            raise _Repaired
-        return share
-
-    try:
-        first.append(violation(x0))
-        minimize(violation, x0, method="Nelder-Mead", bounds=list(zip(lower, upper)),
-                 options={"maxfev": evaluations - 1, "initial_simplex": initial_simplex(x0, lower, upper),
-                          "xatol": 0.0, "fatol": 0.0})
-    except _Repaired:
-        pass
-    return cast(np.ndarray, best[1]), spent[0]
+    while not done.all():
+        asking, owed, exact = [], 0, True  # owed: what the earlier fits spend at most
+        for i in range(count):
+            allowance = min(evaluations, budget - owed)
+            if not done[i]:
+                if calls[i] < allowance - 1 if begun[i] else allowance >= 1:
+                    asking.append(i)
+                elif exact:
+                    done[i] = True  # its allowance is spent (or there is none: the fit is left as it is)
+                if not done[i]:
+                    exact = False
+            owed += spent[i] if done[i] else evaluations
+        if not asking:
+            continue
+        points = np.clip(np.array([pending[i] for i in asking]), lower, upper)
+        again = np.array([begun[i] and np.array_equal(pending[i], X[i]) for i in asking])
+        values = np.empty(len(asking))
+        values[again] = first[np.array(asking)[again]]  # the start's own share, which Nelder-Mead asks for again
+        if (~again).any():
+            values[~again] = shares(points[~again])
+        for i, point, value, cached in zip(asking, points, values, again):
+            if begun[i]:
+                calls[i] += 1
+            else:
+                first[i] = value
+            if not cached:
+                spent[i] += 1
+                if value < best[i]:
+                    best[i], out[i] = value, point
+            if value == 0.0:
+                done[i] = True
+                continue
+            try:
+                pending[i] = steps[i].send(float(value)) if begun[i] else next(steps[i])
+            except StopIteration:
+                done[i] = True
+            begun[i] = True
+    return out, int(spent.sum())
