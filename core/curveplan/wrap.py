@@ -78,16 +78,28 @@ def wrap(family: PathFamily, polyline: Any, x0: np.ndarray) -> np.ndarray:
         copies, h = shifted_copies(x, free)
         return np.concatenate([(family.length(copies) - family.length(x)[0]) / h, np.zeros(j)])
 
+    # SLSQP asks for the equality and the inequality constraints (and their Jacobians) at the same z in turn:
+    # the curve's points there, and their differences by x and u, are computed once for both
+    memo: dict[str, Any] = {}
+
+    def at(z: np.ndarray) -> dict[str, Any]:
+        if "z" not in memo or not np.array_equal(memo["z"], z):
+            memo.clear()
+            memo["z"], (memo["x"], memo["u"]) = z.copy(), unpack(z)
+            memo["points"] = family.points(memo["x"], memo["u"])
+        return memo
+
     def offsets(z: np.ndarray) -> np.ndarray:
-        x, u = unpack(z)
-        return family.points(x, u)[0] - v  # (J, d)
+        return at(z)["points"][0] - v  # (J, d)
 
     def offsets_jacobian(z: np.ndarray, direction: np.ndarray) -> np.ndarray:
-        x, u = unpack(z)
-        copies, h = shifted_copies(x, free)
-        by_x = ((family.points(copies, u) - family.points(x, u)) * direction).sum(axis=-1) / h[:, None]  # (k, J)
+        m = at(z)
+        if "moved" not in m:
+            copies, m["h"] = shifted_copies(m["x"], free)
+            m["moved"], m["tangent"] = family.points(copies, m["u"]) - m["points"], family.derivative(m["x"], m["u"])[0]
+        by_x = (m["moved"] * direction).sum(axis=-1) / m["h"][:, None]  # (k, J)
         by_u = np.zeros((j, j))
-        by_u[rows, rows] = (family.derivative(x, u)[0] * direction).sum(axis=-1)
+        by_u[rows, rows] = (m["tangent"] * direction).sum(axis=-1)
         return np.hstack([by_x.T, by_u])
 
     constraints: Any = [  # SLSQP's own form: {"type", "fun", "jac"}
