@@ -511,26 +511,33 @@ def _start(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray,
     grid = np.linspace(0.0, 1.0, 2001)
     lower, upper = family.lower, family.upper
 
-    def error(x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return ((curves.at(x, u) - target) ** 2).sum(axis=(1, 2))
+    def error(x: np.ndarray, u: np.ndarray, aims: np.ndarray) -> np.ndarray:
+        return ((curves.at(x, u) - aims) ** 2).sum(axis=(1, 2))
 
     shares = np.linspace(0.0, 1.0, target.shape[1])  # the targets' arc-length shares (see fit)
-    best = [error(x, u), x.copy(), u.copy()]
+    best = [error(x, u, target), x.copy(), u.copy()]
+    going = np.arange(len(x))  # a round that improves no candidate would be repeated as it is: those stop
     for _ in range(REPARAMETERIZATIONS):
-        curve = family.points(x, grid)  # (M, 2001, d)
+        x, aims = best[1][going], target[going]
+        curve = family.points(x, grid)  # (G, 2001, d)
         walked = np.concatenate([np.zeros((len(x), 1)),
                                  np.cumsum(np.sqrt((np.diff(curve, axis=1) ** 2).sum(axis=2)), axis=1)], axis=1)
-        nearest = np.array([grid[cKDTree(c).query(q)[1]] for c, q in zip(curve, target)])
+        nearest = np.array([grid[cKDTree(c).query(q)[1]] for c, q in zip(curve, aims)])
         moving = walked[:, -1] > 0.0
         along = np.array([np.interp(shares, w / w[-1], grid) if w[-1] > 0.0 else shares for w in walked])
+        improved = np.zeros(len(going), dtype=bool)
         for u, tried in ((np.maximum.accumulate(nearest, axis=1), np.ones(len(x), dtype=bool)), (along, moving)):
             u[:, 0], u[:, -1] = 0.0, 1.0
-            fitted = np.array([np.where(free, np.clip(family.fit_at(u[i], target[i], x[i]), lower, upper), lower)
+            fitted = np.array([np.where(free, np.clip(family.fit_at(u[i], aims[i], x[i]), lower, upper), lower)
                                for i in range(len(x))])
-            lower_error = tried & (error(fitted, u) < best[0])  # a tie keeps the earlier
-            for kept, new in zip(best, (error(fitted, u), fitted, u)):
-                kept[lower_error] = new[lower_error]
-        x = best[1].copy()
+            errors = error(fitted, u, aims)
+            lower_error = tried & (errors < best[0][going])  # a tie keeps the earlier
+            for kept, new in zip(best, (errors, fitted, u)):
+                kept[going[lower_error]] = new[lower_error]
+            improved |= lower_error
+        going = going[improved]
+        if len(going) == 0:
+            break
     return best[1], best[2]
 
 
