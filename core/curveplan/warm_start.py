@@ -153,7 +153,10 @@ def _straight_start(problem: RouteProblem) -> np.ndarray | None:
     classes, fits, wraps and repairs are skipped (on a street map's open queries they cost 3-78 s of CPU against a
     search of a second: docs/real-maps.md)."""
     ends = np.array([problem.scenario.start, problem.scenario.goal], dtype=float)
-    x = fit(problem.family, ends, FIT_EVALUATIONS)[None]
+    # the linear start alone: a straight polyline is the curve of equally spaced control points (the joint
+    # refinement moved it by 1e-15 on the paper's scenes, for 4-6 ms), and a curve that is not straight is
+    # refused below
+    x = fit(problem.family, ends, 0)[None]
     ev = problem.evaluate(x)
     straight = float(np.linalg.norm(ends[1] - ends[0]))
     if not (ev.feasible[0] and ev.length[0] <= straight * (1.0 + 1e-9)):
