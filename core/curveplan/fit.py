@@ -32,6 +32,9 @@ _NEWTON_FROM = 1e-4
 #: How many times as many points of the polyline as targets :func:`_strays` compares the curve with.
 _DENSE = 8
 
+#: The most free variables for which :func:`fit_all` refines its third start with the first two, not after.
+_TOGETHER = 16
+
 #: The most entries (B c n d) of one evaluation of :func:`_each` (a group of fits' curves at their parameters).
 _EACH_ENTRIES = 2_000_000
 
@@ -106,21 +109,26 @@ def fit_all(family: PathFamily, polylines: Sequence[Any], evaluations: int = 300
     # the plain one (targets at equal arc-length shares matched to equal steps of t); the better end wins:
     # each start alone has cases where it ends in a poor local minimum. Where the better end's curve leaves
     # the polyline between two targets, unseen by them (_strays), also from the targets matched to
-    # parameters that move slowly at both ends (1 - cos(pi t)) / 2, as a clamped curve's do. The three are
-    # refined together (in as many rounds as the longest takes, not the sum of the three), the second and
-    # third used only where they would have been tried.
+    # parameters that move slowly at both ends (1 - cos(pi t)) / 2, as a clamped curve's do. The first two
+    # are refined together, and for a family of at most _TOGETHER free variables the third too (in as many
+    # rounds as the longest takes, not the sum: where a step's arithmetic is small, the rounds' Python is
+    # the cost), each used only where it would have been tried; for more variables (an arm's B-spline, 56)
+    # the arithmetic is the cost, and the third is refined only where it is tried.
     slow = (1.0 - np.cos(np.pi * t)) / 2.0
     every = np.arange(count)
-    ends = _joint(curves, np.concatenate([x, x0, matched(slow, every)]),
-                  np.concatenate([u, np.tile(t, (count, 1)), np.tile(slow, (count, 1))]),
-                  np.concatenate([target, target, target]), free, evaluations)
+    together = 3 if free.sum() <= _TOGETHER else 2
+    starts = [(x, u), (x0, np.tile(t, (count, 1))), (matched(slow, every), np.tile(slow, (count, 1)))][:together]
+    ends = _joint(curves, np.concatenate([s[0] for s in starts]), np.concatenate([s[1] for s in starts]),
+                  np.concatenate([target] * together), free, evaluations)
     best = tuple(part[:count] for part in ends)
     far = 1e-5 * family.scenario.extent
     again = np.flatnonzero(best[0] > far)
     _keep_better(best, again, tuple(part[count:2 * count][again] for part in ends))
     strays = np.array([i for i in np.flatnonzero(best[0] > far)
                        if _strays(family, best[1][i], best[2][i], target[i], lines[i])], dtype=int)
-    _keep_better(best, strays, tuple(part[2 * count:][strays] for part in ends))
+    third = (tuple(part[2 * count:][strays] for part in ends) if together == 3 else
+             _joint(curves, matched(slow, strays), np.tile(slow, (len(strays), 1)), target[strays], free, evaluations))
+    _keep_better(best, strays, third)
     return np.clip(best[1], lower, upper)
 
 
@@ -177,12 +185,16 @@ class _Curves:
         f = self.family
         base = f.points(self.basis, at) if order == 0 else f.derivative(self.basis, at, order)
         base = base.reshape(len(self.basis), B, n, -1)
-        phi = (base[1:] - base[0]) / self.unit[:, None, None, None]  # (k, B, n, d)
-        return base[0] + np.einsum("jbnd,bj->bnd", phi, x - self.mid), phi[self.free].transpose(1, 0, 2, 3)
+        phi = ((base[1:] - base[0]) / self.unit[:, None, None, None]).transpose(1, 0, 2, 3)  # (B, k, n, d)
+        flat = phi.reshape(B, len(self.unit), -1)  # one stacked product (BLAS), not an einsum
+        return base[0] + ((x - self.mid)[:, None, :] @ flat)[:, 0].reshape(base[0].shape), phi[:, self.free]
 
     def at(self, x: np.ndarray, u: np.ndarray, order: int = 0) -> np.ndarray:
-        """The *order*-th derivative (0: the points) (B, n, d) of each curve of *x* (B, k) at its *u* (B, n)."""
-        return self._affine(x, u, order)[0] if self.affine else self._each(x[:, None], u, order)[:, 0]
+        """The *order*-th derivative (0: the points) (B, n, d) of each curve of *x* (B, k) at its *u* (B, n):
+        from Phi's k + 1 curves or from the B curves themselves, whichever are fewer."""
+        if self.affine and len(x) >= len(self.basis):
+            return self._affine(x, u, order)[0]
+        return self._each(x[:, None], u, order)[:, 0]
 
     def slopes(self, x: np.ndarray, u: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`at` and its derivatives by the free variables (B, m, n, d): exact for an affine family,
@@ -421,10 +433,11 @@ def _normal_equations(curves: _Curves, x: np.ndarray, u: np.ndarray, r: np.ndarr
     speed, turned = curves.slopes(x, u, 1)
     tangent = speed.copy()
     tangent[:, [0, -1]] = 0.0  # u_0 = 0 and u_(n-1) = 1 stay: the curve's ends are the polyline's
-    gx, gu = np.einsum("bjnd,bnd->bj", A, r), (tangent * r).sum(axis=2)
+    flat = A.reshape(B, m, -1)  # a view: the x-block's products as stacked matrix products (BLAS)
+    gx, gu = (flat @ r.reshape(B, -1, 1))[..., 0], (tangent * r).sum(axis=2)
     hold_x, hold_u = _pushed_out(x[:, free], -gx, lower, upper), _pushed_out(u, -gu, 0.0, 1.0)
     A[hold_x], tangent[hold_u], gx[hold_x], gu[hold_u] = 0.0, 0.0, 0.0, 0.0
-    Hxx, Hxu = np.einsum("bjnd,blnd->bjl", A, A), np.einsum("bjnd,bnd->bjn", A, tangent)
+    Hxx, Hxu = flat @ flat.mT, np.einsum("bjnd,bnd->bjn", A, tangent)
     Huu = (tangent**2).sum(axis=2)
     descent, saddle = (np.zeros((B, m)), np.zeros(u.shape)), np.zeros(B, dtype=bool)
     w = np.flatnonzero(newton)
