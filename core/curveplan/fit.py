@@ -81,9 +81,10 @@ def fit_all(family: PathFamily, polylines: Sequence[Any], evaluations: int = 300
     together. Each step of the refinement is taken for every polyline still refining at once: one evaluation
     of the family for all their trial points (each curve at its own parameters u: :class:`_Curves`), their
     normal equations and damped steps stacked ((M, m, m) systems). A fit's own step costs tens of
-    microseconds of arithmetic and hundreds of Python's, so M fits together cost little more than the one
-    that takes the most steps (docs/performance.md, "Fits together"). Each polyline follows the path it
-    follows alone (the same trials, dampings and stops, up to rounding).
+    microseconds of arithmetic and hundreds of Python's, so the rounds cost about what one fit's steps do,
+    and there are as many as the slowest fit takes steps: the warm start's fits of a problem took 1.2-3x
+    less CPU than one after the other (docs/performance.md, "Issue 22, third pass"). Each polyline follows
+    the path it follows alone (the same trials, dampings and stops, up to rounding).
 
     :raises ValueError: a polyline is not (V, d) with V >= 2 finite points and a positive length.
     """
