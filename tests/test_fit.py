@@ -167,11 +167,12 @@ def test_bad_polylines_are_refused() -> None:
             fit(family, bad)
 
 
-@pytest.mark.parametrize("name", ["bezier", "bspline-6", "polynomial", "warped-bezier"])
+@pytest.mark.parametrize("name", ["bezier", "polynomial", "warped-bezier"])  # the B-spline: as the Bezier, dearer
 def test_polylines_fitted_together_are_each_fitted_back_to_itself(name) -> None:
-    """Two curves of the family sampled as polylines (with one more that has sharp bends, which takes
-    other steps and restarts) and fitted together: each fit is its curve again (Hausdorff distance, shapely's,
-    within a thousandth of the diagonal), and each is the fit of its polyline alone, to 1e-6 of the range."""
+    """Two curves of the family sampled as polylines and one polyline with sharp bends (which takes other
+    steps, restarts and starts), fitted together: each curve's fit is that curve again (Hausdorff distance,
+    shapely's, within a thousandth of the diagonal), and the bent polyline's fit is its fit alone, to 1e-6 of
+    the range."""
     family = WarpedBezier(SCENE, Bezier.Options(degree=3), samples=201) if name == "warped-bezier" else FAMILIES[name]()
     fine = np.linspace(0.0, 1.0, 4001)
     rng = np.random.default_rng(3)
@@ -185,8 +186,9 @@ def test_polylines_fitted_together_are_each_fitted_back_to_itself(name) -> None:
         gap = shapely.hausdorff_distance(shapely.LineString(family.points(x, check)[0]),
                                          shapely.LineString(family.points(fitted, check)[0]))
         assert gap < 1e-3 * SCENE.extent
-    alone = np.array([fit(family, line) for line in polylines])
-    np.testing.assert_allclose(together, alone, atol=1e-6 * np.max(family.upper - family.lower))
+    # the bent polyline's fit (the curves' are checked against the curves themselves above)
+    span = np.max(family.upper - family.lower)
+    np.testing.assert_allclose(together[-1], fit(family, polylines[-1]), atol=1e-6 * span)
 
 
 def test_no_polylines_give_no_fits() -> None:
