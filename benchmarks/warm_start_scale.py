@@ -3,10 +3,13 @@
 ``time`` (the default): per scene, in a fresh subprocess (``--child``), what ``init = "shortest-path"`` costs
 once per problem, in parts: the lower bound (``problem.lower_bound``), the homotopy classes of the four
 margins (``warm_start.start_paths``), then ``warm_start.starts``, split into its fits, wraps and repairs
-(timed by wrapping the functions ``starts`` calls; the rest of ``starts`` is its batched evaluations); then
-one run at the paper's budget (GWO, population 20, 25 iterations, seed 0, cubic Bezier or the 6-point
-B-spline, 700 samples, default checker and test) whose ``search_seconds + polish_seconds`` is the search's
-own time, and whether its route was verified and its ratio. ``--code DIR,...`` runs the children on other
+(timed by wrapping the functions ``starts`` calls; the rest of ``starts`` is its batched evaluations), in
+CPU seconds (``time.process_time``: one BLAS thread, so the process's own work, less moved by other
+processes than the wall clock); then the search's own CPU seconds (the run's optimizer once more on the
+same problem, whose starts are cached) and one run at the paper's budget (GWO, population 20, 25
+iterations, seed 0, cubic Bezier or the 6-point B-spline, 700 samples, default checker and test), whether
+its route was verified and its ratio; the wall seconds of the warm start + bound and the run's
+``search_seconds + polish_seconds`` in brackets. ``--code DIR,...`` runs the children on other
 trees' ``core`` and ``plugins`` (``git archive COMMIT core plugins | tar -x -C DIR``: the code before this
 change), each scene with each tree in turn, so that the rows of one scene share the machine's load.
 
