@@ -82,8 +82,9 @@ def fit_all(family: PathFamily, polylines: Sequence[Any], evaluations: int = 300
     of the family for all their trial points (each curve at its own parameters u: :class:`_Curves`), their
     normal equations and damped steps stacked ((M, m, m) systems). A fit's own step costs tens of
     microseconds of arithmetic and hundreds of Python's, so the rounds cost about what one fit's steps do,
-    and there are as many as the slowest fit takes steps: the warm start's fits of a problem took 1.2-3x
-    less CPU than one after the other (docs/performance.md, "Issue 22, third pass"). Each polyline follows
+    and there are as many as the slowest fit takes steps: the warm start's fits of a problem took up to 2.5x
+    less CPU than one after the other where they take many steps (paper/combination-1, gen/field-8), about
+    the same on the one-obstacle scenes (docs/performance.md, "Issue 22, third pass"). Each polyline follows
     the path it follows alone (the same trials, dampings and stops, up to rounding).
 
     :raises ValueError: a polyline is not (V, d) with V >= 2 finite points and a positive length.
