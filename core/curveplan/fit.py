@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .refinement import Curves, refine
+
 if TYPE_CHECKING:
     from .interfaces import PathFamily
 
@@ -26,21 +28,11 @@ FIT_POINTS = 101
 #: How many rounds of re-parameterization :func:`fit` starts from (each two linear fits).
 REPARAMETERIZATIONS = 6
 
-#: The relative decrease of the sum of squares below which :func:`_refine` adds the residuals' curvature.
-_NEWTON_FROM = 1e-4
-
 #: How many times as many points of the polyline as targets :func:`_strays` compares the curve with.
 _DENSE = 8
 
 #: The most free variables for which :func:`fit_all` refines its third start with the first two, not after.
 _TOGETHER = 16
-
-#: The most entries (B c n d) of one evaluation of :func:`_each` (a group of fits' curves at their parameters).
-_EACH_ENTRIES = 2_000_000
-
-#: How many times :func:`fit` restarts a joint refinement from the targets' global foot points
-#: (:func:`_recovered`) at most.
-RECOVERIES = 5
 
 
 def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray:
@@ -48,17 +40,18 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
     to the goal, in the least-squares sense; within the bounds (:func:`fit_all` of the one polyline).
 
     The targets Q_i are the polyline's points at :data:`FIT_POINTS` equal shares of its arc length. First
-    ``family.fit_at`` matches the curve's points at as many equally spaced parameters t to them (an exact
-    linear solve for the linear families); then the decision variables x and one curve parameter u_i per
-    target are refined together, minimizing sum_i |C_x(u_i) - Q_i|^2 (x within the bounds, u in [0, 1], at
-    most *evaluations* evaluations of the curve per refinement: :func:`_refine`, Levenberg-Marquardt on the
-    Jacobian's block structure), each refinement restarted from the targets' global foot points while some
-    target has a nearer one (:func:`_recovered`); from the start of :func:`_start` and, unless that fits every
-    target, also from u = t; the better end (the smaller largest distance) is kept, and where its curve
-    strays from the polyline between two targets (:func:`_strays`) a third start is tried. Refining u makes
-    the fit independent of how the family parametrizes its curves, so a curve of the family sampled as a
-    polyline is fitted back to itself (tests/test_fit.py); fitting x alone, alternating with moving each u_i
-    to its target's foot (Hoschek's parameter correction), converges far more slowly.
+    ``family.fit_at`` matches the curve's points at as many equally spaced parameters t to them (an exact linear
+    solve for the linear families); then the decision variables x and one curve parameter u_i per target are
+    refined together, minimizing sum_i |C_x(u_i) - Q_i|^2 (x within the bounds, u in [0, 1], at most
+    *evaluations* evaluations of the curve per refinement: :func:`curveplan.refinement.refine`,
+    Levenberg-Marquardt on the Jacobian's block structure), each refinement restarted from the targets' global
+    foot points while some target has a nearer one (:func:`curveplan.refinement.recovered`); from the start of
+    :func:`_start` and, unless that fits every target, also from u = t; the better end (the smaller largest
+    distance) is kept, and where its curve strays from the polyline between two targets (:func:`_strays`) a
+    third start is tried. Refining u makes the fit independent of how the family parametrizes its curves, so a
+    curve of the family sampled as a polyline is fitted back to itself (tests/test_fit.py); fitting x alone,
+    alternating with moving each u_i to its target's foot (Hoschek's parameter correction), converges far more
+    slowly.
 
     On the 132 polylines the warm start fits on docs/warm-start.md's 14 cases and among 100 circles this
     took 4.5x less CPU than scipy.optimize.least_squares' trf on the dense Jacobian did (3-11x per case; a
@@ -78,14 +71,14 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
 
 def fit_all(family: PathFamily, polylines: Sequence[Any], evaluations: int = 300) -> np.ndarray:
     """:func:`fit` of each of *polylines* (M of them, each (V_i, d)): the decision variables (M, k), computed
-    together. Each step of the refinement is taken for every polyline still refining at once: one evaluation
-    of the family for all their trial points (each curve at its own parameters u: :class:`_Curves`), their
-    normal equations and damped steps stacked ((M, m, m) systems). A fit's own step costs tens of
-    microseconds of arithmetic and hundreds of Python's, so the rounds cost about what one fit's steps do,
-    and there are as many as the slowest fit takes steps: the warm start's fits of a problem took up to 2.5x
-    less CPU than one after the other where they take many steps (paper/combination-1, gen/field-8), about
-    the same on the one-obstacle scenes (docs/performance.md, "Issue 22, third pass"). Each polyline follows
-    the path it follows alone (the same trials, dampings and stops, up to rounding).
+    together. Each step of the refinement is taken for every polyline still refining at once: one evaluation of
+    the family for all their trial points (each curve at its own parameters u:
+    :class:`curveplan.refinement.Curves`), their normal equations and damped steps stacked ((M, m, m) systems).
+    A fit's own step costs tens of microseconds of arithmetic and hundreds of Python's, so the rounds cost about
+    what one fit's steps do, and there are as many as the slowest fit takes steps: the warm start's fits of a
+    problem took up to 2.5x less CPU than one after the other where they take many steps (paper/combination-1,
+    gen/field-8), about the same on the one-obstacle scenes (docs/performance.md, "Issue 22, third pass"). Each
+    polyline follows the path it follows alone (the same trials, dampings and stops, up to rounding).
 
     :raises ValueError: a polyline is not (V, d) with V >= 2 finite points and a positive length.
     """
@@ -103,7 +96,7 @@ def fit_all(family: PathFamily, polylines: Sequence[Any], evaluations: int = 300
                          for i in chosen]).reshape(len(chosen), family.n_var)
 
     x0 = matched(t, np.arange(count))
-    curves = _Curves(family, free, x0, t)
+    curves = Curves(family, free, x0, t)
     x, u = _start(curves, x0, np.tile(t, (count, 1)), target, free)
     if evaluations <= 0:
         return np.clip(x, lower, upper)
@@ -134,12 +127,13 @@ def fit_all(family: PathFamily, polylines: Sequence[Any], evaluations: int = 300
     return np.clip(best[1], lower, upper)
 
 
-def _joint(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
+def _joint(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
            evaluations: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_refine` from *x* (M, k), *u* (M, n): each end's largest distance to its targets (M,), x, u."""
+    """:func:`curveplan.refinement.refine` from *x* (M, k), *u* (M, n): each end's largest distance to its
+    targets (M,), x, u."""
     if len(x) == 0:
         return np.empty(0), x, u
-    x, u = _refine(curves, x, u, target, free, evaluations)
+    x, u = refine(curves, x, u, target, free, evaluations)
     return np.abs(curves.at(x, u) - target).max(axis=(1, 2), initial=0.0), x, u
 
 
@@ -149,80 +143,6 @@ def _keep_better(best: tuple[np.ndarray, ...], chosen: np.ndarray, other: tuple[
     nearer = other[0] < best[0][chosen]
     for kept, new in zip(best, other):
         kept[chosen[nearer]] = new[nearer]
-
-
-class _Curves:
-    """The curves of B fits, each at its own parameters u (B, n), through *family*'s public methods: their
-    points or derivatives (:meth:`at`) and those with their derivatives by the free decision variables
-    (:meth:`slopes`).
-
-    ``family.points`` evaluates a population at one set of parameters. For a family whose curves are affine
-    in their decision variables (the Bezier, B-spline and polynomial: C_x(t) = C_mid(t) + sum_j (x_j - mid_j)
-    Phi_j(t)), k + 1 curves evaluated at all the fits' parameters together (B n of them) give every fit's
-    curve and its exact x-derivatives Phi_j: one call of k + 1 curves, where B fits' forward differences
-    would be B (m + 1). Whether the family is affine is checked, not assumed (:meth:`affine_for`): the
-    curves rebuilt from Phi at the given points must be the family's own. Any other family: each fit's
-    curve and its forward-difference copies at all B n parameters, each fit's own block kept (B times the
-    arithmetic, in groups of at most :data:`_EACH_ENTRIES` entries)."""
-
-    def __init__(self, family: PathFamily, free: np.ndarray, check: np.ndarray, t: np.ndarray) -> None:
-        self.family, self.free = family, free
-        span = family.upper - family.lower
-        self.mid, self.unit = (family.lower + family.upper) / 2.0, np.where(span > 0.0, span, 1.0)
-        self.basis = np.vstack([self.mid, self.mid + np.diag(self.unit)])  # (k + 1, k)
-        self.affine = False
-        self.affine = self.affine_for(check, t)
-
-    def affine_for(self, x: np.ndarray, t: np.ndarray) -> bool:
-        """Whether the curves of *x* (P, k) and of the bounds, rebuilt from Phi at *t*, are the family's own
-        (to 1e-9 of their size)."""
-        X = np.vstack([x, self.family.lower, self.family.upper])
-        own = self.family.points(X, t)
-        rebuilt = self._affine(X, np.tile(t, (len(X), 1)), 0)[0]
-        return bool(np.abs(rebuilt - own).max() <= 1e-9 * (1.0 + np.abs(own).max()))
-
-    def _affine(self, x: np.ndarray, u: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
-        B, n = u.shape
-        at = u.ravel()
-        f = self.family
-        base = f.points(self.basis, at) if order == 0 else f.derivative(self.basis, at, order)
-        base = base.reshape(len(self.basis), B, n, -1)
-        phi = ((base[1:] - base[0]) / self.unit[:, None, None, None]).transpose(1, 0, 2, 3)  # (B, k, n, d)
-        flat = phi.reshape(B, len(self.unit), -1)  # one stacked product (BLAS), not an einsum
-        return base[0] + ((x - self.mid)[:, None, :] @ flat)[:, 0].reshape(base[0].shape), phi[:, self.free]
-
-    def at(self, x: np.ndarray, u: np.ndarray, order: int = 0) -> np.ndarray:
-        """The *order*-th derivative (0: the points) (B, n, d) of each curve of *x* (B, k) at its *u* (B, n):
-        from Phi's k + 1 curves or from the B curves themselves, whichever are fewer."""
-        if self.affine and len(x) >= len(self.basis):
-            return self._affine(x, u, order)[0]
-        return self._each(x[:, None], u, order)[:, 0]
-
-    def slopes(self, x: np.ndarray, u: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`at` and its derivatives by the free variables (B, m, n, d): exact for an affine family,
-        else forward differences (:func:`shifted_copies`' steps)."""
-        if self.affine:
-            return self._affine(x, u, order)
-        m = int(self.free.sum())
-        h = 1e-7 * np.maximum(1.0, np.abs(x[:, self.free]))
-        population = np.repeat(x[:, None], m + 1, axis=1)  # x and its copies evaluated together
-        population[:, 1 + np.arange(m), np.flatnonzero(self.free)] += h
-        curves = self._each(population, u, order)
-        return curves[:, 0], (curves[:, 1:] - curves[:, :1]) / h[:, :, None, None]
-
-    def _each(self, X: np.ndarray, U: np.ndarray, order: int) -> np.ndarray:
-        """The curves X (B, c, k) (c of them per fit) each at its fit's U (B, n): (B, c, n, d)."""
-        B, c, k = X.shape
-        n, d = U.shape[1], self.family.scenario.dim
-        group = max(1, int(np.sqrt(_EACH_ENTRIES / max(1, c * n * d))))
-        out = np.empty((B, c, n, d))
-        for s in range(0, B, group):
-            g = min(group, B - s)
-            population, at = X[s:s + g].reshape(g * c, k), U[s:s + g].ravel()
-            f = self.family
-            curves = f.points(population, at) if order == 0 else f.derivative(population, at, order)
-            out[s:s + g] = curves.reshape(g, c, g, n, d)[np.arange(g), :, np.arange(g)]
-        return out
 
 
 def _strays(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray, polyline: Any) -> bool:
@@ -245,271 +165,7 @@ def _strays(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray
     return bool(np.any(away > 2.0 * np.maximum(near[:-1], near[1:]) + spacing))
 
 
-def _refine(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
-            evaluations: int) -> tuple[np.ndarray, np.ndarray]:
-    """The joint refinement of :func:`fit`, for B fits at once: each x (k,) and u (n,) of *x* (B, k), *u*
-    (B, n) minimizing sum_i |C_x(u_i) - Q_i|^2 over its targets (*target* (B, n, d)), the free x within the
-    bounds, u_1 ... u_(n-2) in [0, 1] (u_0 = 0 and u_(n-1) = 1 stay), in at most *evaluations* evaluations of
-    the curve at trial points per refinement; each fit, when its refinement stops, restarted from its
-    targets' global foot points while some target has a nearer one (:func:`_recovered`), at most
-    :data:`RECOVERIES` times (its u moved there once more after the last).
-
-    Levenberg-Marquardt steps (the damping lambda times the largest diagonal entry of the normal matrix's
-    x-block on the x and of its u-block on the u; lambda divided by 3 after a step that lowers the sum,
-    multiplied by 4 after one that does not; Marquardt's own scaling, each variable by its own diagonal entry,
-    crawled along a curved valley of one of gen/field-8's fits, 2.4% above trf's end after 3,000 evaluations,
-    where this scaling reaches trf's end in 300) projected onto the bounds, a
-    variable at or within 1e-9 of a bound that the gradient or the step pushes out of the box held there
-    for the step (:func:`_step`; Bertsekas' epsilon-active set). A fit stops when a step lowers the sum by at
-    most 1e-12 of it or moves no variable by more than 1e-12 of its scale, or when no damping up to 1e12
-    lowers it, unless it stopped at a saddle, which it leaves along the direction of negative curvature
-    (:func:`_escaped`) and goes on. Every round tries one step of each fit still going (a fit whose step
-    failed tries its next damping in the next round, from the same normal equations), a restarted fit among
-    the others.
-
-    Written here, not left to scipy.optimize.least_squares, for the Jacobian's structure, which least_squares
-    cannot use (:func:`_normal_equations`): its trf took an SVD of the dense (d n) x (m + n - 2) Jacobian at
-    every step (4.7 ms at m = 4 free variables and n = 101; 93% of the fits' time), where a step here costs
-    O(n m^2) and tens of microseconds of arithmetic; trf on the sparse Jacobian (``tr_solver="lsmr"``) took
-    three times as long as on the dense one (docs/performance.md, "Fits").
-
-    The steps are Gauss-Newton's until one lowers the sum by less than :data:`_NEWTON_FROM` of it; from then on
-    (near a minimum, where Gauss-Newton converges only linearly for residuals as large as a polyline's corners
-    leave) the normal matrix takes the residuals' curvature where that keeps it positive definite (Newton's
-    method, which alone would be drawn to the saddle)."""
-    x, u, family = x.copy(), u.copy(), curves.family
-    bounds = (family.lower[free], family.upper[free])
-    r, cost = np.empty(target.shape), np.empty(len(x))
-    lam, used, newton = np.empty(len(x)), np.empty(len(x), dtype=int), np.empty(len(x), dtype=bool)
-    going, refines = np.zeros(len(x), dtype=bool), np.zeros(len(x), dtype=int)
-
-    def begin(chosen: np.ndarray) -> None:  # a refinement of the fits *chosen* from their x and u
-        r[chosen] = curves.at(x[chosen], u[chosen]) - target[chosen]
-        cost[chosen] = (r[chosen] ** 2).sum(axis=(1, 2))
-        lam[chosen], used[chosen], newton[chosen], refines[chosen] = 1e-3, 1, False, refines[chosen] + 1
-        going[chosen] = (used[chosen] < evaluations) & (cost[chosen] > 0.0)
-        again(chosen[~going[chosen]])
-
-    def again(stopped: np.ndarray) -> None:  # the fits whose refinement stopped: restarted where that pays
-        moved = list(zip(stopped, _recovered(curves, x[stopped], u[stopped], target[stopped])))
-        for j, new in moved:
-            if new is not None:
-                u[j] = new
-        restart = np.array([j for j, new in moved if new is not None and refines[j] <= RECOVERIES], dtype=int)
-        if len(restart):
-            begin(restart)
-
-    begin(np.arange(len(x)))
-    while going.any():
-        i = np.flatnonzero(going)
-        gx, gu, Hxx, Hxu, Huu, descent, saddle = _normal_equations(curves, x[i], u[i], r[i], free, bounds, newton[i])
-        # the damping's scale: the largest diagonal entry of each block, x and u (see the docstring)
-        scale_x = np.maximum(1e-12, np.diagonal(Hxx, axis1=1, axis2=2).max(axis=1, initial=0.0))
-        scale_u = np.maximum(1e-12, Huu.max(axis=1))
-        # the u-block of the damped normal matrix is diagonal: eliminated, it leaves an m x m system
-        dx, du = _step(gx, gu, Hxx, Hxu, Huu + (lam[i] * scale_u)[:, None],
-                       np.repeat((lam[i] * scale_x)[:, None], gx.shape[1], axis=1), x[i][:, free], u[i], bounds)
-        trial, trial_x, trial_u, trial_r = _trial(curves, x[i], u[i], dx, du, target[i], free)
-        used[i] += 1
-        before = cost[i]
-        better = trial < before
-        moved = np.maximum(np.abs(trial_x - x[i]).max(axis=1, initial=0.0), np.abs(trial_u - u[i]).max(axis=1))
-        done = better & ((before - trial <= 1e-12 * before)
-                         | (moved <= 1e-12 * (1.0 + np.abs(x[i]).max(axis=1, initial=0.0))))
-        newton[i] |= better & (before - trial <= _NEWTON_FROM * before)
-        step = i[better]
-        x[step], u[step], r[step], cost[step] = trial_x[better], trial_u[better], trial_r[better], trial[better]
-        lam[step] = np.maximum(lam[step] / 3.0, 1e-12)
-        lam[i[~better]] *= 4.0
-        ended = done | (~better & ((used[i] >= evaluations) | (lam[i] > 1e12)))
-        going[i[ended & ~saddle]] = False
-        for j in np.flatnonzero(ended & saddle):  # a saddle (rare): left along its negative curvature
-            left, spent = _escaped(curves, x[i[j]], u[i[j]], target[i[j]], free, (descent[0][j], descent[1][j]),
-                                   float(cost[i[j]]))
-            used[i[j]] += spent
-            if left is None:
-                going[i[j]] = False
-            else:
-                x[i[j]], u[i[j]], r[i[j]], cost[i[j]] = left
-                lam[i[j]], newton[i[j]] = 1e-3, False
-        going &= (used < evaluations) & (cost > 0.0)
-        again(i[~going[i]])
-    return x, u
-
-
-def _escaped(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, free: np.ndarray,
-             descent: tuple[np.ndarray, np.ndarray], cost: float) -> tuple[tuple[Any, ...] | None, int]:
-    """A point (x, u, residuals, sum) lower than *cost* along the direction *descent* (dx (m,), du (n,)) of a
-    saddle's negative curvature or its opposite (the lower of the two, + on a tie), at the longest of the
-    steps 1, 1/4, 1/16 ... 4^-8 of it that lowers the sum, or None when none does; and the evaluations spent
-    (two per step length tried up to that one: the 18 trials are evaluated together).
-    Without it a saddle is left, or not, by rounding: the fits of demo/slalom's symmetric polylines ended at
-    the symmetric saddle or in either mirror minimum as the order of a few floating-point operations went."""
-    dx, du = descent
-    scale = (4.0 ** -np.arange(9)[:, None] * np.array([1.0, -1.0])).ravel()  # each step length, + then -
-    many = len(scale)
-    trial, tx, tu, tr = _trial(curves, np.repeat(x[None], many, axis=0), np.repeat(u[None], many, axis=0),
-                               scale[:, None] * dx, scale[:, None] * du, np.repeat(target[None], many, axis=0), free)
-    for k in range(0, many, 2):
-        pick = k if trial[k] <= trial[k + 1] else k + 1
-        if trial[pick] < cost:
-            return (tx[pick], tu[pick], tr[pick], float(trial[pick])), k + 2
-    return None, many
-
-
-def _trial(curves: _Curves, x: np.ndarray, u: np.ndarray, dx: np.ndarray, du: np.ndarray, target: np.ndarray,
-           free: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The points x + dx (the free variables, clipped to their bounds), u + du (clipped to [0, 1]; du_0 =
-    du_(n-1) = 0) of :func:`_refine` and :func:`_escaped`, B of them (*x* (B, k), *u* (B, n), *dx* (B, m),
-    *du* (B, n), *target* (B, n, d)): their sums of squares (B,), x, u and residuals (B, n, d)."""
-    tx, lower, upper = x.copy(), curves.family.lower, curves.family.upper
-    tx[:, free] = np.clip(x[:, free] + dx, lower[free], upper[free])
-    tu = np.clip(u + du, 0.0, 1.0)
-    tr = curves.at(tx, tu) - target
-    return (tr**2).sum(axis=(1, 2)), tx, tu, tr
-
-
-def _step(gx: np.ndarray, gu: np.ndarray, Hxx: np.ndarray, Hxu: np.ndarray, diagonal: np.ndarray,
-          damping: np.ndarray, x: np.ndarray, u: np.ndarray,
-          bounds: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The damped steps (dx (B, m), du (B, n)) of :func:`_refine`: each fit's normal equations with the
-    u-block's diagonal *diagonal* (H_uu plus its damping) eliminated, an m x m system (the Schur complement)
-    with *damping* on its diagonal. A variable at a bound that the step would push out of the box is held
-    there and the step solved again (at most three times): clipped afterwards, it would turn the step away
-    from its descent."""
-    lower, upper = bounds
-    keep_x, keep_u = np.ones(gx.shape, dtype=bool), np.ones(gu.shape, dtype=bool)
-    settled = np.zeros(len(gx), dtype=bool)
-    dx, du = np.zeros(gx.shape), np.zeros(gu.shape)
-    eye = np.eye(gx.shape[1])
-    for _ in range(4):
-        kx, ku = keep_x.astype(float), keep_u.astype(float)
-        C, g, e = Hxu * kx[:, :, None] * ku[:, None, :], gx * kx, gu * ku
-        schur = Hxx * kx[:, :, None] * kx[:, None, :] + damping[:, :, None] * eye - (C / diagonal[:, None, :]) @ C.mT
-        step = _solve(schur, (C @ (e / diagonal)[..., None])[..., 0] - g) * kx
-        back = -(e + (C.mT @ step[..., None])[..., 0]) / diagonal * ku
-        dx[~settled], du[~settled] = step[~settled], back[~settled]
-        out_x = keep_x & _pushed_out(x, step, lower, upper) & ~settled[:, None]
-        out_u = keep_u & _pushed_out(u, back, 0.0, 1.0) & ~settled[:, None]
-        settled |= ~(out_x.any(axis=1) | out_u.any(axis=1))
-        if settled.all():
-            break
-        keep_x, keep_u = keep_x & ~out_x, keep_u & ~out_u
-    return dx, du
-
-
-def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """x (B, m) with matrix (B, m, m) @ x = rhs (B, m); the least-squares solution where a matrix is singular."""
-    try:
-        return np.linalg.solve(matrix, rhs[..., None])[..., 0]
-    except np.linalg.LinAlgError:
-        return np.array([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(matrix, rhs)]).reshape(rhs.shape)
-
-
-def _pushed_out(v: np.ndarray, step: np.ndarray, lower: Any, upper: Any) -> np.ndarray:
-    """Which variables *v* a *step* pushes out of [lower, upper] from the bound or within 1e-9 of the range of
-    it (Bertsekas' epsilon-active set: without the margin a variable approaching its bound by ever smaller
-    damped steps never reaches it, and the refinement crawls through its evaluations)."""
-    margin = 1e-9 * (np.asarray(upper) - np.asarray(lower))
-    return ((v <= lower + margin) & (step < 0.0)) | ((v >= upper - margin) & (step > 0.0))
-
-
-def _normal_equations(curves: _Curves, x: np.ndarray, u: np.ndarray, r: np.ndarray, free: np.ndarray,
-                      bounds: tuple[np.ndarray, np.ndarray], newton: np.ndarray) -> tuple[Any, ...]:
-    """The gradients (g_x (B, m), g_u (B, n)) and normal matrices (H_xx (B, m, m), H_xu (B, m, n), the
-    diagonal H_uu (B, n)) of sum_i |r_i|^2 / 2 at each fit's x (B, k), u (B, n) with the residuals *r*
-    (B, n, d), for :func:`_refine`; and the direction (dx (B, m), du (B, n)) of a saddle's negative
-    curvature, where *saddle* (B,) says there is one.
-
-    The Jacobian is [A | T]: A (d n, m) the points' derivatives by the m free x (:meth:`_Curves.slopes`:
-    exact for an affine family, else forward differences), T block-diagonal, target i's d rows depending on
-    u_i alone through the tangent t_i = C'(u_i); so H_uu is the diagonal |t_i|^2 and H_xu's column i is
-    A_i^T t_i. The ends' u and the variables held at a bound (there, with the gradient pointing out of the
-    box) get zero rows and columns. Where *newton*, the residuals' curvature is added where it keeps the
-    Schur complement of H_uu positive definite: r_i . C''(u_i) to H_uu and r_i . dC'(u_i)/dx to H_xu (exact
-    for a family linear in x, whose d^2 C / dx^2 is zero: the Bezier, B-spline and polynomial; the
-    Gauss-Newton part otherwise)."""
-    lower, upper = bounds
-    B, m = len(x), int(free.sum())
-    A = curves.slopes(x, u, 0)[1].copy()  # (B, m, n, d)
-    speed, turned = curves.slopes(x, u, 1)
-    tangent = speed.copy()
-    tangent[:, [0, -1]] = 0.0  # u_0 = 0 and u_(n-1) = 1 stay: the curve's ends are the polyline's
-    flat = A.reshape(B, m, -1)  # a view: the x-block's products as stacked matrix products (BLAS)
-    gx, gu = (flat @ r.reshape(B, -1, 1))[..., 0], (tangent * r).sum(axis=2)
-    hold_x, hold_u = _pushed_out(x[:, free], -gx, lower, upper), _pushed_out(u, -gu, 0.0, 1.0)
-    A[hold_x], tangent[hold_u], gx[hold_x], gu[hold_u] = 0.0, 0.0, 0.0, 0.0
-    Hxx, Hxu = flat @ flat.mT, np.einsum("bjnd,bnd->bjn", A, tangent)
-    Huu = (tangent**2).sum(axis=2)
-    descent, saddle = (np.zeros((B, m)), np.zeros(u.shape)), np.zeros(B, dtype=bool)
-    w = np.flatnonzero(newton)
-    if len(w):
-        moving, held = Huu[w] > 0.0, hold_x[w]
-        bent = Huu[w] + np.where(moving, (curves.at(x[w], u[w], 2) * r[w]).sum(axis=2), 0.0)
-        cross = Hxu[w] + np.where(moving[:, None, :] & ~held[:, :, None],
-                                  np.einsum("bjnd,bnd->bjn", turned[w], r[w]), 0.0)
-        curved = np.where(moving, bent > 0.0, True).all(axis=1)
-        safe = np.where(moving, bent, 1.0)
-        part = np.where(moving[:, None, :], cross, 0.0)
-        values, vectors, lowest, largest = _held_eigh(Hxx[w] - (part / safe[:, None, :]) @ part.mT, held)
-        positive = curved & (lowest > 0.0)
-        Hxu[w[positive]], Huu[w[positive]] = cross[positive], bent[positive]
-        found = np.flatnonzero(curved & (lowest < -1e-9 * largest))  # a saddle: its direction of negative curvature
-        if len(found):
-            dx = np.where(held[found], 0.0, vectors[found, :, 0])
-            dx *= np.sign(dx[np.arange(len(found)), np.abs(dx).argmax(axis=1)])[:, None]
-            descent[0][w[found]] = dx
-            descent[1][w[found]] = np.where(moving[found], -np.einsum("bjn,bj->bn", cross[found], dx) / safe[found],
-                                            0.0)
-            saddle[w[found]] = True
-    return gx, gu, Hxx, Hxu, Huu, descent, saddle
-
-
-def _held_eigh(schur: np.ndarray, held: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The eigen-decomposition of each matrix of *schur* (B, m, m) without the rows and columns *held* (B, m):
-    eigenvalues (B, m) and vectors (B, m, m) (the first ones those of the kept rows, in order), and each kept
-    matrix's lowest and largest absolute eigenvalue (B,) (the lowest +inf where every row is held).
-
-    The held rows and columns are replaced by a diagonal entry above every eigenvalue of the rest (twice
-    the sum of the absolute entries, more than Gershgorin's bound), so that one stacked ``eigh`` serves
-    matrices of different sizes: their eigenvalues come after the kept matrix's, its own unchanged."""
-    diagonal = np.arange(schur.shape[1])
-    kept = np.where(held[:, :, None] | held[:, None, :], 0.0, schur)
-    above = 2.0 * np.abs(kept).sum(axis=(1, 2)) + 1.0
-    kept[:, diagonal, diagonal] = np.where(held, above[:, None], kept[:, diagonal, diagonal])
-    values, vectors = np.linalg.eigh(kept)
-    size = (~held).sum(axis=1)
-    top = values[np.arange(len(values)), np.maximum(size - 1, 0)]
-    lowest = np.where(size > 0, values[:, 0], np.inf)
-    return values, vectors, lowest, np.where(size > 0, np.maximum(np.abs(values[:, 0]), np.abs(top)), 0.0)
-
-
-def _recovered(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray) -> list[np.ndarray | None]:
-    """For each fit of *x* (S, k), *u* (S, n), *target* (S, n, d): its parameters u with each target whose
-    nearest point on the curve (among 2,001 points at equally spaced t, by a k-d tree) is nearer than its
-    point at u_i moved there; None when there is none.
-
-    The joint refinement moves each u_i only down its own target's distance, so a u_i that starts on the wrong
-    side of a bend stays at a local foot point, and x with it (a polynomial of the paper's kind fitted 0.26
-    away from itself, a B-spline 0.14 away with a control point at the bound); restarting from the global
-    foot points leaves such minima."""
-    from scipy.spatial import cKDTree
-
-    if len(x) == 0:
-        return []
-    grid = np.linspace(0.0, 1.0, 2001)
-    dense = curves.family.points(x, grid)  # (S, 2001, d): the fits' curves in one call
-    now = np.sqrt(((curves.at(x, u) - target) ** 2).sum(axis=2))
-    out: list[np.ndarray | None] = []
-    for j in range(len(x)):  # one k-d tree per curve
-        near, index = cKDTree(dense[j]).query(target[j])
-        better = near < now[j] * (1.0 - 1e-3) - 1e-9 * curves.family.scenario.extent
-        better[0] = better[-1] = False
-        out.append(np.where(better, grid[index], u[j]) if better.any() else None)
-    return out
-
-
-def _start(curves: _Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray,
+def _start(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray,
            free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The joint refinement's starting points (x (M, k), u (M, n)) of the fits of *x*, *u*, *target*
     (M, n, d): a few rounds from *x*, each trying two sets of parameters u (the targets' nearest points on
