@@ -56,7 +56,8 @@ def fit(family: PathFamily, polyline: Any, evaluations: int = 300) -> np.ndarray
     On the 132 polylines the warm start fits on docs/warm-start.md's 14 cases and among 100 circles this
     took 4.5x less CPU than scipy.optimize.least_squares' trf on the dense Jacobian did (3-11x per case; a
     median fit of 0.02-0.3 s where it was 0.1-1.5 s), every fit's sum of squares the same or lower
-    (docs/performance.md, "Fits"); fitting a problem's polylines together (:func:`fit_all`) is cheaper again.
+    (docs/performance.md, "Fits"); fitting a problem's polylines together (:func:`fit_all`) is cheaper again
+    where they take many steps.
 
     With ``evaluations=0`` the fit stops at that start: linear least squares at fixed parameters, then a few
     re-parameterizations (:data:`REPARAMETERIZATIONS` rounds of :func:`_start`), some 5-20 ms for the linear
