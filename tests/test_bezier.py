@@ -37,6 +37,20 @@ def test_points_match_de_casteljau(degree: int, data: st.DataObject) -> None:
     np.testing.assert_allclose(got, want, atol=1e-9)
 
 
+def test_points_at_many_parameters_stay_de_casteljau_when_their_basis_is_remembered() -> None:
+    # at 64 points and more the basis is remembered by its t's bytes: a repeat, and another t of the same
+    # length, must each give their own curve's points (de Casteljau), and the basis handed out is read-only
+    family = Bezier(SCENE, Bezier.Options(degree=4), samples=11)
+    params = np.random.default_rng(3).uniform(-20, 20, (2, family.n_var))
+    control = family.control_points(params)
+    for t in (np.linspace(0.0, 1.0, 101), np.linspace(0.0, 1.0, 101), np.linspace(0.0, 1.0, 101) ** 2):
+        want = np.array([[de_casteljau(c, ti) for ti in t] for c in control])
+        np.testing.assert_allclose(family.points(params, t), want, atol=1e-9)
+        np.testing.assert_allclose(family.derivative(params, t, 1)[:, 1:-1],
+                                   (want[:, 2:] - want[:, :-2]) / (t[2:] - t[:-2])[:, None], rtol=0.05, atol=0.5)
+    assert not family._basis(4, np.linspace(0.0, 1.0, 101)).flags.writeable
+
+
 @settings(max_examples=30, deadline=None)
 @given(degree=st.integers(1, 8), t=st.floats(0, 1))
 def test_bernstein_basis_is_a_partition_of_unity_and_matches_de_casteljau(degree: int, t: float) -> None:

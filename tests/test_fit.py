@@ -14,6 +14,7 @@ from hypothesis.extra import numpy as hnp
 
 from curveplan import PathFamily, Scenario
 from curveplan.fit import fit, fit_all
+from curveplan.refinement import nearest
 from curveplan_builtins.paths.bezier import Bezier
 from curveplan_builtins.paths.bspline import BSplinePath
 from curveplan_builtins.paths.polynomial import Polynomial
@@ -193,3 +194,14 @@ def test_polylines_fitted_together_are_each_fitted_back_to_itself(name) -> None:
 
 def test_no_polylines_give_no_fits() -> None:
     assert fit_all(FAMILIES["bezier"](), []).shape == (0, 4)
+
+
+@settings(max_examples=30, deadline=None)
+@given(points=hnp.arrays(float, (40, 2), elements=st.floats(-10, 10)),
+       queries=hnp.arrays(float, (7, 2), elements=st.floats(-12, 12)))
+def test_nearest_is_the_brute_force_nearest(points: np.ndarray, queries: np.ndarray) -> None:
+    distances = np.sqrt(((queries[:, None] - points[None]) ** 2).sum(axis=2))
+    near, index = nearest(points, queries)
+    np.testing.assert_allclose(near, distances.min(axis=1), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(distances[np.arange(len(queries)), index], distances.min(axis=1), rtol=1e-12,
+                               atol=1e-12)  # a tie may pick either point

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .refinement import Curves, refine
+from .refinement import Curves, nearest, refine
 
 if TYPE_CHECKING:
     from .interfaces import PathFamily
@@ -155,13 +155,11 @@ def _strays(family: PathFamily, x: np.ndarray, u: np.ndarray, target: np.ndarray
     6-point B-spline fitted to one of the family's own curves, whose last control points were nearly in line
     with the goal, ran on past the goal along that line and back, 0.14 beyond it, with every target within
     2e-3 (tests/test_fit.py)."""
-    from scipy.spatial import cKDTree
-
     n = len(target)
     dense = arc_length_points(polyline, np.linspace(0.0, 1.0, _DENSE * (n - 1) + 1), family.scenario.dim)
     spacing = float(np.sqrt(((dense[1] - dense[0]) ** 2).sum()))
     between = (u[:-1, None] + np.diff(u)[:, None] * np.linspace(0.0, 1.0, 9)[1:-1]).ravel()
-    away = np.asarray(cKDTree(dense).query(family.points(x[None], between)[0])[0]).reshape(n - 1, -1).max(axis=1)
+    away = nearest(dense, family.points(x[None], between)[0])[0].reshape(n - 1, -1).max(axis=1)
     near = np.sqrt(((family.points(x[None], u)[0] - target) ** 2).sum(axis=1))
     return bool(np.any(away > 2.0 * np.maximum(near[:-1], near[1:]) + spacing))
 
@@ -177,8 +175,6 @@ def _start(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray,
     Without it the refinement starts from targets at equal arc-length shares matched to equally spaced t,
     which for a curve whose speed varies a lot (a wiggly polynomial, control points bunched together) is far
     from the answer and ended in poor local minima at the bounds."""
-    from scipy.spatial import cKDTree
-
     family = curves.family
     grid = np.linspace(0.0, 1.0, 2001)
     lower, upper = family.lower, family.upper
@@ -194,11 +190,11 @@ def _start(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray,
         curve = family.points(x, grid)  # (G, 2001, d)
         walked = np.concatenate([np.zeros((len(x), 1)),
                                  np.cumsum(np.sqrt((np.diff(curve, axis=1) ** 2).sum(axis=2)), axis=1)], axis=1)
-        nearest = np.array([grid[cKDTree(c).query(q)[1]] for c, q in zip(curve, aims)])
+        feet = np.array([grid[nearest(c, q)[1]] for c, q in zip(curve, aims)])
         moving = walked[:, -1] > 0.0
         along = np.array([np.interp(shares, w / w[-1], grid) if w[-1] > 0.0 else shares for w in walked])
         improved = np.zeros(len(going), dtype=bool)
-        for u, tried in ((np.maximum.accumulate(nearest, axis=1), np.ones(len(x), dtype=bool)), (along, moving)):
+        for u, tried in ((np.maximum.accumulate(feet, axis=1), np.ones(len(x), dtype=bool)), (along, moving)):
             u[:, 0], u[:, -1] = 0.0, 1.0
             fitted = np.array([np.where(free, np.clip(family.fit_at(u[i], aims[i], x[i]), lower, upper), lower)
                                for i in range(len(x))])

@@ -342,6 +342,17 @@ def _held_eigh(schur: np.ndarray, held: np.ndarray) -> tuple[np.ndarray, np.ndar
     return values, vectors, lowest, np.where(size > 0, np.maximum(np.abs(values[:, 0]), np.abs(top)), 0.0)
 
 
+def nearest(points: np.ndarray, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distances and indices of the nearest of *points* (N, d) to each of *queries* (Q, d), by a k-d tree
+    (scipy's cKDTree) built without the median splits and node compaction: its queries are exact as well,
+    and for the fits' one query per target of a 2,001-point curve the default tree's build was most of the
+    cost (0.9 ms against 0.4 ms per curve, the same answers on the 14 scenes' fits)."""
+    from scipy.spatial import cKDTree
+
+    near, index = cKDTree(points, balanced_tree=False, compact_nodes=False).query(queries)
+    return np.asarray(near), np.asarray(index)
+
+
 def recovered(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray) -> list[np.ndarray | None]:
     """For each fit of *x* (S, k), *u* (S, n), *target* (S, n, d): its parameters u with each target whose
     nearest point on the curve (among 2,001 points at equally spaced t, by a k-d tree) is nearer than its
@@ -351,8 +362,6 @@ def recovered(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray) 
     side of a bend stays at a local foot point, and x with it (a polynomial of the paper's kind fitted 0.26
     away from itself, a B-spline 0.14 away with a control point at the bound); restarting from the global
     foot points leaves such minima."""
-    from scipy.spatial import cKDTree
-
     if len(x) == 0:
         return []
     grid = np.linspace(0.0, 1.0, 2001)
@@ -360,7 +369,7 @@ def recovered(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray) 
     now = np.sqrt(((curves.at(x, u) - target) ** 2).sum(axis=2))
     out: list[np.ndarray | None] = []
     for j in range(len(x)):  # one k-d tree per curve
-        near, index = cKDTree(dense[j]).query(target[j])
+        near, index = nearest(dense[j], target[j])
         better = near < now[j] * (1.0 - 1e-3) - 1e-9 * curves.family.scenario.extent
         better[0] = better[-1] = False
         out.append(np.where(better, grid[index], u[j]) if better.any() else None)

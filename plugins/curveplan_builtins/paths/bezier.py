@@ -23,12 +23,40 @@ def _basis_cached(degree: int, samples: int) -> np.ndarray:
     return bernstein(degree, np.linspace(0.0, 1.0, samples))
 
 
-def bernstein(degree: int, t: np.ndarray) -> np.ndarray:
-    """Bernstein basis J_{n,i}(t) = C(n, i) t^i (1 - t)^(n - i), shape (len(t), n + 1)."""
-    t = np.asarray(t, dtype=float)[:, None]
+@lru_cache(maxsize=128)
+def _exponents(degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """C(n, i), i and n - i for i = 0 ... n (read-only: shared by every call of :func:`bernstein`)."""
     i = np.arange(degree + 1)
-    binomial = np.array([comb(degree, j) for j in range(degree + 1)], dtype=float)
-    return binomial * t**i * (1.0 - t) ** (degree - i)
+    out = (np.array([comb(degree, j) for j in range(degree + 1)], dtype=float), i, degree - i)
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+#: the lengths of t whose basis :func:`_basis_remembered` keeps: the warm start's fits evaluate their curves at
+#: the same 2,001-point grid, arc-length samples and parameters u again and again (on paper/rectangle 208 of
+#: its 540 bases were repeats, at 2,001-2,424 points mostly), while the search's own t is None (cached above)
+#: and a few points' basis costs less than the key.
+_REMEMBERED = (64, 20_000)
+
+
+@lru_cache(maxsize=16)
+def _basis_remembered(degree: int, raw: bytes) -> np.ndarray:
+    """:func:`bernstein` at the t whose float64 bytes are *raw*, remembered (read-only) for the last 16
+    (degree, t): the same values, computed once."""
+    out = bernstein(degree, np.frombuffer(raw, dtype=float))
+    out.flags.writeable = False
+    return out
+
+
+def bernstein(degree: int, t: np.ndarray) -> np.ndarray:
+    """Bernstein basis J_{n,i}(t) = C(n, i) t^i (1 - t)^(n - i), shape (len(t), n + 1).
+
+    The powers stay numpy's ``pow`` of each entry: cumulative products would be cheaper but round
+    differently in the last bits, and every run's curves would change with them."""
+    t = np.asarray(t, dtype=float)[:, None]
+    binomial, i, rest = _exponents(degree)
+    return binomial * t**i * (1.0 - t) ** rest
 
 
 def _blossoms(degree: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -72,7 +100,12 @@ class Bezier(PathFamily):
         return out
 
     def _basis(self, degree: int, t: np.ndarray | None) -> np.ndarray:
-        return _basis_cached(degree, self.samples) if t is None else bernstein(degree, t)
+        if t is None:
+            return _basis_cached(degree, self.samples)
+        t = np.asarray(t, dtype=float)
+        if _REMEMBERED[0] <= len(t) <= _REMEMBERED[1]:
+            return _basis_remembered(degree, t.tobytes())
+        return bernstein(degree, t)
 
     def _points(self, params: np.ndarray, t: np.ndarray | None) -> np.ndarray:
         return self._combine(self._basis(self.options.degree, t), self._control_points(params))
