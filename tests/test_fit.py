@@ -14,7 +14,7 @@ from hypothesis.extra import numpy as hnp
 
 from curveplan import PathFamily, Scenario
 from curveplan.fit import fit, fit_all
-from curveplan.refinement import nearest
+from curveplan.refinement import Curves, nearest
 from curveplan_builtins.paths.bezier import Bezier
 from curveplan_builtins.paths.bspline import BSplinePath
 from curveplan_builtins.paths.polynomial import Polynomial
@@ -205,3 +205,21 @@ def test_nearest_is_the_brute_force_nearest(points: np.ndarray, queries: np.ndar
     np.testing.assert_allclose(near, distances.min(axis=1), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(distances[np.arange(len(queries)), index], distances.min(axis=1), rtol=1e-12,
                                atol=1e-12)  # a tie may pick either point
+
+
+def test_curves_remembered_at_repeated_parameters_are_each_orders_own() -> None:
+    # Curves remembers the affine curves per (order, u): asked again, in any order, after other u, each
+    # answer must be the family's own points and derivatives at that u (de Casteljau's and the family's)
+    family = Bezier(SCENE, Bezier.Options(degree=3), samples=11)
+    rng = np.random.default_rng(5)
+    x = rng.uniform(family.lower, family.upper, (12, family.n_var))
+    us = [np.sort(rng.random((12, 9)), axis=1) for _ in range(8)]
+    curves = Curves(family, np.ones(family.n_var, dtype=bool), x[:2], np.linspace(0.0, 1.0, 9))
+    assert curves.affine
+    for u in us + us[::-1] + us[:2]:  # more than it keeps, then back
+        for order in (0, 1, 2):
+            want = np.array([(family.points if order == 0 else
+                              lambda p, t, o=order: family.derivative(p, t, o))(x[i:i + 1], u[i])[0]
+                             for i in range(len(x))])
+            np.testing.assert_allclose(curves.at(x, u, order), want, rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(curves.slopes(x, u, order)[0], want, rtol=1e-9, atol=1e-9)

@@ -29,6 +29,9 @@ _NEWTON_FROM = 1e-4
 #: parameters).
 _EACH_ENTRIES = 2_000_000
 
+#: How many (order, u) the affine curves and Phi are remembered for (``Curves._phi``).
+_RECENT = 6
+
 class Curves:
     """The curves of B fits, each at its own parameters u (B, n), through *family*'s public methods: their
     points or derivatives (:meth:`at`) and those with their derivatives by the free decision variables
@@ -48,6 +51,7 @@ class Curves:
         span = family.upper - family.lower
         self.mid, self.unit = (family.lower + family.upper) / 2.0, np.where(span > 0.0, span, 1.0)
         self.basis = np.vstack([self.mid, self.mid + np.diag(self.unit)])  # (k + 1, k)
+        self._recent: dict[tuple[int, int, bytes], tuple[np.ndarray, np.ndarray]] = {}
         self.affine = False
         self.affine = self.affine_for(check, t)
 
@@ -60,14 +64,30 @@ class Curves:
         return bool(np.abs(rebuilt - own).max() <= 1e-9 * (1.0 + np.abs(own).max()))
 
     def _affine(self, x: np.ndarray, u: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+        base, phi = self._phi(u, order)
+        flat = phi.reshape(len(u), len(self.unit), -1)  # one stacked product (BLAS), not an einsum
+        return base[0] + ((x - self.mid)[:, None, :] @ flat)[:, 0].reshape(base[0].shape), phi[:, self.free]
+
+    def _phi(self, u: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+        """The k + 1 curves' *order*-th derivatives at *u* (B, n) ((k + 1, B, n, d)) and Phi (B, k, n, d),
+        remembered for the last :data:`_RECENT` (order, u): a refinement's round evaluates the curves at its
+        fits' u for the slopes after its trial evaluated them there (an accepted step's u), or the round
+        before did (a rejected one's), the same floats each time."""
+        u = np.ascontiguousarray(u, dtype=float)
+        key = (order, u.shape[0], u.tobytes())
+        if key in self._recent:
+            return self._recent[key]
         B, n = u.shape
         at = u.ravel()
         f = self.family
         base = f.points(self.basis, at) if order == 0 else f.derivative(self.basis, at, order)
         base = base.reshape(len(self.basis), B, n, -1)
         phi = ((base[1:] - base[0]) / self.unit[:, None, None, None]).transpose(1, 0, 2, 3)  # (B, k, n, d)
-        flat = phi.reshape(B, len(self.unit), -1)  # one stacked product (BLAS), not an einsum
-        return base[0] + ((x - self.mid)[:, None, :] @ flat)[:, 0].reshape(base[0].shape), phi[:, self.free]
+        if len(self._recent) >= _RECENT:
+            del self._recent[next(iter(self._recent))]
+        base.flags.writeable = phi.flags.writeable = False
+        self._recent[key] = (base, phi)
+        return base, phi
 
     def at(self, x: np.ndarray, u: np.ndarray, order: int = 0) -> np.ndarray:
         """The *order*-th derivative (0: the points) (B, n, d) of each curve of *x* (B, k) at its *u* (B, n):
