@@ -33,11 +33,12 @@ def _exponents(degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return out
 
 
-#: the lengths of t whose basis :func:`_basis_remembered` keeps: the warm start's fits evaluate their curves at
-#: the same 2,001-point grid, arc-length samples and parameters u again and again (on paper/rectangle 208 of
-#: its 540 bases were repeats, at 2,001-2,424 points mostly), while the search's own t is None (cached above)
-#: and a few points' basis costs less than the key.
-_REMEMBERED = (64, 20_000)
+#: the bases :func:`_basis_remembered` keeps: at least 64 parameters t (a few points' basis costs less than the
+#: key) and at most 100,000 entries (t times degree + 1: 16 of them at most 13 MB). The warm start's fits
+#: evaluate their curves at the same 2,001-point grid, arc-length samples and parameters u again and again
+#: (on paper/rectangle 208 of its 540 bases were repeats, at 2,001-2,424 points mostly); the search's own t
+#: is None (cached above).
+_REMEMBERED = (64, 100_000)
 
 
 @lru_cache(maxsize=16)
@@ -103,7 +104,7 @@ class Bezier(PathFamily):
         if t is None:
             return _basis_cached(degree, self.samples)
         t = np.asarray(t, dtype=float)
-        if _REMEMBERED[0] <= len(t) <= _REMEMBERED[1]:
+        if _REMEMBERED[0] <= len(t) and len(t) * (degree + 1) <= _REMEMBERED[1]:
             return _basis_remembered(degree, t.tobytes())
         return bernstein(degree, t)
 
