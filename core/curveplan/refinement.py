@@ -29,6 +29,9 @@ _NEWTON_FROM = 1e-4
 #: parameters).
 _EACH_ENTRIES = 2_000_000
 
+#: How many (order, u) the affine curves and Phi are remembered for (``Curves._phi``).
+_RECENT = 6
+
 class Curves:
     """The curves of B fits, each at its own parameters u (B, n), through *family*'s public methods: their
     points or derivatives (:meth:`at`) and those with their derivatives by the free decision variables
@@ -48,6 +51,7 @@ class Curves:
         span = family.upper - family.lower
         self.mid, self.unit = (family.lower + family.upper) / 2.0, np.where(span > 0.0, span, 1.0)
         self.basis = np.vstack([self.mid, self.mid + np.diag(self.unit)])  # (k + 1, k)
+        self._recent: dict[tuple[int, int, bytes], tuple[np.ndarray, np.ndarray]] = {}
         self.affine = False
         self.affine = self.affine_for(check, t)
 
@@ -60,14 +64,30 @@ class Curves:
         return bool(np.abs(rebuilt - own).max() <= 1e-9 * (1.0 + np.abs(own).max()))
 
     def _affine(self, x: np.ndarray, u: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+        base, phi = self._phi(u, order)
+        flat = phi.reshape(len(u), len(self.unit), -1)  # one stacked product (BLAS), not an einsum
+        return base[0] + ((x - self.mid)[:, None, :] @ flat)[:, 0].reshape(base[0].shape), phi[:, self.free]
+
+    def _phi(self, u: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+        """The k + 1 curves' *order*-th derivatives at *u* (B, n) ((k + 1, B, n, d)) and Phi (B, k, n, d),
+        remembered for the last :data:`_RECENT` (order, u): a refinement's round evaluates the curves at its
+        fits' u for the slopes after its trial evaluated them there (an accepted step's u), or the round
+        before did (a rejected one's), the same floats each time."""
+        u = np.ascontiguousarray(u, dtype=float)
+        key = (order, u.shape[0], u.tobytes())
+        if key in self._recent:
+            return self._recent[key]
         B, n = u.shape
         at = u.ravel()
         f = self.family
         base = f.points(self.basis, at) if order == 0 else f.derivative(self.basis, at, order)
         base = base.reshape(len(self.basis), B, n, -1)
         phi = ((base[1:] - base[0]) / self.unit[:, None, None, None]).transpose(1, 0, 2, 3)  # (B, k, n, d)
-        flat = phi.reshape(B, len(self.unit), -1)  # one stacked product (BLAS), not an einsum
-        return base[0] + ((x - self.mid)[:, None, :] @ flat)[:, 0].reshape(base[0].shape), phi[:, self.free]
+        if len(self._recent) >= _RECENT:
+            del self._recent[next(iter(self._recent))]
+        base.flags.writeable = phi.flags.writeable = False
+        self._recent[key] = (base, phi)
+        return base, phi
 
     def at(self, x: np.ndarray, u: np.ndarray, order: int = 0) -> np.ndarray:
         """The *order*-th derivative (0: the points) (B, n, d) of each curve of *x* (B, k) at its *u* (B, n):
@@ -342,6 +362,17 @@ def _held_eigh(schur: np.ndarray, held: np.ndarray) -> tuple[np.ndarray, np.ndar
     return values, vectors, lowest, np.where(size > 0, np.maximum(np.abs(values[:, 0]), np.abs(top)), 0.0)
 
 
+def nearest(points: np.ndarray, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distances and indices of the nearest of *points* (N, d) to each of *queries* (Q, d), by a k-d tree
+    (scipy's cKDTree) built without the median splits and node compaction: its queries are exact as well,
+    and for the fits' one query per target of a 2,001-point curve the default tree's build was most of the
+    cost (0.9 ms against 0.4 ms per curve, the same answers on the 14 scenes' fits)."""
+    from scipy.spatial import cKDTree
+
+    near, index = cKDTree(points, balanced_tree=False, compact_nodes=False).query(queries)
+    return np.asarray(near), np.asarray(index)
+
+
 def recovered(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray) -> list[np.ndarray | None]:
     """For each fit of *x* (S, k), *u* (S, n), *target* (S, n, d): its parameters u with each target whose
     nearest point on the curve (among 2,001 points at equally spaced t, by a k-d tree) is nearer than its
@@ -351,8 +382,6 @@ def recovered(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray) 
     side of a bend stays at a local foot point, and x with it (a polynomial of the paper's kind fitted 0.26
     away from itself, a B-spline 0.14 away with a control point at the bound); restarting from the global
     foot points leaves such minima."""
-    from scipy.spatial import cKDTree
-
     if len(x) == 0:
         return []
     grid = np.linspace(0.0, 1.0, 2001)
@@ -360,7 +389,7 @@ def recovered(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray) 
     now = np.sqrt(((curves.at(x, u) - target) ** 2).sum(axis=2))
     out: list[np.ndarray | None] = []
     for j in range(len(x)):  # one k-d tree per curve
-        near, index = cKDTree(dense[j]).query(target[j])
+        near, index = nearest(dense[j], target[j])
         better = near < now[j] * (1.0 - 1e-3) - 1e-9 * curves.family.scenario.extent
         better[0] = better[-1] = False
         out.append(np.where(better, grid[index], u[j]) if better.any() else None)
