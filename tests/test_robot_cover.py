@@ -99,3 +99,42 @@ def test_the_warm_start_leaves_spheres_whose_growth_would_block_the_ends(panda: 
     assert len(asked) == 1 and len(out) == 1 and np.array_equal(out[0], path)
     assert not spheres.padding.any() and not spheres.in_collision(ends).any()
     assert np.allclose(spheres.sphere_distances(ends)[1], before[1], atol=1e-12)
+
+
+def test_refine_rejected_grows_the_spheres_where_the_meshes_reject_a_route_and_undoes_it(panda: RobotModel) -> None:
+    """The run's refinement after a rejected verification (`refine_rejected`) on bookshelf_tall/0002: for a
+    route start -> q -> goal through a configuration q the spheres pass and the meshes reject, the spheres grow
+    at the meshes' witnesses where the route is first rejected, until they reject that pose (so the search
+    again avoids it), and the undo returned leaves every sphere as built; a route the meshes pass is not
+    refined."""
+    import curveplan
+
+    problem = curveplan.build_problem({"scenario": {"robot": "panda", "problem": "bookshelf_tall/0002"},
+                                       "path": {"family": "bspline", "control_points": 5},
+                                       "checker": {"backend": "arm"}, "optimizer": {"name": "de"}})
+    model, spheres = problem.model, problem.model.spheres
+    ends = np.array([problem.scenario.start, problem.scenario.goal])
+    assert model.refine_rejected(np.stack([ends[0], ends[0]])) is None  # the meshes pass it
+    before = spheres.sphere_distances(ends)
+    q_all = np.random.default_rng(1).uniform(panda.lower, panda.upper, (400, panda.n))
+    refined = 0
+    for q in q_all[~spheres.in_collision(q_all)][:60]:
+        path = np.stack([ends[0], q, ends[1]])
+        verdict = model.verifier.verify(path)
+        if verdict.ok:
+            continue
+        undo = model.refine_rejected(path)
+        if undo is None:  # the growth would block an end: nothing changed
+            assert not spheres.padding.any()
+            continue
+        k = min(int(verdict.where), 1)
+        rejected = path[k] + (verdict.where - k) * (path[k + 1] - path[k])
+        assert spheres.padding.any() and spheres.in_collision(rejected)
+        assert not spheres.in_collision(ends).any()
+        undo()
+        assert not spheres.padding.any()
+        refined += 1
+        if refined == 2:
+            break
+    assert refined == 2
+    assert np.allclose(spheres.sphere_distances(ends)[0], before[0], atol=1e-12)

@@ -431,6 +431,16 @@ class CollisionModel(abc.ABC):
         warm start is computed once per problem."""
         return None
 
+    def refine_rejected(self, polyline: np.ndarray) -> Callable[[], None] | None:
+        """After :meth:`verify_polylines` rejected a route that the search's test accepted, given as its
+        verification polyline (N, d): change the search's geometry where the stricter test found the
+        collision, so that a search again avoids it, and return a function that undoes the change; None
+        (the default) where nothing was changed. The run then searches again from that route, a bounded
+        number of times (:data:`curveplan.run.REFINE_ROUNDS`), and calls every undo when it ends, so a
+        problem that serves several seeds or optimizers starts each run as it was built. A robot's model
+        grows its collision spheres at the meshes' witness points."""
+        return None
+
     def describe_route(self, points: np.ndarray) -> dict[str, Any]:
         """Extra fields of a run's record for its best route, given as points (T, d) along the curve (T >=
         200): plain data (a robot's configurations, its end effector's path length). None by default."""

@@ -42,7 +42,7 @@ from .search import Search
 
 __all__ = ["build_problem", "problem_for", "loaded_config", "run", "run_one", "run_optimizer", "evaluate",
            "decision_variables", "versions", "timeless", "RunResult", "Report", "SCHEMA_VERSION",
-           "TIME_FIELDS"]
+           "TIME_FIELDS", "REFINE_ROUNDS"]
 
 #: The version of result.json's layout (its top-level ``schema_version``); raised when a key changes meaning
 #: or goes away, not when one is added. 2: ``history`` became ``iteration_history`` (and
@@ -68,6 +68,11 @@ def timeless(record: Mapping[str, Any]) -> dict[str, Any]:
 
 #: The distributions whose versions every result records.
 _BASE_DEPENDENCIES = ("curveplan", "numpy", "scipy", "shapely", "pluggy", "matplotlib")
+
+#: How many times a run searches again after its collision model refined itself where verification rejected
+#: the best route (:meth:`~curveplan.CollisionModel.refine_rejected`; a robot's spheres grown at the meshes'
+#: witness points): each time with the optimizer's whole budget, from that route.
+REFINE_ROUNDS = 2
 
 #: How many points along the best route :meth:`~curveplan.CollisionModel.describe_route` is given (a robot's
 #: ``joint_path``), equally spaced in the curve parameter.
@@ -358,17 +363,24 @@ def run_optimizer(problem: RouteProblem, spec: OptimizerSpec,
 
 def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[OptimizeResult], Any] | None,
             objective: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
-            ) -> tuple[Search, OptimizeResult, float, float]:
+            again: tuple[np.ndarray, int] | None = None) -> tuple[Search, OptimizeResult, float, float]:
     """One optimizer run on *problem*, then its polish; *objective* (default ``problem.objective``) lets a
-    caller watch every evaluation. Returns the search, its result and the seconds of each part."""
+    caller watch every evaluation. Returns the search, its result and the seconds of each part.
+
+    *again* ``(x (k,), round r >= 1)``: a search again after a refinement (:func:`run_one`), from *x* first
+    (then the warm start's, if configured), with the Generator of the entropy ``[seed, r]``."""
     budget = spec.budget
     if spec.polish:  # the optimizer gets the allowance less what polishing keeps back
         budget = dataclasses.replace(budget, max_evaluations=budget.evaluations - reserve(budget, problem.n_var))
     starts = warm_start.starts(problem) if spec.init == "shortest-path" else None
+    rng = np.random.default_rng(spec.seed)
+    if again is not None:
+        starts = again[0][None] if starts is None else np.vstack([again[0][None], starts])
+        rng = np.random.default_rng([spec.seed, again[1]])
     search = Search(objective or problem.objective, problem.lower, problem.upper, budget, callback, starts=starts,
                     start_share=spec.init_share, problem=problem)
     start = time.perf_counter()
-    result = spec.build().optimize(search, np.random.default_rng(spec.seed))
+    result = spec.build().optimize(search, rng)
     searched = time.perf_counter()
     if not (spec.polish and result.success) or result.x is None:
         return search, result, searched - start, 0.0
@@ -471,21 +483,46 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
         tracker = _Tracker(problem, start - setup_seconds)  # the lower bound, computed once per problem
         if spec.init == "shortest-path":
             warm_start.starts(problem)  # the warm start, computed once per problem, is setup
-    with threadpool_limits(1):  # and the ones the setup loaded (scipy's, for the warm start's fits)
-        search, result, search_seconds, polish_seconds = _search(problem, spec, tracker.watch(callback), tracker)
-        verify_start = time.perf_counter()
-        evaluation = control = fallback = fallback_ev = None
-        route: dict[str, Any] = {}
-        if result.x is not None:
-            evaluation = problem.assess(result.x)
-            cps = problem.family.control_points(result.x)
-            control = None if cps is None else cps[0]
-            route = problem.model.describe_route(problem.family.points(result.x, ROUTE_T)[0])
-            if _tunnels(evaluation):
-                fallback = _best_verified(problem, search, result.x)
-                if fallback is not None:
-                    fallback_ev = problem.evaluate(fallback, verify=True)
-        verify_seconds = time.perf_counter() - verify_start
+    undo: list[Callable[[], None]] = []
+    try:
+        with threadpool_limits(1):  # and the ones the setup loaded (scipy's, for the warm start's fits)
+            search, result, search_seconds, polish_seconds = _search(problem, spec, tracker.watch(callback), tracker)
+            verify_start = time.perf_counter()
+            evaluation = problem.assess(result.x) if result.x is not None else None
+            again_seconds = 0.0  # the searches again, counted in search_seconds and polish_seconds
+            searches = [search]
+            for r in range(1, REFINE_ROUNDS + 1):  # the model refined where verification rejected the route
+                if result.x is None or not _tunnels(evaluation):
+                    break
+                polyline = problem.family.polyline(result.x[None], problem.tolerance)[0]
+                changed = problem.model.refine_rejected(polyline)
+                if changed is None:
+                    break
+                undo.append(changed)
+                found = _search(problem, spec, tracker.watch(callback), tracker, again=(result.x, r))
+                search_seconds, polish_seconds = search_seconds + found[2], polish_seconds + found[3]
+                again_seconds += found[2] + found[3]
+                better = found[1].success and found[1].x is not None
+                result = _joined(result, found[1], better)
+                if not better:  # no route feasible for the refined model: the first search's stays
+                    break
+                searches.append(found[0])
+                evaluation = problem.assess(result.x)
+            control = fallback = fallback_ev = None
+            route: dict[str, Any] = {}
+            if result.x is not None:
+                cps = problem.family.control_points(result.x)
+                control = None if cps is None else cps[0]
+                route = problem.model.describe_route(problem.family.points(result.x, ROUTE_T)[0])
+                for seen in reversed(searches) if _tunnels(evaluation) else ():  # the last search's first
+                    fallback = _best_verified(problem, seen, result.x)
+                    if fallback is not None:
+                        fallback_ev = problem.evaluate(fallback, verify=True)
+                        break
+            verify_seconds = time.perf_counter() - verify_start - again_seconds
+    finally:
+        for changed in reversed(undo):  # the problem as built, for the next run (a study's next seed)
+            changed()
     seconds = time.perf_counter() - start + setup_seconds
     return RunResult(scenario=config.scenario.name, family=config.path.name, checker=config.checker.name,
                      constraint=config.constraint.name, optimizer=spec.name, label=spec.label, seed=spec.seed,
@@ -496,6 +533,18 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
                      setup_seconds=seconds - search_seconds - polish_seconds - verify_seconds,
                      search_seconds=search_seconds, polish_seconds=polish_seconds, verify_seconds=verify_seconds,
                      route=route)
+
+
+def _joined(first: OptimizeResult, again: OptimizeResult, better: bool) -> OptimizeResult:
+    """A search and the search again after it as one result: *again*'s best point when *better*, else
+    *first*'s; evaluations and iterations summed (the second search's initial population counts as an
+    iteration, so the histories concatenated keep ``nit + 1`` values)."""
+    best = again if better else first
+    feasible = first.first_feasible_iteration
+    if feasible is None and again.first_feasible_iteration is not None:
+        feasible = first.nit + 1 + again.first_feasible_iteration
+    return dataclasses.replace(best, nit=first.nit + again.nit + 1, nfev=first.nfev + again.nfev,
+                               history=first.history + again.history, first_feasible_iteration=feasible)
 
 
 def run(config: ConfigLike, *, callback: Callable[[OptimizeResult], Any] | None = None) -> Report:

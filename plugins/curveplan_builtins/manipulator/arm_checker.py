@@ -20,6 +20,8 @@ allowed pairs excepted).
   :mod:`.rrt_connect`, from the checker's own seed (a problem's warm start is computed once), planned again
   where no path is found or the path winds (``planner_retries``, ``detour``), the spheres grown where the
   meshes reject its paths (``cover_rounds``).
+- **After the search** (:meth:`ArmCollisionModel.refine_rejected`): where the meshes reject the best route, the
+  spheres grown at the witness points the same way, for the run to search again (undone after the run).
 - **Result fields** (:meth:`ArmCollisionModel.describe_route`): ``joint_names``, ``joint_path`` (the
   configurations at the points given, >= 200 along the curve) and ``end_effector_length`` (metres, the tip
   link's path through those points).
@@ -28,7 +30,9 @@ allowed pairs excepted).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
@@ -138,20 +142,39 @@ class ArmCollisionModel(CollisionModel):
             paths = self._plan(start, goal, raw)
             grew = False
             for path in paths:
-                verdict = self.verifier.verify(path)
-                if verdict.ok or verdict.where is None:
-                    continue
-                k = min(int(verdict.where), len(path) - 2)
-                q = path[k] + (verdict.where - k) * (path[k + 1] - path[k])
-                links, points = self.verifier.witnesses(q)
-                grown = self.spheres.cover(q, links, points, o.verify_tau)
-                if self.spheres.in_collision(ends).any():  # the ends must stay free: leave these spheres
-                    self.spheres.uncover(grown)
-                    continue
-                grew = grew or bool(grown.any())
+                grown = self._cover(path, ends)
+                grew = grew or (grown is not None and bool(grown.any()))
             if not grew:
                 return paths or [ends]
         return self._plan(start, goal, raw) or [ends]
+
+    def _cover(self, path: np.ndarray, ends: np.ndarray) -> np.ndarray | None:
+        """Verify the polyline *path* (N, d) with the meshes and, where they reject it, grow the spheres at
+        the witness points of its first rejected pose (:meth:`.SphereCollisionModel.cover`, by ``verify_tau``
+        more); the growth (S,), or None where the path passes, no pose is named, or the growth would put
+        one of the configurations *ends* (2, d) in collision (then undone)."""
+        verdict = self.verifier.verify(path)
+        if verdict.ok or verdict.where is None:
+            return None
+        k = min(int(verdict.where), len(path) - 2)
+        q = path[k] + (verdict.where - k) * (path[k + 1] - path[k])
+        links, points = self.verifier.witnesses(q)
+        grown = self.spheres.cover(q, links, points, self.options.verify_tau)
+        if self.spheres.in_collision(ends).any():  # the ends must stay free: leave these spheres
+            self.spheres.uncover(grown)
+            return None
+        return grown
+
+    def refine_rejected(self, polyline: np.ndarray) -> Callable[[], None] | None:
+        """After the meshes rejected a route the spheres accepted: the spheres grown at the witness points of
+        its first rejected pose (:meth:`_cover`), as the warm start's cover rounds do; the undo returned
+        shrinks them back. None where nothing grew (the meshes pass the polyline, or the growth would put
+        the start or the goal in collision)."""
+        ends = np.stack([np.asarray(self.scenario.start), np.asarray(self.scenario.goal)])
+        grown = self._cover(np.asarray(polyline, dtype=float), ends)
+        if grown is None or not grown.any():
+            return None
+        return functools.partial(self.spheres.uncover, grown)
 
     def _plan(self, start: np.ndarray, goal: np.ndarray, raw: dict[int, np.ndarray | None]) -> list[np.ndarray]:
         """The planner's polylines (none where it finds none), as :meth:`plan_polylines` describes, shortest
