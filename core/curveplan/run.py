@@ -8,7 +8,11 @@ load its config, build its problem, the lower bound and the warm start; a proble
 before, for an earlier optimizer or seed of the same config, is reused and not paid again),
 ``search_seconds`` (the optimizer), ``polish_seconds`` (the local refinement) and ``verify_seconds`` (the
 best route's assessment and verification, its control points and, when that route fails verification, the
-search for a verified route). The BLAS libraries run single-threaded inside a run (``threadpoolctl``), so that a result
+search for a verified route). Where verification rejects the best route and the collision model refines its
+search geometry there (:meth:`~curveplan.CollisionModel.refine_rejected`), the run searches again from that
+route, up to :data:`REFINE_ROUNDS` times (those searches and polishes counted in ``search_seconds`` and
+``polish_seconds``, their verifications in ``verify_seconds``), and undoes the refinements when it ends.
+The BLAS libraries run single-threaded inside a run (``threadpoolctl``), so that a result
 does not depend on the environment's thread count (a history value differed in its 16th digit between
 thread counts) and a busy machine is not oversubscribed.
 """
@@ -71,7 +75,9 @@ _BASE_DEPENDENCIES = ("curveplan", "numpy", "scipy", "shapely", "pluggy", "matpl
 
 #: How many times a run searches again after its collision model refined itself where verification rejected
 #: the best route (:meth:`~curveplan.CollisionModel.refine_rejected`; a robot's spheres grown at the meshes'
-#: witness points): each time with the optimizer's whole budget, from that route.
+#: witness points): each time with the optimizer's whole budget, from that route moved out of the refined
+#: model's obstacles (:func:`curveplan.warm_start.repair`: like the warm start's repairs, its evaluations are
+#: not counted in the budget; its time is in ``search_seconds``) and from the route itself.
 REFINE_ROUNDS = 2
 
 #: How many points along the best route :meth:`~curveplan.CollisionModel.describe_route` is given (a robot's
@@ -246,7 +252,7 @@ class RunResult:
         length whatever the constraint handler's fitness is (the convergence figure plots it).
     :ivar setup_seconds: the rest: what this run paid to load its config, build its problem, the lower bound
         and the warm start (nothing for what an earlier run in this process built), and to set up its search.
-    :ivar search_seconds: the optimizer's time.
+    :ivar search_seconds: the optimizer's time (with its searches again after a refinement, module docstring).
     :ivar polish_seconds: the local refinement's (``[optimizer] polish``).
     :ivar verify_seconds: assessing and verifying the best route, its control points and the search for a
         verified route where it fails verification.
@@ -367,15 +373,15 @@ def _search(problem: RouteProblem, spec: OptimizerSpec, callback: Callable[[Opti
     """One optimizer run on *problem*, then its polish; *objective* (default ``problem.objective``) lets a
     caller watch every evaluation. Returns the search, its result and the seconds of each part.
 
-    *again* ``(x (k,), round r >= 1)``: a search again after a refinement (:func:`run_one`), from *x* first
-    (then the warm start's, if configured), with the Generator of the entropy ``[seed, r]``."""
+    *again* ``(X (M, k), round r >= 1)``: a search again after a refinement (:func:`run_one`), from the
+    starts *X* first (then the warm start's, if configured), with the Generator of the entropy ``[seed, r]``."""
     budget = spec.budget
     if spec.polish:  # the optimizer gets the allowance less what polishing keeps back
         budget = dataclasses.replace(budget, max_evaluations=budget.evaluations - reserve(budget, problem.n_var))
     starts = warm_start.starts(problem) if spec.init == "shortest-path" else None
     rng = np.random.default_rng(spec.seed)
     if again is not None:
-        starts = again[0][None] if starts is None else np.vstack([again[0][None], starts])
+        starts = again[0] if starts is None else np.vstack([again[0], starts])
         rng = np.random.default_rng([spec.seed, again[1]])
     search = Search(objective or problem.objective, problem.lower, problem.upper, budget, callback, starts=starts,
                     start_share=spec.init_share, problem=problem)
@@ -464,6 +470,25 @@ def _best_verified(problem: RouteProblem, search: Search, failed: np.ndarray, ba
     return None
 
 
+def _fallback(problem: RouteProblem, searches: list[Search], repairs: list[np.ndarray], failed: np.ndarray
+              ) -> np.ndarray | None:
+    """The route a run reports beside its best one *failed* when verification rejects that: the best verified
+    one each search saw (:func:`_best_verified`, the last search's first), else the fittest of the routes the
+    searches again were started from (*repairs*) that is feasible for the problem as built (its model's
+    refinements undone: a refinement only makes the search's test stricter, so a refined model may reject
+    what verification accepts) and verified; None if there is none."""
+    for seen in reversed(searches):
+        found = _best_verified(problem, seen, failed)
+        if found is not None:
+            return found
+    if not repairs:
+        return None
+    X = np.stack(repairs)
+    ev = problem.evaluate(X, verify=True)
+    ok = np.flatnonzero(ev.feasible & (ev.verified if ev.verified is not None else False))
+    return X[ok[int(np.argmax(ev.fitness[ok]))]] if ok.size else None
+
+
 def run_one(config: Config, spec: OptimizerSpec | None = None, *,
             callback: Callable[[OptimizeResult], Any] | None = None, setup_seconds: float = 0.0) -> RunResult:
     """Run one optimizer on *config*'s problem and record it: the search (with polishing), the best route
@@ -484,45 +509,47 @@ def run_one(config: Config, spec: OptimizerSpec | None = None, *,
         if spec.init == "shortest-path":
             warm_start.starts(problem)  # the warm start, computed once per problem, is setup
     undo: list[Callable[[], None]] = []
-    try:
-        with threadpool_limits(1):  # and the ones the setup loaded (scipy's, for the warm start's fits)
+    with threadpool_limits(1):  # and the ones the setup loaded (scipy's, for the warm start's fits)
+        try:
             search, result, search_seconds, polish_seconds = _search(problem, spec, tracker.watch(callback), tracker)
             verify_start = time.perf_counter()
             evaluation = problem.assess(result.x) if result.x is not None else None
-            again_seconds = 0.0  # the searches again, counted in search_seconds and polish_seconds
-            searches = [search]
+            searches, repairs = [search], []
+            again = [0.0, 0.0]  # the searches again: their seconds of search (and repair) and of polish
             for r in range(1, REFINE_ROUNDS + 1):  # the model refined where verification rejected the route
                 if result.x is None or not _tunnels(evaluation):
                     break
-                polyline = problem.family.polyline(result.x[None], problem.tolerance)[0]
-                changed = problem.model.refine_rejected(polyline)
+                changed = problem.model.refine_rejected(problem.family.polyline(result.x[None], problem.tolerance)[0])
                 if changed is None:
                     break
                 undo.append(changed)
-                found = _search(problem, spec, tracker.watch(callback), tracker, again=(result.x, r))
-                search_seconds, polish_seconds = search_seconds + found[2], polish_seconds + found[3]
-                again_seconds += found[2] + found[3]
+                repair_start = time.perf_counter()  # the route moved out of the refined model's obstacles
+                repairs.append(warm_start.repair(problem, result.x))
+                again[0] += time.perf_counter() - repair_start
+                found = _search(problem, spec, tracker.watch(callback), tracker,
+                                again=(np.stack([repairs[-1], result.x]), r))
+                again[0], again[1] = again[0] + found[2], again[1] + found[3]
                 better = found[1].success and found[1].x is not None
                 result = _joined(result, found[1], better)
                 if not better:  # no route feasible for the refined model: the first search's stays
                     break
                 searches.append(found[0])
                 evaluation = problem.assess(result.x)
-            control = fallback = fallback_ev = None
-            route: dict[str, Any] = {}
-            if result.x is not None:
-                cps = problem.family.control_points(result.x)
-                control = None if cps is None else cps[0]
-                route = problem.model.describe_route(problem.family.points(result.x, ROUTE_T)[0])
-                for seen in reversed(searches) if _tunnels(evaluation) else ():  # the last search's first
-                    fallback = _best_verified(problem, seen, result.x)
-                    if fallback is not None:
-                        fallback_ev = problem.evaluate(fallback, verify=True)
-                        break
-            verify_seconds = time.perf_counter() - verify_start - again_seconds
-    finally:
-        for changed in reversed(undo):  # the problem as built, for the next run (a study's next seed)
-            changed()
+        finally:
+            for changed in reversed(undo):  # the problem as built, for the next run (a study's next seed)
+                changed()
+        search_seconds, polish_seconds = search_seconds + again[0], polish_seconds + again[1]
+        control = fallback = fallback_ev = None
+        route: dict[str, Any] = {}
+        if result.x is not None:
+            cps = problem.family.control_points(result.x)
+            control = None if cps is None else cps[0]
+            route = problem.model.describe_route(problem.family.points(result.x, ROUTE_T)[0])
+            if _tunnels(evaluation):
+                fallback = _fallback(problem, searches, repairs, result.x)
+                if fallback is not None:
+                    fallback_ev = problem.evaluate(fallback, verify=True)
+        verify_seconds = time.perf_counter() - verify_start - again[0] - again[1]
     seconds = time.perf_counter() - start + setup_seconds
     return RunResult(scenario=config.scenario.name, family=config.path.name, checker=config.checker.name,
                      constraint=config.constraint.name, optimizer=spec.name, label=spec.label, seed=spec.seed,
