@@ -22,7 +22,7 @@ joint-space length (the metric MotionBenchMaker and VAMP report) and the end eff
     python benchmarks/manipulator.py --summarize runs.jsonl ...   # the tables of earlier runs
 
 A curve row also records ``fit_seconds`` and ``plan_seconds``: the CPU seconds of the warm start's fits
-(``curveplan.warm_start.fit``) and of the arm checker's planning with its cover rounds
+(``curveplan.warm_start.fit_all``) and of the arm checker's planning with its cover rounds
 (``ArmCollisionModel.plan_polylines``, mesh verifications of the warm-start paths included), measured by
 wrapping those two functions for the benchmark (:func:`_timed`; the library is unchanged).
 ``--fit-evaluations N`` sets core's ``curveplan.warm_start.PLANNED_FIT_EVALUATIONS`` (30; the fits of the arm
@@ -119,7 +119,7 @@ def instrument(fit_evaluations: int | None) -> None:
     import curveplan.warm_start as warm_start
     from curveplan_builtins.manipulator.arm_checker import ArmCollisionModel
 
-    warm_start.fit = _timed("fit", warm_start.fit)  # type: ignore[assignment]
+    warm_start.fit_all = _timed("fit", warm_start.fit_all)  # type: ignore[assignment]
     ArmCollisionModel.plan_polylines = _timed("plan", ArmCollisionModel.plan_polylines)  # type: ignore[method-assign]
     if fit_evaluations is not None:
         warm_start.PLANNED_FIT_EVALUATIONS = fit_evaluations
