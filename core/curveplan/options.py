@@ -18,6 +18,7 @@ import dataclasses
 import math
 import types
 import typing
+import weakref
 from collections.abc import Mapping
 from typing import Any, Literal
 
@@ -75,9 +76,23 @@ class ToleranceOptions:
         return self.resolve(extent) / 4.0
 
 
+#: :func:`option_fields`' resolved annotations, per class (kept while the class lives).
+_HINTS: weakref.WeakKeyDictionary[type, dict[str, Any]] = weakref.WeakKeyDictionary()
+
+
+def _type_hints(options_cls: type) -> dict[str, Any]:
+    """``typing.get_type_hints(options_cls)``, computed once per class: resolving the annotations (strings,
+    under ``from __future__ import annotations``) is most of what :func:`option_fields` costs, and a config
+    load asks for some 26 classes' fields. A class whose annotations do not resolve raises each time."""
+    hints = _HINTS.get(options_cls)
+    if hints is None:
+        hints = _HINTS[options_cls] = typing.get_type_hints(options_cls)
+    return hints
+
+
 def option_fields(options_cls: type) -> dict[str, tuple[Any, Any]]:
     """Map each field of an ``Options`` dataclass to ``(type, default)``; default is MISSING when required."""
-    hints = typing.get_type_hints(options_cls)
+    hints = _type_hints(options_cls)
     out = {}
     for f in dataclasses.fields(options_cls):
         default = f.default
