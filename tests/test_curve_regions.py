@@ -240,7 +240,7 @@ def test_culled_distance_is_a_lower_bound_with_the_exact_minimum(name) -> None:
     """The analytic checker computes exactly only the segments that can be a route's closest; the rest get a
     lower bound. Against the full computation: never larger, and the same minimum (the clearance)."""
     from curveplan.geometry import segment_ring_distance
-    from curveplan_builtins.checkers.analytic import _culled_segment_ring_distance
+    from curveplan_builtins.checkers._distances import culled_segment_ring_distance
 
     ob = _record(name)
     ring = ob.outline(1e-5)
@@ -252,7 +252,7 @@ def test_culled_distance_is_a_lower_bound_with_the_exact_minimum(name) -> None:
     a, b = polylines[:, :-1], polylines[:, 1:]
     inside_a = shapely.intersects_xy(shapely.Polygon(ring), a[..., 0], a[..., 1])
     full = segment_ring_distance(a[..., 0], a[..., 1], b[..., 0], b[..., 1], ring, inside_a)
-    culled = _culled_segment_ring_distance(a[..., 0], a[..., 1], b[..., 0], b[..., 1], ring, inside_a)
+    culled = culled_segment_ring_distance(a[..., 0], a[..., 1], b[..., 0], b[..., 1], ring, inside_a)
     assert (culled <= full + 1e-12).all()
     np.testing.assert_allclose(culled.min(axis=1), full.min(axis=1), rtol=0, atol=1e-12)
     assert (culled < full - 1e-6).any()  # the cull did replace some far segments by their bound

@@ -42,7 +42,8 @@ polygon edges only):
   the true distance and is at most 2 tau below it. tau = :data:`OUTLINE_TOLERANCE` (1e-5) of the obstacle's
   bounding-box diagonal, and the polygon is built once per compile.
 
-The segment and point distances are :mod:`curveplan.geometry`'s.
+The segment and point distances are :mod:`curveplan.geometry`'s; those to rings and edge lists
+(the culled distance to a ring of many vertices, a segment's nearest edge) are :mod:`._distances`'.
 
 In 3-D the checker takes the solids that carry exact formulas (box, sphere, cylinder, prism: their own
 ``contains`` and ``signed_distance``); a segment's distance follows from those by the Lipschitz bisection of
@@ -63,9 +64,6 @@ from curveplan.plugin import (
     in_angle,
     near_segment,
     point_segment_distance2,
-    segment_ring_distance,
-    segment_segment_distance2,
-    segments_cross,
 )
 
 from ._broad import (
@@ -82,6 +80,13 @@ from ._broad import (
     ring_sides,
 )
 from ._convex import MAX_DECOMPOSED, ConvexParts, convex_parts, is_convex
+from ._distances import (
+    CULL_VERTICES,
+    culled_segment_ring_distance,
+    nearest_edge_distance2,
+    ring_distance_for_clearance,
+    segments_near,
+)
 from ._fields import FieldModel
 from ._rings import BandedCrossing, edge_sides
 
@@ -93,90 +98,16 @@ Test = Callable[[np.ndarray, np.ndarray], np.ndarray]
 OUTLINE_TOLERANCE = 1e-5
 
 
-#: Rings with more vertices than this (the polygonized curved kinds) get the culled clearance.
-_CULL_VERTICES = 64
-
-#: (segment, ring) pairs measured in one call of the clearance's exact pass: at most _CULL_VERTICES edge rows
+#: (segment, ring) pairs measured in one call of the clearance's exact pass: at most CULL_VERTICES edge rows
 #: each, so a call's arrays stay within some 2^18 rows.
 _PAIRS = 4096
 
 
-def _culled_segment_ring_distance(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray,
-                                  ring: np.ndarray, inside_a: np.ndarray) -> np.ndarray:
-    """:func:`~curveplan.geometry.segment_ring_distance` for a ring of many vertices, exact where it matters.
-
-    The ring is sampled at points no farther than e apart (its vertices, plus points along its long straight
-    edges). With d the distance from a segment's midpoint to the nearest sample (a k-d tree query) and h half
-    the segment's length, the segment's distance to the ring lies in [d - h - e/2, d]. In each row (route),
-    only segments whose lower bound is at most the row's smallest upper bound can be the closest, so only they
-    are computed exactly; every other segment gets its lower bound. The row's minimum, the route's
-    clearance, is therefore exact (the only use: :meth:`AnalyticModel.clearance`). Segments that start
-    inside are 0 either way.
-    """
-    from scipy.spatial import cKDTree
-
-    samples, spacing = _ring_samples(ring)
-    mid = np.stack([(ax + bx) / 2.0, (ay + by) / 2.0], axis=-1)
-    half = np.hypot(bx - ax, by - ay) / 2.0
-    upper = cast(np.ndarray, cKDTree(samples).query(mid.reshape(-1, 2))[0]).reshape(ax.shape)  # (stubs: array or float)
-    lower = np.maximum(upper - half - spacing / 2.0, 0.0)
-    exact = (lower <= upper.min(axis=-1, keepdims=True)) | inside_a
-    out = np.where(inside_a, 0.0, lower)
-    out[exact] = segment_ring_distance(ax[exact], ay[exact], bx[exact], by[exact], ring, inside_a[exact])
-    return out
-
-
-def _ring_samples(ring: np.ndarray) -> tuple[np.ndarray, float]:
-    """Points on the ring at most *spacing* apart along it: the vertices, and points inserted along every edge
-    longer than the 90th percentile of the edge lengths; and that spacing."""
-    ends = np.vstack([ring[1:], ring[:1]])
-    lengths = np.sqrt(((ends - ring) ** 2).sum(axis=1))
-    spacing = float(np.percentile(lengths, 90))
-    pieces = [ring]
-    for start, end, length in zip(ring, ends, lengths):
-        if length > spacing:
-            t = np.linspace(0.0, 1.0, int(np.ceil(length / spacing)) + 1)[1:-1, None]
-            pieces.append(start + t * (end - start))
-    return np.concatenate(pieces), spacing
-
-
 # The point test behind an obstacle's box: the box is the whole test (rectangle), the disc (Eq. 8), the
-# angle test (triangle), the crossing number on the flat edge array (polygon of at most _CULL_VERTICES
+# angle test (triangle), the crossing number on the flat edge array (polygon of at most CULL_VERTICES
 # edges, its holes' included), the banded crossing number (a longer polygon: _rings.BandedCrossing), or a
 # test of the obstacle's own (its `contains`, or the banded crossing number on its outline).
 _BOX, _DISC, _TRIANGLE, _POLYGON, _LONG, _OWN = range(6)
-
-
-def _ring_distance_for_clearance(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray, ring: np.ndarray,
-                                 inside_a: np.ndarray) -> np.ndarray:
-    if len(ring) > _CULL_VERTICES:
-        return _culled_segment_ring_distance(ax, ay, bx, by, ring, inside_a)
-    return segment_ring_distance(ax, ay, bx, by, ring, inside_a)
-
-
-def _segments_near(ax: np.ndarray, ay: np.ndarray, dx: np.ndarray, dy: np.ndarray, px: np.ndarray, py: np.ndarray,
-                   ex: np.ndarray, ey: np.ndarray, reach2: np.ndarray) -> np.ndarray:
-    """Whether the segments from (ax, ay) along (dx, dy) and from (px, py) along (ex, ey) come within
-    sqrt(*reach2*) of each other; all broadcast. As :func:`~curveplan.geometry.segment_segment_distance2`:
-    they cross or touch (orientations), or, as for any two disjoint segments, an end of one is within reach
-    of the other (:func:`~curveplan.geometry.near_segment`)."""
-    qx, qy, bx, by = px + ex, py + ey, ax + dx, ay + dy
-    return (segments_cross(ax, ay, dx, dy, px, py, ex, ey)
-            | near_segment(ax, ay, px, py, ex, ey, reach2) | near_segment(bx, by, px, py, ex, ey, reach2)
-            | near_segment(px, py, ax, ay, dx, dy, reach2) | near_segment(qx, qy, ax, ay, dx, dy, reach2))
-
-
-def _nearest_edge_distance2(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray, start: np.ndarray,
-                            vec: np.ndarray, first: np.ndarray, count: np.ndarray) -> np.ndarray:
-    """Squared distance (K,) from each segment a -> b (K,) to the nearest of its edges, segment k's edges being
-    ``start[e] -> start[e] + vec[e]`` for e from ``first[k]`` to ``first[k] + count[k] - 1`` (count >= 1): one
-    row per (segment, edge), the exact :func:`~curveplan.geometry.segment_segment_distance2`, the smallest per
-    segment."""
-    row, edge = ragged(first, count)
-    sx, sy = ax[row], ay[row]
-    d2 = segment_segment_distance2(sx, sy, bx[row] - sx, by[row] - sy, start[edge, 0], start[edge, 1], vec[edge, 0],
-                                   vec[edge, 1])
-    return np.minimum.reduceat(d2, np.cumsum(count) - count)
 
 
 class AnalyticModel(GridModel):
@@ -204,7 +135,7 @@ class AnalyticModel(GridModel):
                 self._kind[i] = _DISC
             elif isinstance(ob, Polygon) and len(ob.vertices) == 3 and not ob.holes:
                 self._kind[i], self._triangle[i] = _TRIANGLE, ob.vertices
-            elif isinstance(ob, Polygon) and out.count[i] <= _CULL_VERTICES:
+            elif isinstance(ob, Polygon) and out.count[i] <= CULL_VERTICES:
                 self._kind[i] = _POLYGON
             else:
                 assert ring is not None  # only a disc has no ring
@@ -215,11 +146,11 @@ class AnalyticModel(GridModel):
         self._ring_edges = {i: out.edges(i) for i, ring in enumerate(out.rings) if ring is not None}
         self._chunks: dict[int, tuple[float, list[tuple[np.ndarray, ...]]]] = {}  # _ring_chunks, by obstacle
         #: each obstacle's edge count (0 for a disc); the rings measured pair by pair in clearance (at most
-        #: _CULL_VERTICES edges) and their boxes (xmin, xmax, ymin, ymax), and the longer rings
+        #: CULL_VERTICES edges) and their boxes (xmin, xmax, ymin, ymax), and the longer rings
         self._ring_size = np.where(out.is_disc, 0, out.count)
-        self._short_rings = np.flatnonzero((self._ring_size > 0) & (self._ring_size <= _CULL_VERTICES))
-        self._long_rings = np.flatnonzero(self._ring_size > _CULL_VERTICES)
-        #: per rectangle or polygon cut into convex parts (at most _CULL_VERTICES vertices if convex,
+        self._short_rings = np.flatnonzero((self._ring_size > 0) & (self._ring_size <= CULL_VERTICES))
+        self._long_rings = np.flatnonzero(self._ring_size > CULL_VERTICES)
+        #: per rectangle or polygon cut into convex parts (at most CULL_VERTICES vertices if convex,
         #: _convex.MAX_DECOMPOSED if not): its parts' half-planes; all parts in one ConvexParts too, with each
         #: obstacle's first part
         self._parts: dict[int, ConvexParts] = {}
@@ -321,7 +252,7 @@ class AnalyticModel(GridModel):
         flat array of (segment, edge) rows (:meth:`_pair_distances`): per-call overhead, not arithmetic, is
         the cost at a route or a population (six calls of ~80 numpy operations each cost 0.6 ms a route at
         the paper's scenes). Rings of many vertices are measured whole rows at a time by
-        :func:`_culled_segment_ring_distance`, which culls per route itself. A route with a segment that
+        :func:`culled_segment_ring_distance`, which culls per route itself. A route with a segment that
         starts inside an obstacle has clearance 0 without more. Polylines with a non-finite coordinate are
         measured in full (NaN stays NaN)."""
         if self.n_obstacles == 0 or len(polylines) == 0:
@@ -331,7 +262,7 @@ class AnalyticModel(GridModel):
         inside_a = self.inside(a)
         outlines = self._outlines
         if not np.isfinite(polylines).all():
-            return outlines.distance(a, b, inside_a, _ring_distance_for_clearance).min(axis=(1, 2))
+            return outlines.distance(a, b, inside_a, ring_distance_for_clearance).min(axis=(1, 2))
         apart = ~inside_a.any(axis=(1, 2))  # a route with a segment that starts inside an obstacle keeps 0
         if apart.all():
             return self._clearance_apart(a, b, inside_a)
@@ -354,7 +285,7 @@ class AnalyticModel(GridModel):
             best = np.maximum(np.where(inside_a[:, discs].transpose(1, 0, 2), 0.0, d), 0.0).min(axis=(0, 2))
         for i in self._long_rings:
             own = (cast(np.ndarray, outlines.rings[i]), *outlines.holes[i])  # its outline and its holes
-            d = np.min([_culled_segment_ring_distance(ax, ay, bx, by, r, inside_a[:, i]) for r in own], axis=0)
+            d = np.min([culled_segment_ring_distance(ax, ay, bx, by, r, inside_a[:, i]) for r in own], axis=0)
             np.minimum(best, np.maximum(np.where(inside_a[:, i], 0.0, d) - outlines.slack[i], 0.0).min(axis=1),
                        out=best)
         rings = self._short_rings
@@ -392,7 +323,7 @@ class AnalyticModel(GridModel):
         for c in range(0, route.size, _PAIRS):
             part = slice(c, c + _PAIRS)
             sa, sb = a[route[part], segment[part]], b[route[part], segment[part]]
-            d = np.sqrt(_nearest_edge_distance2(sa[:, 0], sa[:, 1], sb[:, 0], sb[:, 1], outlines.start, outlines.vec,
+            d = np.sqrt(nearest_edge_distance2(sa[:, 0], sa[:, 1], sb[:, 0], sb[:, 1], outlines.start, outlines.vec,
                                                 outlines.first[ring[part]], self._ring_size[ring[part]]))
             ins = inside_a[route[part], ring[part], segment[part]]
             out[part] = np.maximum(np.where(ins, 0.0, d) - outlines.slack[ring[part]], 0.0)
@@ -519,7 +450,7 @@ class AnalyticModel(GridModel):
         its part). The segments' ends are outside their parts, so a segment that meets a part crosses an
         edge (distance 0)."""
         parts = self._all_parts
-        d2 = _nearest_edge_distance2(ax, ay, bx, by, parts.start, parts.vec, parts.first[part], parts.count[part])
+        d2 = nearest_edge_distance2(ax, ay, bx, by, parts.start, parts.vec, parts.first[part], parts.count[part])
         grow = reach * (1.0 + 1e-9) + 1e-12 * parts.scale
         return d2 <= grow * grow
 
@@ -564,23 +495,23 @@ class AnalyticModel(GridModel):
                 continue
             seg = k[row]
             sx, sy = ax[seg], ay[seg]
-            hit = _segments_near(sx, sy, bx[seg] - sx, by[seg] - sy, e0[col, 0], e0[col, 1], ex[col], ey[col],
+            hit = segments_near(sx, sy, bx[seg] - sx, by[seg] - sy, e0[col, 0], e0[col, 1], ex[col], ey[col],
                                  reach[seg] ** 2)
             near[seg[hit]] = True
         return near
 
     def _ring_chunks(self, i: int) -> tuple[float, list[tuple[np.ndarray, ...]]]:
         """What :meth:`_near_ring` needs of obstacle *i*'s ring, computed once: a rounding scale (1 plus the
-        largest coordinate) and, per chunk of :data:`_CULL_VERTICES` edges, the chunk's box ``lo``, ``hi`` (2,),
+        largest coordinate) and, per chunk of :data:`CULL_VERTICES` edges, the chunk's box ``lo``, ``hi`` (2,),
         the edges' starts (E, 2), vectors ``ex``, ``ey`` (E,) and lengths (E, 1)."""
         if i not in self._chunks:
             p, q = self._ring_edges[i]
             edge_lo, edge_hi = np.minimum(p, q), np.maximum(p, q)
             chunks: list[tuple[np.ndarray, ...]] = []
-            for s in range(0, len(p), _CULL_VERTICES):
-                e0, e1 = p[s:s + _CULL_VERTICES], q[s:s + _CULL_VERTICES]
+            for s in range(0, len(p), CULL_VERTICES):
+                e0, e1 = p[s:s + CULL_VERTICES], q[s:s + CULL_VERTICES]
                 ex, ey = e1[:, 0] - e0[:, 0], e1[:, 1] - e0[:, 1]
-                chunks.append((edge_lo[s:s + _CULL_VERTICES].min(axis=0), edge_hi[s:s + _CULL_VERTICES].max(axis=0),
+                chunks.append((edge_lo[s:s + CULL_VERTICES].min(axis=0), edge_hi[s:s + CULL_VERTICES].max(axis=0),
                                e0, ex, ey, np.sqrt(ex * ex + ey * ey)[:, None]))
             self._chunks[i] = (float(1.0 + np.abs(edge_lo).max() + np.abs(edge_hi).max()), chunks)
         return self._chunks[i]
