@@ -18,7 +18,7 @@ import pytest
 from scipy.integrate import simpson
 
 import curveplan
-from curveplan import cli, manager
+from curveplan import cli, manager, stamps
 from curveplan import config as config_module
 from curveplan.cli import main
 from curveplan.interfaces import simpson_weights
@@ -239,7 +239,7 @@ def metadata_reads(monkeypatch) -> list[int]:
 
 def test_entry_points_are_read_again_only_when_a_folder_changes(install_plugin, metadata_reads,
                                                                  monkeypatch) -> None:
-    monkeypatch.setattr(manager, "_SETTLED_NS", 0)  # the folders' times are set below, not left to the clock
+    monkeypatch.setattr(stamps, "SETTLED_NS", 0)  # the folders' times are set below, not left to the clock
     # importing the plugin would write its __pycache__ into the folder, a change of the folder like an install
     monkeypatch.setattr(sys, "dont_write_bytecode", True)
     folder = install_plugin("acme_one", _PLUGIN.format(name="one"))
@@ -254,6 +254,16 @@ def test_entry_points_are_read_again_only_when_a_folder_changes(install_plugin, 
     assert {"one/spot", "two/spot"} <= set(plugins.scenarios.names())
     assert plugins.distribution("acme_two") == ("acme-two", "1.2")
     assert len(metadata_reads) == 2
+
+
+def test_a_read_is_kept_only_when_what_it_read_had_settled() -> None:
+    """The rule both caches keyed by modification times use (the entry points', the built-in scenarios')."""
+    from curveplan.plugin import settled
+
+    started = time.time_ns()
+    assert stamps.settled(None, started) and stamps.settled(started - stamps.SETTLED_NS - 1, started)
+    assert not stamps.settled(started - stamps.SETTLED_NS, started) and not stamps.settled(started, started)
+    assert settled is stamps.settled  # the plugins' name for it
 
 
 def test_a_read_while_a_folder_just_changed_is_not_kept(install_plugin, metadata_reads) -> None:

@@ -51,6 +51,7 @@ from ._version import __version__
 from .hookspecs import PROJECT
 from .options import check_option_types
 from .registry import NAME_PATTERN, Registry
+from .stamps import settled
 
 if TYPE_CHECKING:
     from .interfaces import Checker, Command, ConstraintHandler, Optimizer, PathFamily
@@ -346,12 +347,6 @@ _HOOKABLE = (types.FunctionType, staticmethod, classmethod, types.MethodType)
 #: The entry points of the last read, with the state of ``sys.path`` they were read under.
 _entry_point_cache: dict[str, tuple[Any, tuple[importlib.metadata.EntryPoint, ...]]] = {}
 
-#: How far back from the read a folder's modification time must be for the read to be cached: a file
-#: system's time stamps are coarse (a few milliseconds on Linux, seconds on some), so a folder changed in the
-#: same tick as the read could otherwise look unchanged afterwards (git's "racily clean" index entries).
-_SETTLED_NS = 2_000_000_000
-
-
 def _entry_points() -> tuple[importlib.metadata.EntryPoint, ...]:
     """The entry points of the ``curveplan`` group, read again only when something may have changed.
 
@@ -359,7 +354,7 @@ def _entry_points() -> tuple[importlib.metadata.EntryPoint, ...]:
     a hundred of them installed). Its result is kept for this process and used again while ``sys.path``,
     the working folder, ``sys.meta_path`` and the modification times of the folders on ``sys.path`` are
     unchanged: installing or removing a distribution adds or removes a folder (its ``.dist-info``) there.
-    A read made while one of those folders was changed in the last :data:`_SETTLED_NS` is not kept, and
+    A read made while one of those folders was changed (:func:`curveplan.stamps.settled`) is not kept, and
     ``importlib.metadata.entry_points`` replaced (a test's monkeypatch) is called every time. Not noticed:
     an installed distribution's ``entry_points.txt`` edited in place, which no installer does.
     """
@@ -372,7 +367,7 @@ def _entry_points() -> tuple[importlib.metadata.EntryPoint, ...]:
         return last[1]
     started = time.time_ns()
     entry_points = tuple(read(group=PROJECT))
-    if all(mtime is None or mtime < started - _SETTLED_NS for _, mtime in state[2]):
+    if all(settled(mtime, started) for _, mtime in state[2]):
         _entry_point_cache["last"] = (state, entry_points)
     else:
         _entry_point_cache.pop("last", None)

@@ -26,7 +26,8 @@ Groups of names:
 - for commands: :func:`dumps` and :func:`output_folder` (strict JSON, an atomic output folder),
   :func:`figure`, :func:`draw_scene` and :func:`draw_route` (matplotlib, imported when first drawn),
   :func:`load_config`, :func:`run`, :func:`load_study`, :func:`study`, :class:`Study`, :class:`StudyResult`
-  and :func:`add_parallel_arguments` (the ``--jobs``/``--dask`` flags of a study-running command).
+  and :func:`add_parallel_arguments` (the ``--jobs``/``--dask`` flags of a study-running command);
+- for caches keyed by modification times: :func:`settled` (whether a read may be kept).
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ from .robots import Robot, RobotSpec, RobotWorld
 from .run import run
 from .scenario import Scenario, ScenarioEntry
 from .search import Budget, Search
+from .stamps import settled
 from .studies import Study, StudyResult, add_parallel_arguments, load_study, study
 
 __all__ = [
@@ -137,4 +139,6 @@ __all__ = [
     "Study",
     "StudyResult",
     "add_parallel_arguments",
+    # caches keyed by modification times
+    "settled",
 ]

@@ -13,13 +13,10 @@ from typing import Any
 
 import curveplan
 from curveplan import ScenarioEntry
+from curveplan.plugin import settled
 
 #: A file's path -> its modification time and size, and its ``[[scenario]]`` tables as parsed.
 _parsed: dict[str, tuple[tuple[int, int], list[dict[str, Any]]]] = {}
-
-#: How long ago a file must have been changed for its parse to be kept (time stamps are coarse: a file
-#: changed again in the tick it was read in could look unchanged).
-_SETTLED_NS = 2_000_000_000
 
 
 @curveplan.hookimpl
@@ -49,6 +46,6 @@ def _tables(resource: Traversable) -> list[dict[str, Any]]:
             return copy.deepcopy(cached[1])
     started = time.time_ns()
     tables = [dict(table) for table in tomllib.loads(resource.read_text(encoding="utf-8"))["scenario"]]
-    if stamp is not None and stamp[0] < started - _SETTLED_NS:
+    if stamp is not None and settled(stamp[0], started):  # not kept if changed just before the read
         _parsed[str(resource)] = (stamp, copy.deepcopy(tables))
     return tables
