@@ -101,6 +101,47 @@ def shared_fits(monkeypatch):
     return cached
 
 
+def _tiny_png() -> bytes:
+    """A valid 1 x 1 PNG (one white pixel), built with zlib: what :func:`unrender` writes for a figure."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    header = struct.pack(">IIBBBBB", 1, 1, 8, 2, 0, 0, 0)  # 1 x 1, 8-bit RGB
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(b"\x00\xff\xff\xff"))
+            + chunk(b"IEND", b""))
+
+
+def unrender(patch: pytest.MonkeyPatch, keep: tuple[str, ...] = ()) -> None:
+    """Figures built but not rendered, for tests of what a command writes beside its figures: matplotlib's
+    ``Figure.savefig`` writes a 1 x 1 PNG to the file instead of laying the figure out and drawing it (the
+    constrained layout and the Agg rendering: most of a `curveplan run`'s 0.3 s of figures, half of a study
+    report's time), except for files named in *keep*. Every figure is still built, artists and all, and every
+    file is still written where it was, so a test's listing of the folder, report.md and report.html's
+    embedded images keep their claims; a test that reads a figure (its size, its pixels, its PNG) keeps it
+    in *keep* or does not take this. *patch*: a test's monkeypatch, or a module fixture's
+    ``pytest.MonkeyPatch.context()``."""
+    from matplotlib.figure import Figure
+
+    real, png = Figure.savefig, _tiny_png()
+
+    def savefig(self: Figure, fname: Any, *args: Any, **kwargs: Any) -> None:
+        if isinstance(fname, (str, os.PathLike)) and pathlib.Path(fname).name not in keep:
+            pathlib.Path(fname).write_bytes(png)
+        else:  # a kept figure, or a file object (an animation's frames)
+            real(self, fname, *args, **kwargs)
+
+    patch.setattr(Figure, "savefig", savefig)
+
+
+@pytest.fixture
+def unrendered_figures(monkeypatch) -> None:
+    """:func:`unrender` for one test: every figure it saves is a 1 x 1 PNG."""
+    unrender(monkeypatch)
+
+
 @pytest.fixture
 def rejects(tmp_path, capsys):
     """``rejects(text, *expected)``: `curveplan run` on a config file holding *text* exits with status 2,
@@ -152,7 +193,8 @@ def cli_study(tmp_path_factory) -> dict[str, Any]:
     report, run once per worker for the tests of what the command prints and writes (in test_studies.py and
     test_studies_across.py, all in the xdist group "cli-study", so one worker runs it): its exit status,
     stdout and stderr, the study file, the output folder and, for each run, what stdout held when the run
-    started. The tests only read the folder (or run the same study into it again, which adds nothing)."""
+    started. The tests only read the folder (or run the same study into it again, which adds nothing);
+    of the report's figures the three they read are rendered (:func:`unrender`)."""
     import contextlib
     import io
 
@@ -172,6 +214,7 @@ def cli_study(tmp_path_factory) -> dict[str, Any]:
 
     with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
         patch.setattr(runner, "execute", execute)
+        unrender(patch, keep=("ratio.png", "anytime.png", "ecdf.png"))  # the figures its tests read
         status = main(["study", str(path), "--out", str(out)])
     return {"status": status, "stdout": stdout.getvalue(), "stderr": stderr.getvalue(), "path": path, "out": out,
             "before": before}

@@ -15,6 +15,7 @@ from typing import Any
 import jsonschema
 import numpy as np
 import pytest
+from conftest import unrender
 from scipy import stats
 from test_studies import STUDY as SMALL
 
@@ -228,7 +229,8 @@ def _csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-def test_curveplan_study_writes_the_tables_against_time(tmp_path, capsys) -> None:
+def test_curveplan_study_writes_the_tables_against_time(tmp_path, capsys, monkeypatch) -> None:
+    unrender(monkeypatch, keep=("anytime.png",))  # the one figure read here
     path = tmp_path / "study.toml"
     path.write_text(STUDY)
     out = tmp_path / "out"

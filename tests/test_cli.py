@@ -13,6 +13,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import unrender
 
 import curveplan
 from curveplan.cli import main
@@ -53,9 +54,11 @@ def example_run(tmp_path_factory) -> tuple[int, str, str, pathlib.Path]:
 
 @pytest.fixture(scope="module")
 def quiet_seed7_run(tmp_path_factory) -> tuple[int, str, str, pathlib.Path]:
-    """The same with ``--quiet --seed 7``."""
+    """The same with ``--quiet --seed 7``, its figures unrendered (its tests read result.json and stdout)."""
     folder = tmp_path_factory.mktemp("quiet")
-    return (*_cli(["run", str(EXAMPLE), "--out", str(folder), "--quiet", "--seed", "7"]), folder)
+    with pytest.MonkeyPatch.context() as patch:
+        unrender(patch)
+        return (*_cli(["run", str(EXAMPLE), "--out", str(folder), "--quiet", "--seed", "7"]), folder)
 
 
 @pytest.fixture(scope="module")
@@ -87,6 +90,7 @@ def test_run_example_end_to_end(example_run) -> None:
         assert (folder / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_same_config_and_seed_give_the_same_result_json(quiet_seed7_run, tmp_path) -> None:
     assert quiet_seed7_run[0] == 0
     assert main(["run", str(EXAMPLE), "--out", str(tmp_path), "--quiet", "--seed", "7"]) == 0
@@ -139,6 +143,7 @@ WALL = {
 }
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_a_route_that_tunnels_between_samples_is_reported(tmp_path, capsys) -> None:
     config = tmp_path / "wall.toml"
     config.write_text('''
@@ -381,6 +386,7 @@ def _cli_on(argv: list[str], err: io.StringIO) -> tuple[int, str, str]:
 
 
 @pytest.mark.parametrize("terminal, quiet", [(True, False), (True, True), (False, False)])
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_run_shows_progress_on_a_terminal_only_and_prints_what_runs_first(terminal, quiet, tmp_path) -> None:
     path = tmp_path / "small.toml"
     path.write_text(SMALL)
@@ -428,6 +434,7 @@ def test_run_on_a_study_file_says_to_use_curveplan_study(rejects) -> None:
     rejects(SMALL + "[study]\nseeds = 2\n", "study: ", "curveplan study")
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_output_folders_follow_the_umask(tmp_path) -> None:
     import os
     import stat
@@ -442,6 +449,7 @@ def test_output_folders_follow_the_umask(tmp_path) -> None:
     assert stat.S_IMODE((tmp_path / "out").stat().st_mode) == 0o750
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_out_may_be_a_link_to_a_folder_and_stays_one(tmp_path) -> None:
     path = tmp_path / "small.toml"
     path.write_text(SMALL)
@@ -463,6 +471,7 @@ def test_an_empty_out_is_refused(command, tmp_path, monkeypatch) -> None:
     assert not (tmp_path / "results").exists()
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_paper_prints_its_results_on_stdout(tmp_path) -> None:
     status, out, err = _cli(["paper", "--seeds", "1", "--cases", "rectangle", "--out", str(tmp_path / "p")])
     assert status == 0 and "paper/rectangle (bezier): " in out and "wrote " in out.splitlines()[-1]

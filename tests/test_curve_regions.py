@@ -207,6 +207,7 @@ BAD = {
 }
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_the_good_config_runs(tmp_path) -> None:
     path = tmp_path / "good.toml"
     path.write_text(GOOD)

@@ -195,6 +195,7 @@ def test_nan_decision_variables_are_never_feasible() -> None:
 
 # -- output folders -------------------------------------------------------------------------------------------
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_a_failed_write_keeps_the_previous_run(tmp_path, capsys, monkeypatch) -> None:
     path = tmp_path / "ok.toml"
     path.write_text(SMALL)

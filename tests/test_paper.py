@@ -9,6 +9,7 @@ import pathlib
 import numpy as np
 import pytest
 import shapely
+from conftest import unrender
 
 import curveplan
 from curveplan.cli import main
@@ -124,6 +125,7 @@ def test_no_quartic_route_avoids_the_triangle_on_a_grid() -> None:
     assert not problem.evaluate(X).feasible.any()
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_the_example_config_runs(tmp_path) -> None:
     assert main(["run", str(ROOT / "examples" / "paper-triangle.toml"), "--out", str(tmp_path), "--quiet"]) == 0
     data = json.loads((tmp_path / "result.json").read_text())
@@ -147,7 +149,13 @@ TABLE_3_SEEDS = """\
 """
 
 
-def test_the_paper_command_makes_todays_table(tmp_path, capsys) -> None:
+#: The paper command's figures test_the_paper_command_makes_todays_table reads.
+FIGURES = ("triangle-bezier-routes.png", "triangle-bezier-evolution.png", "combination-1-polynomial-routes.png",
+           "triangle-published.png")
+
+
+def test_the_paper_command_makes_todays_table(tmp_path, capsys, monkeypatch) -> None:
+    unrender(monkeypatch, keep=FIGURES)  # the figures read here; the studies' reports are not
     out = tmp_path / "paper"
     assert main(["paper", "--seeds", "3", "--cases", "triangle,combination-1", "--out", str(out)]) == 0
     printed = capsys.readouterr().out  # results on stdout
@@ -175,8 +183,7 @@ def test_the_paper_command_makes_todays_table(tmp_path, capsys) -> None:
     got = rows[("paper/triangle", "bezier", "ga")]
     assert got["fitness"] == [r.result.fun for r in alone]
     assert got["history"] == [list(r.result.history) for r in alone]
-    for name in ("triangle-bezier-routes.png", "triangle-bezier-evolution.png", "combination-1-polynomial-routes.png",
-                 "triangle-published.png"):
+    for name in FIGURES:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     runs = (out / "study" / "paper" / "runs.csv").read_text().splitlines()
     assert len(runs) == 1 + 2 * 2 * 3 and (out / "study" / "paper-polynomial" / "runs.jsonl").exists()
@@ -195,6 +202,7 @@ def test_the_shipped_study_files_are_the_papers_experiments() -> None:
     assert only.source == "curveplan_builtins.studies/paper.toml"
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_the_paper_command_is_quiet_on_request(tmp_path, capsys) -> None:
     assert main(["paper", "--seeds", "1", "--cases", "rectangle", "--out", str(tmp_path), "--quiet"]) == 0
     assert capsys.readouterr() == ("", "")

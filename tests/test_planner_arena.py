@@ -133,6 +133,7 @@ def test_a_missing_value_is_an_empty_datum(records) -> None:
     assert values[2] == "" and values[4] == ""  # correct solution, solution clearance: NULL in the database
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads the logs beside the figures
 def test_curveplan_study_writes_the_logs_beside_its_report(tmp_path) -> None:
     done = curveplan.study(STUDY, tmp_path / "study")
     logs = sorted((tmp_path / "study" / "planner-arena").glob("*.log"))

@@ -64,6 +64,7 @@ def test_version_does_not_build_the_plugin_manager(monkeypatch, capsys) -> None:
     assert capsys.readouterr().out == f"curveplan {curveplan.__version__}\n"
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_run_builds_one_plugin_manager(monkeypatch, tmp_path) -> None:
     built = []
 
@@ -123,6 +124,7 @@ def test_a_closed_pipe_ends_quietly() -> None:
     assert proc.wait() == cli.EXIT_BROKEN_PIPE and err == ""
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_verbose_and_quiet(tmp_path, capsys) -> None:
     assert main(["-v", "run", str(EXAMPLE), "--out", str(tmp_path / "a")]) == 0
     out, err = capsys.readouterr()
@@ -133,6 +135,7 @@ def test_verbose_and_quiet(tmp_path, capsys) -> None:
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_a_previous_result_is_replaced_only_with_force(tmp_path, capsys) -> None:
     assert main(["run", str(EXAMPLE), "--out", str(tmp_path), "--quiet"]) == 0
     before = (tmp_path / "result.json").read_text()
@@ -144,6 +147,7 @@ def test_a_previous_result_is_replaced_only_with_force(tmp_path, capsys) -> None
     assert json.loads((tmp_path / "result.json").read_text())["runs"][0]["seed"] == 5
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_labels_name_the_runs(mixed, tmp_path, capsys) -> None:
     mixed["optimizer"] = [{"name": "gwo", "label": "wolves", "seed": 1}, {"name": "gwo", "seed": 2}]
     report = curveplan.run(mixed)

@@ -285,6 +285,7 @@ def curveplan_register_optimizers():
 '''
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_two_distributions_that_clash_break_only_configs_that_use_the_name(tmp_path, install_plugin, capsys,
                                                                           mixed) -> None:
     from curveplan.cli import main

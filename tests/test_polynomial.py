@@ -124,6 +124,7 @@ def test_bad_polynomial_configs_exit_2(text, expected, tmp_path, capsys) -> None
     assert err.count("\n") == 1 and expected in err
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_the_good_polynomial_config_runs(tmp_path) -> None:
     path = tmp_path / "good.toml"
     path.write_text(GOOD)

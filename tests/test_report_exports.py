@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import unrender
 
 import curveplan
 from curveplan.studies import success
@@ -41,7 +42,10 @@ STUDY = {
 
 @pytest.fixture(scope="module")
 def done(tmp_path_factory: pytest.TempPathFactory) -> curveplan.StudyResult:
-    return curveplan.study(STUDY, tmp_path_factory.mktemp("study"))
+    """The study with its report; of the report's figures only routes.png (read below) is rendered."""
+    with pytest.MonkeyPatch.context() as patch:
+        unrender(patch, keep=("routes.png",))
+        return curveplan.study(STUDY, tmp_path_factory.mktemp("study"))
 
 
 # -- IOHprofiler -------------------------------------------------------------------------------------------------
