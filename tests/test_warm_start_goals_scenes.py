@@ -16,10 +16,32 @@ _spec = importlib.util.spec_from_file_location("warm_start_goals", _BENCHMARKS /
 goals = sys.modules.setdefault("warm_start_goals", importlib.util.module_from_spec(_spec))
 _spec.loader.exec_module(goals)
 
+#: This module on one worker (xdist group), so that :func:`drawn_once`'s scenes are drawn once.
+pytestmark = pytest.mark.xdist_group("warm-start-goals-scenes")
+
+#: The scene makers as the parametrized test below calls them: the generator itself, every call a fresh draw.
+MAKERS = {"field_scene": goals.field_scene, "corridor_scene": goals.corridor_scene, "gaps_scene": goals.gaps_scene}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def drawn_once():
+    """Each scene drawn once for the module, where the benchmark's own code asks for it (goals.cases() draws
+    every generated scene, once per _from_raw; a field takes 0.2-0.4 s of rejection sampling): a scene is a
+    function of its arguments, which test_scenes_are_valid_with_a_finite_lower_bound checks on two fresh
+    draws of the unmemoized generator (MAKERS). Each call gets its own copy."""
+    import copy
+    import functools
+
+    with pytest.MonkeyPatch.context() as patch:
+        for name, make in MAKERS.items():
+            memo = functools.cache(make)
+            patch.setattr(goals, name, functools.wraps(make)(lambda *a, memo=memo, **k: copy.deepcopy(memo(*a, **k))))
+        yield
+
 
 @pytest.mark.parametrize("seed", [1, 4])
-@pytest.mark.parametrize("make, clearance", [(goals.field_scene, 0.0), (goals.corridor_scene, 0.0),
-                                             (goals.gaps_scene, 0.2)])
+@pytest.mark.parametrize("make, clearance", [(MAKERS["field_scene"], 0.0), (MAKERS["corridor_scene"], 0.0),
+                                             (MAKERS["gaps_scene"], 0.2)])
 def test_scenes_are_valid_with_a_finite_lower_bound(make, clearance, seed):
     table = make(seed)
     assert table == make(seed)  # a function of the seed
