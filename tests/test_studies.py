@@ -163,9 +163,18 @@ def test_a_run_equals_curveplan_run_of_its_config(tmp_path) -> None:
     assert record["evaluation_history"][-1][1] == pytest.approx(max(run.result.history))
 
 
-def test_study_writes_tables(tmp_path) -> None:
-    out = tmp_path / "out"
-    result = curveplan.study(write(tmp_path), out, report=False)
+@pytest.fixture(scope="module")
+def serial_study(tmp_path_factory) -> curveplan.StudyResult:
+    """``curveplan.study`` of :data:`STUDY` (8 runs, no report) in one process, once for the tests that read
+    it (in the xdist group "serial-study", so one worker runs it); they only read its folder."""
+    folder = tmp_path_factory.mktemp("serial")
+    return curveplan.study(write(folder), folder / "out", report=False)
+
+
+@pytest.mark.xdist_group("serial-study")
+def test_study_writes_tables(serial_study) -> None:
+    result = serial_study
+    out = result.folder
     assert result.ran == 8 and len(result.records) == 8
     assert {p.name for p in out.iterdir()} >= {"runs.csv", "runs.jsonl", "study.json", "summary.csv"}
     table = rows(out / "runs.csv", drop=())
@@ -201,9 +210,10 @@ def test_wilson_interval() -> None:
     assert all(math.isnan(v) for v in studies.wilson(0, 0))
 
 
-def test_interrupted_study_resumes_with_only_the_missing_runs(tmp_path, monkeypatch) -> None:
+@pytest.mark.xdist_group("serial-study")
+def test_interrupted_study_resumes_with_only_the_missing_runs(tmp_path, monkeypatch, serial_study) -> None:
     path, out = write(tmp_path), tmp_path / "out"
-    full = curveplan.study(path, tmp_path / "full", report=False)
+    full = serial_study  # the same study, run without interruption
     real, calls = studies.execute, []
 
     def interrupted(task):
@@ -221,10 +231,10 @@ def test_interrupted_study_resumes_with_only_the_missing_runs(tmp_path, monkeypa
     monkeypatch.setattr(runner, "execute", lambda task: (calls.append(task["key"]), real(task))[1])
     resumed = curveplan.study(path, out, report=False)
     assert resumed.ran == 5 and len(set(calls)) == 8
-    assert rows(out / "runs.csv") == rows(tmp_path / "full" / "runs.csv")
+    assert rows(out / "runs.csv") == rows(full.folder / "runs.csv")
     assert [r["key"] for r in resumed.records] == [r["key"] for r in full.records]
     again = curveplan.study(path, out, report=False)
-    assert again.ran == 0 and rows(out / "runs.csv") == rows(tmp_path / "full" / "runs.csv")
+    assert again.ran == 0 and rows(out / "runs.csv") == rows(full.folder / "runs.csv")
 
 
 def test_a_changed_config_is_rerun_never_mixed_in(tmp_path) -> None:
@@ -277,12 +287,12 @@ def test_studies_helpers_unchanged(mixed) -> None:
     assert len(studies.run_seeds(curveplan.build_problem(config), config.optimizers[0], [1, 2])) == 2
 
 
-def test_jobs_give_the_same_runs_as_serial(tmp_path) -> None:
-    path = write(tmp_path)
-    serial = curveplan.study(path, tmp_path / "serial", report=False)
-    pooled = curveplan.study(path, tmp_path / "pooled", jobs=2, report=False)
+@pytest.mark.xdist_group("serial-study")
+def test_jobs_give_the_same_runs_as_serial(tmp_path, serial_study) -> None:
+    serial = serial_study
+    pooled = curveplan.study(write(tmp_path), tmp_path / "pooled", jobs=2, report=False)
     assert pooled.ran == 8
-    assert rows(tmp_path / "pooled" / "runs.csv") == rows(tmp_path / "serial" / "runs.csv")
+    assert rows(tmp_path / "pooled" / "runs.csv") == rows(serial.folder / "runs.csv")
     assert [timeless(r) for r in pooled.records] == [timeless(r) for r in serial.records]
 
 
