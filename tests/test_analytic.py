@@ -26,7 +26,8 @@ def _compare(obstacle: curveplan.Obstacle, reference: np.ndarray, boundary: shap
     """*geoms*: the points as shapely geometries, when the caller has them already (building 100,000 costs
     more than the rest of a comparison)."""
     got = _model(obstacle).inside(points[None])[0, 0]
-    near = shapely.distance(boundary, shapely.points(points) if geoms is None else geoms) < 1e-9
+    shapely.prepare(boundary)  # dwithin(d), distance <= d, on a prepared boundary: its edges by an index
+    near = shapely.dwithin(boundary, shapely.points(points) if geoms is None else geoms, 1e-9)
     assert (~near).sum() > 0.99 * len(points)
     np.testing.assert_array_equal(got[~near], reference[~near])
     assert 0 < reference.sum() < len(points)  # the test sees both answers

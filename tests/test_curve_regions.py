@@ -85,9 +85,11 @@ def test_outline_is_within_tolerance_and_bbox_holds_it(name) -> None:
         assert shapely.Polygon(ring).is_valid
         # Both rings' vertices lie on the boundary; the coarse ring's edges stay within tol of the fine one's
         # vertices (a one-sided Hausdorff distance, the side that can be large).
-        coarse = shapely.LinearRing(ring)
-        assert shapely.distance(shapely.points(fine), coarse).max() <= tol + 1e-6
-        assert shapely.distance(shapely.points(ring), shapely.LinearRing(fine)).max() <= 1e-6
+        coarse, finer = shapely.LinearRing(ring), shapely.LinearRing(fine)
+        shapely.prepare(coarse)  # dwithin(d) is distance <= d; prepared, it finds the edges by an index
+        shapely.prepare(finer)
+        assert shapely.dwithin(coarse, shapely.points(fine), tol + 1e-6).all()
+        assert shapely.dwithin(finer, shapely.points(ring), 1e-6).all()
     xmin, xmax, ymin, ymax = ob.bbox()
     ring = ob.outline(1e-6)
     assert (ring[:, 0] >= xmin).all() and (ring[:, 0] <= xmax).all()
@@ -114,6 +116,20 @@ def test_records_pickle_and_round_trip_through_the_scenario_table(name) -> None:
     assert curveplan.build_problem({"scenario": table, "optimizer": {"name": "ga"}}).scenario == problem.scenario
 
 
+def _distance(polygon: shapely.Polygon, geoms: np.ndarray) -> np.ndarray:
+    """``shapely.distance(geoms, polygon)`` for a polygon of many vertices (the 1e-8 outlines: some 85,000):
+    0 where a geometry meets it (prepared, by an index), else the smallest distance to its boundary's edges
+    found by an STRtree (GEOS's same exact distance; shapely.distance measures every edge)."""
+    ring = np.asarray(polygon.exterior.coords)
+    edges = shapely.STRtree(shapely.linestrings(np.stack([ring[:-1], ring[1:]], axis=1)))
+    (which, _), nearest = edges.query_nearest(geoms, return_distance=True, all_matches=False)
+    out = np.empty(len(geoms))
+    out[which] = nearest
+    shapely.prepare(polygon)
+    out[shapely.intersects(polygon, geoms)] = 0.0
+    return out
+
+
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_distance_is_a_lower_bound_and_close(name) -> None:
     ob = _record(name)
@@ -125,7 +141,7 @@ def test_distance_is_a_lower_bound_and_close(name) -> None:
     b = a + rng.normal(scale=0.5, size=a.shape)
     got = model.distance(a[None], b[None])[0, 0]
     lines = shapely.linestrings(np.stack([a, b], axis=1))
-    ref = shapely.distance(lines, fine)
+    ref = _distance(fine, lines)
     # The fine polygon strays from the true boundary by at most its tolerance (1e-8). The model's polygon
     # strays by at most tau either way (chords cut inside convex pieces and outside concave ones), and tau is
     # subtracted: its distance lies in [true - 2 tau, true].
@@ -134,7 +150,7 @@ def test_distance_is_a_lower_bound_and_close(name) -> None:
     assert (got >= ref - 2 * tau - 1e-7).all()
     assert (got < ref - 1e-9).any()  # the slack is really subtracted, so this test can tell
     pts = model.distance(a[None], a[None])[0, 0]
-    assert (pts <= shapely.distance(shapely.points(a), fine) + 1e-7).all()
+    assert (pts <= _distance(fine, shapely.points(a)) + 1e-7).all()
 
 
 def test_the_two_curves_test_uses_the_lower_curve_below_the_chord() -> None:

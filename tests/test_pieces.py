@@ -97,10 +97,14 @@ def _boundary_points(obstacles: list[dict]) -> np.ndarray:
     return np.concatenate([pts + offset for offset in ([3e-9, 3e-9], [-3e-9, 3e-9], [1e-8, -1e-8], [-1e-8, -1e-8])])
 
 
-def _boundary_distance(ob: dict, pts: np.ndarray) -> np.ndarray:
+def _off_the_boundary(ob: dict, pts: np.ndarray) -> np.ndarray:
+    """Whether each point lies farther than 1e-9 from the obstacle's boundary (not dwithin 1e-9 of the
+    prepared boundary: distance > 1e-9, its edges found by an index)."""
     if ob["kind"] == "circle":
-        return np.abs(np.hypot(pts[:, 0] - ob["center"][0], pts[:, 1] - ob["center"][1]) - ob["radius"])
-    return shapely.distance(reference_geometry(ob).boundary, shapely.points(pts))
+        return np.abs(np.hypot(pts[:, 0] - ob["center"][0], pts[:, 1] - ob["center"][1]) - ob["radius"]) > 1e-9
+    boundary = reference_geometry(ob).boundary
+    shapely.prepare(boundary)
+    return ~shapely.dwithin(boundary, shapely.points(pts), 1e-9)
 
 
 #: 17-30 obstacles: more than _broad.BRUTE_MAX, so the point test goes through the raster and the pieces
@@ -118,7 +122,7 @@ def test_among_many_obstacles_the_point_test_and_the_pieces_match_shapely(obstac
                       np.hypot(pts[:, 0] - ob["center"][0], pts[:, 1] - ob["center"][1]) <= ob["radius"]
                       for ob in obstacles])
     # the paper's tests and shapely's predicate may differ by rounding on a boundary, nowhere else
-    sure = np.stack([_boundary_distance(ob, pts) > 1e-9 for ob in obstacles])
+    sure = np.stack([_off_the_boundary(ob, pts) for ob in obstacles])
     few = slice(4000, None)  # the boundary points alone: fewer than RASTER_MIN_POINTS, tested on the grid's pairs
     for be in ("analytic", "shapely"):
         model = build(obstacles, be).model

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import functools
 import importlib.metadata
 import inspect
 import json
@@ -31,13 +32,21 @@ def _python_files(folder: str) -> list[pathlib.Path]:
     return sorted((ROOT / folder).rglob("*.py"))
 
 
+@functools.cache
+def _tree(path: pathlib.Path) -> ast.Module:
+    """The parsed source of *path*, parsed once for the rules below (which only read the trees; they are one
+    xdist group, "code-rules", so one worker parses each file once)."""
+    return ast.parse(path.read_text())
+
+
 # ------------------------------------------------------------------------------------------------------------
 # Rules of the code base
 
 
+@pytest.mark.xdist_group("code-rules")
 def test_core_never_imports_a_plugin_module() -> None:
     for path in _python_files("core"):
-        for node in ast.walk(ast.parse(path.read_text())):
+        for node in ast.walk(_tree(path)):
             names = []
             if isinstance(node, ast.Import):
                 names = [a.name for a in node.names]
@@ -50,10 +59,10 @@ def test_core_never_imports_a_plugin_module() -> None:
 _ALLOWED_NP_RANDOM = {"default_rng", "Generator", "SeedSequence", "PCG64", "BitGenerator"}
 
 
+@pytest.mark.xdist_group("code-rules")
 def test_no_global_random_state_anywhere() -> None:
     for path in _python_files("core") + _python_files("plugins"):
-        tree = ast.parse(path.read_text())
-        for node in ast.walk(tree):
+        for node in ast.walk(_tree(path)):
             if isinstance(node, (ast.Import, ast.ImportFrom)):
                 mods = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
                 assert "random" not in mods, f"{path}: imports the random module"
@@ -62,9 +71,10 @@ def test_no_global_random_state_anywhere() -> None:
                     pytest.fail(f"{path}:{node.lineno}: uses np.random.{node.attr} (global state)")
 
 
+@pytest.mark.xdist_group("code-rules")
 def test_no_eval_or_exec_on_anything() -> None:
     for path in _python_files("core") + _python_files("plugins"):
-        for node in ast.walk(ast.parse(path.read_text())):
+        for node in ast.walk(_tree(path)):
             if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
                 assert node.func.id not in ("eval", "exec", "compile"), f"{path}:{node.lineno}: {node.func.id}()"
 
@@ -168,13 +178,14 @@ def _plugin_modules() -> list[tuple[pathlib.Path, str, bool]]:
     return out
 
 
+@pytest.mark.xdist_group("code-rules")
 def test_plugins_use_only_the_plugin_api() -> None:
     """Every name a built-in (or the example plugin) imports from curveplan is in the plugin API, and every
     name it imports from another of its modules is allowed by :func:`_private_imports`'s rule: the built-ins
     could be a third party's plugin, and a plugin module can change what it does not export."""
     modules = _plugin_modules()
     assert len(modules) > 30 and any(m.startswith("acme_curveplan") for _, m, _ in modules)
-    found = {m: v for path, m, pkg in modules if (v := _private_imports(ast.parse(path.read_text()), m, pkg))}
+    found = {m: v for path, m, pkg in modules if (v := _private_imports(_tree(path), m, pkg))}
     assert found == PENDING
 
 
@@ -381,6 +392,7 @@ def test_plugins_disable_in_a_config_blocks_a_plugin(mixed) -> None:
 # A third-party plugin, installed as a real distribution with an entry point in the `curveplan` group.
 _THIRD_PARTY = '''
 import dataclasses
+import functools
 import numpy as np
 import curveplan
 

@@ -485,6 +485,7 @@ def test_no_collision_free_route_of_any_family_is_shorter(name) -> None:
     assert verified_routes >= 3
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_results_carry_the_bound_and_the_ratio(tmp_path, capsys) -> None:
     """run (result.json rows), evaluate and the CLI summary report lower_bound and ratio = length / bound."""
     from curveplan.cli import main
