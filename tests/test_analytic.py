@@ -121,7 +121,9 @@ def test_triangle_vertices_count_as_inside() -> None:
     grid = np.stack(np.meshgrid(np.linspace(5, 9, 401), np.linspace(0, 5, 401)), axis=-1).reshape(-1, 2)
     got = model.inside(grid[None])[0, 0]
     ref = shapely.intersects_xy(geom, grid[:, 0], grid[:, 1])
-    near = shapely.distance(geom.boundary, shapely.points(grid)) < 1e-9
+    boundary = geom.boundary
+    shapely.prepare(boundary)
+    near = shapely.dwithin(boundary, shapely.points(grid), 1e-9)
     np.testing.assert_array_equal(got[~near], ref[~near])  # grid points on sloped edges round either way
 
 

@@ -52,12 +52,15 @@ def reference_distance(ob: dict, geoms: np.ndarray) -> np.ndarray:
     return np.maximum(d - ob["radius"], 0.0) if ob["kind"] == "circle" else d
 
 
-def boundary_distance(ob: dict, x: np.ndarray, y: np.ndarray, geoms: np.ndarray | None = None) -> np.ndarray:
-    """Distance from points (x, y) to the obstacle's boundary; *geoms*: the same points as shapely points, when
-    the caller has them already."""
+def near_boundary(ob: dict, x: np.ndarray, y: np.ndarray, reach: float, geoms: np.ndarray | None = None) -> np.ndarray:
+    """Whether points (x, y) lie within *reach* of the obstacle's boundary (distance <= reach: dwithin on the
+    prepared boundary, which finds its edges by an index); *geoms*: the same points as shapely points, when the
+    caller has them already."""
     if ob["kind"] == "circle":
-        return np.abs(np.hypot(x - ob["center"][0], y - ob["center"][1]) - ob["radius"])
-    return shapely.distance(reference_geometry(ob).boundary, shapely.points(x, y) if geoms is None else geoms)
+        return np.abs(np.hypot(x - ob["center"][0], y - ob["center"][1]) - ob["radius"]) <= reach
+    boundary = reference_geometry(ob).boundary
+    shapely.prepare(boundary)
+    return shapely.dwithin(boundary, shapely.points(x, y) if geoms is None else geoms, reach)
 
 
 # -- strategies: obstacles inside [1, 9]^2 so that start (0, 0) and goal (10, 10) stay free ----------------
@@ -128,7 +131,7 @@ def test_backends_agree_on_inside(obstacles):
     tol = 1e-4 * math.hypot(10, 10)
     near = np.zeros(len(pts), dtype=bool)
     for ob in obstacles:
-        near |= boundary_distance(ob, pts[:, 0], pts[:, 1], CLOUD_GEOMS) <= tol
+        near |= near_boundary(ob, pts[:, 0], pts[:, 1], tol, CLOUD_GEOMS)
     keep = pts[~near][None]
     # Reference: shapely's own predicate on independently built geometries (a disc by its radius).
     expected = np.stack([

@@ -243,7 +243,9 @@ def test_outline_keeps_the_curve_when_c_falls_on_a_probe() -> None:
     ring = ob.outline(tolerance)
     geom = shapely.Polygon(ring)
     grid = np.stack(np.meshgrid(np.linspace(0.5, 3.5, 301), np.linspace(0.0, 6.0, 301)), axis=-1).reshape(-1, 2)
-    far = shapely.distance(geom.boundary, shapely.points(grid)) > 2 * tolerance
+    boundary = geom.boundary
+    shapely.prepare(boundary)
+    far = ~shapely.dwithin(boundary, shapely.points(grid), 2 * tolerance)  # distance > 2 tolerance, by an index
     scene = curveplan.Scenario(name="t", bounds=(0, 5, -1, 7), start=(0.0, 6.5), goal=(5.0, 6.5), obstacles=(ob,))
     for backend in ("analytic", "shapely"):
         model = curveplan.get_plugin_manager(autoload=False).checkers.get(backend)().compile(scene)
