@@ -18,7 +18,7 @@ import pytest
 from scipy.integrate import simpson
 
 import curveplan
-from curveplan import cli, manager
+from curveplan import cli, manager, stamps
 from curveplan import config as config_module
 from curveplan.cli import main
 from curveplan.interfaces import simpson_weights
@@ -64,6 +64,7 @@ def test_version_does_not_build_the_plugin_manager(monkeypatch, capsys) -> None:
     assert capsys.readouterr().out == f"curveplan {curveplan.__version__}\n"
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_run_builds_one_plugin_manager(monkeypatch, tmp_path) -> None:
     built = []
 
@@ -123,6 +124,7 @@ def test_a_closed_pipe_ends_quietly() -> None:
     assert proc.wait() == cli.EXIT_BROKEN_PIPE and err == ""
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_verbose_and_quiet(tmp_path, capsys) -> None:
     assert main(["-v", "run", str(EXAMPLE), "--out", str(tmp_path / "a")]) == 0
     out, err = capsys.readouterr()
@@ -133,6 +135,7 @@ def test_verbose_and_quiet(tmp_path, capsys) -> None:
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_a_previous_result_is_replaced_only_with_force(tmp_path, capsys) -> None:
     assert main(["run", str(EXAMPLE), "--out", str(tmp_path), "--quiet"]) == 0
     before = (tmp_path / "result.json").read_text()
@@ -144,6 +147,7 @@ def test_a_previous_result_is_replaced_only_with_force(tmp_path, capsys) -> None
     assert json.loads((tmp_path / "result.json").read_text())["runs"][0]["seed"] == 5
 
 
+@pytest.mark.usefixtures("unrendered_figures")  # reads what is written beside the figures
 def test_labels_name_the_runs(mixed, tmp_path, capsys) -> None:
     mixed["optimizer"] = [{"name": "gwo", "label": "wolves", "seed": 1}, {"name": "gwo", "seed": 2}]
     report = curveplan.run(mixed)
@@ -239,7 +243,7 @@ def metadata_reads(monkeypatch) -> list[int]:
 
 def test_entry_points_are_read_again_only_when_a_folder_changes(install_plugin, metadata_reads,
                                                                  monkeypatch) -> None:
-    monkeypatch.setattr(manager, "_SETTLED_NS", 0)  # the folders' times are set below, not left to the clock
+    monkeypatch.setattr(stamps, "SETTLED_NS", 0)  # the folders' times are set below, not left to the clock
     # importing the plugin would write its __pycache__ into the folder, a change of the folder like an install
     monkeypatch.setattr(sys, "dont_write_bytecode", True)
     folder = install_plugin("acme_one", _PLUGIN.format(name="one"))
@@ -254,6 +258,16 @@ def test_entry_points_are_read_again_only_when_a_folder_changes(install_plugin, 
     assert {"one/spot", "two/spot"} <= set(plugins.scenarios.names())
     assert plugins.distribution("acme_two") == ("acme-two", "1.2")
     assert len(metadata_reads) == 2
+
+
+def test_a_read_is_kept_only_when_what_it_read_had_settled() -> None:
+    """The rule both caches keyed by modification times use (the entry points', the built-in scenarios')."""
+    from curveplan.plugin import settled
+
+    started = time.time_ns()
+    assert stamps.settled(None, started) and stamps.settled(started - stamps.SETTLED_NS - 1, started)
+    assert not stamps.settled(started - stamps.SETTLED_NS, started) and not stamps.settled(started, started)
+    assert settled is stamps.settled  # the plugins' name for it
 
 
 def test_a_read_while_a_folder_just_changed_is_not_kept(install_plugin, metadata_reads) -> None:
