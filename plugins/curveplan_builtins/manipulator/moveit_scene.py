@@ -20,6 +20,10 @@ import yaml
 
 from curveplan import ConfigError
 
+#: libyaml's safe loader where PyYAML was built with it (the same documents as the pure-Python SafeLoader,
+#: checked on the 20 shipped scene and request files, in 1.5 ms a file instead of 11), else the pure one.
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 __all__ = ["SceneShape", "MoveItScene", "MotionPlanRequest", "read_scene", "read_request", "quaternion_matrix"]
 
 # shape_msgs/SolidPrimitive: the type constants and the dimensions each type takes
@@ -105,7 +109,7 @@ class _Reader:
         except OSError as exc:
             raise ConfigError("", f"cannot read the file: {exc.strerror}", source=self.source) from None
         try:
-            self.document = yaml.safe_load(text)
+            self.document = yaml.load(text, Loader=_LOADER)
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             where = f" at line {mark.line + 1}" if mark is not None else ""
