@@ -51,11 +51,11 @@ def test_a_path_within_the_detour_is_planned_once(runs) -> None:
 def test_a_winding_path_is_planned_again_and_the_shortest_kept(runs) -> None:
     lengths = [joint_path_length(p) for p in runs]
     assert len(set(lengths)) == 3  # three different paths, so the choice says something
-    model, scenario = _model(detour=1.0, planner_retries=2)  # every path winds: three runs
-    [path] = model.plan_polylines(scenario)
-    np.testing.assert_array_equal(path, runs[int(np.argmin(lengths))])
+    # every path winds: three runs, of which the two shortest are kept, shortest first (one call for both
+    # claims: each planning run costs a second or more)
     model, scenario = _model(detour=1.0, planner_retries=2, planner_starts=2)
     paths = model.plan_polylines(scenario)
+    np.testing.assert_array_equal(paths[0], runs[int(np.argmin(lengths))])
     assert [joint_path_length(p) for p in paths] == sorted(lengths)[:2]
 
 
