@@ -27,6 +27,7 @@ from curveplan.manager import get_plugin_manager
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples" / "five-obstacles.toml"
 run_module = importlib.import_module("curveplan.run")  # curveplan.run is the function
+builder_module = importlib.import_module("curveplan.problem_builder")  # the problem cache
 
 
 @pytest.mark.parametrize("n", [*range(2, 24), 699, 700])
@@ -84,10 +85,10 @@ def test_a_config_builds_its_problem_once(monkeypatch) -> None:
     builds it anew."""
     config = curveplan.load_config({"scenario": {"name": "paper/triangle"}, "checker": {"test": "samples"},
                                     "optimizer": [{"name": "ga", "seed": 3}, {"name": "gwo", "seed": 3}]})
-    monkeypatch.setattr(run_module, "_PROBLEMS", {})
+    monkeypatch.setattr(builder_module, "_PROBLEMS", {})
     built = []
-    build = run_module.build_problem
-    monkeypatch.setattr(run_module, "build_problem", lambda c: built.append(c) or build(c))
+    build = builder_module.build_problem
+    monkeypatch.setattr(builder_module, "build_problem", lambda c: built.append(c) or build(c))
     fresh = curveplan.run(config.resolved)
     first, second = curveplan.run(config), curveplan.run(config)
     ev = curveplan.evaluate(config, [1.3488, 0.9339, 3.5406, 0.8569])
@@ -98,7 +99,7 @@ def test_a_config_builds_its_problem_once(monkeypatch) -> None:
 
     assert rows(first) == rows(second) == rows(fresh)
     assert ev.row(0) == fresh.problem.assess([1.3488, 0.9339, 3.5406, 0.8569]).row(0)
-    monkeypatch.setattr(run_module, "_PROBLEMS", {})
+    monkeypatch.setattr(builder_module, "_PROBLEMS", {})
     again = curveplan.run(config.resolved)
     assert len(built) == 2 and rows(again) == rows(fresh)
 

@@ -15,6 +15,7 @@ from curveplan.run import timeless
 from curveplan.studies import RECORD_FIELDS, RUN_COLUMNS, run_seeds, summarize
 
 run_module = importlib.import_module("curveplan.run")  # curveplan.run is the function
+builder_module = importlib.import_module("curveplan.problem_builder")  # the problem cache
 
 
 def test_run_seeds_matches_separate_runs(mixed) -> None:
@@ -59,15 +60,15 @@ def test_a_study_run_is_the_record_of_curveplan_run(tmp_path) -> None:
 def test_a_run_is_timed_in_parts_and_pays_only_for_what_it_builds(monkeypatch, mixed) -> None:
     """seconds is the sum of the parts; the first run of a config pays for building its problem (here made
     0.3 s slower), the second optimizer on the same problem does not build it again."""
-    monkeypatch.setattr(run_module, "_PROBLEMS", {})
-    built, build = [], run_module.build_problem
+    monkeypatch.setattr(builder_module, "_PROBLEMS", {})
+    built, build = [], builder_module.build_problem
 
     def slow(config):
         built.append(config)
         time.sleep(0.3)
         return build(config)
 
-    monkeypatch.setattr(run_module, "build_problem", slow)
+    monkeypatch.setattr(builder_module, "build_problem", slow)
     mixed["optimizer"] = [{"name": "ga", "seed": 1, "polish": True}, {"name": "gwo", "seed": 1}]
     first, second = curveplan.run(mixed).runs
     assert len(built) == 1 and first.setup_seconds >= 0.3

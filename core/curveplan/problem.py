@@ -138,7 +138,7 @@ class RouteProblem:
     :param test_tolerance: tau, the continuous test's tolerance: it accepts every route whose true clearance
         exceeds the required one by more than tau (and that keeps more than tau from the bounds); half of tau
         is spent on the chord bound and the margin, half is left to the backend's slack. Default 1e-4 of the
-        scenario's extent (:func:`~curveplan.run.build_problem` passes the checker's ``tolerance``).
+        scenario's extent (:func:`~curveplan.problem_builder.build_problem` passes the checker's ``tolerance``).
     :param tolerance: epsilon, how far the polyline used by :meth:`verify` may stray from the curve; default
         tau / 100 (1e-6 of the scenario's extent for the default tau). It must be below tau / 12.
     :raises InapplicableError: the continuous test is asked for but the family gives no bound of |P''|, or

@@ -30,7 +30,7 @@ __all__ = ["PathTable", "CheckerTable", "ObjectiveTable", "OptimizerTable", "Plu
 TABLES = ("scenario", "path", "checker", "optimizer", "objective", "plugins")
 
 #: Limits of the keys that size a run: each keeps the arrays of one evaluation or the run's length bounded
-#: (a run's memory is checked against the machine when its problem is built, curveplan.run.build_problem).
+#: (a run's memory is checked against the machine when its problem is built, curveplan.problem_builder.build_problem).
 MAX_SAMPLES = 100_000
 MAX_POPULATION = 1_000_000
 MAX_ITERATIONS = 1_000_000
