@@ -21,8 +21,8 @@ import curveplan
 from curveplan import cli, manager, stamps
 from curveplan import config as config_module
 from curveplan.cli import main
-from curveplan.interfaces import simpson_weights
 from curveplan.manager import get_plugin_manager
+from curveplan.path_family import simpson_weights
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples" / "five-obstacles.toml"

@@ -17,7 +17,7 @@ import numpy as np
 from .refinement import Curves, nearest, refine
 
 if TYPE_CHECKING:
-    from .interfaces import PathFamily
+    from .path_family import PathFamily
 
 __all__ = ["fit", "fit_all", "least_squares_at", "fit_control_points", "arc_length_points", "shifted_copies",
            "FIT_POINTS", "REPARAMETERIZATIONS"]

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from .interfaces import PathFamily
+    from .path_family import PathFamily
 
 __all__ = ["Curves", "refine", "recovered", "RECOVERIES"]
 

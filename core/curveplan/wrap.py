@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .fit import shifted_copies
-from .interfaces import PathFamily
+from .path_family import PathFamily
 
 __all__ = ["wrap", "bends", "WRAP_ITERATIONS", "WRAP_BENDS"]
 
