@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .refinement import Curves, nearest, refine
+from .refinement import Curves, feet_on, nearest, refine
 
 if TYPE_CHECKING:
     from .interfaces import PathFamily
@@ -92,11 +92,9 @@ def fit_all(family: PathFamily, polylines: Sequence[Any], evaluations: int = 300
     target = np.stack([arc_length_points(line, t, family.scenario.dim) for line in lines])  # (M, n, d)
     free = lower < upper  # least_squares wants lower < upper; a variable with lower == upper stays there
 
-    def matched(u: np.ndarray, chosen: np.ndarray) -> np.ndarray:  # family.fit_at's x at u, per polyline
-        return np.array([np.where(free, np.clip(family.fit_at(u, target[i]), lower, upper), lower)
-                         for i in chosen]).reshape(len(chosen), family.n_var)
-
-    x0 = matched(t, np.arange(count))
+    # family.fit_at's x at t, per polyline (the curves' check of affinity below needs fits to check)
+    x0 = np.array([np.where(free, np.clip(family.fit_at(t, q), lower, upper), lower)
+                   for q in target]).reshape(count, family.n_var)
     curves = Curves(family, free, x0, t)
     x, u = _start(curves, x0, np.tile(t, (count, 1)), target, free)
     if evaluations <= 0:
@@ -111,9 +109,9 @@ def fit_all(family: PathFamily, polylines: Sequence[Any], evaluations: int = 300
     # the cost), each used only where it would have been tried; for more variables (an arm's B-spline, 56)
     # the arithmetic is the cost, and the third is refined only where it is tried.
     slow = (1.0 - np.cos(np.pi * t)) / 2.0
-    every = np.arange(count)
     together = 3 if free.sum() <= _TOGETHER else 2
-    starts = [(x, u), (x0, np.tile(t, (count, 1))), (matched(slow, every), np.tile(slow, (count, 1)))][:together]
+    starts = [(x, u), (x0, np.tile(t, (count, 1))),
+              (_matched(curves, np.tile(slow, (count, 1)), target, x0), np.tile(slow, (count, 1)))][:together]
     ends = _joint(curves, np.concatenate([s[0] for s in starts]), np.concatenate([s[1] for s in starts]),
                   np.concatenate([target] * together), free, evaluations)
     best = tuple(part[:count] for part in ends)
@@ -123,7 +121,8 @@ def fit_all(family: PathFamily, polylines: Sequence[Any], evaluations: int = 300
     strays = np.array([i for i in np.flatnonzero(best[0] > far)
                        if _strays(family, best[1][i], best[2][i], target[i], lines[i])], dtype=int)
     third = (tuple(part[2 * count:][strays] for part in ends) if together == 3 else
-             _joint(curves, matched(slow, strays), np.tile(slow, (len(strays), 1)), target[strays], free, evaluations))
+             _joint(curves, _matched(curves, np.tile(slow, (len(strays), 1)), target[strays], x0[strays]),
+                    np.tile(slow, (len(strays), 1)), target[strays], free, evaluations))
     _keep_better(best, strays, third)
     return np.clip(best[1], lower, upper)
 
@@ -168,16 +167,16 @@ def _start(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray,
            free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The joint refinement's starting points (x (M, k), u (M, n)) of the fits of *x*, *u*, *target*
     (M, n, d): a few rounds from *x*, each trying two sets of parameters u (the targets' nearest points on
-    the curve, by a k-d tree over 2,001 of its points, kept in order along it: Hoschek's correction; and the
-    parameters at the targets' arc-length shares of the curve), fitting x at each; the best residual so far
-    is kept and the next round starts from it.
+    the curve among 2,001 of its points, :func:`curveplan.refinement.feet_on`, kept in order along it:
+    Hoschek's correction; and the parameters at the targets' arc-length shares of the curve), fitting x at
+    each (all the fits together: :meth:`curveplan.refinement.Curves.matched`); the best residual so far is
+    kept and the next round starts from it.
 
     Without it the refinement starts from targets at equal arc-length shares matched to equally spaced t,
     which for a curve whose speed varies a lot (a wiggly polynomial, control points bunched together) is far
     from the answer and ended in poor local minima at the bounds."""
     family = curves.family
     grid = np.linspace(0.0, 1.0, 2001)
-    lower, upper = family.lower, family.upper
 
     def error(x: np.ndarray, u: np.ndarray, aims: np.ndarray) -> np.ndarray:
         return ((curves.at(x, u) - aims) ** 2).sum(axis=(1, 2))
@@ -190,14 +189,13 @@ def _start(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray,
         curve = family.points(x, grid)  # (G, 2001, d)
         walked = np.concatenate([np.zeros((len(x), 1)),
                                  np.cumsum(np.sqrt((np.diff(curve, axis=1) ** 2).sum(axis=2)), axis=1)], axis=1)
-        feet = np.array([grid[nearest(c, q)[1]] for c, q in zip(curve, aims)])
+        feet = grid[feet_on(curve, aims)]
         moving = walked[:, -1] > 0.0
         along = np.array([np.interp(shares, w / w[-1], grid) if w[-1] > 0.0 else shares for w in walked])
         improved = np.zeros(len(going), dtype=bool)
         for u, tried in ((np.maximum.accumulate(feet, axis=1), np.ones(len(x), dtype=bool)), (along, moving)):
             u[:, 0], u[:, -1] = 0.0, 1.0
-            fitted = np.array([np.where(free, np.clip(family.fit_at(u[i], aims[i], x[i]), lower, upper), lower)
-                               for i in range(len(x))])
+            fitted = _matched(curves, u, aims, x)
             errors = error(fitted, u, aims)
             lower_error = tried & (errors < best[0][going])  # a tie keeps the earlier
             for kept, new in zip(best, (errors, fitted, u)):
@@ -207,6 +205,20 @@ def _start(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray,
         if len(going) == 0:
             break
     return best[1], best[2]
+
+
+def _matched(curves: Curves, u: np.ndarray, target: np.ndarray, guess: np.ndarray) -> np.ndarray:
+    """``family.fit_at`` of each fit at its *u* (M, n) to its *target* (M, n, d), from its *guess* (M, k),
+    clipped to the bounds (the fixed variables at theirs): for an affine family all together
+    (:meth:`curveplan.refinement.Curves.matched`), the fits it cannot solve (rank-deficient) and any other
+    family's one by one."""
+    family = curves.family
+    lower, upper, free = family.lower, family.upper, curves.free
+    x, solved = curves.matched(u, target) if curves.affine else (np.empty((len(u), family.n_var)),
+                                                               np.zeros(len(u), dtype=bool))
+    for i in np.flatnonzero(~solved):
+        x[i] = family.fit_at(u[i], target[i], guess[i])
+    return np.where(free, np.clip(x, lower, upper), lower)
 
 
 def least_squares_at(family: PathFamily, t: np.ndarray, target: np.ndarray,

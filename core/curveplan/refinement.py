@@ -16,7 +16,7 @@ import numpy as np
 if TYPE_CHECKING:
     from .interfaces import PathFamily
 
-__all__ = ["Curves", "refine", "recovered", "RECOVERIES"]
+__all__ = ["Curves", "refine", "recovered", "feet_on", "nearest", "RECOVERIES"]
 
 #: How many times :func:`refine` restarts a fit's refinement from the targets' global foot points
 #: (:func:`recovered`) at most.
@@ -25,9 +25,16 @@ RECOVERIES = 5
 #: The relative decrease of the sum of squares below which :func:`refine` adds the residuals' curvature.
 _NEWTON_FROM = 1e-4
 
+#: The relative change of the sum of squares, either way, at or below which a step of :func:`refine` ends its
+#: fit's refinement (a rejected step too: there the sum is at its minimum to rounding).
+_STILL = 1e-12
+
 #: The most entries (B c n d) of one evaluation of ``Curves._each`` (a group of fits' curves at their
 #: parameters).
 _EACH_ENTRIES = 2_000_000
+
+#: How many of a curve's grid points :func:`feet_on` takes as one coarse step.
+_COARSE = 10
 
 #: How many (order, u) the affine curves and Phi are remembered for (``Curves._phi``).
 _RECENT = 6
@@ -88,6 +95,28 @@ class Curves:
         base.flags.writeable = phi.flags.writeable = False
         self._recent[key] = (base, phi)
         return base, phi
+
+    def matched(self, u: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For an affine family: each fit's decision variables (B, k) whose curve's points at its *u* (B, n)
+        come closest to its *target* (B, n, d) in the least-squares sense (the free ones; the others at their
+        bound), not clipped, and which of them (B,) were solved: those whose free variables' columns of Phi
+        have full rank. What ``family.fit_at`` gives at each fit's u, solved for all the fits together (one
+        stacked QR of the (d n) x m columns and one stacked triangular solve, where ``fit_at`` takes one
+        ``lstsq`` per fit: 0.1 ms of Python each, called B times per round of the fits' re-parameterization);
+        the same answers to rounding."""
+        base, phi = self._phi(u, 0)
+        B, m = len(u), int(self.free.sum())
+        x = np.repeat(self.mid[None], B, axis=0)
+        if m == 0:
+            return x, np.ones(B, dtype=bool)
+        columns = phi[:, self.free].reshape(B, m, -1).mT  # (B, d n, m)
+        q, r = np.linalg.qr(columns)
+        diagonal = np.abs(np.diagonal(r, axis1=1, axis2=2))
+        solved = diagonal.min(axis=1) > 1e-10 * np.maximum(diagonal.max(axis=1), 1e-300)
+        rhs = (q.mT @ (target - base[0]).reshape(B, -1, 1))[..., 0]
+        r[~solved] = np.eye(m)  # a rank-deficient fit: left to the family's own fit by the caller
+        x[:, self.free] += np.linalg.solve(r, rhs[..., None])[..., 0]
+        return x, solved
 
     def at(self, x: np.ndarray, u: np.ndarray, order: int = 0) -> np.ndarray:
         """The *order*-th derivative (0: the points) (B, n, d) of each curve of *x* (B, k) at its *u* (B, n):
@@ -192,8 +221,8 @@ def refine(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, fre
         before = cost[i]
         better = trial < before
         moved = np.maximum(np.abs(trial_x - x[i]).max(axis=1, initial=0.0), np.abs(trial_u - u[i]).max(axis=1))
-        done = better & ((before - trial <= 1e-12 * before)
-                         | (moved <= 1e-12 * (1.0 + np.abs(x[i]).max(axis=1, initial=0.0))))
+        done = (np.abs(before - trial) <= _STILL * before) | (
+            better & (moved <= 1e-12 * (1.0 + np.abs(x[i]).max(axis=1, initial=0.0))))
         newton[i] |= better & (before - trial <= _NEWTON_FROM * before)
         step = i[better]
         x[step], u[step], r[step], cost[step] = trial_x[better], trial_u[better], trial_r[better], trial[better]
@@ -362,6 +391,30 @@ def _held_eigh(schur: np.ndarray, held: np.ndarray) -> tuple[np.ndarray, np.ndar
     return values, vectors, lowest, np.where(size > 0, np.maximum(np.abs(values[:, 0]), np.abs(top)), 0.0)
 
 
+def feet_on(curve: np.ndarray, aims: np.ndarray) -> np.ndarray:
+    """For each of *aims* (M, n, d), the index of its nearest point on its fit's *curve* (M, G, d), coarse to
+    fine, for all the fits at once: the nearest of every :data:`_COARSE`-th point, then the nearest of the
+    points within :data:`_COARSE` of that one. That is the exact nearest point but where two parts of the
+    curve come within the coarse spacing's rounding of the same distance from a target; then it may be the
+    other part's foot, as near to that rounding. What the fits' re-parameterizations (``fit._start``) take:
+    one k-d tree per fit (:func:`nearest`; 2,001 points, 101 queries) cost 0.4 ms of CPU, this about 0.05 ms
+    per fit, all the fits' in a few numpy calls. The refinement's restarts (:func:`recovered`) keep the exact
+    trees: there this search missed the restart of one of gen/field-8's fits, which ended farther from its
+    polyline (rms distance +4.5e-4)."""
+    M, G, d = curve.shape
+    coarse = np.ascontiguousarray(curve[:, ::_COARSE])  # (M, C, d); contiguous, or matmul takes a slow loop
+    # |q - c|^2 less |q|^2 (the same for every c of a target): one stacked product, then in place (a new
+    # array of this size per operation cost 10 times the arithmetic, in page faults)
+    square = aims @ coarse.mT  # (M, n, C)
+    square *= -2.0
+    square += (coarse**2).sum(axis=2)[:, None, :]
+    near = square.argmin(axis=2) * _COARSE  # (M, n)
+    window = np.clip(near[:, :, None] + np.arange(-_COARSE, _COARSE + 1), 0, G - 1)  # (M, n, 2 _COARSE + 1)
+    index = window + (G * np.arange(M))[:, None, None]  # into each coordinate's (M G,) values
+    fine = sum((np.ascontiguousarray(curve[..., c]).ravel()[index] - aims[:, :, c, None]) ** 2 for c in range(d))
+    return np.take_along_axis(window, np.argmin(fine, axis=2)[..., None], axis=2)[..., 0]
+
+
 def nearest(points: np.ndarray, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The distances and indices of the nearest of *points* (N, d) to each of *queries* (Q, d), by a k-d tree
     (scipy's cKDTree) built without the median splits and node compaction: its queries are exact as well,
@@ -388,7 +441,7 @@ def recovered(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray) 
     dense = curves.family.points(x, grid)  # (S, 2001, d): the fits' curves in one call
     now = np.sqrt(((curves.at(x, u) - target) ** 2).sum(axis=2))
     out: list[np.ndarray | None] = []
-    for j in range(len(x)):  # one k-d tree per curve
+    for j in range(len(x)):  # one k-d tree per curve: exact, not feet_on (see there)
         near, index = nearest(dense[j], target[j])
         better = near < now[j] * (1.0 - 1e-3) - 1e-9 * curves.family.scenario.extent
         better[0] = better[-1] = False
