@@ -223,3 +223,76 @@ def test_curves_remembered_at_repeated_parameters_are_each_orders_own() -> None:
                              for i in range(len(x))])
             np.testing.assert_allclose(curves.at(x, u, order), want, rtol=1e-9, atol=1e-9)
             np.testing.assert_allclose(curves.slopes(x, u, order)[0], want, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["bezier", "bspline-6", "polynomial"])
+def test_fits_at_fixed_parameters_together_are_the_familys_own(name) -> None:
+    """Curves.matched (one stacked QR for all the fits) gives each fit's fit_at (the family's own lstsq) at
+    its own parameters, to rounding; a fit whose parameters all coincide (a rank-deficient system) is left
+    unsolved, not answered with garbage."""
+    family = FAMILIES[name]()
+    rng = np.random.default_rng(7)
+    u = np.sort(rng.random((5, 31)), axis=1)
+    u[:, 0], u[:, -1] = 0.0, 1.0
+    u[4] = 0.5
+    target = rng.uniform(0.0, 10.0, (5, 31, 2))
+    free = family.lower < family.upper
+    curves = Curves(family, free, _moderate(family, rng.uniform(-1.0, 1.0, 12))[None], np.linspace(0.0, 1.0, 31))
+    assert curves.affine
+    x, solved = curves.matched(u, target)
+    assert solved.tolist() == [True, True, True, True, False]
+    want = np.array([family.fit_at(u[i], target[i]) for i in range(4)])
+    np.testing.assert_allclose(x[:4], want, rtol=1e-8, atol=1e-8 * np.max(family.upper - family.lower))
+
+
+@settings(max_examples=20, deadline=None)
+@given(offsets=hnp.arrays(float, 4, elements=st.floats(-1.0, 1.0)),
+       spots=hnp.arrays(float, (2, 17), elements=st.floats(0.0, 1.0)))
+def test_feet_on_a_curve_are_its_nearest_points_to_a_coarse_step(offsets, spots) -> None:
+    """feet_on, coarse to fine, picks a point of each fit's curve at most half a coarse step's arc length
+    farther from the target than the nearest of all the curve's points (brute force), and the nearest of the
+    fine points around it; on a curve without loops, targets off its points by less than a coarse step,
+    exactly the nearest."""
+    from curveplan.refinement import _COARSE, feet_on
+
+    family = FAMILIES["bezier"]()
+    grid = np.linspace(0.0, 1.0, 2001)
+    x = np.array([_moderate(family, np.resize(offsets, 12)), _moderate(family, np.resize(offsets[::-1], 12))])
+    curve = family.points(x, grid)  # (2, 2001, 2)
+    normal = np.array([[0.0, 1.0]]) * (spots[:, :, None] - 0.5) * 0.02
+    aims = family.points(x[:1], spots[0])[0][None].repeat(2, axis=0) + normal  # near the first curve
+    index = feet_on(curve, aims)
+    distances = np.sqrt(((aims[:, :, None, :] - curve[:, None, :, :]) ** 2).sum(axis=3))  # (2, 17, 2001)
+    chosen = np.take_along_axis(distances, index[..., None], axis=2)[..., 0]
+    steps = np.sqrt((np.diff(curve[:, ::_COARSE], axis=1) ** 2).sum(axis=2)).max(axis=1)  # (2,)
+    assert np.all(chosen <= distances.min(axis=2) + steps[:, None] / 2 + 1e-12)
+    np.testing.assert_allclose(chosen[0], distances[0].min(axis=1), rtol=1e-9, atol=1e-12)
+
+
+def test_refinements_from_their_own_ends_stop_within_a_few_steps() -> None:
+    """Restarted at their minima, the fits' refinements end within a few rounds: a step that changes the sum
+    by rounding alone, lowering it or not, ends a fit (before, a fit whose first such step was rejected went
+    on for some 25 rounds, raising its damping fourfold each time until it passed 1e12)."""
+    from curveplan.fit import FIT_POINTS, arc_length_points
+    from curveplan.refinement import refine
+
+    class Counted(Curves):
+        rounds = 0
+
+        def at(self, x: np.ndarray, u: np.ndarray, order: int = 0) -> np.ndarray:
+            Counted.rounds += order == 0
+            return super().at(x, u, order)
+
+    family = FAMILIES["bezier"]()
+    rng = np.random.default_rng(11)
+    polylines = [np.vstack([SCENE.start, rng.uniform(1.0, 9.0, (2, 2)), SCENE.goal]) for _ in range(8)]
+    t = np.linspace(0.0, 1.0, FIT_POINTS)
+    target = np.stack([arc_length_points(line, t) for line in polylines])
+    free = np.ones(family.n_var, dtype=bool)
+    x0 = np.clip([family.fit_at(t, q) for q in target], family.lower, family.upper)
+    curves = Counted(family, free, x0, t)
+    x, u = refine(curves, x0, np.tile(t, (len(x0), 1)), target, free, 300)
+    Counted.rounds = 0
+    again, _ = refine(curves, x, u, target, free, 300)
+    assert Counted.rounds <= 6
+    np.testing.assert_allclose(again, x, atol=1e-8 * np.max(family.upper - family.lower))
