@@ -167,12 +167,14 @@ def refine(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, fre
     crawled along a curved valley of one of gen/field-8's fits, 2.4% above trf's end after 3,000 evaluations,
     where this scaling reaches trf's end in 300) projected onto the bounds, a
     variable at or within 1e-9 of a bound that the gradient or the step pushes out of the box held there
-    for the step (:func:`_step`; Bertsekas' epsilon-active set). A fit stops when a step lowers the sum by at
-    most 1e-12 of it or moves no variable by more than 1e-12 of its scale, or when no damping up to 1e12
-    lowers it, unless it stopped at a saddle, which it leaves along the direction of negative curvature
-    (:func:`_escaped`) and goes on. Every round tries one step of each fit still going (a fit whose step
-    failed tries its next damping in the next round, from the same normal equations), a restarted fit among
-    the others.
+    for the step (:func:`_step`; Bertsekas' epsilon-active set). A fit stops when a step changes the sum by at
+    most :data:`_STILL` (1e-12) of it, lowering it or not (the sum is then at its minimum to rounding: a
+    rejected step there had taken some 25 more rounds, the damping raised fourfold each until it passed
+    1e12; on paper/rectangle 30 of the fits' 40 rounds), or lowers it moving no variable by more than 1e-12
+    of its scale, or when no damping up to 1e12 lowers it, unless it stopped at a saddle, which it leaves
+    along the direction of negative curvature (:func:`_escaped`) and goes on. Every round tries one step of
+    each fit still going (a fit whose step failed tries its next damping in the next round, from the same
+    normal equations), a restarted fit among the others.
 
     Written here, not left to scipy.optimize.least_squares, for the Jacobian's structure, which least_squares
     cannot use (:func:`_normal_equations`): its trf took an SVD of the dense (d n) x (m + n - 2) Jacobian at
