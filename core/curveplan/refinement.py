@@ -29,6 +29,10 @@ _NEWTON_FROM = 1e-4
 #: fit's refinement (a rejected step too: there the sum is at its minimum to rounding).
 _STILL = 1e-12
 
+#: What :func:`refine` divides a fit's damping by after a step that lowers its sum (4 times it after one that
+#: does not).
+_EASED = 1.5
+
 #: The most entries (B c n d) of one evaluation of ``Curves._each`` (a group of fits' curves at their
 #: parameters).
 _EACH_ENTRIES = 2_000_000
@@ -162,8 +166,11 @@ def refine(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, fre
     :data:`RECOVERIES` times (its u moved there once more after the last).
 
     Levenberg-Marquardt steps (the damping lambda times the largest diagonal entry of the normal matrix's
-    x-block on the x and of its u-block on the u; lambda divided by 3 after a step that lowers the sum,
-    multiplied by 4 after one that does not; Marquardt's own scaling, each variable by its own diagonal entry,
+    x-block on the x and of its u-block on the u; lambda divided by :data:`_EASED` (1.5) after a step that
+    lowers the sum, multiplied by 4 after one that does not (divided by 3, as it was, the damping fell so
+    fast in the large residuals' curved valleys that every other step overshot: paper/two-curves' fits
+    took 87 rounds, now 66, combination-1's 132, now 95, the same minima to 1e-8 of the range on the 14
+    scenes but one of gen/field-8's fits); Marquardt's own scaling, each variable by its own diagonal entry,
     crawled along a curved valley of one of gen/field-8's fits, 2.4% above trf's end after 3,000 evaluations,
     where this scaling reaches trf's end in 300) projected onto the bounds, a
     variable at or within 1e-9 of a bound that the gradient or the step pushes out of the box held there
@@ -228,7 +235,7 @@ def refine(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray, fre
         newton[i] |= better & (before - trial <= _NEWTON_FROM * before)
         step = i[better]
         x[step], u[step], r[step], cost[step] = trial_x[better], trial_u[better], trial_r[better], trial[better]
-        lam[step] = np.maximum(lam[step] / 3.0, 1e-12)
+        lam[step] = np.maximum(lam[step] / _EASED, 1e-12)
         lam[i[~better]] *= 4.0
         ended = done | (~better & ((used[i] >= evaluations) | (lam[i] > 1e12)))
         going[i[ended & ~saddle]] = False
