@@ -296,3 +296,17 @@ def test_refinements_from_their_own_ends_stop_within_a_few_steps() -> None:
     again, _ = refine(curves, x, u, target, free, 300)
     assert Counted.rounds <= 6
     np.testing.assert_allclose(again, x, atol=1e-8 * np.max(family.upper - family.lower))
+
+
+def test_a_family_of_many_variables_fits_a_curve_that_strays_nowhere() -> None:
+    """A family of more than fit._TOGETHER free variables refines its third start only where the end strays;
+    where none does, no third start is fitted at all (an empty set of fits at fixed parameters: the
+    B-spline's basis at no parameters raised)."""
+    family = BSplinePath(SCENE, BSplinePath.Options(control_points=11), samples=101)
+    assert family.n_var > 16
+    x = _moderate(family, np.random.default_rng(2).uniform(-1.0, 1.0, family.n_var))
+    fitted = fit(family, family.points(x[None], np.linspace(0.0, 1.0, 400))[0])
+    assert fitted.shape == (family.n_var,)
+    gap = shapely.hausdorff_distance(shapely.LineString(family.points(x[None], np.linspace(0, 1, 501))[0]),
+                                     shapely.LineString(family.points(fitted[None], np.linspace(0, 1, 501))[0]))
+    assert gap < 1e-3 * SCENE.extent

@@ -214,6 +214,8 @@ def _matched(curves: Curves, u: np.ndarray, target: np.ndarray, guess: np.ndarra
     family's one by one."""
     family = curves.family
     lower, upper, free = family.lower, family.upper, curves.free
+    if len(u) == 0:
+        return np.empty((0, family.n_var))
     x, solved = curves.matched(u, target) if curves.affine else (np.empty((len(u), family.n_var)),
                                                                np.zeros(len(u), dtype=bool))
     for i in np.flatnonzero(~solved):
