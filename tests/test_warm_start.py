@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import shapely
 
 import curveplan
 from curveplan.run import problem_for, run_one, run_optimizer
@@ -254,3 +255,34 @@ def test_the_repairs_together_are_the_repairs_one_by_one() -> None:
     assert 0 < repaired < len(X) and capped and left <= 0 and np.array_equal(expected[-1], X[-1])
     np.testing.assert_array_equal(together, expected)
     assert spent == budget - left
+
+
+def test_a_symmetric_polylines_fit_is_given_its_mirror_image_too() -> None:
+    """A polyline that is its own mirror image (across the bisector of start and goal, backwards) has two
+    fits of the same sum of squares, mirror images of each other, of which rounding picks one: the warm start
+    gets the other too (warm_start._mirrors), a curve within 1e-4 of the extent of the fit's mirror image
+    (shapely's Hausdorff distance; the fit itself is 8e-4 of it away from there); a polyline that is not
+    symmetric, or whose fit is itself symmetric, gets none."""
+    from types import SimpleNamespace
+
+    from curveplan.fit import fit_all
+    from curveplan.warm_start import _mirrors
+
+    problem = curveplan.build_problem(curveplan.load_config(
+        {"scenario": {"name": "demo/slalom"}, "path": {"family": "bspline", "control_points": 6},
+         "optimizer": {"name": "gwo"}}))
+    symmetric = np.array([[0.5, 5.0], [2.5, 6.0], [3.0, 6.0], [4.75, 4.0], [5.25, 4.0], [7.0, 6.0], [7.5, 6.0],
+                          [9.5, 5.0]])  # demo/slalom's shortest path round its posts
+    lopsided = symmetric.copy()
+    lopsided[2, 1] += 0.3
+    level = np.array([[0.5, 5.0], [5.0, 7.0], [9.5, 5.0]])  # symmetric, and so is its fit
+    paths = [SimpleNamespace(polyline=p) for p in (symmetric, lopsided, level)]
+    fits = fit_all(problem.family, [p.polyline for p in paths])
+    kept, mirrors = _mirrors(problem, paths, fits)
+    assert kept == [0] and mirrors.shape == (1, problem.n_var)
+    t = np.linspace(0.0, 1.0, 501)
+    curve, image = problem.family.points(fits[:1], t)[0], problem.family.points(mirrors, t)[0]
+    reflected = np.column_stack([10.0 - curve[::-1, 0], curve[::-1, 1]])  # x = 5 is the bisector here
+    extent = problem.scenario.extent
+    assert shapely.hausdorff_distance(shapely.LineString(reflected), shapely.LineString(image)) < 1e-4 * extent
+    assert shapely.hausdorff_distance(shapely.LineString(curve), shapely.LineString(image)) > 5e-4 * extent

@@ -94,7 +94,8 @@ def starts(problem: RouteProblem) -> np.ndarray:
     required clearance plus each of :data:`START_MARGINS` of the extent, then for the clearance alone) the
     family's fit (:func:`curveplan.fit.fit`: linear least squares at fixed parameters, a few
     re-parameterizations, then at most :data:`FIT_EVALUATIONS` evaluations of the joint refinement; all the
-    polylines fitted together, :func:`curveplan.fit.fit_all`), and its
+    polylines fitted together, :func:`curveplan.fit.fit_all`; a symmetric polyline's fit with its mirror
+    image's, :func:`_mirrors`), and its
     wrap (:func:`~curveplan.wrap.wrap`, the shortest curve that passes the polyline's bends on their outer
     side) where the wrap pays (:func:`_wraps`); the colliding ones repaired, shortest first, within
     :data:`REPAIR_BUDGET` evaluations in all. Ordered collision-free first, shortest first; a start equal to
@@ -133,6 +134,8 @@ def starts(problem: RouteProblem) -> np.ndarray:
     if planned is None:
         paths = start_paths(problem)
         fits = fit_all(family, [p.polyline for p in paths], FIT_EVALUATIONS)
+        mirrored, mirrors = _mirrors(problem, paths, fits)
+        paths, fits = paths + [paths[i] for i in mirrored], np.concatenate([fits, mirrors])
         out = np.concatenate([fits, _wraps(problem, paths, fits)])
     else:  # no wraps: they pass a plane's obstacles on their outer side
         out = fit_all(family, list(planned), PLANNED_FIT_EVALUATIONS)
@@ -164,6 +167,39 @@ def _straight_start(problem: RouteProblem) -> np.ndarray | None:
     # the samples test may pass a segment through a thin obstacle between two samples: the curve must also
     # pass the independent verification where there is one
     return x if not problem.can_verify or bool(problem.verify(x)[0][0]) else None
+
+
+def _mirrors(problem: RouteProblem, paths: list[ShortestPath], fits: np.ndarray) -> tuple[list[int], np.ndarray]:
+    """The polylines of *paths* that are their own mirror image (reflected across the perpendicular bisector
+    of the start and the goal and run backwards, to 1e-9 of the extent) whose *fits* are not (their curves'
+    mirror images more than 1e-6 of the extent away from them), and the fits (W, k) of those fits' mirror
+    images: the other of two minima of the same sum of squares, which rounding alone decided against.
+
+    demo/slalom's four polylines are symmetric, and which mirror minimum each fit took, and the wraps and
+    repairs from it, moved its searches' medians at 20 x 25 between 1.0168 and 1.0212 as the order of a few
+    floating-point operations went (docs/warm-start.md, "Fifth pass"); with both every change of rounding
+    gives the searches the same two basins. The mirror image's fit is that of its curve, sampled at 201
+    points, which a fit gives back (to 1.5e-5 of the extent on demo/slalom: tests/test_warm_start.py); only
+    demo/slalom's four polylines of the 14 scenes of docs/warm-start.md get one (paper/circle's eight and one
+    of paper/rectangle's are symmetric too, and so are their fits)."""
+    scenario, family = problem.scenario, problem.family
+    start, goal = np.asarray(scenario.start, dtype=float), np.asarray(scenario.goal, dtype=float)
+    axis = (goal - start) / np.linalg.norm(goal - start)
+    middle = (start + goal) / 2.0
+
+    def mirrored(points: np.ndarray) -> np.ndarray:  # reflected across the bisector, backwards
+        return (points - 2.0 * ((points - middle) @ axis)[..., None] * axis)[..., ::-1, :]
+
+    chosen = [i for i, path in enumerate(paths)
+              if np.abs(mirrored(np.asarray(path.polyline, dtype=float)) - path.polyline).max()
+              <= 1e-9 * scenario.extent]
+    t = np.linspace(0.0, 1.0, 201)
+    curves = family.points(fits[chosen], t) if chosen else np.empty((0, len(t), scenario.dim))
+    images = mirrored(curves)
+    chosen_curves = [j for j in range(len(chosen)) if np.abs(images[j] - curves[j]).max() > 1e-6 * scenario.extent]
+    kept = [chosen[j] for j in chosen_curves]
+    mirrors = fit_all(family, [images[j] for j in chosen_curves], FIT_EVALUATIONS)
+    return kept, mirrors.reshape(len(kept), problem.n_var)
 
 
 def _wraps(problem: RouteProblem, paths: list[ShortestPath], fits: np.ndarray) -> np.ndarray:
