@@ -19,8 +19,8 @@ from .refinement import Curves, feet_on, nearest, refine
 if TYPE_CHECKING:
     from .interfaces import PathFamily
 
-__all__ = ["fit", "fit_all", "least_squares_at", "fit_control_points", "arc_length_points", "shifted_copies",
-           "FIT_POINTS", "REPARAMETERIZATIONS"]
+__all__ = ["fit", "fit_all", "fit_at_all", "least_squares_at", "fit_control_points", "arc_length_points",
+           "shifted_copies", "FIT_POINTS", "REPARAMETERIZATIONS"]
 
 #: How many points of a polyline :func:`fit` fits the curve to.
 FIT_POINTS = 101
@@ -205,6 +205,16 @@ def _start(curves: Curves, x: np.ndarray, u: np.ndarray, target: np.ndarray,
         if len(going) == 0:
             break
     return best[1], best[2]
+
+
+def fit_at_all(family: PathFamily, u: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """``family.fit_at`` of each of M fits at its parameters *u* (M, n) to its *target* (M, n, d), clipped to
+    the bounds (the fixed variables at theirs): (M, k), for an affine family in one stacked solve
+    (:meth:`curveplan.refinement.Curves.matched`), else one by one."""
+    u, target = np.asarray(u, dtype=float), np.asarray(target, dtype=float)
+    free = family.lower < family.upper
+    curves = Curves(family, free, np.empty((0, family.n_var)), np.linspace(0.0, 1.0, FIT_POINTS))
+    return _matched(curves, u, target, np.repeat(((family.lower + family.upper) / 2.0)[None], len(u), axis=0))
 
 
 def _matched(curves: Curves, u: np.ndarray, target: np.ndarray, guess: np.ndarray) -> np.ndarray:

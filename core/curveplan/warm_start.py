@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .fit import fit, fit_all
+from .fit import fit, fit_all, fit_at_all
 from .nelder_mead import nelder_mead
 from .polish import initial_simplex
 from .scenario import Scenario
@@ -134,9 +134,7 @@ def starts(problem: RouteProblem) -> np.ndarray:
     if planned is None:
         paths = start_paths(problem)
         fits = fit_all(family, [p.polyline for p in paths], FIT_EVALUATIONS)
-        mirrored, mirrors = _mirrors(problem, paths, fits)
-        paths, fits = paths + [paths[i] for i in mirrored], np.concatenate([fits, mirrors])
-        out = np.concatenate([fits, _wraps(problem, paths, fits)])
+        out = np.concatenate([fits, _mirrors(problem, paths, fits)[1], _wraps(problem, paths, fits)])
     else:  # no wraps: they pass a plane's obstacles on their outer side
         out = fit_all(family, list(planned), PLANNED_FIT_EVALUATIONS)
     out = out[np.sort(np.unique(out, axis=0, return_index=True)[1])]
@@ -177,11 +175,14 @@ def _mirrors(problem: RouteProblem, paths: list[ShortestPath], fits: np.ndarray)
 
     demo/slalom's four polylines are symmetric, and which mirror minimum each fit took, and the wraps and
     repairs from it, moved its searches' medians at 20 x 25 between 1.0168 and 1.0212 as the order of a few
-    floating-point operations went (docs/warm-start.md, "Fifth pass"); with both every change of rounding
-    gives the searches the same two basins. The mirror image's fit is that of its curve, sampled at 201
-    points, which a fit gives back (to 1.5e-5 of the extent on demo/slalom: tests/test_warm_start.py); only
-    demo/slalom's four polylines of the 14 scenes of docs/warm-start.md get one (paper/circle's eight and one
-    of paper/rectangle's are symmetric too, and so are their fits)."""
+    floating-point operations went (docs/warm-start.md, "Fifth pass"); with both, 1.0168 whichever the fits
+    took (the fits' damping divided by 3 or by 1.5 after a step). The wraps are not mirrored: wrapping the
+    mirror images too gave the same medians for 0.3 s more of CPU. The mirror image's decision variables are
+    those whose curve matches it at 201 parameters (one linear solve for all, :func:`curveplan.fit.fit_at_all`:
+    exact for a family whose mirror images are its curves, the Bezier and the clamped B-spline; 2 ms on
+    demo/slalom), else the fit of that curve (as dear as the fits themselves). Of the 14 scenes of
+    docs/warm-start.md only demo/slalom's four polylines get one (paper/circle's eight and one of
+    paper/rectangle's are symmetric too, and so are their fits)."""
     scenario, family = problem.scenario, problem.family
     start, goal = np.asarray(scenario.start, dtype=float), np.asarray(scenario.goal, dtype=float)
     axis = (goal - start) / np.linalg.norm(goal - start)
@@ -196,9 +197,15 @@ def _mirrors(problem: RouteProblem, paths: list[ShortestPath], fits: np.ndarray)
     t = np.linspace(0.0, 1.0, 201)
     curves = family.points(fits[chosen], t) if chosen else np.empty((0, len(t), scenario.dim))
     images = mirrored(curves)
-    chosen_curves = [j for j in range(len(chosen)) if np.abs(images[j] - curves[j]).max() > 1e-6 * scenario.extent]
-    kept = [chosen[j] for j in chosen_curves]
-    mirrors = fit_all(family, [images[j] for j in chosen_curves], FIT_EVALUATIONS)
+    asymmetric = [j for j in range(len(chosen)) if np.abs(images[j] - curves[j]).max() > 1e-6 * scenario.extent]
+    kept, images = [chosen[j] for j in asymmetric], images[asymmetric]
+    if not kept:
+        return [], np.empty((0, problem.n_var))
+    # the image is a curve of the family (a Bezier's or a clamped B-spline's control points reversed and
+    # reflected): matched at the same t, exactly; a family whose images are not its curves fits them
+    mirrors = fit_at_all(family, np.tile(t, (len(kept), 1)), images)
+    off = np.abs(family.points(mirrors, t) - images).max(axis=(1, 2), initial=0.0) > 1e-6 * scenario.extent
+    mirrors[off] = fit_all(family, list(images[off]), FIT_EVALUATIONS)
     return kept, mirrors.reshape(len(kept), problem.n_var)
 
 
