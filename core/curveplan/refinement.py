@@ -405,11 +405,11 @@ def feet_on(curve: np.ndarray, aims: np.ndarray) -> np.ndarray:
     fine, for all the fits at once: the nearest of every :data:`_COARSE`-th point, then the nearest of the
     points within :data:`_COARSE` of that one. That is the exact nearest point but where two parts of the
     curve come within the coarse spacing's rounding of the same distance from a target; then it may be the
-    other part's foot, as near to that rounding. What the fits' re-parameterizations (``fit._start``) take:
-    one k-d tree per fit (:func:`nearest`; 2,001 points, 101 queries) cost 0.4 ms of CPU, this about 0.05 ms
-    per fit, all the fits' in a few numpy calls. The refinement's restarts (:func:`recovered`) keep the exact
-    trees: there this search missed the restart of one of gen/field-8's fits, which ended farther from its
-    polyline (rms distance +4.5e-4)."""
+    other part's foot, as near to that rounding. What the fits' re-parameterizations (``fit._start``) take
+    instead of one k-d tree per fit (:func:`nearest`; 2,001 points, 101 queries): paper/rectangle's 8 fits'
+    trees took 5 ms of CPU, this 1.3 ms at the same load, all the fits' in a few numpy calls. The refinement's restarts
+    (:func:`recovered`) keep the exact trees: there this search missed the restart of one of gen/field-8's
+    fits, which ended farther from its polyline (rms distance +4.5e-4)."""
     M, G, d = curve.shape
     coarse = np.ascontiguousarray(curve[:, ::_COARSE])  # (M, C, d); contiguous, or matmul takes a slow loop
     # |q - c|^2 less |q|^2 (the same for every c of a target): one stacked product, then in place (a new
