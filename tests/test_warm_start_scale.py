@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
 import shapely
 
 import curveplan
@@ -171,3 +173,40 @@ def test_a_straight_route_through_a_thin_wall_between_samples_is_not_the_start(m
     assert problem.evaluate(straight).feasible[0] and not problem.verify(straight)[0][0]
     with pytest.raises(AssertionError, match="classes were searched"):
         warm_start.starts(problem)
+
+
+@given(st.lists(st.tuples(st.integers(-20, 20), st.integers(-20, 20)), min_size=2, max_size=12))
+def test_turn_changes_count_the_sign_changes_of_the_turns(points) -> None:
+    """The turning direction changes of a polyline, from the bends' outer normals, are the sign changes of the
+    cross products of its consecutive segments (a left turn positive), on integer polylines with no straight
+    or reversing vertex."""
+    line = np.array(points, dtype=float)
+    d1, d2 = line[1:-1] - line[:-2], line[2:] - line[1:-1]
+    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    assume(np.all(cross != 0))
+    turns = np.sign(cross)
+    assert warm_start.turn_changes(line, 40.0) == int(np.count_nonzero(turns[1:] != turns[:-1]))
+
+
+def test_no_wrap_of_a_polyline_that_turns_back_and_forth_beyond_the_family(monkeypatch) -> None:
+    """A polyline weaving left and right (5 changes of its turns) is not wrapped for the cubic Bezier (2 free control points:
+    at most 4 changes), and is for the 6-point B-spline (at most 12); a polyline that turns one way is wrapped
+    for both. The fit given collides (a wall across the straight segment), so no other rule skips the wrap."""
+    from curveplan.shortest_path import ShortestPath
+
+    calls: list[np.ndarray] = []
+    monkeypatch.setattr(warm_start, "wrap", lambda family, polyline, x0: calls.append(polyline) or x0)
+    weave = np.array([[0.5, 1.0], *[[1.0 + i, 4.0 + (i % 2)] for i in range(8)], [9.5, 8.0]])
+    bend = np.array([[0.5, 1.0], [2.0, 6.0], [9.5, 8.0]])
+    assert warm_start.turn_changes(weave, 10.0) == 5 and warm_start.turn_changes(bend, 10.0) == 0
+    for path, wrapped in ({"family": "bezier"}, [bend]), ({"family": "bspline", "control_points": 6}, [weave, bend]):
+        calls.clear()
+        problem = curveplan.build_problem({
+            "scenario": {"bounds": [0, 10, 0, 10], "start": [0.5, 1.0], "goal": [9.5, 8.0],
+                         "obstacles": [{"kind": "rectangle", "x": [4.75, 5.25], "y": [1.5, 7.5]}]},
+            "path": path, "optimizer": {"name": "gwo"}})
+        straight = fit(problem.family, np.array([SCENE.start, SCENE.goal]), 0)[None]
+        assert not problem.evaluate(straight).feasible[0]
+        paths = [ShortestPath(float(np.hypot(*np.diff(p, axis=0).T).sum()), p) for p in (bend, weave)]
+        warm_start._wraps(problem, sorted(paths, key=lambda p: p.length), np.repeat(straight, 2, axis=0))
+        assert sorted(len(c) for c in calls) == sorted(len(w) for w in wrapped)

@@ -20,13 +20,13 @@ from .nelder_mead import nelder_mead
 from .polish import initial_simplex
 from .scenario import Scenario
 from .shortest_path import ShortestPath, scenario_visibility, shortest_paths
-from .wrap import wrap
+from .wrap import bends, wrap
 
 if TYPE_CHECKING:
     from .problem import RouteProblem
 
 __all__ = ["starts", "start_paths", "homotopy_paths", "repair", "HOMOTOPY_CLASSES", "START_MARGINS",
-           "REPAIR_EVALUATIONS", "REPAIR_BUDGET", "WRAP_GAIN",
+           "REPAIR_EVALUATIONS", "REPAIR_BUDGET", "WRAP_GAIN", "WRAP_TURNS", "turn_changes",
            "FIT_EVALUATIONS", "PLANNED_FIT_EVALUATIONS", "MARGIN_NODES"]
 
 #: How many homotopy classes' shortest paths :func:`starts` fits (per margin).
@@ -63,6 +63,16 @@ PLANNED_FIT_EVALUATIONS = 30
 
 #: A fit that violates nothing and is at most this much longer than its polyline (relative) is not wrapped.
 WRAP_GAIN = 0.005
+
+#: A polyline is not wrapped (:func:`_wraps`) when it changes its turning direction more than this many times
+#: per free control point of the family (its free variables over the dimension): a curve passing every bend
+#: on its outer side must turn that way at each, and a family with few control points cannot turn back and
+#: forth that often. On the 14 scenes of docs/warm-start.md and among 100 obstacles the cubic Bezier (2 free
+#: points) never wrapped a polyline with one change or more into a free curve, the 6-point B-spline did with
+#: up to 4 changes (gen/field-8); the polylines among 100 circles change 6-15 times and their cubic wraps
+#: came back within 1e-8 of their fits (docs/performance.md, "Issue 22, fifth pass"). Twice the count of free
+#: points is a wide margin: no polyline of the 14 scenes' runs exceeds it.
+WRAP_TURNS = 2
 
 #: :func:`starts` of each problem alive, computed once per problem (a run cache's problem serves many seeds).
 _STARTS: weakref.WeakKeyDictionary[RouteProblem, np.ndarray] = weakref.WeakKeyDictionary()
@@ -170,22 +180,38 @@ def _wraps(problem: RouteProblem, paths: list[ShortestPath], fits: np.ndarray) -
     """The wraps (W, k) of the polylines *paths* where they pay, from their *fits* (one a polyline, shortest
     polyline first): not where the fit violates nothing and is within :data:`WRAP_GAIN` of its polyline's
     length, nor where the polyline is longer than the shortest collision-free start so far (the fits, and the
-    wraps before it). A wrap passes the polyline's bends on their outer side, so it is no shorter than the
+    wraps before it), nor where the polyline turns back and forth more often than the family can follow
+    (:func:`turn_changes` above :data:`WRAP_TURNS` per free control point). A wrap passes the polyline's bends on their outer side, so it is no shorter than the
     polyline (the taut string round those bends): it would be neither much shorter than its fit nor shorter
     than that start."""
     family = problem.family
     ev = problem.evaluate(fits)
     best = float(ev.length[ev.feasible].min()) if ev.feasible.any() else np.inf
+    turns = WRAP_TURNS * np.count_nonzero(family.lower < family.upper) / problem.scenario.dim
     out = []
     for i in np.argsort([p.length for p in paths], kind="stable"):
         path = paths[i]
         if (ev.feasible[i] and ev.length[i] <= (1.0 + WRAP_GAIN) * path.length) or path.length >= best:
+            continue
+        if turn_changes(path.polyline, problem.scenario.extent) > turns:
             continue
         out.append(wrap(family, path.polyline, fits[i]))
         wrapped = problem.evaluate(out[-1][None])
         if wrapped.feasible[0]:
             best = min(best, float(wrapped.length[0]))
     return np.array(out).reshape(len(out), problem.n_var)
+
+
+def turn_changes(polyline: np.ndarray, extent: float) -> int:
+    """How often a planar polyline (V, 2) changes its turning direction (left to right or back) over the bends
+    :func:`curveplan.wrap.wrap` constrains (:func:`curveplan.wrap.bends`); 0 outside the plane, where a turn has
+    no side."""
+    line = np.asarray(polyline, dtype=float)
+    if line.ndim != 2 or line.shape[1] != 2:
+        return 0
+    _, outer, along, _ = bends(line, extent)
+    side = np.sign(along[:, 0] * outer[:, 1] - along[:, 1] * outer[:, 0])  # +1: the bend turns right
+    return int(np.count_nonzero(side[1:] != side[:-1]))
 
 
 def repair(problem: RouteProblem, x0: np.ndarray, evaluations: int = REPAIR_EVALUATIONS) -> np.ndarray:
