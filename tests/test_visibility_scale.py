@@ -278,3 +278,45 @@ def test_a_graph_with_an_end_inside_an_obstacle_is_still_the_pair_by_pair_graph(
     graph = vis.graph()
     want = all_pairs_edges(vis, extent)
     assert list(zip(graph.i.tolist(), graph.j.tolist())) == want and not any(a == 0 for a, _ in want)
+
+
+def test_the_detour_searches_together_are_each_layered_search_by_bellman_ford() -> None:
+    """The detour searches of several tuples of components in one Dijkstra (``_Detours.solve_all``): for
+    each tuple, the length of the shortest path to the goal in every layer of signature values on it is the
+    one Bellman-Ford finds in the layered graph built here edge by edge (its own rays), every path found
+    has its layer's signature on the tuple, and no layer is missed or found beyond the reach."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import shortest_path as csgraph_shortest_path
+
+    from curveplan.homotopy import _Detours
+
+    shapes = [((2.0, 3.0), (3.5, 3.2), (2.6, 6.5)), ((5.0, 5.5), (6.4, 4.8), (5.8, 8.0)),
+              ((7.2, 2.0), (8.3, 2.4), (7.6, 5.2)), ((4.0, 1.0), (5.0, 1.2), (4.4, 2.6))]
+    vis = Visibility(Region.of([shapely.Polygon(v) for v in shapes]), np.array([0.5, 4.5]), np.array([9.5, 5.0]),
+                     BOX, math.hypot(10, 10))
+    graph = vis.graph(math.inf)
+    first = shortest_path(scene(*(Polygon(vertices=v) for v in shapes), start=(0.5, 4.5), goal=(9.5, 5.0)))
+    reach = 1.4 * first.length
+    search = _Detours(graph, reach)
+    asked = [(0,), (2,), (0, 1), (1, 3), (2, 3)]
+    points = graph.nodes[search.keep]
+    for comps, found in zip(asked, search.solve_all(asked)):
+        m, n = len(comps), search.size
+        layers = list(itertools.product((-1, 0, 1), repeat=m))
+        index = {layer: i for i, layer in enumerate(layers)}
+        rows, cols, weights = [], [], []
+        for u, w, weight in zip(search.u, search.w, search.weight):
+            cross = [_ray(points[u], points[w], graph.anchors[c]) for c in comps]
+            for layer in layers:
+                after = tuple(s + c for s, c in zip(layer, cross))
+                if max(map(abs, after)) <= 1:
+                    rows.append(index[layer] * n + u)
+                    cols.append(index[after] * n + w)
+                    weights.append(weight)
+        matrix = coo_matrix((weights, (rows, cols)), shape=(len(layers) * n, len(layers) * n)).tocsr()
+        dist = csgraph_shortest_path(matrix, method="BF", indices=index[(0,) * m] * n + search.start)
+        want = {layer: dist[i * n + search.goal] for i, layer in enumerate(layers)
+                if dist[i * n + search.goal] <= reach * (1 + 1e-9)}
+        got = {tuple(path.signature[c] for c in comps): path.length for path in found}
+        assert len(got) == len(found) == len(want) > 1
+        assert got == pytest.approx(want, rel=1e-12)

@@ -91,18 +91,23 @@ def class_paths(graph: VisibilityGraph, first: np.ndarray, k: int, reach: float,
         """Push the paths of every combination on *fixed* plus one more component along *path*; False when
         the state cap stops it."""
         nonlocal states
+        going, asked = True, []
         for c in search.components_along(path, k):
             comps = tuple(sorted({*fixed, c}))
             if len(comps) > MAX_CONSTRAINED or comps in solved:
                 continue
             cost = 3 ** len(comps) * search.size
             if states + cost > max_states:
-                return False
+                going = False
+                break
             states += cost
             solved.add(comps)
-            for candidate in search.solve(comps):
+            asked.append(comps)
+        # the searches of one detour together (what each alone gives, in the same order)
+        for comps, candidates in zip(asked, search.solve_all(asked)):
+            for candidate in candidates:
                 heapq.heappush(heap, (candidate.length, next(tie), comps, candidate))
-        return True
+        return going
 
     # best first, as in Lawler's k shortest paths: a path popped (of a new class or not) is detoured round
     # (one more component fixed: 3 times the layers) before any longer path is taken, since the paths of
@@ -180,44 +185,75 @@ class _Detours:
     def solve(self, comps: tuple[int, ...]) -> list[ClassPath]:
         """The shortest path (at most *reach* long) of every combination of signature values on the
         components *comps* that has one: a Dijkstra over 3^|comps| layers of the cut graph."""
+        return self.solve_all([comps])[0]
+
+    def solve_all(self, asked: list[tuple[int, ...]]) -> list[list[ClassPath]]:
+        """:meth:`solve` of each tuple of components in *asked*, in one Dijkstra: each tuple's layered graph
+        is a block of one matrix that no other block's source reaches, so scipy's search from all the sources
+        at once (``min_only``) gives every block the distances and predecessors of its own search; the graphs
+        are tiny (tens to hundreds of nodes), and one search per tuple cost mostly scipy's fixed cost per call
+        (among 100 circles 669 searches of 0.5 ms)."""
         from scipy.sparse import csr_matrix
         from scipy.sparse.csgraph import dijkstra
 
-        if self.start < 0 or self.goal < 0:
-            return []
-        m, n = len(comps), self.size
-        layers = 3 ** m
-        powers = 3 ** np.arange(m)
-        value = (np.arange(layers)[:, None] // powers) % 3 - 1  # (L, m) the signature so far of each layer
-        nodes = self.graph.nodes
-        # each edge's crossings of the m rays (each -1, 0 or 1) as one code, sum (c + 1) 3^i, kept per
-        # combination of components: the layers it may leave from (no count beyond -1 ... 1 after it)
-        code = np.zeros(self.u.size, dtype=np.int64)
-        for c, power in zip(comps, powers):
-            code += (self._crossings(c) + 1) * power
-        step = code - int(powers.sum())  # (an edge from layer l goes to layer l + step)
-        allowed = (np.abs(value[:, None, :] + value[None, :, :]) <= 1).all(axis=2)  # (layer, code)
-        on, edge = np.nonzero(allowed[:, code])
-        # the layered matrix in CSR: its rows (l, u) come ascending; scipy's sort of each row's columns gives
-        # the canonical form that coo_matrix.tocsr gives (no repeated entries)
-        src = on * n + self.u[edge]
-        indptr = np.zeros(layers * n + 1, dtype=np.int64)
-        np.cumsum(np.bincount(src, minlength=layers * n), out=indptr[1:])
-        matrix = csr_matrix((self.weight[edge], (on + step[edge]) * n + self.w[edge], indptr),
-                            shape=(layers * n, layers * n))
+        if self.start < 0 or self.goal < 0 or not asked:
+            return [[] for _ in asked]
+        n = self.size
+        rows, cols, weights, sources, blocks = [], [], [], [], []
+        base = 0
+        for comps in asked:
+            m = len(comps)
+            layers = 3 ** m
+            powers = 3 ** np.arange(m)
+            value = (np.arange(layers)[:, None] // powers) % 3 - 1  # (L, m) the signature so far of each layer
+            # each edge's crossings of the m rays (each -1, 0 or 1) as one code, sum (c + 1) 3^i, kept per
+            # combination of components: the layers it may leave from (no count beyond -1 ... 1 after it)
+            code = np.zeros(self.u.size, dtype=np.int64)
+            for c, power in zip(comps, powers):
+                code += (self._crossings(c) + 1) * power
+            step = code - int(powers.sum())  # (an edge from layer l goes to layer l + step)
+            allowed = (np.abs(value[:, None, :] + value[None, :, :]) <= 1).all(axis=2)  # (layer, code)
+            on, edge = np.nonzero(allowed[:, code])
+            rows.append(base + on * n + self.u[edge])  # ascending: the layers in turn, each's edges by u
+            cols.append(base + (on + step[edge]) * n + self.w[edge])
+            weights.append(self.weight[edge])
+            zero = int(powers.sum())  # the layer of the signature 0 on every component
+            sources.append(base + zero * n + self.start)
+            blocks.append((base, layers))
+            base += layers * n
+        src = np.concatenate(rows)
+        # the layered matrix in CSR: its rows come ascending; scipy's sort of each row's columns gives the
+        # canonical form that coo_matrix.tocsr gives (no repeated entries)
+        indptr = np.zeros(base + 1, dtype=np.int64)
+        np.cumsum(np.bincount(src, minlength=base), out=indptr[1:])
+        matrix = csr_matrix((np.concatenate(weights), np.concatenate(cols), indptr), shape=(base, base))
         matrix.has_sorted_indices = False
         matrix.sort_indices()
-        zero = int((np.zeros(m, dtype=np.int64) + 1) @ powers)
-        dist, pred = dijkstra(matrix, directed=True, indices=zero * n + self.start,  # type: ignore[call-overload]
-                              return_predecessors=True, limit=self.reach * (1 + 1e-9))
-        out = []
-        for layer in range(layers):
-            end = layer * n + self.goal
-            if not np.isfinite(dist[end]):
-                continue
-            order = [end]
-            while order[-1] != zero * n + self.start:
-                order.append(int(pred[order[-1]]))
-            path = self.keep[np.array(order[::-1]) % n]
-            out.append(ClassPath(float(dist[end]), path, signature(nodes[path], self.graph.anchors)))
+        dist, pred, _ = dijkstra(matrix, directed=True, indices=sources, min_only=True,
+                                 return_predecessors=True, limit=self.reach * (1 + 1e-9))
+        found: list[tuple[int, float, np.ndarray]] = []  # (block, length, nodes)
+        for b, ((first, layers), source) in enumerate(zip(blocks, sources)):
+            for layer in range(layers):
+                end = first + layer * n + self.goal
+                if not np.isfinite(dist[end]):
+                    continue
+                order = [end]
+                while order[-1] != source:
+                    order.append(int(pred[order[-1]]))
+                found.append((b, float(dist[end]), self.keep[(np.array(order[::-1]) - first) % n]))
+        out: list[list[ClassPath]] = [[] for _ in asked]
+        for (b, length, path), sig in zip(found, self._signatures([path for _, _, path in found])):
+            out[b].append(ClassPath(length, path, sig))
         return out
+
+    def _signatures(self, paths: list[np.ndarray]) -> list[tuple[int, ...]]:
+        """:func:`signature` of each path of node indices (from start to goal: at least one edge each), from one
+        :func:`crossings` of all their edges."""
+        if not paths:
+            return []
+        nodes = self.graph.nodes
+        a = nodes[np.concatenate([p[:-1] for p in paths])]
+        b = nodes[np.concatenate([p[1:] for p in paths])]
+        firsts = np.concatenate([[0], np.cumsum([len(p) - 1 for p in paths])[:-1]])
+        sums = np.add.reduceat(crossings(a, b, self.graph.anchors), firsts, axis=0)
+        return [tuple(row) for row in sums.tolist()]

@@ -181,9 +181,9 @@ def _wraps(problem: RouteProblem, paths: list[ShortestPath], fits: np.ndarray) -
     polyline first): not where the fit violates nothing and is within :data:`WRAP_GAIN` of its polyline's
     length, nor where the polyline is longer than the shortest collision-free start so far (the fits, and the
     wraps before it), nor where the polyline turns back and forth more often than the family can follow
-    (:func:`turn_changes` above :data:`WRAP_TURNS` per free control point). A wrap passes the polyline's bends on their outer side, so it is no shorter than the
-    polyline (the taut string round those bends): it would be neither much shorter than its fit nor shorter
-    than that start."""
+    (:func:`turn_changes` above :data:`WRAP_TURNS` per free control point). A wrap passes the polyline's
+    bends on their outer side, so it is no shorter than the polyline (the taut string round those bends): it
+    would be neither much shorter than its fit nor shorter than that start."""
     family = problem.family
     ev = problem.evaluate(fits)
     best = float(ev.length[ev.feasible].min()) if ev.feasible.any() else np.inf
