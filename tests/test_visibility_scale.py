@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -114,10 +115,15 @@ def _brute_force_classes(obstacles: list[shapely.Polygon], start, goal, bound: f
     return best
 
 
-def test_the_classes_are_the_shortest_of_their_classes_by_brute_force() -> None:
+@pytest.mark.parametrize("whole_edges", [None, 0], ids=["at-once", "by-reach"])
+def test_the_classes_are_the_shortest_of_their_classes_by_brute_force(whole_edges, monkeypatch) -> None:
     """Three triangles: each class the search gives is, by an independent brute force (simple paths over all
     vertices, its own visibility test and its own rays), the shortest route of a class of its own, and
-    the classes are the four shortest; every class's polyline misses the obstacles (shapely)."""
+    the classes are the four shortest; every class's polyline misses the obstacles (shapely). The same when
+    the whole graph's classes are searched reach by reach (as a whole graph of more than
+    ``shortest_path.WHOLE_EDGES`` edges is)."""
+    if whole_edges is not None:
+        monkeypatch.setattr(sys.modules["curveplan.shortest_path"], "WHOLE_EDGES", whole_edges)
     shapes = [((2.0, 3.0), (3.5, 3.2), (2.6, 6.5)), ((5.0, 5.5), (6.4, 4.8), (5.8, 8.0)),
               ((7.2, 2.0), (8.3, 2.4), (7.6, 5.2))]
     obs = [Polygon(vertices=v) for v in shapes]

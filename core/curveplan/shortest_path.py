@@ -62,6 +62,14 @@ CLASS_SLACKS = (0.005, 0.015, 0.05, 0.32, math.inf)
 #: classes (building it for a reach costs more in repeated builds than it saves).
 SMALL = 600
 
+#: The classes of a whole graph (at most :data:`SMALL` nodes) with more edges than this are still searched
+#: for the reaches of :data:`CLASS_SLACKS` in turn, the detours cut to each (the graph is not rebuilt);
+#: of fewer, at once in all of it. Among 100 pentagons (502 nodes, some 3,700 edges) the search of all of it
+#: took 0.38 s and the reaches' 0.02 s; on the paper's scenes (at most 351 edges) each search takes 1-12 ms,
+#: mostly fixed costs, and the reaches' several searches would cost more than the one (docs/performance.md,
+#: "Issue 22, fifth pass").
+WHOLE_EDGES = 2_000
+
 
 @dataclasses.dataclass(frozen=True)
 class ShortestPath:
@@ -169,8 +177,8 @@ def shortest_paths(scenario: Scenario, k: int, clearance: float = 0.0,
 
     The classes after the first are found by detours round the components along the shortest path and
     along each class found (:func:`curveplan.homotopy.class_paths`), among routes at most 1.005 times the
-    shortest path's length (then 1.015, 1.05, 1.32 times, then any, when fewer than *k* are found, :data:`CLASS_SLACKS`;
-    at once any in a graph of at most :data:`SMALL` nodes):
+    shortest path's length (then 1.015, 1.05, 1.32 times, then any, when fewer than *k* are found,
+    :data:`CLASS_SLACKS`; at once any in a graph of at most :data:`SMALL` nodes and :data:`WHOLE_EDGES` edges):
     a class found is the shortest
     path of its class, but the classes found are not always the *k* shortest. Loops (a node visited twice, a
     ray crossed twice one way) are not classes. The work is capped at *max_states* layered search states;
@@ -264,7 +272,8 @@ class _Plan:
         # (with C components there are at most 2^C classes without loops: no wider reach finds more)
         most = min(k, 2 ** min(len(graph.anchors), 30))
         whole = len(graph.nodes) <= SMALL  # (then the first path's graph is the whole graph)
-        for slack in CLASS_SLACKS if not whole else (math.inf,):
+        at_once = whole and len(graph.i) <= WHOLE_EDGES
+        for slack in CLASS_SLACKS if not at_once else (math.inf,):
             reach = length * (1.0 + slack)
             found = class_paths(graph if whole else self.visibility.graph(reach), order, k, reach, max_states)
             if len(found) >= most:
