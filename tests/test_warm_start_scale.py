@@ -190,7 +190,7 @@ def test_turn_changes_count_the_sign_changes_of_the_turns(points) -> None:
 
 def test_no_wrap_of_a_polyline_that_turns_back_and_forth_beyond_the_family(monkeypatch) -> None:
     """A polyline weaving left and right (5 changes of its turns) is not wrapped for the cubic Bezier (2 free
-    control points: at most 4 changes), and is for the 6-point B-spline (at most 12); a polyline that turns
+    control points: at most 2 changes), and is for the 6-point B-spline (at most 6); a polyline that turns
     one way is wrapped for both. The fit given collides (a wall across the straight segment), so no other
     rule skips the wrap."""
     from curveplan.shortest_path import ShortestPath
