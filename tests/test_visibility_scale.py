@@ -326,3 +326,20 @@ def test_the_detour_searches_together_are_each_layered_search_by_bellman_ford() 
         got = {tuple(path.signature[c] for c in comps): path.length for path in found}
         assert len(got) == len(found) == len(want) > 1
         assert got == pytest.approx(want, rel=1e-12)
+
+
+@pytest.mark.parametrize("chunk", [7, 1 << 16], ids=["many-chunks", "one-chunk"])
+def test_the_detours_signatures_in_chunks_are_each_paths_own(chunk, monkeypatch) -> None:
+    """The signatures of the detours' paths, computed several paths at a time (in chunks of at most
+    ``homotopy._CHUNK`` entries), are each path's own signed ray crossings (this file's own rays)."""
+    from curveplan import homotopy
+
+    monkeypatch.setattr(homotopy, "_CHUNK", chunk)
+    rng = np.random.default_rng(5)
+    nodes, anchors = rng.uniform(0, 10, (60, 2)), rng.uniform(0, 10, (9, 2))
+    search = homotopy._Detours.__new__(homotopy._Detours)
+    search.graph = type("Graph", (), {"nodes": nodes, "anchors": anchors})()
+    paths = [rng.choice(60, size=int(rng.integers(2, 12)), replace=False) for _ in range(40)]
+    want = [tuple(sum(_ray(nodes[p], nodes[q], c) for p, q in zip(path[:-1], path[1:])) for c in anchors)
+            for path in paths]
+    assert search._signatures(paths) == want

@@ -34,6 +34,9 @@ __all__ = ["ClassPath", "class_paths", "signature", "crossings", "MAX_CONSTRAINE
 #: The most components whose signature one detour search fixes (3^2 = 9 layers).
 MAX_CONSTRAINED = 2
 
+#: The most (edge, anchor) entries of one :func:`crossings` call of the detours' paths' signatures.
+_CHUNK = 1 << 16
+
 
 @dataclasses.dataclass(frozen=True)
 class ClassPath:
@@ -247,13 +250,24 @@ class _Detours:
         return out
 
     def _signatures(self, paths: list[np.ndarray]) -> list[tuple[int, ...]]:
-        """:func:`signature` of each path of node indices (from start to goal: at least one edge each), from one
-        :func:`crossings` of all their edges."""
-        if not paths:
-            return []
-        nodes = self.graph.nodes
-        a = nodes[np.concatenate([p[:-1] for p in paths])]
-        b = nodes[np.concatenate([p[1:] for p in paths])]
-        firsts = np.concatenate([[0], np.cumsum([len(p) - 1 for p in paths])[:-1]])
-        sums = np.add.reduceat(crossings(a, b, self.graph.anchors), firsts, axis=0)
-        return [tuple(row) for row in sums.tolist()]
+        """:func:`signature` of each path of node indices (from start to goal: at least one edge each), from
+        :func:`crossings` of several paths' edges at once, in chunks of at most :data:`_CHUNK` (edge, anchor)
+        entries: among 100 circles one call per path was mostly numpy's fixed cost, and among 2,000 pentagons
+        (2,000 anchors) one call for all took 1.4 times as long as one per path (arrays of millions of
+        entries, out of the cache)."""
+        nodes, anchors = self.graph.nodes, self.graph.anchors
+        most = max(1, _CHUNK // max(len(anchors), 1))  # edges per chunk
+        out: list[tuple[int, ...]] = []
+        begin = 0
+        while begin < len(paths):
+            end, edges = begin, 0
+            while end < len(paths) and (end == begin or edges + len(paths[end]) - 1 <= most):
+                edges += len(paths[end]) - 1
+                end += 1
+            chunk = paths[begin:end]
+            a = nodes[np.concatenate([p[:-1] for p in chunk])]
+            b = nodes[np.concatenate([p[1:] for p in chunk])]
+            firsts = np.concatenate([[0], np.cumsum([len(p) - 1 for p in chunk])[:-1]])
+            out.extend(tuple(row) for row in np.add.reduceat(crossings(a, b, anchors), firsts, axis=0).tolist())
+            begin = end
+        return out
