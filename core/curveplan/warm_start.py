@@ -70,10 +70,10 @@ WRAP_GAIN = 0.005
 #: forth that often. On the 14 scenes of docs/warm-start.md and among 100 obstacles no wrap came out free
 #: with more changes than that: the cubic Bezier (2 free points) wrapped none with one change or more into a
 #: free curve, the 6-point B-spline did with up to 4 changes (gen/field-8) and none of the 12 with 6-13 among
-#: 100 circles (6.9 s of SLSQP); the polylines among 100 circles change 6-15 times and their cubic wraps came
-#: back within 1e-8 of their fits (docs/performance.md, "Issue 22, fifth pass"). No polyline wrapped on the
-#: 14 scenes exceeds it (the most: 6 changes, a 6-point B-spline's on gen/field-8), so their starts are the
-#: same.
+#: 100 circles (4.7-6.9 s of SLSQP); the polylines among 100 circles change 6-15 times and 12 of their 16
+#: cubic wraps came back within 1e-8 of their fits (docs/performance.md, "Issue 22, fifth pass"). No polyline
+#: wrapped on the 14 scenes exceeds it (the most: 6 changes, a 6-point B-spline's on gen/field-8), so their
+#: starts are the same.
 WRAP_TURNS = 1
 
 #: :func:`starts` of each problem alive, computed once per problem (a run cache's problem serves many seeds).
