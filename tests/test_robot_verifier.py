@@ -100,3 +100,36 @@ def test_verdicts_agree_with_a_dense_brute_force_check(panda: RobotModel) -> Non
             near = poses[max(0, int(verdict.where * 49) - 3):int(verdict.where * 49) + 4]  # where it failed
             assert min(reference.gap(q, verdict.reason) for q in near) < 4 * TAU
     assert reasons == {"ok", "scene", "self"}
+
+
+def _greedy_schedule(motion: np.ndarray, tau: float) -> np.ndarray:
+    """The schedule one element at a time: from a checked pose, the last pose within 2 tau of its motion."""
+    K, G = motion.shape
+    due = np.zeros((K, G), dtype=bool)
+    due[0], due[-1] = True, True
+    for g in range(G):
+        k, m = 0, motion[:, g]
+        while k < K - 1:
+            k = max(k + 1, int(np.searchsorted(m, m[k] + 2 * tau, side="right")) - 1)
+            due[k, g] = True
+    return due
+
+
+def test_the_scene_schedule_is_the_greedy_one_element_at_a_time(panda: RobotModel) -> None:
+    """The schedule computed for all elements at once equals the greedy schedule computed for each element
+    alone, and between two of an element's checked poses it moves at most 2 tau (or they are neighbours)."""
+    problem = next(p for p in builtin_problems("panda") if p.label == "box/0001")
+    scene = read_scene(problem.scene)
+    verifier = MeshVerifier(panda, scene.shapes, tau=TAU)
+    rng = np.random.default_rng(5)
+    for K in (3, 40, 300):
+        q = np.cumsum(rng.normal(0.0, rng.uniform(1e-4, 2e-2), (K, panda.n)), axis=0)
+        motion = np.zeros((K, len(panda.geometry)))
+        np.cumsum(np.abs(np.diff(q, axis=0)) @ verifier._reach, axis=0, out=motion[1:])
+        due = verifier._scene_schedule(q)
+        assert np.array_equal(due, _greedy_schedule(motion, TAU))
+        for g in range(due.shape[1]):
+            k = np.flatnonzero(due[:, g])
+            gap = np.diff(motion[k, g])
+            assert ((gap <= 2 * TAU + 1e-12) | (np.diff(k) == 1)).all()
+        assert due[:, 0].sum() < due[:, -1].sum() or K == 3  # the base link is checked at fewer poses

@@ -184,7 +184,13 @@ class MeshVerifier:
     def _scene_schedule(self, q: np.ndarray) -> np.ndarray:
         """(K, G) bool: the poses at which each element is checked against the scene, so that it moves at most
         ``2 * tau`` between two of them (an element near the base moves slowly, and is checked at fewer poses
-        than the hand, which sets the spacing of *q*). Each element's first and last poses are checked."""
+        than the hand, which sets the spacing of *q*). Each element's first and last poses are checked.
+
+        Greedy, for all elements at once: from a checked pose, the next one is the last within ``2 * tau`` of
+        the element's motion (at least the next pose). The elements' cumulative motions are laid end to end in
+        one increasing array (element g's offset by g times more than any of them moves), so that one
+        ``searchsorted`` answers every element's step; a loop over elements and their poses cost a
+        verification about as much as fcl's tests."""
         K, G = len(q), len(self._objects)
         due = np.zeros((K, G), dtype=bool)
         due[0], due[-1] = True, True
@@ -192,11 +198,17 @@ class MeshVerifier:
             return due | True
         motion = np.zeros((K, G))
         np.cumsum(np.abs(np.diff(q, axis=0)) @ self._reach, axis=0, out=motion[1:])
-        for g in range(G):
-            k, m = 0, motion[:, g]
-            while k < K - 1:
-                k = max(k + 1, int(np.searchsorted(m, m[k] + 2 * self.tau, side="right")) - 1)
-                due[k, g] = True
+        span = float(motion[-1].max()) + 4 * self.tau + 1.0
+        flat = (motion + np.arange(G) * span).T.ravel()  # (G * K,) increasing: element g at g * K ...
+        base = np.arange(G) * K
+        k, g = np.zeros(G, dtype=int), np.arange(G)
+        while len(g):
+            # the last pose of element g's own stretch within 2 tau (element g + 1's stretch starts above)
+            reach = np.searchsorted(flat, flat[base[g] + k] + 2 * self.tau, side="right") - 1 - base[g]
+            k = np.maximum(k + 1, reach)
+            due[k, g] = True
+            going = k < K - 1
+            k, g = k[going], g[going]
         return due
 
     def _ball_centers(self, poses: np.ndarray) -> np.ndarray:
@@ -283,11 +295,15 @@ class MeshVerifier:
         self_at = self._self_failure(poses, q)
         end = len(q) if self_at is None else self_at + 1
         near = self._near(self._ball_centers(poses[:end]))
-        due = self._scene_schedule(q[:end]) & near.any(axis=-1)
-        for k in range(end):
-            elements = np.flatnonzero(due[k])
-            self._place(poses[k], elements)
-            if self._scene_hit(near[k], elements):
+        due = self._scene_schedule(q[:end])
+        # every (pose, element, shape) test at once, in the order of poses, then elements, then shapes
+        fcl, request, placed = self._fcl, self._fcl.CollisionRequest(), [-1] * len(self._objects)
+        for k, g, s in zip(*(i.tolist() for i in np.nonzero(near & due[..., None]))):
+            if placed[g] != k:
+                pose = poses[k, g]
+                self._objects[g].setTransform(fcl.Transform(pose[:3, :3].copy(), pose[:3, 3].copy()))
+                placed[g] = k
+            if fcl.collide(self._objects[g], self._scene[s], request, fcl.CollisionResult()):
                 return Verification(False, k + 1, float(where[k]), "scene")
         if self_at is not None:
             return Verification(False, self_at + 1, float(where[self_at]), "self")
