@@ -78,7 +78,15 @@ class RobotModel:
         self.sphere_link = np.array([s.link for s in spheres], dtype=int)
         self.sphere_center = np.array([s.origin[:3, 3] for s in spheres]).reshape(-1, 3)
         self.sphere_radius = np.array([s.size[0] for s in spheres])
-        self._sphere_homogeneous = np.c_[self.sphere_center, np.ones(len(spheres))]
+        homogeneous = np.c_[self.sphere_center, np.ones(len(spheres))]
+        #: per link with spheres: (link, the spheres' indices (a slice where they are consecutive), their
+        #: homogeneous centres (4, s) in the link's frame)
+        self._sphere_groups: list[tuple[int, slice | np.ndarray, np.ndarray]] = []
+        for link in np.unique(self.sphere_link):
+            which = np.flatnonzero(self.sphere_link == link)
+            run = slice(int(which[0]), int(which[-1]) + 1)  # a link's spheres are usually listed together
+            self._sphere_groups.append((int(link), run if len(which) == run.stop - run.start else which,
+                                        homogeneous[which].T.copy()))
         self.sphere_reach = self.point_reach(self.sphere_link, np.linalg.norm(self.sphere_center, axis=1))
         names = kinematics.link_names
         with_geometry = sorted({g.link for g in geometry} | set(self.sphere_link.tolist()))
@@ -169,8 +177,11 @@ class RobotModel:
     def spheres(self, q: np.ndarray) -> np.ndarray:
         """The world centres of the collision spheres: (..., n) configurations -> (..., S, 3)."""
         q = np.asarray(q, dtype=float)
-        T = self.kinematics.link_transforms(q.reshape(-1, self.n))[:, self.sphere_link, :3, :]
-        centers = np.einsum("msij,sj->msi", T, self._sphere_homogeneous, optimize=True)
+        top = self.kinematics.link_rows(q.reshape(-1, self.n))  # (links, m, 3, 4)
+        m = top.shape[1]
+        centers = np.empty((m, len(self.sphere_radius), 3))
+        for link, which, homogeneous in self._sphere_groups:  # one matrix product per link
+            centers[:, which] = (top[link].reshape(3 * m, 4) @ homogeneous).reshape(m, 3, -1).transpose(0, 2, 1)
         return centers.reshape(*q.shape[:-1], len(self.sphere_radius), 3)
 
     def end_effector(self, q: np.ndarray) -> np.ndarray:
