@@ -33,6 +33,7 @@ fcl objects cannot be pickled: a worker process builds its own verifier.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -56,16 +57,30 @@ class Verification:
     reason: str = ""
 
 
-def _geometry_object(fcl: Any, trimesh: Any, g: CollisionGeometry) -> tuple[Any, float, np.ndarray, float]:
+@functools.lru_cache(maxsize=64)
+def _mesh_arrays(path: str, scale: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """A collision mesh file's vertices (scaled) and faces, read once per process (trimesh): a run's verifier
+    is built for each run, the robot's meshes stay the same (as the robot model is read once)."""
+    import trimesh
+
+    mesh = trimesh.load(path, force="mesh", process=False)
+    vertices = np.asarray(mesh.vertices, dtype=float) * np.asarray(scale)
+    vertices.flags.writeable = False
+    faces = np.asarray(mesh.faces, dtype=np.int32)
+    faces.flags.writeable = False
+    return vertices, faces
+
+
+def _geometry_object(fcl: Any, g: CollisionGeometry) -> tuple[Any, float, np.ndarray, float]:
     """An fcl geometry of a robot collision element, its points' largest distance from the link origin, and a
     ball containing it (centre in the element's frame, radius)."""
     t = g.origin[:3, 3]
     if g.kind == "mesh":
-        mesh = trimesh.load(g.mesh, force="mesh", process=False)
-        vertices = np.asarray(mesh.vertices, dtype=float) * np.asarray(g.scale)
+        assert g.mesh is not None
+        vertices, faces = _mesh_arrays(g.mesh, tuple(g.scale))
         model = fcl.BVHModel()
-        model.beginModel(len(vertices), len(mesh.faces))
-        model.addSubModel(vertices, np.asarray(mesh.faces, dtype=np.int32))
+        model.beginModel(len(vertices), len(faces))
+        model.addSubModel(vertices, faces)
         model.endModel()
         center = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
         radius = float(np.linalg.norm(vertices - center, axis=1).max())
@@ -123,12 +138,11 @@ class MeshVerifier:
     def __init__(self, robot: RobotModel, shapes: Sequence[SceneShape], tau: float = 2e-3,
                  allowed_pairs: Iterable[frozenset[str]] = ()) -> None:
         import fcl
-        import trimesh
 
         self._fcl = fcl
         self.robot = robot
         self.tau = float(tau)
-        built = [_geometry_object(fcl, trimesh, g) for g in robot.geometry]
+        built = [_geometry_object(fcl, g) for g in robot.geometry]
         self._links = np.array([g.link for g in robot.geometry], dtype=int)
         self._origins = np.array([g.origin for g in robot.geometry]).reshape(-1, 4, 4)
         self._objects = [fcl.CollisionObject(geom, fcl.Transform()) for geom, *_ in built]
