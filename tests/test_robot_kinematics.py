@@ -64,9 +64,11 @@ def test_spheres_and_end_effector_follow_the_link_transforms(panda: RobotModel) 
     centers = panda.spheres(q)
     assert centers.shape == (4, 5, 59, 3)
     T = panda.kinematics.link_transforms(q[2, 3])
-    s = 17
-    expected = T[panda.sphere_link[s]] @ np.r_[panda.sphere_center[s], 1.0]
-    np.testing.assert_allclose(centers[2, 3, s], expected[:3])
+    for s in range(59):  # every sphere, posed by its own link (spheres() computes them per link at once)
+        expected = T[panda.sphere_link[s]] @ np.r_[panda.sphere_center[s], 1.0]
+        np.testing.assert_allclose(centers[2, 3, s], expected[:3], atol=1e-12)
+    rows = panda.kinematics.link_rows(q[1])  # (links, 5, 3, 4): the poses' top rows, link-major
+    np.testing.assert_array_equal(rows.transpose(1, 0, 2, 3), panda.kinematics.link_transforms(q[1])[:, :, :3])
     np.testing.assert_allclose(panda.end_effector(q)[2, 3], T[panda.tip, :3, 3])
     # at the zero configuration the flange is straight above the base: 0.333 + 0.316 + 0.384 - 0.107 ... (URDF)
     zero = panda.kinematics.link_transforms(np.zeros(7))[panda.tip, :3, 3]
