@@ -102,3 +102,25 @@ def test_the_bezier_chord_bounds_hold_over_each_interval(degree, cuts, seed):
     mid = np.linspace(0.5, 0.5 + 1 / 64, 101)
     dense = np.linalg.norm(family.derivative(params, mid, order=2), axis=-1).max(axis=1)
     assert (family.chord_acceleration_bounds(params, mid[[0, -1]])[:, 0] <= dense * 1.05 + 1e-9).all()
+
+
+def test_a_cubics_chord_bound_is_the_largest_second_derivative_on_the_interval():
+    """For a cubic, P'' is piecewise linear: the bound is |P''|'s maximum over the interval (scipy's BSpline at
+    the interval's ends and the knots inside), below the bound of the knot spans it meets (the largest norm of
+    their control points of P'') on most intervals."""
+    family = BSplinePath(ARM, BSplinePath.Options(control_points=8), samples=65)
+    params = np.random.default_rng(4).uniform(-2.9, 2.9, (2, family.n_var))
+    local = family.chord_acceleration_bounds(params, family.t)
+    knots = clamped_knots(10, 3)
+    tighter = 0
+    for p in range(2):
+        control = np.vstack([ARM.start, params[p].reshape(-1, D), ARM.goal])
+        second = BSpline(knots, control, 3).derivative(2)  # degree 1: its control point i acts on knots i+1, i+2
+        q_norms = np.linalg.norm(second.c, axis=-1)
+        for j in range(64):
+            a, b = family.t[j], family.t[j + 1]
+            at = np.r_[a, b, knots[(knots > a) & (knots < b)]]
+            np.testing.assert_allclose(local[p, j], np.linalg.norm(second(at), axis=-1).max(), rtol=1e-8)
+            acting = [i for i in range(len(q_norms)) if second.t[i] < b and second.t[i + 2] > a]
+            tighter += local[p, j] < q_norms[acting].max() * (1 - 1e-6)
+    assert tighter > 64

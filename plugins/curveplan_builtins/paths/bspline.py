@@ -142,7 +142,8 @@ class BSplinePath(PathFamily):
         """Per interval [t_j, t_(j+1)], the largest norm of the second-derivative spline's control points that
         act on a knot span the interval meets (on a span of the degree-q spline P'', q = p - 2, only control
         points s - q ... s are nonzero: the convex-hull property span by span). At most the whole curve's
-        bound; much less where the curve bends in a few spans only."""
+        bound; much less where the curve bends in a few spans only. For a cubic (P'' piecewise linear) the
+        exact maximum of |P''| over the interval where that is less."""
         if self.options.degree < 2:
             return np.zeros((params.shape[0], len(t) - 1))
         D, knots, q = derivative_operator(self.knots, self.options.degree, 2)
@@ -154,7 +155,18 @@ class BSplinePath(PathFamily):
         hi = np.clip(np.searchsorted(knots, t[1:], side="left") - 1, q, n - 1)  # the span reaching t_(j+1)
         s = np.arange(q, n)
         meets = (s[None, :] >= lo[:, None]) & (s[None, :] <= np.maximum(hi, lo)[:, None])  # (J - 1, spans)
-        return np.where(meets[None], span[:, None, :], 0.0).max(axis=-1)
+        bound = np.where(meets[None], span[:, None, :], 0.0).max(axis=-1)
+        if q != 1:
+            return bound
+        # a cubic's P'' is piecewise linear (its control points its values at the knots), so |P''| is convex on
+        # each knot span and at most its largest value at the interval's ends and the knots inside it: the
+        # exact maximum (the ends' values, computed, raised by 1e-9 of themselves for rounding), never above
+        # the spans' bound
+        ends = np.linalg.norm(self._derivative(params, t, 2), axis=-1) * (1.0 + 1e-9)  # (P, J)
+        where = knots[1:n + 1]  # the knot at which each control point of P'' is its value
+        inside = (where[None, :] >= t[:-1, None]) & (where[None, :] <= t[1:, None])  # (J - 1, n)
+        exact = np.maximum(np.maximum(ends[:, :-1], ends[:, 1:]), np.where(inside[None], norms[:, None, :], 0.0).max(-1))
+        return np.minimum(bound, exact)
 
     def _chord_issue(self) -> str | None:
         spans = self.options.control_points + 1
