@@ -165,7 +165,8 @@ class BSplinePath(PathFamily):
         ends = np.linalg.norm(self._derivative(params, t, 2), axis=-1) * (1.0 + 1e-9)  # (P, J)
         where = knots[1:n + 1]  # the knot at which each control point of P'' is its value
         inside = (where[None, :] >= t[:-1, None]) & (where[None, :] <= t[1:, None])  # (J - 1, n)
-        exact = np.maximum(np.maximum(ends[:, :-1], ends[:, 1:]), np.where(inside[None], norms[:, None, :], 0.0).max(-1))
+        knots_inside = np.where(inside[None], norms[:, None, :], 0.0).max(axis=-1)
+        exact = np.maximum(np.maximum(ends[:, :-1], ends[:, 1:]), knots_inside)
         return np.minimum(bound, exact)
 
     def _chord_issue(self) -> str | None:
