@@ -8,7 +8,8 @@ no point of any link moves more than ``2 * tau`` between neighbours (the robot's
 :meth:`.RobotModel.point_reach`, from each link's mesh radius); every intermediate pose is then within ``tau`` of
 a checked one; each element is checked at the poses it needs (its own motion between two of them at most
 ``2 * tau``: the links near the base at fewer poses), and against the shapes whose world box its bounding ball
-meets (a broad phase in numpy for all poses at once). The scene's boxes, cylinders and spheres are grown by
+meets and, for a box, cylinder or sphere, whose grown solid it meets in the solid's frame (a broad phase in
+numpy for all poses at once). The scene's boxes, cylinders and spheres are grown by
 ``tau`` (a box or cylinder grown on every side contains the shape's ``tau``-neighbourhood), and fcl's collide
 between the link meshes and those solids (solid: a mesh wholly inside a box collides) is a conservative test: it
 never accepts a route that touches the scene and rejects only routes passing within about ``tau`` of it. Scene
@@ -247,8 +248,8 @@ class MeshVerifier:
         """(K, G, shapes) bool: whether each element's bounding ball (world centres (K, G, 3)) meets a shape's
         world box and, for a box, cylinder or sphere, the grown solid itself (the ball's centre within its
         radius of the solid's nearest point, in the solid's frame); only those pairs can collide. The solid's
-        own test lets through a fifth to a half of the pairs the world box does where shapes are turned (8.6x
-        fewer fcl tests on box/0002's planned path)."""
+        own test lets through an eighth to four fifths of the pairs the world box does on planned paths of
+        four scenes (8.6x fewer fcl tests on box/0002's, whose shapes are turned)."""
         gap = np.maximum(self._scene_lo - centers[..., None, :], 0.0) + np.maximum(
             centers[..., None, :] - self._scene_hi, 0.0)
         radius = self._ball_radius[:, None]
