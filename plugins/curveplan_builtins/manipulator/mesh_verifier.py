@@ -8,7 +8,8 @@ no point of any link moves more than ``2 * tau`` between neighbours (the robot's
 :meth:`.RobotModel.point_reach`, from each link's mesh radius); every intermediate pose is then within ``tau`` of
 a checked one; each element is checked at the poses it needs (its own motion between two of them at most
 ``2 * tau``: the links near the base at fewer poses), and against the shapes whose world box its bounding ball
-meets (a broad phase in numpy for all poses at once). The scene's boxes, cylinders and spheres are grown by
+meets and, for a box, cylinder or sphere, whose grown solid it meets in the solid's frame (a broad phase in
+numpy for all poses at once). The scene's boxes, cylinders and spheres are grown by
 ``tau`` (a box or cylinder grown on every side contains the shape's ``tau``-neighbourhood), and fcl's collide
 between the link meshes and those solids (solid: a mesh wholly inside a box collides) is a conservative test: it
 never accepts a route that touches the scene and rejects only routes passing within about ``tau`` of it. Scene
@@ -33,6 +34,7 @@ fcl objects cannot be pickled: a worker process builds its own verifier.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -56,16 +58,30 @@ class Verification:
     reason: str = ""
 
 
-def _geometry_object(fcl: Any, trimesh: Any, g: CollisionGeometry) -> tuple[Any, float, np.ndarray, float]:
+@functools.lru_cache(maxsize=64)
+def _mesh_arrays(path: str, scale: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """A collision mesh file's vertices (scaled) and faces, read once per process (trimesh): a run's verifier
+    is built for each run, the robot's meshes stay the same (as the robot model is read once)."""
+    import trimesh
+
+    mesh: Any = trimesh.load(path, force="mesh", process=False)
+    vertices = np.asarray(mesh.vertices, dtype=float) * np.asarray(scale)
+    vertices.flags.writeable = False
+    faces = np.asarray(mesh.faces, dtype=np.int32)
+    faces.flags.writeable = False
+    return vertices, faces
+
+
+def _geometry_object(fcl: Any, g: CollisionGeometry) -> tuple[Any, float, np.ndarray, float]:
     """An fcl geometry of a robot collision element, its points' largest distance from the link origin, and a
     ball containing it (centre in the element's frame, radius)."""
     t = g.origin[:3, 3]
     if g.kind == "mesh":
-        mesh = trimesh.load(g.mesh, force="mesh", process=False)
-        vertices = np.asarray(mesh.vertices, dtype=float) * np.asarray(g.scale)
+        assert g.mesh is not None
+        vertices, faces = _mesh_arrays(g.mesh, tuple(g.scale))
         model = fcl.BVHModel()
-        model.beginModel(len(vertices), len(mesh.faces))
-        model.addSubModel(vertices, np.asarray(mesh.faces, dtype=np.int32))
+        model.beginModel(len(vertices), len(faces))
+        model.addSubModel(vertices, faces)
         model.endModel()
         center = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
         radius = float(np.linalg.norm(vertices - center, axis=1).max())
@@ -96,6 +112,16 @@ def _scene_box(shape: SceneShape, grow: float) -> np.ndarray:
     return np.stack([world.min(axis=0), world.max(axis=0)])
 
 
+def _grown_extent(shape: SceneShape, grow: float) -> np.ndarray:
+    """A box, cylinder or sphere shape grown by *grow* as :func:`_scene_object` builds it: half extents (3,),
+    (radius, half length) or (radius,)."""
+    if shape.kind == "box":
+        return np.asarray(shape.size, dtype=float) / 2 + grow
+    if shape.kind == "cylinder":
+        return np.array([shape.size[0] + grow, shape.size[1] / 2 + grow])
+    return np.array([shape.size[0] + grow])
+
+
 def _scene_object(fcl: Any, shape: SceneShape, grow: float) -> Any:
     if shape.kind == "box":
         geom = fcl.Box(*(np.asarray(shape.size) + 2 * grow))
@@ -123,12 +149,11 @@ class MeshVerifier:
     def __init__(self, robot: RobotModel, shapes: Sequence[SceneShape], tau: float = 2e-3,
                  allowed_pairs: Iterable[frozenset[str]] = ()) -> None:
         import fcl
-        import trimesh
 
         self._fcl = fcl
         self.robot = robot
         self.tau = float(tau)
-        built = [_geometry_object(fcl, trimesh, g) for g in robot.geometry]
+        built = [_geometry_object(fcl, g) for g in robot.geometry]
         self._links = np.array([g.link for g in robot.geometry], dtype=int)
         self._origins = np.array([g.origin for g in robot.geometry]).reshape(-1, 4, 4)
         self._objects = [fcl.CollisionObject(geom, fcl.Transform()) for geom, *_ in built]
@@ -141,6 +166,10 @@ class MeshVerifier:
         self._scene = [_scene_object(fcl, s, self.tau) for s in shapes]
         boxes = np.array([_scene_box(s, self.tau) for s in shapes]).reshape(-1, 2, 3)
         self._scene_lo, self._scene_hi = boxes[:, 0], boxes[:, 1]
+        #: each grown solid in its own frame for the broad phase: (shape index, world to shape (3, 4), kind,
+        #: half extents (box), or (radius, half length) (cylinder), or (radius,) (sphere)); meshes keep the box
+        self._solids = [(j, np.linalg.inv(sh.pose)[:3], sh.kind, _grown_extent(sh, self.tau))
+                        for j, sh in enumerate(shapes) if sh.kind != "mesh"]
         names = robot.kinematics.link_names
         allowed = {frozenset(p) for p in allowed_pairs}
         pairs = {(a, b) for a, b in robot.self_pairs if frozenset((names[a], names[b])) not in allowed}
@@ -184,7 +213,13 @@ class MeshVerifier:
     def _scene_schedule(self, q: np.ndarray) -> np.ndarray:
         """(K, G) bool: the poses at which each element is checked against the scene, so that it moves at most
         ``2 * tau`` between two of them (an element near the base moves slowly, and is checked at fewer poses
-        than the hand, which sets the spacing of *q*). Each element's first and last poses are checked."""
+        than the hand, which sets the spacing of *q*). Each element's first and last poses are checked.
+
+        Greedy, for all elements at once: from a checked pose, the next one is the last within ``2 * tau`` of
+        the element's motion (at least the next pose). The elements' cumulative motions are laid end to end in
+        one increasing array (element g's offset by g times more than any of them moves), so that one
+        ``searchsorted`` answers every element's step; a loop over elements and their poses cost a
+        verification about as much as fcl's tests."""
         K, G = len(q), len(self._objects)
         due = np.zeros((K, G), dtype=bool)
         due[0], due[-1] = True, True
@@ -192,11 +227,17 @@ class MeshVerifier:
             return due | True
         motion = np.zeros((K, G))
         np.cumsum(np.abs(np.diff(q, axis=0)) @ self._reach, axis=0, out=motion[1:])
-        for g in range(G):
-            k, m = 0, motion[:, g]
-            while k < K - 1:
-                k = max(k + 1, int(np.searchsorted(m, m[k] + 2 * self.tau, side="right")) - 1)
-                due[k, g] = True
+        span = float(motion[-1].max()) + 4 * self.tau + 1.0
+        flat = (motion + np.arange(G) * span).T.ravel()  # (G * K,) increasing: element g at g * K ...
+        base = np.arange(G) * K
+        k, g = np.zeros(G, dtype=int), np.arange(G)
+        while len(g):
+            # the last pose of element g's own stretch within 2 tau (element g + 1's stretch starts above)
+            reach = np.searchsorted(flat, flat[base[g] + k] + 2 * self.tau, side="right") - 1 - base[g]
+            k = np.maximum(k + 1, reach)
+            due[k, g] = True
+            going = k < K - 1
+            k, g = k[going], g[going]
         return due
 
     def _ball_centers(self, poses: np.ndarray) -> np.ndarray:
@@ -205,10 +246,26 @@ class MeshVerifier:
 
     def _near(self, centers: np.ndarray) -> np.ndarray:
         """(K, G, shapes) bool: whether each element's bounding ball (world centres (K, G, 3)) meets a shape's
-        world box; only those pairs can collide."""
+        world box and, for a box, cylinder or sphere, the grown solid itself (the ball's centre within its
+        radius of the solid's nearest point, in the solid's frame); only those pairs can collide. The solid's
+        own test lets through an eighth to four fifths of the pairs the world box does on planned paths of
+        four scenes (8.6x fewer fcl tests on box/0002's, whose shapes are turned)."""
         gap = np.maximum(self._scene_lo - centers[..., None, :], 0.0) + np.maximum(
             centers[..., None, :] - self._scene_hi, 0.0)
-        return np.einsum("kgsi,kgsi->kgs", gap, gap) <= self._ball_radius[:, None] ** 2
+        radius = self._ball_radius[:, None]
+        near = np.einsum("kgsi,kgsi->kgs", gap, gap) <= radius ** 2
+        for j, to_shape, kind, extent in self._solids:
+            local = centers @ to_shape[:, :3].T + to_shape[:, 3]
+            if kind == "box":
+                outside = local - np.clip(local, -extent, extent)
+            elif kind == "cylinder":
+                axial = np.hypot(local[..., 0], local[..., 1])
+                outside = np.stack([np.maximum(axial - extent[0], 0.0),
+                                    np.maximum(np.abs(local[..., 2]) - extent[1], 0.0)], axis=-1)
+            else:
+                outside = np.maximum(np.linalg.norm(local, axis=-1) - extent[0], 0.0)[..., None]
+            near[..., j] &= np.einsum("kgi,kgi->kg", outside, outside) <= radius[:, 0] ** 2
+        return near
 
     def _scene_hit(self, near: np.ndarray, elements: Any) -> bool:
         """Whether an element among *elements*, where it is placed now, meets the grown scene; *near* (G,
@@ -283,11 +340,15 @@ class MeshVerifier:
         self_at = self._self_failure(poses, q)
         end = len(q) if self_at is None else self_at + 1
         near = self._near(self._ball_centers(poses[:end]))
-        due = self._scene_schedule(q[:end]) & near.any(axis=-1)
-        for k in range(end):
-            elements = np.flatnonzero(due[k])
-            self._place(poses[k], elements)
-            if self._scene_hit(near[k], elements):
+        due = self._scene_schedule(q[:end])
+        # every (pose, element, shape) test at once, in the order of poses, then elements, then shapes
+        fcl, request, placed = self._fcl, self._fcl.CollisionRequest(), [-1] * len(self._objects)
+        for k, g, s in zip(*(i.tolist() for i in np.nonzero(near & due[..., None]))):
+            if placed[g] != k:
+                pose = poses[k, g]
+                self._objects[g].setTransform(fcl.Transform(pose[:3, :3].copy(), pose[:3, 3].copy()))
+                placed[g] = k
+            if fcl.collide(self._objects[g], self._scene[s], request, fcl.CollisionResult()):
                 return Verification(False, k + 1, float(where[k]), "scene")
         if self_at is not None:
             return Verification(False, self_at + 1, float(where[self_at]), "self")
