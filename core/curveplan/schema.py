@@ -13,6 +13,7 @@ below an optimizer's minimum), so a file the schema accepts may still be refused
 from __future__ import annotations
 
 import dataclasses
+import functools
 import inspect
 import re
 import types
@@ -92,7 +93,7 @@ def study_schema(plugins: Plugins | None = None) -> dict[str, Any]:
 def options_schema(cls: type) -> dict[str, Any]:
     """The schema of a table read into the dataclass *cls* (an ``Options``, a core table, an obstacle kind):
     an object with a property per field (its type, default and description) and the required fields."""
-    docs = _field_docs(cls)
+    docs = dict(_field_docs(cls))
     properties: dict[str, Any] = {}
     required = []
     fields = {f.name: f for f in dataclasses.fields(cls)}
@@ -234,9 +235,12 @@ def _class_doc(cls: type) -> str:
     return " ".join(inspect.cleandoc(doc).split("\n\n")[0].split())
 
 
+@functools.cache
 def _field_docs(cls: type) -> dict[str, str]:
     """The description of each documented field of *cls*: the ``#:`` comment lines above it in the source,
-    or its ``:param name:`` / ``:ivar name:`` in the class docstring."""
+    or its ``:param name:`` / ``:ivar name:`` in the class docstring. Read once per class (a class's source
+    does not change while it exists, and ``inspect.getsource`` parses its whole module for it: some 5-20 ms,
+    and a schema asks for some 35 classes); the caller gets a copy."""
     docs: dict[str, str] = {}
     doc = inspect.cleandoc(cls.__dict__.get("__doc__") or "")
     for match in re.finditer(r"^:(?:param|ivar) (\w+): (.*?)(?=^:|\Z)", doc, re.S | re.M):
