@@ -194,19 +194,23 @@ def fields(draw, kinds: int = 3) -> tuple:
 def all_pairs_edges(vis: Visibility, extent: float) -> list[tuple[int, int]]:
     """The visibility graph's edges the way Lozano-Perez and Wesley define them, pair by pair: tangent at
     each obstacle end (its ring neighbours on one side of the line, by explicit cross products) and missing
-    the obstacles shrunk by the hair (shapely, one segment at a time); i < j in row-major order."""
+    the obstacles shrunk by the hair (shapely, one segment at a time); i < j in row-major order. Every pair is
+    tested, as arrays over all pairs (the same products, element by element, and shapely's ``intersects`` of
+    each segment on its own)."""
     blocked = shapely.buffer(vis.region.geometry, -HAIR * extent)
     nodes = vis.nodes
+    a, b = np.triu_indices(len(nodes), 1)  # the pairs i < j in row-major order, as itertools.combinations
 
-    def tangent(a: int, b: int) -> bool:
-        if a < 2:
-            return True
+    def tangent(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         d = nodes[b] - nodes[a]
-        sides = [d[0] * (q[1] - nodes[a][1]) - d[1] * (q[0] - nodes[a][0]) for q in (vis.before[a], vis.after[a])]
-        return sides[0] * sides[1] >= 0.0
+        sides = [d[:, 0] * (q[:, 1] - nodes[a][:, 1]) - d[:, 1] * (q[:, 0] - nodes[a][:, 0])
+                 for q in (vis.before[a], vis.after[a])]
+        return (a < 2) | (sides[0] * sides[1] >= 0.0)
 
-    return [(a, b) for a, b in itertools.combinations(range(len(nodes)), 2)
-            if tangent(a, b) and tangent(b, a) and not blocked.intersects(shapely.LineString([nodes[a], nodes[b]]))]
+    keep = tangent(a, b) & tangent(b, a)
+    a, b = a[keep], b[keep]
+    free = ~shapely.intersects(blocked, shapely.linestrings(np.stack([nodes[a], nodes[b]], axis=1)))
+    return list(zip(a[free].tolist(), b[free].tolist()))
 
 
 @settings(max_examples=10, deadline=None)

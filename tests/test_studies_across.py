@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import unrender
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy import stats
@@ -301,7 +302,10 @@ def test_one_scenario_has_no_across_section(cli_study) -> None:
     assert not list(out.glob("across-*")) and "Across scenes" not in (out / "report.md").read_text()
 
 
-def test_write_across_draws_time_only_from_times(tmp_path) -> None:
+def test_write_across_draws_time_only_from_times(tmp_path, monkeypatch) -> None:
+    # the one figure this test reads is rendered; the others (drawn by the three-scenario study's test) are
+    # still built and written, as 1 x 1 PNGs
+    unrender(monkeypatch, keep=("across-ecdf-seconds.png",))
     records = hand_records()
     lines = write_across(records, tmp_path, targets=[1.05, 1.2])
     assert not (tmp_path / "across-ecdf-seconds.png").exists() and any("No ECDF against time" in s for s in lines)
