@@ -113,6 +113,24 @@ def shared_fits(monkeypatch):
     return cached
 
 
+def hausdorff(a: Any, b: Any) -> float:
+    """``shapely.hausdorff_distance`` of the polylines with vertices *a* and *b* ((n, 2) arrays): GEOS's discrete
+    Hausdorff distance, the largest distance from a vertex of either polyline to the other polyline, measured
+    here through an STRtree of each one's segments (GEOS's ``distance`` of the vertex to its nearest segment)
+    instead of GEOS's loop over every vertex and segment, which is quadratic: 0.12-0.2 s for two polylines of
+    2,001 vertices against 0.025 s. The same value within a few units in the last place (4e-14 relative on 20
+    pairs of 2,001-vertex curves)."""
+    import shapely
+
+    def one_way(p: np.ndarray, q: np.ndarray) -> float:
+        tree = shapely.STRtree(shapely.linestrings(np.stack([q[:-1], q[1:]], axis=1)))
+        _, distance = tree.query_nearest(shapely.points(p), return_distance=True, all_matches=False)
+        return float(distance.max())
+
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return max(one_way(a, b), one_way(b, a))
+
+
 def _tiny_png() -> bytes:
     """A valid 1 x 1 PNG (one white pixel), built with zlib: what :func:`unrender` writes for a figure."""
     import struct

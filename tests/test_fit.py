@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
+from conftest import hausdorff
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -84,11 +85,10 @@ def test_a_curve_of_the_family_is_fitted_back_to_itself(name, offsets) -> None:
     # the polyline's vertices are equally spaced in t, not in arc length: the fit must find the parameters
     polyline = family.points(x, fine)[0]
     fitted = fit(family, polyline)
-    # compared on 2,001 samples of each (shapely's Hausdorff distance is quadratic in the vertices: 4,001 cost
-    # 0.3-0.45 s per example); the vertex spacing, about 2.5e-4 of the extent, is far below the tolerance
+    # compared on 2,001 samples of each (conftest's hausdorff: shapely's Hausdorff distance through an index);
+    # the vertex spacing, about 2.5e-4 of the extent, is far below the tolerance
     check = fine[::2]
-    gap = shapely.hausdorff_distance(shapely.LineString(family.points(x, check)[0]),
-                                     shapely.LineString(family.points(fitted, check)[0]))
+    gap = hausdorff(family.points(x, check)[0], family.points(fitted, check)[0])
     assert gap < 1e-3 * SCENE.extent
     if isinstance(family, Polynomial):
         np.testing.assert_allclose(fitted, x, atol=1e-6 * np.max(family.upper - family.lower))
@@ -184,8 +184,7 @@ def test_polylines_fitted_together_are_each_fitted_back_to_itself(name) -> None:
     assert together.shape == (3, family.n_var)
     check = fine[::2]
     for x, fitted in zip(curves, together):
-        gap = shapely.hausdorff_distance(shapely.LineString(family.points(x, check)[0]),
-                                         shapely.LineString(family.points(fitted, check)[0]))
+        gap = hausdorff(family.points(x, check)[0], family.points(fitted, check)[0])
         assert gap < 1e-3 * SCENE.extent
     # the bent polyline's fit (the curves' are checked against the curves themselves above)
     span = np.max(family.upper - family.lower)
