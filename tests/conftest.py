@@ -29,16 +29,6 @@ settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
 
-def pytest_collection_finish(session: pytest.Session) -> None:
-    """What the collection imported and built (numpy, scipy, matplotlib, the test modules' tables: most of a
-    worker's objects) moves to the collector's permanent generation (``gc.freeze``): it stays alive for the
-    session anyway, and the full collections the tests' own garbage triggers then no longer walk it (some 2%
-    of a worker's CPU, measured on five of the test files). Only what the collector visits changes."""
-    import gc
-
-    gc.freeze()
-
-
 #: A small inline scenario used by many tests: one obstacle of each basic kind.
 MIXED: dict[str, Any] = {
     "scenario": {
