@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 import shapely
+from conftest import hausdorff
 
 import curveplan
 from curveplan import Scenario, warm_start
@@ -40,7 +41,7 @@ def test_the_linear_fit_follows_a_curve_of_the_family(family) -> None:
     polyline = family.points(x, fine)[0]
     fitted = fit(family, polyline, evaluations=0)
     assert np.all((fitted >= family.lower) & (fitted <= family.upper))
-    gap = shapely.hausdorff_distance(shapely.LineString(polyline), shapely.LineString(family.points(fitted, fine)[0]))
+    gap = hausdorff(polyline, family.points(fitted, fine)[0])  # shapely's, through an index (conftest)
     assert gap < 1e-2 * SCENE.extent
     straight = np.array([SCENE.start, SCENE.goal])
     flat = family.points(fit(family, straight, evaluations=0), fine)[0]
