@@ -235,7 +235,7 @@ class Kinematics:
 
 def _joint_terms(spec: JointSpec) -> np.ndarray:
     """The constant matrices of a joint's ``origin @ motion(value)``, (m, 4, 4) (see
-    :meth:`Kinematics.link_transforms`): ``[origin]`` (fixed), ``[origin, origin @ T]`` with T the unit
+    :meth:`Kinematics.link_rows`): ``[origin]`` (fixed), ``[origin, origin @ T]`` with T the unit
     translation along the axis (prismatic), ``[origin, origin @ K, origin @ K @ K]`` with K the axis's cross
     product matrix (revolute and continuous: Rodrigues' formula, rotation = I + sin K + (1 - cos) K K)."""
     origin = spec.origin

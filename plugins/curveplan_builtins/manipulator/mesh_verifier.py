@@ -345,8 +345,7 @@ class MeshVerifier:
         fcl, request, placed = self._fcl, self._fcl.CollisionRequest(), [-1] * len(self._objects)
         for k, g, s in zip(*(i.tolist() for i in np.nonzero(near & due[..., None]))):
             if placed[g] != k:
-                pose = poses[k, g]
-                self._objects[g].setTransform(fcl.Transform(pose[:3, :3].copy(), pose[:3, 3].copy()))
+                self._place(poses[k], (g,))
                 placed[g] = k
             if fcl.collide(self._objects[g], self._scene[s], request, fcl.CollisionResult()):
                 return Verification(False, k + 1, float(where[k]), "scene")
